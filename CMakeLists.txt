@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(visgrasp VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(VISGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VISGRASP_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+set(VISGRASP_SANITIZE "" CACHE STRING "Sanitizers: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
+
+if(VISGRASP_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(VISGRASP_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(VisgraspDependencies)
+
+# Where the real public data lives (tests and benchmarks skip when it is absent).
+set(VISGRASP_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared public data")
+
+add_subdirectory(src)
+add_subdirectory(apps/visgrasp)
+if(VISGRASP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(VISGRASP_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

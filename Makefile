@@ -1,0 +1,50 @@
+# visgrasp: the two commands (make demo, make test) and the developer targets.
+# Every target first installs what is missing (scripts/install-deps.sh; quiet and offline when
+# everything is present).
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+CMAKE_FLAGS ?=
+
+.PHONY: all deps release debug demo test bench sanitize tsan clean format
+
+all: release
+
+deps:
+	@bash scripts/install-deps.sh
+
+build/release/CMakeCache.txt: | deps
+	@cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS) >/dev/null
+
+release: deps build/release/CMakeCache.txt
+	@cmake --build build/release -j $(JOBS)
+
+demo: release
+	@build/release/bin/visgrasp demo --out out/demo
+
+test: release
+	@cd build/release && ctest --output-on-failure -j $(JOBS)
+
+bench: release
+	@build/release/bin/visgrasp_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+
+build/sanitize/CMakeCache.txt: | deps
+	@cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=address \
+	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS) >/dev/null
+
+sanitize: deps build/sanitize/CMakeCache.txt
+	@cmake --build build/sanitize -j $(JOBS)
+	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+
+build/tsan/CMakeCache.txt: | deps
+	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \
+	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS) >/dev/null
+
+tsan: deps build/tsan/CMakeCache.txt
+	@cmake --build build/tsan -j $(JOBS)
+	@cd build/tsan && TSAN_OPTIONS=halt_on_error=1 ctest --output-on-failure -j $(JOBS) -L threads
+
+format:
+	@clang-format -i $$(git ls-files '*.cpp' '*.hpp')
+
+clean:
+	@rm -rf build

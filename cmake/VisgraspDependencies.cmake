@@ -1,0 +1,23 @@
+# All third-party dependencies, from Debian 12 packages (scripts/install-deps.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(Threads REQUIRED)
+
+# Debian ships OpenCV's split -dev packages without the CMake config: find the parts ourselves.
+find_path(OpenCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+foreach(component core imgproc imgcodecs calib3d)
+  find_library(OpenCV_${component}_LIBRARY NAMES opencv_${component} REQUIRED)
+  add_library(opencv::${component} UNKNOWN IMPORTED)
+  set_target_properties(opencv::${component} PROPERTIES
+    IMPORTED_LOCATION ${OpenCV_${component}_LIBRARY}
+    INTERFACE_INCLUDE_DIRECTORIES ${OpenCV_INCLUDE_DIR})
+endforeach()
+
+pkg_check_modules(CDD REQUIRED IMPORTED_TARGET cddlib)
+pkg_check_modules(QHULL REQUIRED IMPORTED_TARGET qhull_r)

@@ -1,0 +1,35 @@
+// Plain 8-bit images and masks, so that public headers need no OpenCV: row-major, channels
+// interleaved (RGB order for 3 channels), pixel (u, v) at index (v * width + u) * channels.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace visgrasp::core {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 0;                   ///< 1 (grey or mask: 0 background, 255 object) or 3 (RGB)
+  std::vector<std::uint8_t> pixels;   ///< width * height * channels bytes
+
+  Image() = default;
+  Image(int w, int h, int c, std::uint8_t fill = 0)
+      : width(w), height(h), channels(c), pixels(static_cast<size_t>(w) * h * c, fill) {}
+  bool empty() const { return pixels.empty(); }
+  std::uint8_t& at(int u, int v, int c = 0) {
+    return pixels[(static_cast<size_t>(v) * width + u) * channels + c];
+  }
+  std::uint8_t at(int u, int v, int c = 0) const {
+    return pixels[(static_cast<size_t>(v) * width + u) * channels + c];
+  }
+};
+
+/// Reads a PNG/JPEG/... image file (OpenCV's imgcodecs); 1 or 3 channels as stored.
+/// Throws core::Error (kIo when missing, kParse when undecodable).
+Image ReadImage(const std::string& path);
+/// Writes an image; the format follows the extension (.png recommended). Throws on failure.
+void WriteImage(const std::string& path, const Image& image);
+
+}  // namespace visgrasp::core

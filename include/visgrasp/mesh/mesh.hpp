@@ -1,0 +1,69 @@
+// Triangle meshes: loading (OBJ/PLY/STL/OFF through assimp), binary PLY and OBJ writing, and the
+// solid properties the pipeline and the evaluation need (volume, centre of mass, bounding box).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace visgrasp::mesh {
+
+/// \brief An indexed triangle mesh. Triangles are counter-clockwise seen from outside for a
+/// closed, outward-oriented surface. Units are whatever the file had until rescaled (metres
+/// everywhere in the pipeline).
+struct TriangleMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<Eigen::Vector3d> vertex_normals;  ///< empty, or one unit normal per vertex
+
+  bool empty() const { return vertices.empty() || triangles.empty(); }
+};
+
+/// Axis-aligned bounding box.
+struct Box {
+  Eigen::Vector3d min = Eigen::Vector3d::Constant(0.0);
+  Eigen::Vector3d max = Eigen::Vector3d::Constant(0.0);
+  Eigen::Vector3d Size() const { return max - min; }
+  Eigen::Vector3d Centre() const { return 0.5 * (min + max); }
+};
+
+/// \brief Loads OBJ, PLY, STL or OFF (anything assimp reads), all parts merged into one mesh,
+/// triangulated, with vertices at identical positions merged and degenerate triangles dropped.
+/// Throws core::Error: kIo for a missing file, kParse for an unreadable one, kInvalidInput for a
+/// file with no triangles.
+TriangleMesh LoadMesh(const std::string& path);
+
+/// Writes binary little-endian PLY (vertices, normals when present, faces).
+void WritePly(const std::string& path, const TriangleMesh& mesh);
+/// Writes Wavefront OBJ (v, vn when present, f).
+void WriteObj(const std::string& path, const TriangleMesh& mesh);
+
+/// Merges vertices closer than `tolerance` (0 = identical positions) and drops triangles that
+/// become degenerate. Returns the number of vertices removed.
+size_t MergeDuplicateVertices(TriangleMesh& mesh, double tolerance = 0.0);
+
+/// Area-weighted vertex normals (unit length).
+void ComputeVertexNormals(TriangleMesh& mesh);
+
+Box BoundingBox(const TriangleMesh& mesh);
+/// Total triangle area, m².
+double SurfaceArea(const TriangleMesh& mesh);
+/// \brief Signed enclosed volume by the divergence theorem (positive for an outward-oriented
+/// closed surface), m³. Meaningful for closed surfaces only.
+double Volume(const TriangleMesh& mesh);
+/// Centre of mass of the enclosed solid of uniform density (closed surfaces only).
+Eigen::Vector3d SolidCentreOfMass(const TriangleMesh& mesh);
+/// Flips every triangle (turns an inward-oriented surface outward).
+void FlipOrientation(TriangleMesh& mesh);
+/// Number of edges used by other than exactly two triangles (0 for a closed manifold surface).
+size_t CountBoundaryOrNonManifoldEdges(const TriangleMesh& mesh);
+
+/// Scales about the origin by `factor`.
+void Scale(TriangleMesh& mesh, double factor);
+void Translate(TriangleMesh& mesh, const Eigen::Vector3d& offset);
+/// \brief Scales so that the longest side of the bounding box is `size` metres, then translates
+/// so the box is centred on x = y = 0 and rests on the table z = 0. Returns the scale factor.
+double RescaleOntoTable(TriangleMesh& mesh, double size);
+
+}  // namespace visgrasp::mesh

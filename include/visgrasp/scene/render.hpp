@@ -1,0 +1,41 @@
+// Rendering synthetic views: exact silhouette masks by rasterising triangles (a pixel is object
+// iff its centre is covered) and Lambert-shaded images for testing silhouette extraction.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "visgrasp/camera/camera.hpp"
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/core/image.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace visgrasp::scene {
+
+/// \brief The silhouette of `mesh` in `camera`: 255 where a pixel centre is covered by a
+/// projected triangle, else 0. Triangles are projected vertex by vertex (exact for cameras
+/// without distortion). Vertices behind the camera make the triangle skipped.
+core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& camera);
+
+enum class Background { kPlain, kTable };
+
+struct ShadingOptions {
+  Background background = Background::kPlain;
+  Eigen::Vector3d light_dir_world = Eigen::Vector3d(0.3, -0.4, 1.0);  ///< towards the light
+  Eigen::Vector3d object_rgb = Eigen::Vector3d(0.85, 0.80, 0.72);     ///< albedo in [0, 1]
+  double ambient = 0.25;
+  double noise_sigma = 0;  ///< Gaussian noise, grey levels (0..255)
+  std::uint64_t seed = 1;
+};
+
+/// A Lambert-shaded RGB image of `mesh` (z-buffered) over a plain dark background or a table.
+core::Image RenderShaded(const mesh::TriangleMesh& mesh, const camera::Camera& camera,
+                         const ShadingOptions& options = {});
+
+/// \brief The full synthetic view set: masks, shaded images, and the table z = 0 as support
+/// plane. View names are view_000, view_001, ...
+camera::ViewSet RenderViews(const mesh::TriangleMesh& mesh,
+                            const std::vector<camera::Camera>& cameras,
+                            const ShadingOptions& shading = {});
+
+}  // namespace visgrasp::scene

@@ -1,0 +1,24 @@
+add_library(visgrasp
+  core/error.cpp
+  core/log.cpp
+  core/image.cpp
+  camera/camera.cpp
+  camera/view_set.cpp
+  mesh/mesh.cpp
+  mesh/implicit.cpp
+  scene/objects.cpp
+  scene/cameras.cpp
+  scene/render.cpp
+)
+add_library(visgrasp::visgrasp ALIAS visgrasp)
+target_include_directories(visgrasp PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(visgrasp PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(visgrasp
+  PUBLIC Eigen3::Eigen Threads::Threads
+  PRIVATE opencv::core opencv::imgproc opencv::imgcodecs
+          yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
+          assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL)
+# CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
+set_source_files_properties(mesh/implicit.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")

@@ -1,0 +1,87 @@
+// CGAL stays in this one translation unit (it is slow to compile).
+#include "visgrasp/mesh/implicit.hpp"
+
+#include <CGAL/Complex_2_in_triangulation_3.h>
+#include <CGAL/IO/facets_in_complex_2_to_triangle_mesh.h>
+#include <CGAL/Implicit_surface_3.h>
+#include <CGAL/Random.h>
+#include <CGAL/Surface_mesh.h>
+#include <CGAL/Surface_mesh_default_triangulation_3.h>
+#include <CGAL/make_surface_mesh.h>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::mesh {
+namespace {
+
+using Tr = CGAL::Surface_mesh_default_triangulation_3;
+using C2t3 = CGAL::Complex_2_in_triangulation_3<Tr>;
+using GT = Tr::Geom_traits;
+using Point_3 = GT::Point_3;
+using Sphere_3 = GT::Sphere_3;
+using FT = GT::FT;
+
+struct FunctionAdapter {
+  const ImplicitFunction* f;
+  FT operator()(const Point_3& p) const { return (*f)(Eigen::Vector3d(p.x(), p.y(), p.z())); }
+};
+
+}  // namespace
+
+void ImplicitMeshOptions::Validate() const {
+  core::Validator v("ImplicitMeshOptions");
+  v.Require(bounding_radius > 0, "bounding_radius", bounding_radius, "must be > 0")
+      .Require(facet_size > 0, "facet_size", facet_size, "must be > 0")
+      .Require(facet_distance > 0, "facet_distance", facet_distance, "must be > 0")
+      .Require(facet_angle_deg > 0 && facet_angle_deg <= 30, "facet_angle_deg", facet_angle_deg,
+               "must be in (0, 30] (CGAL's guarantee of termination)");
+  v.Throw();
+}
+
+TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOptions& options) {
+  options.Validate();
+  if (!(f(options.inside_point) < 0)) {
+    core::ThrowInvalid("", "ImplicitMeshOptions.inside_point", "f >= 0",
+                       "the inside point is not inside the surface");
+  }
+  // CGAL seeds its initial points from a thread-local generator: fix it for repeatable meshes.
+  CGAL::get_default_random() = CGAL::Random(20090101);
+  Tr tr;
+  C2t3 c2t3(tr);
+  const Eigen::Vector3d& c = options.inside_point;
+  FunctionAdapter adapter{&f};
+  CGAL::Implicit_surface_3<GT, FunctionAdapter> surface(
+      adapter, Sphere_3(Point_3(c.x(), c.y(), c.z()), options.bounding_radius * options.bounding_radius),
+      1e-7);
+  CGAL::Surface_mesh_default_criteria_3<Tr> criteria(options.facet_angle_deg, options.facet_size,
+                                                     options.facet_distance);
+  CGAL::make_surface_mesh(c2t3, surface, criteria, CGAL::Manifold_tag());
+  CGAL::Surface_mesh<Point_3> sm;
+  CGAL::facets_in_complex_2_to_triangle_mesh(c2t3, sm);
+
+  TriangleMesh out;
+  out.vertices.reserve(sm.number_of_vertices());
+  std::vector<int> index(sm.num_vertices(), -1);
+  for (auto v : sm.vertices()) {
+    const Point_3& p = sm.point(v);
+    index[v.idx()] = static_cast<int>(out.vertices.size());
+    out.vertices.emplace_back(p.x(), p.y(), p.z());
+  }
+  for (auto face : sm.faces()) {
+    Eigen::Vector3i t;
+    int k = 0;
+    for (auto v : CGAL::vertices_around_face(sm.halfedge(face), sm)) {
+      if (k < 3) t[k] = index[v.idx()];
+      ++k;
+    }
+    if (k == 3) out.triangles.push_back(t);
+  }
+  if (out.triangles.empty()) {
+    core::ThrowInvalid("", "implicit surface", "0 triangles", "the surface mesher found no surface");
+  }
+  if (Volume(out) < 0) FlipOrientation(out);
+  ComputeVertexNormals(out);
+  return out;
+}
+
+}  // namespace visgrasp::mesh

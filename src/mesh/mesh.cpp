@@ -1,0 +1,265 @@
+#include "visgrasp/mesh/mesh.hpp"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <assimp/Importer.hpp>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <unordered_map>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::mesh {
+namespace {
+
+void CollectNode(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
+                 TriangleMesh& out) {
+  const aiMatrix4x4 transform = parent * node->mTransformation;
+  for (unsigned m = 0; m < node->mNumMeshes; ++m) {
+    const aiMesh* am = scene->mMeshes[node->mMeshes[m]];
+    const int base = static_cast<int>(out.vertices.size());
+    for (unsigned v = 0; v < am->mNumVertices; ++v) {
+      aiVector3D p = transform * am->mVertices[v];
+      out.vertices.emplace_back(p.x, p.y, p.z);
+    }
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines
+      out.triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
+                                 base + static_cast<int>(face.mIndices[1]),
+                                 base + static_cast<int>(face.mIndices[2]));
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c) CollectNode(scene, node->mChildren[c], transform, out);
+}
+
+struct Vec3Hash {
+  size_t operator()(const Eigen::Vector3d& v) const {
+    size_t h = 1469598103934665603ull;
+    for (int i = 0; i < 3; ++i) {
+      double x = v[i] == 0.0 ? 0.0 : v[i];  // -0 and +0 alike
+      std::uint64_t bits;
+      std::memcpy(&bits, &x, sizeof bits);
+      h = (h ^ bits) * 1099511628211ull;
+    }
+    return h;
+  }
+};
+struct Vec3Eq {
+  bool operator()(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const { return a == b; }
+};
+
+}  // namespace
+
+TriangleMesh LoadMesh(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such mesh file");
+  Assimp::Importer importer;
+  // Normals and UVs are dropped before joining so that vertices differing only there merge.
+  importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS | aiComponent_TEXCOORDS |
+                                                          aiComponent_COLORS |
+                                                          aiComponent_TANGENTS_AND_BITANGENTS);
+  const aiScene* scene = importer.ReadFile(
+      path, aiProcess_Triangulate | aiProcess_RemoveComponent | aiProcess_JoinIdenticalVertices);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    std::string why = importer.GetErrorString();
+    if (why.empty()) why = "unreadable";
+    core::ThrowParse(path, "", "cannot read mesh: " + why);
+  }
+  TriangleMesh mesh;
+  CollectNode(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+  for (const auto& v : mesh.vertices) {
+    if (!v.allFinite()) core::ThrowParse(path, "vertices", "non-finite coordinate");
+  }
+  MergeDuplicateVertices(mesh, 0.0);
+  if (mesh.triangles.empty()) core::ThrowInvalid(path, "triangles", "0", "the mesh has no triangles");
+  ComputeVertexNormals(mesh);
+  return mesh;
+}
+
+size_t MergeDuplicateVertices(TriangleMesh& mesh, double tolerance) {
+  std::vector<int> remap(mesh.vertices.size());
+  std::vector<Eigen::Vector3d> kept;
+  kept.reserve(mesh.vertices.size());
+  std::unordered_map<Eigen::Vector3d, int, Vec3Hash, Vec3Eq> index;
+  index.reserve(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    Eigen::Vector3d key = mesh.vertices[i];
+    if (tolerance > 0) key = (key / tolerance).array().round().matrix() * tolerance;
+    auto [it, inserted] = index.emplace(key, static_cast<int>(kept.size()));
+    if (inserted) kept.push_back(mesh.vertices[i]);
+    remap[i] = it->second;
+  }
+  const size_t removed = mesh.vertices.size() - kept.size();
+  std::vector<Eigen::Vector3i> tris;
+  tris.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    Eigen::Vector3i r(remap[t[0]], remap[t[1]], remap[t[2]]);
+    if (r[0] == r[1] || r[1] == r[2] || r[0] == r[2]) continue;
+    tris.push_back(r);
+  }
+  mesh.vertices = std::move(kept);
+  mesh.triangles = std::move(tris);
+  mesh.vertex_normals.clear();
+  return removed;
+}
+
+void ComputeVertexNormals(TriangleMesh& mesh) {
+  mesh.vertex_normals.assign(mesh.vertices.size(), Eigen::Vector3d::Zero());
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d n = (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                                  .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    for (int k = 0; k < 3; ++k) mesh.vertex_normals[t[k]] += n;
+  }
+  for (auto& n : mesh.vertex_normals) {
+    const double len = n.norm();
+    n = len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::UnitZ();
+  }
+}
+
+Box BoundingBox(const TriangleMesh& mesh) {
+  Box box;
+  if (mesh.vertices.empty()) return box;
+  box.min = box.max = mesh.vertices[0];
+  for (const auto& v : mesh.vertices) {
+    box.min = box.min.cwiseMin(v);
+    box.max = box.max.cwiseMax(v);
+  }
+  return box;
+}
+
+double SurfaceArea(const TriangleMesh& mesh) {
+  double area = 0;
+  for (const auto& t : mesh.triangles) {
+    area += 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                      .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                      .norm();
+  }
+  return area;
+}
+
+double Volume(const TriangleMesh& mesh) {
+  // Relative to the box centre to keep the sum well conditioned far from the origin.
+  const Eigen::Vector3d o = BoundingBox(mesh).Centre();
+  double six_v = 0;
+  for (const auto& t : mesh.triangles) {
+    six_v += (mesh.vertices[t[0]] - o).dot((mesh.vertices[t[1]] - o).cross(mesh.vertices[t[2]] - o));
+  }
+  return six_v / 6.0;
+}
+
+Eigen::Vector3d SolidCentreOfMass(const TriangleMesh& mesh) {
+  const Eigen::Vector3d o = BoundingBox(mesh).Centre();
+  double six_v = 0;
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[t[0]] - o, b = mesh.vertices[t[1]] - o,
+                          c = mesh.vertices[t[2]] - o;
+    const double w = a.dot(b.cross(c));  // 6 x the signed volume of tetrahedron (o, a, b, c)
+    six_v += w;
+    moment += w * (a + b + c) / 4.0;
+  }
+  if (std::abs(six_v) < 1e-300) return o;
+  return o + moment / six_v;
+}
+
+void FlipOrientation(TriangleMesh& mesh) {
+  for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
+  for (auto& n : mesh.vertex_normals) n = -n;
+}
+
+size_t CountBoundaryOrNonManifoldEdges(const TriangleMesh& mesh) {
+  std::unordered_map<std::uint64_t, int> uses;
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      std::uint64_t a = static_cast<std::uint32_t>(t[k]), b = static_cast<std::uint32_t>(t[(k + 1) % 3]);
+      if (a > b) std::swap(a, b);
+      ++uses[(a << 32) | b];
+    }
+  }
+  size_t bad = 0;
+  for (const auto& [edge, n] : uses) bad += n != 2 ? 1 : 0;
+  return bad;
+}
+
+void Scale(TriangleMesh& mesh, double factor) {
+  for (auto& v : mesh.vertices) v *= factor;
+}
+
+void Translate(TriangleMesh& mesh, const Eigen::Vector3d& offset) {
+  for (auto& v : mesh.vertices) v += offset;
+}
+
+double RescaleOntoTable(TriangleMesh& mesh, double size) {
+  const Box box = BoundingBox(mesh);
+  const double longest = box.Size().maxCoeff();
+  if (!(longest > 0)) core::ThrowInvalid("", "mesh", "flat", "the mesh has zero extent");
+  const double factor = size / longest;
+  Scale(mesh, factor);
+  const Box scaled = BoundingBox(mesh);
+  Translate(mesh, Eigen::Vector3d(-scaled.Centre().x(), -scaled.Centre().y(), -scaled.min.z()));
+  return factor;
+}
+
+namespace {
+std::ofstream OpenForWriting(const std::string& path, bool binary) {
+  std::ofstream f(path, binary ? std::ios::binary : std::ios::out);
+  if (!f) core::ThrowIo(path, "cannot open for writing");
+  return f;
+}
+}  // namespace
+
+void WritePly(const std::string& path, const TriangleMesh& mesh) {
+  std::ofstream f = OpenForWriting(path, true);
+  const bool normals = mesh.vertex_normals.size() == mesh.vertices.size() && !mesh.vertices.empty();
+  f << "ply\nformat binary_little_endian 1.0\ncomment visgrasp\n";
+  f << "element vertex " << mesh.vertices.size() << "\n";
+  f << "property double x\nproperty double y\nproperty double z\n";
+  if (normals) f << "property float nx\nproperty float ny\nproperty float nz\n";
+  f << "element face " << mesh.triangles.size() << "\n";
+  f << "property list uchar int vertex_indices\nend_header\n";
+  static_assert(std::endian::native == std::endian::little, "PLY writer assumes little endian");
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    f.write(reinterpret_cast<const char*>(mesh.vertices[i].data()), 3 * sizeof(double));
+    if (normals) {
+      const float n[3] = {static_cast<float>(mesh.vertex_normals[i].x()),
+                          static_cast<float>(mesh.vertex_normals[i].y()),
+                          static_cast<float>(mesh.vertex_normals[i].z())};
+      f.write(reinterpret_cast<const char*>(n), sizeof n);
+    }
+  }
+  for (const auto& t : mesh.triangles) {
+    const unsigned char three = 3;
+    f.write(reinterpret_cast<const char*>(&three), 1);
+    const std::int32_t idx[3] = {t[0], t[1], t[2]};
+    f.write(reinterpret_cast<const char*>(idx), sizeof idx);
+  }
+  if (!f) core::ThrowIo(path, "write failed");
+}
+
+void WriteObj(const std::string& path, const TriangleMesh& mesh) {
+  std::ofstream f = OpenForWriting(path, false);
+  f.precision(17);
+  const bool normals = mesh.vertex_normals.size() == mesh.vertices.size() && !mesh.vertices.empty();
+  f << "# visgrasp\n";
+  for (const auto& v : mesh.vertices) f << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+  if (normals) {
+    for (const auto& n : mesh.vertex_normals) f << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
+  }
+  for (const auto& t : mesh.triangles) {
+    if (normals) {
+      f << "f " << t[0] + 1 << "//" << t[0] + 1 << ' ' << t[1] + 1 << "//" << t[1] + 1 << ' '
+        << t[2] + 1 << "//" << t[2] + 1 << '\n';
+    } else {
+      f << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
+    }
+  }
+  if (!f) core::ThrowIo(path, "write failed");
+}
+
+}  // namespace visgrasp::mesh

@@ -1,0 +1,33 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(VISGRASP_TESTS
+  core/error_test.cpp
+  camera/camera_test.cpp
+  camera/view_set_test.cpp
+  mesh/mesh_test.cpp
+  scene/objects_test.cpp
+  scene/render_test.cpp
+)
+add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
+target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(visgrasp_tests PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(visgrasp_tests PRIVATE
+  VISGRASP_SHARED_DATA="${VISGRASP_SHARED_DATA}"
+  VISGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VISGRASP_CLI="$<TARGET_FILE:visgrasp_cli>")
+target_link_libraries(visgrasp_tests PRIVATE visgrasp::visgrasp GTest::gtest
+  opencv::core opencv::calib3d opencv::imgproc)
+add_dependencies(visgrasp_tests visgrasp_cli)
+gtest_discover_tests(visgrasp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The command-line contract: exit codes and one-line errors.
+add_executable(visgrasp_cli_tests cli/cli_test.cpp test_main.cpp)
+target_include_directories(visgrasp_cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(visgrasp_cli_tests PRIVATE
+  VISGRASP_SHARED_DATA="${VISGRASP_SHARED_DATA}"
+  VISGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VISGRASP_CLI="$<TARGET_FILE:visgrasp_cli>")
+target_link_libraries(visgrasp_cli_tests PRIVATE visgrasp::visgrasp GTest::gtest)
+add_dependencies(visgrasp_cli_tests visgrasp_cli)
+gtest_discover_tests(visgrasp_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

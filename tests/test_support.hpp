@@ -1,0 +1,35 @@
+// Helpers shared by the tests: where the shared public data is, skipping when it is absent,
+// and small scenes built in the test itself.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+
+namespace visgrasp::testing {
+
+inline std::string SharedData(const std::string& rel) {
+  return (std::filesystem::path(VISGRASP_SHARED_DATA) / rel).string();
+}
+
+/// Skips the current test, with a message, when the shared data is not there.
+#define VISGRASP_REQUIRE_SHARED(rel)                                                      \
+  do {                                                                                    \
+    if (!std::filesystem::exists(::visgrasp::testing::SharedData(rel))) {                 \
+      GTEST_SKIP() << "shared data absent: " << ::visgrasp::testing::SharedData(rel)      \
+                   << " (tests on real data skipped)";                                    \
+    }                                                                                     \
+  } while (false)
+
+/// A fresh, empty temporary folder for one test.
+inline std::string TempDir(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() /
+             ("visgrasp_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+}  // namespace visgrasp::testing
