@@ -41,7 +41,7 @@ build/tsan/CMakeCache.txt: | deps
 
 tsan: deps build/tsan/CMakeCache.txt
 	@cmake --build build/tsan -j $(JOBS)
-	@cd build/tsan && TSAN_OPTIONS=halt_on_error=1 ctest --output-on-failure -j $(JOBS) -L threads
+	@cd build/tsan && TSAN_OPTIONS=halt_on_error=1 ctest --output-on-failure -j $(JOBS)
 
 format:
 	@clang-format -i $$(git ls-files '*.cpp' '*.hpp')

@@ -98,6 +98,28 @@ void PrintSceneSummary(const std::string& dir, const RenderedScene& scene) {
               scene.views.size(), dir.c_str());
 }
 
+void PrintViews(const camera::ViewSet& set) {
+  std::printf("%zu views from %s\n", set.size(), set.source.c_str());
+  if (set.support_plane) {
+    const auto& p = *set.support_plane;
+    std::printf("support plane: %.6g x + %.6g y + %.6g z + %.6g >= 0\n", p[0], p[1], p[2], p[3]);
+  } else {
+    std::printf("support plane: none\n");
+  }
+  std::printf("%-16s %9s %10s %10s %8s %8s %6s %28s %s\n", "name", "size", "fx", "fy", "cx", "cy",
+              "dist", "centre (m)", "data");
+  for (const auto& v : set.views) {
+    const auto& c = v.camera;
+    const Eigen::Vector3d o = c.Centre();
+    std::string data;
+    if (!v.image.empty()) data += "image";
+    if (!v.mask.empty()) data += data.empty() ? "mask" : "+mask";
+    std::printf("%-16s %4dx%-4d %10.3f %10.3f %8.2f %8.2f %6s %9.4f %9.4f %9.4f %s\n",
+                v.name.c_str(), c.width, c.height, c.K(0, 0), c.K(1, 1), c.K(0, 2), c.K(1, 2),
+                c.HasDistortion() ? "yes" : "no", o.x(), o.y(), o.z(), data.c_str());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -106,6 +128,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 success, 1 no grasp found, 2 bad input or usage."};
   app.set_version_flag("--version", std::string("visgrasp ") + kVersion);
   app.require_subcommand(1);
+  app.fallthrough();  // global flags (-q, -v) also after the subcommand
   bool quiet = false, verbose = false;
   app.add_flag("-q,--quiet", quiet, "only errors on stderr");
   app.add_flag("-v,--verbose", verbose, "debug messages on stderr");
@@ -123,6 +146,11 @@ int main(int argc, char** argv) {
   auto* demo = app.add_subcommand(
       "demo", "the default scene (procedural teddy bear, 13 views): renders it into --out");
   demo->add_option("--out", demo_out, "output folder")->capture_default_str();
+
+  std::string views_in;
+  auto* views = app.add_subcommand(
+      "views", "read a view set (views.yaml folder or Middlebury folder) and print its cameras");
+  views->add_option("--views", views_in, "folder with views.yaml, or a Middlebury folder")->required();
 
   try {
     app.parse(argc, argv);
@@ -144,6 +172,9 @@ int main(int argc, char** argv) {
       RenderedScene scene = RenderScene(render_opts);
       WriteScene(render_out, scene);
       if (!quiet) PrintSceneSummary(render_out, scene);
+    } else if (*views) {
+      const camera::ViewSet set = camera::ReadViewSet(views_in);
+      PrintViews(set);
     } else if (*demo) {
       RenderedScene scene = RenderScene(demo_opts);
       WriteScene(demo_out, scene);

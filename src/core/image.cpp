@@ -47,8 +47,12 @@ void WriteImage(const std::string& path, const Image& image) {
   }
   cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
               const_cast<std::uint8_t*>(image.pixels.data()));
-  cv::Mat out = mat;
-  if (image.channels == 3) cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  cv::Mat out;  // never convert in place: `mat` wraps the caller's pixels
+  if (image.channels == 3) {
+    cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  } else {
+    out = mat;
+  }
   bool ok = false;
   try {
     ok = cv::imwrite(path, out);

@@ -73,7 +73,8 @@ double BottleRadius(double z) {
     const double s = (z - 0.085) / (0.118 - 0.085);
     return neck + (R - neck) * 0.5 * (1 + std::cos(M_PI * s));
   }
-  if (z < 0.140) return neck;
+  if (z < 0.138) return neck;
+  if (z < 0.141) return neck + (lip - neck) * (z - 0.138) / 0.003;  // continuous: no jump in f
   return lip;
 }
 

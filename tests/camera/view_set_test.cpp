@@ -1,1 +1,251 @@
+#include "visgrasp/camera/view_set.hpp"
+
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::camera {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void Write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+ViewSet SmallSet() {
+  ViewSet set;
+  set.support_plane = Eigen::Vector4d(0, 0, 1, 0);
+  for (int i = 0; i < 3; ++i) {
+    View v;
+    v.name = "cam" + std::to_string(i);
+    Camera& c = v.camera;
+    c.width = 64;
+    c.height = 48;
+    c.K << 50.123456789012345 + i, 0.1, 31.7, 0, 51.98765432109876, 23.3, 0, 0, 1;
+    c.distortion << -0.1 / 3, 0.01 * i, 1e-4, -2e-4, 1.0 / 7;
+    c.T_world_cam = LookAt({0.3 * std::cos(i), 0.3 * std::sin(i), 0.2 + 0.01 * i}, {0, 0, 0.05});
+    v.mask = core::Image(64, 48, 1, 0);
+    for (int u = 20; u < 40; ++u) v.mask.at(u, 20 + i) = 255;
+    v.image = core::Image(64, 48, 3, 17);
+    set.views.push_back(v);
+  }
+  return set;
+}
+
+TEST(ViewSet, RoundTripsExactly) {
+  const std::string dir = testing::TempDir("views_roundtrip");
+  const ViewSet set = SmallSet();
+  WriteViewSet(dir, set);
+  const ViewSet back = ReadViewSet(dir);
+  ASSERT_EQ(back.size(), set.size());
+  ASSERT_TRUE(back.support_plane.has_value());
+  EXPECT_EQ(*back.support_plane, *set.support_plane);
+  for (size_t i = 0; i < set.size(); ++i) {
+    const Camera &a = set.views[i].camera, &b = back.views[i].camera;
+    EXPECT_EQ(back.views[i].name, set.views[i].name);
+    EXPECT_EQ(a.width, b.width);
+    EXPECT_EQ(a.height, b.height);
+    EXPECT_EQ(a.K, b.K);  // bit-exact
+    EXPECT_EQ(a.distortion, b.distortion);
+    EXPECT_EQ(a.T_world_cam.translation, b.T_world_cam.translation);
+    EXPECT_EQ(a.T_world_cam.rotation.coeffs(), b.T_world_cam.rotation.coeffs());
+    EXPECT_EQ(set.views[i].mask.pixels, back.views[i].mask.pixels);
+    EXPECT_EQ(set.views[i].image.pixels, back.views[i].image.pixels);
+  }
+  // Writing what was read gives the same file, byte for byte.
+  const std::string dir2 = testing::TempDir("views_roundtrip2");
+  WriteViewSet(dir2, back);
+  EXPECT_EQ(Slurp(dir + "/views.yaml"), Slurp(dir2 + "/views.yaml"));
+}
+
+std::string ErrorOf(const std::string& path) {
+  try {
+    ReadViewSet(path);
+  } catch (const core::Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(ViewSet, BadInputNamesTheFileAndTheProblem) {
+  const std::string dir = testing::TempDir("views_bad");
+  WriteViewSet(dir, SmallSet());
+  const std::string good = Slurp(dir + "/views.yaml");
+  const std::string yaml = dir + "/views.yaml";
+
+  EXPECT_EQ(ErrorOf(dir + "/nothing_here"), dir + "/nothing_here: no such file or folder");
+
+  Write(yaml, "format: visgrasp.views\nversion: 1\nviews: [ {name: a, \n");
+  EXPECT_NE(ErrorOf(dir).find(yaml + ": malformed YAML at line"), std::string::npos) << ErrorOf(dir);
+
+  std::string s = good;
+  s.replace(s.find("K: ["), 4, "K: [1, ");
+  Write(yaml, s);
+  EXPECT_EQ(ErrorOf(dir), yaml + ": views[0].K = 10 numbers: wrong size: expected 9");
+
+  s = good;
+  s.replace(s.find("K: [") + 4, s.find(',', s.find("K: [")) - s.find("K: [") - 4, "-50");
+  Write(yaml, s);
+  EXPECT_EQ(ErrorOf(dir), yaml + ": views[0].K.fx = -50: focal length must be > 0 pixels");
+
+  s = good;
+  s.replace(s.find("width: 64"), 9, "width: 65");
+  Write(yaml, s);
+  EXPECT_EQ(ErrorOf(dir), yaml + ": views[0].image = " + dir + "/images/cam0.png (64x48): image "
+                              "size disagrees with the calibration 65x48");
+
+  s = good;
+  s.replace(s.find("images/cam1.png"), 15, "images/gone.png");
+  Write(yaml, s);
+  EXPECT_EQ(ErrorOf(dir), dir + "/images/gone.png: no such image file");
+
+  s = good;
+  s.replace(s.find("format: visgrasp.views"), 22, "format: something.else");
+  Write(yaml, s);
+  EXPECT_EQ(ErrorOf(dir), yaml + ": format = something.else: expected visgrasp.views");
+}
+
+TEST(Intrinsics, ReadsRosCameraInfoYaml) {
+  const std::string dir = testing::TempDir("ros");
+  Write(dir + "/cam.yaml", R"(image_width: 640
+image_height: 480
+camera_name: webcam
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [551.2, 0, 320.5, 0, 552.7, 240.25, 0, 0, 1]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.21, 0.04, 0.001, -0.002, 0.0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [551.2, 0, 320.5, 0, 0, 552.7, 240.25, 0, 0, 0, 1, 0]
+)");
+  const Intrinsics in = ReadIntrinsicsYaml(dir + "/cam.yaml");
+  EXPECT_EQ(in.width, 640);
+  EXPECT_EQ(in.height, 480);
+  EXPECT_EQ(in.K(0, 0), 551.2);
+  EXPECT_EQ(in.K(1, 1), 552.7);
+  EXPECT_EQ(in.K(0, 2), 320.5);
+  EXPECT_EQ(in.K(1, 2), 240.25);
+  EXPECT_EQ(in.distortion[0], -0.21);
+  EXPECT_EQ(in.distortion[3], -0.002);
+}
+
+TEST(Intrinsics, ReadsOpenCvFileStorageYaml) {
+  const std::string dir = testing::TempDir("ocv");
+  Write(dir + "/cam.yml", R"(%YAML:1.0
+---
+image_width: 800
+image_height: 600
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 6.1e+02, 0., 4.0e+02, 0., 6.2e+02, 3.0e+02, 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 5
+   cols: 1
+   dt: d
+   data: [ -0.1, 0.02, 0., 0., 0.003 ]
+)");
+  const Intrinsics in = ReadIntrinsicsYaml(dir + "/cam.yml");
+  EXPECT_EQ(in.width, 800);
+  EXPECT_EQ(in.K(0, 0), 610.0);
+  EXPECT_EQ(in.K(1, 2), 300.0);
+  EXPECT_EQ(in.distortion[4], 0.003);
+}
+
+TEST(Intrinsics, ViewsYamlCanReferToACalibrationFile) {
+  const std::string dir = testing::TempDir("views_intr");
+  ViewSet set = SmallSet();
+  set.views.resize(1);
+  set.views[0].image = core::Image();
+  WriteViewSet(dir, set);
+  Write(dir + "/cam.yaml", "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
+                           "data: [40, 0, 32, 0, 41, 24, 0, 0, 1]}\n");
+  std::string s = Slurp(dir + "/views.yaml");
+  const size_t a = s.find("    width:"), b = s.find("    T_world_cam:");
+  s.replace(a, b - a, "    intrinsics: cam.yaml\n");
+  Write(dir + "/views.yaml", s);
+  const ViewSet back = ReadViewSet(dir);
+  EXPECT_EQ(back.views[0].camera.K(0, 0), 40.0);
+  EXPECT_EQ(back.views[0].camera.K(1, 1), 41.0);
+  EXPECT_TRUE(back.views[0].camera.distortion.isZero(0));
+}
+
+TEST(Intrinsics, WrongMatrixSizeIsNamed) {
+  const std::string dir = testing::TempDir("ros_bad");
+  Write(dir + "/cam.yaml", "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
+                           "data: [40, 0, 32, 0, 41, 24, 0, 0]}\n");
+  try {
+    ReadIntrinsicsYaml(dir + "/cam.yaml");
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              dir + "/cam.yaml: camera_matrix.data = 8 numbers: wrong size: expected 9");
+  }
+}
+
+TEST(Middlebury, DinoReadsAndItsBoundingBoxProjectsOntoTheObject) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  const ViewSet set = ReadViewSet(testing::SharedData("views/dinoSparseRing"));
+  ASSERT_EQ(set.size(), 16u);
+  EXPECT_FALSE(set.support_plane.has_value());
+  // The published (tight) bounding box of the dino, from its README.
+  const Eigen::Vector3d lo(-0.061897, -0.018874, -0.057845), hi(0.010897, 0.068227, 0.015495);
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  for (const View& v : set.views) {
+    ASSERT_EQ(v.camera.width, 640);
+    ASSERT_EQ(v.camera.height, 480);
+    ASSERT_EQ(v.image.channels, 3);
+    // Bounding box of the pixels brighter than 0.19 (the README's threshold).
+    int u0 = 640, u1 = -1, v0 = 480, v1 = -1;
+    for (int y = 0; y < 480; ++y) {
+      for (int x = 0; x < 640; ++x) {
+        const int m = std::max({v.image.at(x, y, 0), v.image.at(x, y, 1), v.image.at(x, y, 2)});
+        if (m > 0.19 * 255) {
+          u0 = std::min(u0, x), u1 = std::max(u1, x), v0 = std::min(v0, y), v1 = std::max(v1, y);
+        }
+      }
+    }
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(v.camera.Project(centre, &uv)) << v.name;
+    EXPECT_GE(uv.x(), 0) << v.name;
+    EXPECT_LE(uv.x(), 639) << v.name;
+    EXPECT_GE(uv.y(), 0) << v.name;
+    EXPECT_LE(uv.y(), 479) << v.name;
+    EXPECT_GE(uv.x(), u0) << v.name;
+    EXPECT_LE(uv.x(), u1) << v.name;
+    EXPECT_GE(uv.y(), v0) << v.name;
+    EXPECT_LE(uv.y(), v1) << v.name;
+  }
+}
+
+TEST(Middlebury, MalformedLineIsNamed) {
+  const std::string dir = testing::TempDir("mb_bad");
+  Write(dir + "/x_par.txt", "1\nimg.png 1 2 3\n");
+  EXPECT_EQ(ErrorOf(dir), dir + "/x_par.txt: line 2: expected 'imgname k11..k33 r11..r33 t1 t2 t3' "
+                                "(21 numbers)");
+}
+
+}  // namespace
+}  // namespace visgrasp::camera

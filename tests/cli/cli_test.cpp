@@ -1,1 +1,120 @@
+// The command-line contract: files written, exit codes, one-line errors naming the file.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "test_support.hpp"
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace visgrasp {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Outcome RunCli(const std::string& args) {
+  const std::string cmd = std::string(VISGRASP_CLI) + " " + args + " 2>&1";
+  Outcome o;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return o;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) o.out.append(buf.data(), n);
+  const int status = pclose(p);
+  o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return o;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n' ? 1 : 0;
+  return n;
+}
+
+TEST(Cli, HelpAndVersion) {
+  Outcome help = RunCli("--help");
+  EXPECT_EQ(help.code, 0);
+  for (const char* word : {"render", "demo", "views"}) {
+    EXPECT_NE(help.out.find(word), std::string::npos) << word;
+  }
+  Outcome render_help = RunCli("render --help");
+  EXPECT_EQ(render_help.code, 0);
+  for (const char* opt : {"--object", "--size", "--views", "--seed", "--out", "--up", "--background"}) {
+    EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
+  }
+  Outcome version = RunCli("--version");
+  EXPECT_EQ(version.code, 0);
+  EXPECT_NE(version.out.find("visgrasp 0."), std::string::npos);
+}
+
+TEST(Cli, RenderWritesAViewSetThatReadsBack) {
+  const std::string dir = testing::TempDir("cli_render");
+  Outcome o = RunCli("render --object sphere --views 4 --seed 3 --out " + dir + "/scene");
+  ASSERT_EQ(o.code, 0) << o.out;
+  const camera::ViewSet set = camera::ReadViewSet(dir + "/scene");
+  ASSERT_EQ(set.size(), 4u);
+  for (const auto& v : set.views) {
+    EXPECT_EQ(v.image.width, 640);
+    EXPECT_EQ(v.mask.height, 480);
+  }
+  const mesh::TriangleMesh object = mesh::LoadMesh(dir + "/scene/object.ply");
+  EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(object), 0u);
+  EXPECT_NEAR(mesh::Volume(object), 4.0 / 3.0 * M_PI * 0.05 * 0.05 * 0.05, 0.005 * 5.3e-4);
+  Outcome views = RunCli("views --views " + dir + "/scene");
+  EXPECT_EQ(views.code, 0) << views.out;
+  EXPECT_NE(views.out.find("4 views"), std::string::npos) << views.out;
+}
+
+TEST(Cli, BadInputExitsTwoWithOneLineNamingTheFile) {
+  const std::string dir = testing::TempDir("cli_bad");
+  struct Case {
+    std::string args, expect;
+  };
+  { std::ofstream(dir + "/empty.obj") << "v 0 0 0\n"; }
+  fs::create_directories(dir + "/bad_yaml");
+  { std::ofstream(dir + "/bad_yaml/views.yaml") << "format: [unclosed\n"; }
+  const Case cases[] = {
+      {"render --object " + dir + "/nope.obj --out " + dir + "/o1", dir + "/nope.obj: no such mesh file"},
+      {"render --object " + dir + "/empty.obj --out " + dir + "/o2", dir + "/empty.obj"},
+      {"render --object sphere --views 0 --out " + dir + "/o3", "CameraRigOptions.views = 0"},
+      {"views --views " + dir + "/bad_yaml", dir + "/bad_yaml/views.yaml: malformed YAML"},
+      {"views --views " + dir + "/missing", dir + "/missing: no such file or folder"},
+      {"render --out " + dir + "/o4", "--object is required"},
+  };
+  for (const Case& c : cases) {
+    Outcome o = RunCli(c.args);
+    EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << c.args << "\n" << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << c.args << "\n" << o.out;
+  }
+  // No partial output: the failed renders created nothing.
+  EXPECT_FALSE(fs::exists(dir + "/o1"));
+  EXPECT_FALSE(fs::exists(dir + "/o2"));
+  EXPECT_FALSE(fs::exists(dir + "/o3"));
+}
+
+TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
+  const std::string dir = testing::TempDir("cli_demo");
+  Outcome o = RunCli("demo --out " + dir + "/demo");
+  ASSERT_EQ(o.code, 0) << o.out;
+  int images = 0, masks = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/demo/images")) images += e.path().extension() == ".png";
+  for (const auto& e : fs::directory_iterator(dir + "/demo/masks")) masks += e.path().extension() == ".png";
+  EXPECT_EQ(images, 13);
+  EXPECT_EQ(masks, 13);
+  EXPECT_TRUE(fs::exists(dir + "/demo/views.yaml"));
+  EXPECT_TRUE(fs::exists(dir + "/demo/object.ply"));
+}
+
+}  // namespace
+}  // namespace visgrasp

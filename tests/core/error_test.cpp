@@ -1,1 +1,78 @@
+#include "visgrasp/core/error.hpp"
+
 #include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "visgrasp/core/image.hpp"
+#include "test_support.hpp"
+
+namespace visgrasp::core {
+namespace {
+
+TEST(Error, MessageNamesFileFieldAndValueOnOneLine) {
+  Error e(ErrorKind::kInvalidInput, "views.yaml", "views[2].K.fx", "-5", "must be > 0\npixels");
+  EXPECT_STREQ(e.what(), "views.yaml: views[2].K.fx = -5: must be > 0 pixels");
+  EXPECT_EQ(e.kind(), ErrorKind::kInvalidInput);
+  EXPECT_EQ(e.file(), "views.yaml");
+  EXPECT_EQ(e.field(), "views[2].K.fx");
+  EXPECT_EQ(e.value(), "-5");
+}
+
+TEST(Error, IoErrorHasNoField) {
+  try {
+    ThrowIo("missing.ply", "no such file");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "missing.ply: no such file");
+    EXPECT_EQ(e.kind(), ErrorKind::kIo);
+  }
+}
+
+TEST(Validator, ReportsFirstViolatedConstraint) {
+  Validator v("Options", "config.yaml");
+  v.Require(true, "a", 1, "never").Require(false, "mass", -0.5, "must be > 0").Require(false, "dt", 0, "later");
+  EXPECT_FALSE(v.ok());
+  EXPECT_EQ(v.Message(), "Options.mass = -0.5: must be > 0");
+  try {
+    v.Throw();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "config.yaml: Options.mass = -0.5: must be > 0");
+  }
+}
+
+TEST(Validator, PassesWhenEverythingHolds) {
+  Validator v("Options");
+  v.Require(1 > 0, "x", 1, "must be > 0");
+  EXPECT_TRUE(v.ok());
+  EXPECT_NO_THROW(v.Throw());
+}
+
+TEST(Image, WriteReadRoundTripIsExactForPng) {
+  const std::string dir = testing::TempDir("image");
+  Image rgb(7, 5, 3);
+  for (size_t i = 0; i < rgb.pixels.size(); ++i) rgb.pixels[i] = static_cast<std::uint8_t>(i * 37);
+  WriteImage(dir + "/a.png", rgb);
+  Image back = ReadImage(dir + "/a.png");
+  EXPECT_EQ(back.width, 7);
+  EXPECT_EQ(back.height, 5);
+  EXPECT_EQ(back.channels, 3);
+  EXPECT_EQ(back.pixels, rgb.pixels);
+}
+
+TEST(Image, CorruptFileIsAParseError) {
+  const std::string dir = testing::TempDir("image_bad");
+  { std::ofstream(dir + "/bad.png") << "not a png"; }
+  try {
+    ReadImage(dir + "/bad.png");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kParse);
+    EXPECT_NE(std::string(e.what()).find("bad.png"), std::string::npos);
+  }
+  EXPECT_THROW(ReadImage(dir + "/missing.png"), Error);
+}
+
+}  // namespace
+}  // namespace visgrasp::core

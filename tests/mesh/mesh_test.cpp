@@ -1,1 +1,129 @@
+#include "visgrasp/mesh/mesh.hpp"
+
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::mesh {
+namespace {
+
+// A closed, outward-oriented axis-aligned box [0,a]x[0,b]x[0,c].
+TriangleMesh BoxMesh(double a, double b, double c) {
+  TriangleMesh m;
+  for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? a : 0, i & 2 ? b : 0, i & 4 ? c : 0);
+  const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                        {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (const auto& t : f) m.triangles.emplace_back(t[0], t[1], t[2]);
+  return m;
+}
+
+TEST(Mesh, BoxVolumeCentreAreaExact) {
+  const TriangleMesh m = BoxMesh(0.1, 0.2, 0.3);
+  EXPECT_NEAR(Volume(m), 0.006, 1e-15);
+  EXPECT_NEAR(SurfaceArea(m), 2 * (0.02 + 0.03 + 0.06), 1e-15);
+  EXPECT_LT((SolidCentreOfMass(m) - Eigen::Vector3d(0.05, 0.1, 0.15)).norm(), 1e-15);
+  EXPECT_EQ(CountBoundaryOrNonManifoldEdges(m), 0u);
+  TriangleMesh flipped = m;
+  FlipOrientation(flipped);
+  EXPECT_NEAR(Volume(flipped), -0.006, 1e-15);
+}
+
+TEST(Mesh, RescaleOntoTable) {
+  TriangleMesh m = BoxMesh(4, 2, 1);
+  Translate(m, {10, -3, 5});
+  const double s = RescaleOntoTable(m, 0.2);
+  EXPECT_DOUBLE_EQ(s, 0.05);
+  const Box box = BoundingBox(m);
+  EXPECT_NEAR(box.min.z(), 0, 1e-15);
+  EXPECT_NEAR(box.max.x(), 0.1, 1e-15);
+  EXPECT_NEAR(box.min.x(), -0.1, 1e-15);
+  EXPECT_NEAR(box.Centre().y(), 0, 1e-15);
+  EXPECT_NEAR(Volume(m), 0.2 * 0.1 * 0.05, 1e-15);
+}
+
+TEST(Mesh, PlyAndObjRoundTripThroughOurReader) {
+  const std::string dir = testing::TempDir("mesh_io");
+  TriangleMesh m = BoxMesh(0.1, 0.2, 0.3);
+  ComputeVertexNormals(m);
+  for (const std::string ext : {".ply", ".obj"}) {
+    const std::string path = dir + "/box" + ext;
+    ext == ".ply" ? WritePly(path, m) : WriteObj(path, m);
+    const TriangleMesh back = LoadMesh(path);
+    EXPECT_EQ(back.vertices.size(), 8u) << ext;
+    EXPECT_EQ(back.triangles.size(), 12u) << ext;
+    // assimp reads coordinates as float: relative precision 6e-8 of 0.3 m.
+    EXPECT_NEAR(Volume(back), 0.006, 1e-8) << ext;
+    EXPECT_EQ(CountBoundaryOrNonManifoldEdges(back), 0u) << ext;
+  }
+}
+
+TEST(Mesh, DuplicatedVerticesAreMerged) {
+  // A soup: every triangle with its own three vertices, as STL files store them.
+  const TriangleMesh box = BoxMesh(1, 1, 1);
+  TriangleMesh soup;
+  for (const auto& t : box.triangles) {
+    const int base = static_cast<int>(soup.vertices.size());
+    for (int k = 0; k < 3; ++k) soup.vertices.push_back(box.vertices[t[k]]);
+    soup.triangles.emplace_back(base, base + 1, base + 2);
+  }
+  EXPECT_EQ(MergeDuplicateVertices(soup), 36u - 8u);
+  EXPECT_EQ(soup.vertices.size(), 8u);
+  EXPECT_EQ(CountBoundaryOrNonManifoldEdges(soup), 0u);
+}
+
+TEST(Mesh, EmptyOrMissingFilesAreClearErrors) {
+  const std::string dir = testing::TempDir("mesh_bad");
+  { std::ofstream(dir + "/empty.obj") << "# nothing\nv 0 0 0\nv 1 0 0\n"; }
+  try {
+    LoadMesh(dir + "/empty.obj");
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("empty.obj"), std::string::npos) << e.what();
+  }
+  try {
+    LoadMesh(dir + "/missing.ply");
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_EQ(std::string(e.what()), dir + "/missing.ply: no such mesh file");
+  }
+  { std::ofstream(dir + "/garbage.ply") << "ply\nformat nonsense\n"; }
+  EXPECT_THROW(LoadMesh(dir + "/garbage.ply"), core::Error);
+}
+
+TEST(Mesh, EverySharedObjectLoads) {
+  VISGRASP_REQUIRE_SHARED("objects");
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(testing::SharedData("objects"))) {
+    if (entry.path().extension() != ".obj") continue;
+    const TriangleMesh m = LoadMesh(entry.path().string());
+    EXPECT_GT(m.triangles.size(), 1000u) << entry.path();
+    EXPECT_EQ(m.vertex_normals.size(), m.vertices.size());
+    const std::string name = entry.path().stem().string();
+    if (name.rfind("ycb_", 0) == 0) {
+      // The YCB meshes are watertight and in metres: a closed surface of plausible volume.
+      EXPECT_EQ(CountBoundaryOrNonManifoldEdges(m), 0u) << name;
+      EXPECT_GT(std::abs(Volume(m)), 1e-5) << name;
+      EXPECT_LT(BoundingBox(m).Size().maxCoeff(), 0.3) << name;
+    }
+    ++count;
+  }
+  EXPECT_EQ(count, 6);
+}
+
+TEST(Mesh, MustardBottleHasItsPublishedSize) {
+  VISGRASP_REQUIRE_SHARED("objects/ycb_mustard_bottle.obj");
+  const TriangleMesh m = LoadMesh(testing::SharedData("objects/ycb_mustard_bottle.obj"));
+  Eigen::Vector3d size = BoundingBox(m).Size();
+  std::sort(size.data(), size.data() + 3);
+  // SOURCES.md: 9.6 x 5.8 x 19.1 cm.
+  EXPECT_NEAR(size[0], 0.058, 0.002);
+  EXPECT_NEAR(size[1], 0.096, 0.002);
+  EXPECT_NEAR(size[2], 0.191, 0.002);
+}
+
+}  // namespace
+}  // namespace visgrasp::mesh

@@ -1,1 +1,113 @@
+#include "visgrasp/scene/objects.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::scene {
+namespace {
+
+// Voxel estimate of volume and centre of mass from the inside test (voxel centres).
+struct VoxelEstimate {
+  double volume = 0;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+};
+VoxelEstimate Voxelise(const Object& obj, double h) {
+  const mesh::Box box = mesh::BoundingBox(obj.mesh);
+  VoxelEstimate e;
+  long n = 0;
+  for (double x = box.min.x() + h / 2; x < box.max.x(); x += h)
+    for (double y = box.min.y() + h / 2; y < box.max.y(); y += h)
+      for (double z = box.min.z() + h / 2; z < box.max.z(); z += h)
+        if (obj.Inside({x, y, z})) {
+          ++n;
+          e.centre += Eigen::Vector3d(x, y, z);
+        }
+  e.volume = n * h * h * h;
+  e.centre /= static_cast<double>(n);
+  return e;
+}
+
+TEST(Objects, EveryProceduralObjectIsOneClosedSurfaceOnTheTable) {
+  for (const std::string& name : ProceduralObjectNames()) {
+    const Object obj = MakeProceduralObject(name);
+    EXPECT_TRUE(obj.procedural);
+    EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(obj.mesh), 0u) << name;
+    EXPECT_GT(mesh::Volume(obj.mesh), 0) << name;
+    const mesh::Box box = mesh::BoundingBox(obj.mesh);
+    EXPECT_NEAR(box.min.z(), 0, 1e-12) << name;
+    EXPECT_GT(box.Size().maxCoeff(), 0.05) << name;
+    EXPECT_LT(box.Size().maxCoeff(), 0.25) << name;
+    // Mesh vertices lie on the implicit surface (the mesher's bisection precision).
+    double worst = 0;
+    for (const auto& v : obj.mesh.vertices) worst = std::max(worst, std::abs(obj.implicit(v)));
+    EXPECT_LT(worst, 1e-5) << name;
+    EXPECT_FALSE(DescribeProceduralObject(name).empty());
+  }
+}
+
+TEST(Objects, SphereVolumeWithinHalfAPercentOfAnalytic) {
+  const Object sphere = MakeProceduralObject("sphere");
+  const double r = 0.05;
+  const double analytic = 4.0 / 3.0 * M_PI * r * r * r;
+  EXPECT_NEAR(mesh::Volume(sphere.mesh) / analytic, 1.0, 0.005);
+  EXPECT_LT((mesh::SolidCentreOfMass(sphere.mesh) - Eigen::Vector3d(0, 0, r)).norm(), 1e-4);
+}
+
+TEST(Objects, TeddySizeAndUnionCentreOfMassMatchAVoxelEstimate) {
+  const Object teddy = MakeProceduralObject("teddy");
+  const mesh::Box box = mesh::BoundingBox(teddy.mesh);
+  EXPECT_NEAR(box.Size().z(), 0.20, 0.01);  // "about 20 cm tall"
+  const VoxelEstimate vox = Voxelise(teddy, 0.001);
+  const Eigen::Vector3d com = mesh::SolidCentreOfMass(teddy.mesh);
+  EXPECT_LT((com - vox.centre).norm(), 0.002) << "mesh " << com.transpose() << " voxels "
+                                              << vox.centre.transpose();
+  // Overlapping parts count once: the mesh of the union and the voxels agree on the volume
+  // (a sum over the nine parts would be far larger).
+  EXPECT_NEAR(mesh::Volume(teddy.mesh) / vox.volume, 1.0, 0.02);
+}
+
+TEST(Objects, SizeRescalesMeshAndImplicitTogether) {
+  const Object bottle = MakeProceduralObject("bottle", 0.30);
+  const mesh::Box box = mesh::BoundingBox(bottle.mesh);
+  EXPECT_NEAR(box.Size().maxCoeff(), 0.30, 1e-12);
+  EXPECT_NEAR(box.min.z(), 0, 1e-12);
+  EXPECT_TRUE(bottle.Inside({0, 0, 0.1}));
+  EXPECT_FALSE(bottle.Inside({0, 0, 0.31}));
+  for (size_t i = 0; i < bottle.mesh.vertices.size(); i += 97) {
+    EXPECT_LT(std::abs(bottle.implicit(bottle.mesh.vertices[i])), 2e-5);
+  }
+}
+
+TEST(Objects, UnknownNameAndMissingFileAreErrors) {
+  try {
+    LoadObject("dragon");
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dragon: no such mesh file, nor a procedural object"),
+              std::string::npos) << e.what();
+  }
+  EXPECT_THROW(MakeProceduralObject("dragon"), core::Error);
+  EXPECT_THROW(LoadObject("teddy", 0, "w"), core::Error);
+}
+
+TEST(Objects, MeshFilesAreRescaledAndPlacedOnTheTable) {
+  VISGRASP_REQUIRE_SHARED("objects/teddy.obj");
+  // The Bullet teddy is about 42 units tall, y up.
+  const Object teddy = LoadObject(testing::SharedData("objects/teddy.obj"), 0.2, "y");
+  const mesh::Box box = mesh::BoundingBox(teddy.mesh);
+  EXPECT_NEAR(box.Size().maxCoeff(), 0.2, 1e-12);
+  EXPECT_NEAR(box.Size().z(), 0.2, 1e-12);  // its tallest side is now up
+  EXPECT_NEAR(box.min.z(), 0, 1e-12);
+  EXPECT_NEAR(box.Centre().x(), 0, 1e-12);
+  const Object mustard = LoadObject(testing::SharedData("objects/ycb_mustard_bottle.obj"));
+  EXPECT_NEAR(mesh::BoundingBox(mustard.mesh).Size().z(), 0.191, 0.002);  // metres kept
+  EXPECT_TRUE(mustard.Inside(mesh::SolidCentreOfMass(mustard.mesh)));
+  EXPECT_FALSE(mustard.Inside({0.3, 0, 0.1}));
+}
+
+}  // namespace
+}  // namespace visgrasp::scene
