@@ -9,6 +9,10 @@ add_library(visgrasp
   scene/objects.cpp
   scene/cameras.cpp
   scene/render.cpp
+  vision/silhouette.cpp
+  recon/preshape.cpp
+  pipeline/scene_input.cpp
+  pipeline/result.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC

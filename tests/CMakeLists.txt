@@ -8,6 +8,8 @@ set(VISGRASP_TESTS
   mesh/mesh_test.cpp
   scene/objects_test.cpp
   scene/render_test.cpp
+  vision/silhouette_test.cpp
+  recon/preshape_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
 target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,9 +1,9 @@
 // The visgrasp command-line tool: wires options to library calls. Data goes to files and stdout,
 // messages to stderr. Exit codes: 0 success, 1 valid input but no grasp, 2 bad input or usage.
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <string>
 
 #include "visgrasp/camera/view_set.hpp"
@@ -11,9 +11,13 @@
 #include "visgrasp/core/log.hpp"
 #include "visgrasp/core/version.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/result.hpp"
+#include "visgrasp/pipeline/scene_input.hpp"
+#include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
+#include "visgrasp/vision/silhouette.hpp"
 
 namespace fs = std::filesystem;
 using namespace visgrasp;
@@ -22,80 +26,93 @@ namespace {
 
 constexpr int kExitBadInput = 2;
 
-struct SceneOptions {
-  std::string object;
-  double size = 0;
-  std::string up = "z";
-  scene::CameraRigOptions rig;
+struct SceneFlags {
+  pipeline::SceneSource source;
   std::string background = "plain";
-  double noise = 0;
 };
 
-void AddSceneOptions(CLI::App* cmd, SceneOptions& s, bool object_required) {
+void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
   std::string names;
   for (const auto& n : scene::ProceduralObjectNames()) names += (names.empty() ? "" : ", ") + n;
-  auto* opt = cmd->add_option("--object", s.object,
+  auto* opt = cmd->add_option("--object", s.source.object,
                               "procedural object (" + names + ") or a mesh file (OBJ/PLY/STL/OFF)");
-  if (object_required) opt->required();
-  cmd->add_option("--size", s.size,
+  if (required) opt->required();
+  auto& rig = s.source.rig;
+  cmd->add_option("--size", s.source.size,
                   "rescale the object so its longest side is METRES (0: natural size; a mesh "
                   "whose longest side is not within 1 cm..1 m is rescaled to 0.2 m)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--up", s.up, "which axis of the mesh file points up: x, y, z, -x, -y, -z")
+  cmd->add_option("--up", s.source.up, "which axis of the mesh file points up: x, y, z, -x, -y, -z")
       ->capture_default_str();
-  cmd->add_option("--views", s.rig.views, "number of camera views")->capture_default_str();
-  cmd->add_option("--seed", s.rig.seed, "seed of the camera jitter and image noise")
-      ->capture_default_str();
-  cmd->add_option("--distance", s.rig.distance,
+  cmd->add_option("--num-views", rig.views, "number of simulated camera views")->capture_default_str();
+  cmd->add_option("--seed", rig.seed, "seed of the camera jitter and image noise")->capture_default_str();
+  cmd->add_option("--distance", rig.distance,
                   "camera distance from the object centre, m (0: fit the object in the frame)")
       ->capture_default_str();
-  cmd->add_option("--elevation-min", s.rig.elevation_min_deg, "lowest camera elevation, degrees")
+  cmd->add_option("--elevation-min", rig.elevation_min_deg, "lowest camera elevation, degrees")
       ->capture_default_str();
-  cmd->add_option("--elevation-max", s.rig.elevation_max_deg, "highest camera elevation, degrees")
+  cmd->add_option("--elevation-max", rig.elevation_max_deg, "highest camera elevation, degrees")
       ->capture_default_str();
-  cmd->add_option("--azimuth-range", s.rig.azimuth_range_deg,
-                  "azimuth coverage of the cameras, degrees")
+  cmd->add_option("--azimuth-range", rig.azimuth_range_deg, "azimuth coverage of the cameras, degrees")
       ->capture_default_str();
-  cmd->add_option("--jitter", s.rig.jitter, "relative jitter of camera poses")->capture_default_str();
-  cmd->add_option("--width", s.rig.width, "image width, pixels")->capture_default_str();
-  cmd->add_option("--height", s.rig.height, "image height, pixels")->capture_default_str();
-  cmd->add_option("--hfov", s.rig.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
+  cmd->add_option("--jitter", rig.jitter, "relative jitter of camera poses")->capture_default_str();
+  cmd->add_option("--width", rig.width, "image width, pixels")->capture_default_str();
+  cmd->add_option("--height", rig.height, "image height, pixels")->capture_default_str();
+  cmd->add_option("--hfov", rig.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
   cmd->add_option("--background", s.background, "background of the shaded images: plain or table")
       ->check(CLI::IsMember({"plain", "table"}))
       ->capture_default_str();
-  cmd->add_option("--noise", s.noise, "Gaussian image noise, grey levels")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--noise", s.source.shading.noise_sigma, "Gaussian image noise, grey levels")
+      ->check(CLI::NonNegativeNumber);
 }
 
-struct RenderedScene {
-  scene::Object object;
-  camera::ViewSet views;
-};
-
-RenderedScene RenderScene(const SceneOptions& s) {
-  s.rig.Validate();
-  RenderedScene out;
-  out.object = scene::LoadObject(s.object, s.size, s.up);
-  const auto cameras = scene::MakeEyeInHandCameras(out.object.mesh, s.rig);
-  scene::ShadingOptions shading;
-  shading.background = s.background == "table" ? scene::Background::kTable : scene::Background::kPlain;
-  shading.noise_sigma = s.noise;
-  shading.seed = s.rig.seed;
-  out.views = scene::RenderViews(out.object.mesh, cameras, shading);
-  return out;
+void FinishSceneFlags(SceneFlags& s) {
+  s.source.shading.background =
+      s.background == "table" ? scene::Background::kTable : scene::Background::kPlain;
+  s.source.shading.seed = s.source.rig.seed;
 }
 
-void WriteScene(const std::string& dir, const RenderedScene& scene) {
-  camera::WriteViewSet(dir, scene.views);
-  mesh::WritePly((fs::path(dir) / "object.ply").string(), scene.object.mesh);
+void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
+  cmd->add_option_function<double>(
+      "--threshold",
+      [&o](double t) {
+        o.threshold = t;
+        o.mode = vision::ThresholdMode::kFixed;
+      },
+      "fixed grey threshold in (0, 1) for images (default: background level from the image "
+      "border + --background-delta)");
+  cmd->add_option("--background-delta", o.background_delta,
+                  "grey difference from the border's background level that makes an object pixel")
+      ->capture_default_str();
+  cmd->add_flag_function(
+      "--otsu", [&o](std::int64_t) { o.mode = vision::ThresholdMode::kOtsu; },
+      "threshold images with Otsu's method");
+  cmd->add_flag("--dark-object", o.object_darker, "the object is darker than the background");
+  cmd->add_option("--open", o.open_px, "morphological opening radius, pixels")->capture_default_str();
+  cmd->add_option("--close", o.close_px, "morphological closing radius, pixels")->capture_default_str();
+  cmd->add_option("--dilate", o.dilate_px, "dilation radius, pixels (Middlebury recipe: 10)")
+      ->capture_default_str();
+  cmd->add_option("--erode", o.erode_px, "erosion radius after dilation, pixels (Middlebury: 7)")
+      ->capture_default_str();
+  cmd->add_flag("--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
+                "threshold the images even where masks are given");
 }
 
-void PrintSceneSummary(const std::string& dir, const RenderedScene& scene) {
-  const mesh::Box box = mesh::BoundingBox(scene.object.mesh);
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void PrintSceneSummary(const std::string& dir, const scene::Object& object, size_t views) {
+  const mesh::Box box = mesh::BoundingBox(object.mesh);
   std::printf("object %s: %zu triangles, %.1f x %.1f x %.1f cm, volume %.1f cm^3\n",
-              scene.object.name.c_str(), scene.object.mesh.triangles.size(), 100 * box.Size().x(),
-              100 * box.Size().y(), 100 * box.Size().z(), 1e6 * mesh::Volume(scene.object.mesh));
-  std::printf("wrote %zu views (images, masks, views.yaml) and object.ply to %s\n",
-              scene.views.size(), dir.c_str());
+              object.name.c_str(), object.mesh.triangles.size(), 100 * box.Size().x(),
+              100 * box.Size().y(), 100 * box.Size().z(), 1e6 * mesh::Volume(object.mesh));
+  std::printf("wrote %zu views (images, masks, views.yaml) and object.ply to %s\n", views, dir.c_str());
+}
+
+void WriteRenderedScene(const std::string& dir, const pipeline::SceneInput& in) {
+  camera::WriteViewSet(dir, in.views);
+  mesh::WritePly((fs::path(dir) / "object.ply").string(), in.truth->mesh);
 }
 
 void PrintViews(const camera::ViewSet& set) {
@@ -106,7 +123,7 @@ void PrintViews(const camera::ViewSet& set) {
   } else {
     std::printf("support plane: none\n");
   }
-  std::printf("%-16s %9s %10s %10s %8s %8s %6s %28s %s\n", "name", "size", "fx", "fy", "cx", "cy",
+  std::printf("%-16s %9s %10s %10s %8s %8s %6s %29s %s\n", "name", "size", "fx", "fy", "cx", "cy",
               "dist", "centre (m)", "data");
   for (const auto& v : set.views) {
     const auto& c = v.camera;
@@ -118,6 +135,74 @@ void PrintViews(const camera::ViewSet& set) {
                 v.name.c_str(), c.width, c.height, c.K(0, 0), c.K(1, 1), c.K(0, 2), c.K(1, 2),
                 c.HasDistortion() ? "yes" : "no", o.x(), o.y(), o.z(), data.c_str());
   }
+}
+
+// The preshape stage, computed entirely before anything is written.
+struct PreshapeOutput {
+  pipeline::SceneInput scene;
+  pipeline::RunRecord record;
+  std::vector<core::Image> overlays;
+};
+
+PreshapeOutput RunPreshape(const SceneFlags& flags, const vision::SilhouetteOptions& so,
+                           const recon::PreshapeOptions& po) {
+  po.Validate();
+  so.Validate();
+  PreshapeOutput out;
+  const auto t_total = std::chrono::steady_clock::now();
+  out.scene = pipeline::LoadScene(flags.source);
+  const camera::ViewSet& views = out.scene.views;
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<vision::Silhouette> sil = vision::ExtractSilhouettes(views, so);
+  out.record.timing_ms["silhouettes"] = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+  out.record.preshape = recon::Preshape(views, sil, po);
+  out.record.timing_ms["preshape"] = MsSince(t0);
+  out.record.timing_ms["total"] = MsSince(t_total);
+  out.record.stage = "preshape";
+  out.record.source = views.source;
+  out.record.truth_known = out.scene.truth.has_value();
+  for (size_t i = 0; i < views.size(); ++i) {
+    out.record.view_names.push_back(views.views[i].name);
+    out.overlays.push_back(vision::DrawSilhouette(views.views[i], sil[i]));
+  }
+  out.record.silhouettes = std::move(sil);
+  return out;
+}
+
+void WritePreshape(const std::string& dir, PreshapeOutput& p) {
+  std::error_code ec;
+  fs::create_directories(fs::path(dir) / "silhouettes", ec);
+  if (ec) core::ThrowIo(dir, "cannot create folder: " + ec.message());
+  const auto& pre = *p.record.preshape;
+  mesh::WritePly((fs::path(dir) / "polyhedron.ply").string(), recon::ConvexHullMesh(pre.vertices));
+  mesh::WritePly((fs::path(dir) / "ellipsoid.ply").string(), pre.ellipsoid.Mesh());
+  p.record.files["polyhedron"] = "polyhedron.ply";
+  p.record.files["ellipsoid"] = "ellipsoid.ply";
+  for (size_t i = 0; i < p.overlays.size(); ++i) {
+    core::WriteImage((fs::path(dir) / "silhouettes" / (p.record.view_names[i] + ".png")).string(),
+                     p.overlays[i]);
+  }
+  p.record.files["silhouettes"] = "silhouettes/";
+  if (p.scene.truth) {
+    mesh::WritePly((fs::path(dir) / "object.ply").string(), p.scene.truth->mesh);
+    p.record.files["object"] = "object.ply";
+  }
+  pipeline::WriteResultJson((fs::path(dir) / "result.json").string(), p.record);
+}
+
+void PrintPreshape(const std::string& dir, const PreshapeOutput& p) {
+  const auto& pre = *p.record.preshape;
+  std::printf("%zu views, centroid (%.4f, %.4f, %.4f) m, residual %.2f mm\n", p.scene.views.size(),
+              pre.centroid.point.x(), pre.centroid.point.y(), pre.centroid.point.z(),
+              1e3 * pre.centroid.residual_m);
+  std::printf("polyhedron: %zu planes (%d box sides on the border skipped), %zu vertices\n",
+              pre.half_spaces.rows(), pre.half_spaces.sides_skipped, pre.vertices.size());
+  std::printf("ellipsoid: semi-axes %.1f, %.1f, %.1f mm\n", 1e3 * pre.ellipsoid.semi_axes[0],
+              1e3 * pre.ellipsoid.semi_axes[1], 1e3 * pre.ellipsoid.semi_axes[2]);
+  std::printf("initial grasp: %zu contacts, plane %s\n", pre.grasp.contacts.size(), pre.grasp.reason.c_str());
+  std::printf("silhouettes %.2f ms, preshape %.2f ms; wrote %s/result.json\n",
+              p.record.timing_ms.at("silhouettes"), p.record.timing_ms.at("preshape"), dir.c_str());
 }
 
 }  // namespace
@@ -133,24 +218,42 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "only errors on stderr");
   app.add_flag("-v,--verbose", verbose, "debug messages on stderr");
 
-  SceneOptions render_opts;
+  SceneFlags render_flags;
   std::string render_out;
   auto* render = app.add_subcommand(
       "render", "render a synthetic view set of an object: images, masks, views.yaml, object.ply");
-  AddSceneOptions(render, render_opts, true);
+  AddObjectOptions(render, render_flags, true);
+  render->add_option("--views", render_flags.source.rig.views, "number of camera views (as --num-views)")
+      ->capture_default_str();
   render->add_option("--out", render_out, "output folder")->required();
-
-  SceneOptions demo_opts;
-  demo_opts.object = "teddy";
-  std::string demo_out = "out/demo";
-  auto* demo = app.add_subcommand(
-      "demo", "the default scene (procedural teddy bear, 13 views): renders it into --out");
-  demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
   std::string views_in;
   auto* views = app.add_subcommand(
       "views", "read a view set (views.yaml folder or Middlebury folder) and print its cameras");
   views->add_option("--views", views_in, "folder with views.yaml, or a Middlebury folder")->required();
+
+  SceneFlags pre_flags;
+  vision::SilhouetteOptions pre_sil;
+  recon::PreshapeOptions pre_opts;
+  std::string pre_out;
+  auto* preshape = app.add_subcommand(
+      "preshape",
+      "silhouettes, centroid, bounding polyhedron, ellipsoid and initial grasp: writes "
+      "polyhedron.ply, ellipsoid.ply, silhouettes/*.png and result.json");
+  preshape->add_option("--views", pre_flags.source.views_dir,
+                       "folder with views.yaml, or a Middlebury folder");
+  AddObjectOptions(preshape, pre_flags, false);
+  AddSilhouetteOptions(preshape, pre_sil);
+  preshape->add_option("--fingers", pre_opts.fingers, "number of fingers n_f")->capture_default_str();
+  preshape->add_option("--margin", pre_opts.margin, "ellipsoid enlargement (0.1 = 10 %)")->capture_default_str();
+  preshape->add_option("--out", pre_out, "output folder")->required();
+
+  SceneFlags demo_flags;
+  demo_flags.source.object = "teddy";
+  std::string demo_out = "out/demo";
+  auto* demo = app.add_subcommand(
+      "demo", "the default scene (procedural teddy bear, 13 views): renders it and preshapes");
+  demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -169,19 +272,27 @@ int main(int argc, char** argv) {
 
   try {
     if (*render) {
-      RenderedScene scene = RenderScene(render_opts);
-      WriteScene(render_out, scene);
-      if (!quiet) PrintSceneSummary(render_out, scene);
+      FinishSceneFlags(render_flags);
+      const pipeline::SceneInput in = pipeline::LoadScene(render_flags.source);
+      WriteRenderedScene(render_out, in);
+      if (!quiet) PrintSceneSummary(render_out, *in.truth, in.views.size());
     } else if (*views) {
-      const camera::ViewSet set = camera::ReadViewSet(views_in);
-      PrintViews(set);
+      PrintViews(camera::ReadViewSet(views_in));
+    } else if (*preshape) {
+      FinishSceneFlags(pre_flags);
+      PreshapeOutput p = RunPreshape(pre_flags, pre_sil, pre_opts);
+      WritePreshape(pre_out, p);
+      if (!quiet) PrintPreshape(pre_out, p);
     } else if (*demo) {
-      RenderedScene scene = RenderScene(demo_opts);
-      WriteScene(demo_out, scene);
+      FinishSceneFlags(demo_flags);
+      PreshapeOutput p = RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
+      WriteRenderedScene(demo_out, p.scene);
+      WritePreshape(demo_out, p);
       if (!quiet) {
-        PrintSceneSummary(demo_out, scene);
-        std::printf("note: the demo renders the default scene; reconstruction and grasp planning "
-                    "are not implemented yet\n");
+        PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
+        PrintPreshape(demo_out, p);
+        std::printf("note: reconstruction, grasp planning and control are not implemented yet; "
+                    "the demo stops after preshaping\n");
       }
     }
   } catch (const core::Error& e) {

@@ -1,0 +1,120 @@
+// Silhouettes: from masks or by thresholding images against a dark or uniform background, with
+// their bounding boxes, areas, centroids and border contact; and the fast point-in-silhouette
+// lookup that the reconstruction calls n_s x n times per step.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/core/image.hpp"
+
+namespace visgrasp::vision {
+
+/// How images are thresholded.
+enum class ThresholdMode {
+  kBackground,  ///< background level = median of the image border; object differs by > delta
+  kOtsu,        ///< Otsu's threshold (for well separated, bimodal images)
+  kFixed,       ///< `threshold`
+};
+
+struct SilhouetteOptions {
+  ThresholdMode mode = ThresholdMode::kBackground;
+  /// kFixed: grey threshold in (0, 1) (the object brighter, unless object_darker).
+  double threshold = 0.19;
+  /// kBackground: grey-level difference from the background, in (0, 1).
+  double background_delta = 0.08;
+  bool object_darker = false;  ///< the object is darker than the background
+  int open_px = 1;             ///< morphological opening radius (removes specks)
+  int close_px = 2;            ///< morphological closing radius (bridges small gaps)
+  int dilate_px = 0;           ///< extra dilation (the Middlebury recipe: 10)
+  int erode_px = 0;            ///< extra erosion after it (the Middlebury recipe: 7)
+  bool largest_component = true;
+  bool fill_holes = true;
+  /// Use a view's mask when it has one (else its image).
+  bool prefer_masks = true;
+
+  void Validate() const;
+};
+
+/// Pixel bounding box, inclusive: u in [u0, u1], v in [v0, v1].
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
+  bool empty() const { return u1 < u0 || v1 < v0; }
+};
+
+/// \brief One view's silhouette. `touches_*` says which image borders the silhouette reaches
+/// (the object may go on beyond them: that side of the box bounds nothing).
+struct Silhouette {
+  core::Image mask;  ///< 1 channel, 0 / 255, the camera's size
+  PixelBox box;
+  long area_px = 0;
+  Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();
+  bool touches_left = false, touches_right = false, touches_top = false, touches_bottom = false;
+  long border_pixels = 0;  ///< silhouette pixels on the image border
+  bool TouchesBorder() const { return touches_left || touches_right || touches_top || touches_bottom; }
+};
+
+/// \brief Silhouette of one view. Throws core::Error naming the view for an empty silhouette or
+/// one that covers the whole image.
+Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& options = {});
+
+/// Silhouettes of every view (in order). Throws as ExtractSilhouette.
+std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
+                                           const SilhouetteOptions& options = {});
+
+/// Silhouette statistics of a ready mask (no thresholding, no morphology).
+Silhouette SilhouetteFromMask(core::Image mask);
+
+/// Otsu's threshold of a grey image, in [0, 1].
+double OtsuThreshold(const core::Image& grey);
+
+/// What a view says about a world point.
+enum class Membership : std::uint8_t { kOutside = 0, kInside = 1, kUnknown = 2 };
+
+/// \brief Fast point-in-silhouette tests for all views at once. Projection matrices are
+/// precomputed (cameras with distortion go through Camera::Project). A point projecting outside
+/// an image, or behind a camera, is unknown for that view; unknown counts as inside unless
+/// `unknown_is_inside` is false. Thread-safe for concurrent readers.
+class SilhouetteLookup {
+ public:
+  SilhouetteLookup(const camera::ViewSet& views, const std::vector<Silhouette>& silhouettes,
+                   bool unknown_is_inside = true);
+
+  size_t size() const { return views_.size(); }
+  /// Membership of `p_world` in view `i`.
+  Membership Test(size_t i, const Eigen::Vector3d& p_world) const;
+  /// Inside every view's silhouette (the visual hull); `unknown_views`, when given, receives the
+  /// number of views that could not tell.
+  bool InsideHull(const Eigen::Vector3d& p_world, int* unknown_views = nullptr) const;
+  bool unknown_is_inside() const { return unknown_is_inside_; }
+
+ private:
+  struct ViewData {
+    Eigen::Matrix<double, 3, 4> P;  // pixels ~ P [p; 1] (no distortion)
+    const camera::Camera* camera;   // for distorted cameras
+    bool distorted;
+    int width, height;
+    std::vector<std::uint8_t> mask;  // 0 / 1
+  };
+  std::vector<ViewData> views_;
+  std::vector<camera::Camera> cameras_;
+  bool unknown_is_inside_;
+};
+
+/// \brief The point nearest (least squares) to the rays through the silhouette centroids:
+/// x* = (sum (I - d d^T))^-1 sum (I - d d^T) o. `residual_m` is the RMS distance to the rays.
+struct CentroidResult {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  double residual_m = 0;
+  double condition = 0;  ///< inverse condition number of the 3x3 system (0: rays all parallel)
+};
+CentroidResult TriangulateCentroid(const camera::ViewSet& views,
+                                   const std::vector<Silhouette>& silhouettes);
+
+/// Draws the silhouette outline (green) and bounding box (red) over the view's image (or mask).
+core::Image DrawSilhouette(const camera::View& view, const Silhouette& silhouette);
+
+}  // namespace visgrasp::vision

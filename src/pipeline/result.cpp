@@ -1,0 +1,72 @@
+#include "visgrasp/pipeline/result.hpp"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::pipeline {
+namespace {
+
+using nlohmann::json;
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+}  // namespace
+
+void WriteResultJson(const std::string& path, const RunRecord& r) {
+  json j;
+  j["format"] = kResultFormat;
+  j["status"] = r.status;
+  j["stage"] = r.stage;
+  j["source"] = r.source;
+  j["truth_known"] = r.truth_known;
+  json timing = json::object();
+  for (const auto& [k, v] : r.timing_ms) timing[k] = v;
+  j["timing_ms"] = timing;
+  json files = json::object();
+  for (const auto& [k, v] : r.files) files[k] = v;
+  j["files"] = files;
+  json sil = json::array();
+  for (size_t i = 0; i < r.silhouettes.size(); ++i) {
+    const auto& s = r.silhouettes[i];
+    sil.push_back({{"view", i < r.view_names.size() ? r.view_names[i] : std::to_string(i)},
+                   {"area_px", s.area_px},
+                   {"box_px", {s.box.u0, s.box.v0, s.box.u1, s.box.v1}},
+                   {"centroid_px", {s.centroid_px.x(), s.centroid_px.y()}},
+                   {"touches_border", s.TouchesBorder()},
+                   {"border_pixels", s.border_pixels}});
+  }
+  j["silhouettes"] = sil;
+  if (r.preshape) {
+    const auto& p = *r.preshape;
+    json axes = json::array();
+    for (int k = 0; k < 3; ++k) axes.push_back(Vec(p.ellipsoid.axes.col(k)));
+    json contacts = json::array();
+    for (size_t i = 0; i < p.grasp.contacts.size(); ++i) {
+      contacts.push_back({{"position", Vec(p.grasp.contacts[i])}, {"normal", Vec(p.grasp.normals[i])}});
+    }
+    j["preshape"] = {
+        {"centroid", Vec(p.centroid.point)},
+        {"centroid_residual_m", p.centroid.residual_m},
+        {"polyhedron",
+         {{"planes", p.half_spaces.rows()},
+          {"sides_skipped_at_border", p.half_spaces.sides_skipped},
+          {"vertices", p.vertices.size()}}},
+        {"ellipsoid",
+         {{"centre", Vec(p.ellipsoid.centre)}, {"axes", axes}, {"semi_axes_m", Vec(p.ellipsoid.semi_axes)}}},
+        {"initial_grasp",
+         {{"fingers", p.grasp.contacts.size()},
+          {"plane", p.grasp.plane},
+          {"plane_normal", Vec(p.grasp.plane_normal)},
+          {"plane_choice", p.grasp.reason},
+          {"support_clearance_m", std::isfinite(p.grasp.clearance_m) ? json(p.grasp.clearance_m) : json(nullptr)},
+          {"contacts", contacts}}}};
+  }
+  std::ofstream f(path);
+  if (!f) core::ThrowIo(path, "cannot open for writing");
+  f << j.dump(2) << "\n";
+  if (!f) core::ThrowIo(path, "write failed");
+}
+
+}  // namespace visgrasp::pipeline

@@ -1,0 +1,298 @@
+#include "visgrasp/vision/silhouette.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstring>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::vision {
+namespace {
+
+using core::ToText;
+
+cv::Mat Wrap(const core::Image& img) {
+  return cv::Mat(img.height, img.width, img.channels == 1 ? CV_8UC1 : CV_8UC3,
+                 const_cast<std::uint8_t*>(img.pixels.data()));
+}
+
+core::Image FromMat(const cv::Mat& m) {
+  core::Image img(m.cols, m.rows, m.channels());
+  for (int v = 0; v < m.rows; ++v) {
+    std::memcpy(&img.pixels[static_cast<size_t>(v) * m.cols * m.channels()], m.ptr(v),
+                static_cast<size_t>(m.cols) * m.channels());
+  }
+  return img;
+}
+
+cv::Mat Disk(int r) { return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)); }
+
+// Median grey level of the image border: the background of an object that is mostly in view.
+double BorderMedian(const cv::Mat& grey) {
+  int hist[256] = {0};
+  long n = 0;
+  auto add = [&](int u, int v) { ++hist[grey.at<std::uint8_t>(v, u)]; ++n; };
+  for (int u = 0; u < grey.cols; ++u) add(u, 0), add(u, grey.rows - 1);
+  for (int v = 1; v + 1 < grey.rows; ++v) add(0, v), add(grey.cols - 1, v);
+  long acc = 0;
+  for (int g = 0; g < 256; ++g) {
+    acc += hist[g];
+    if (2 * acc >= n) return g;
+  }
+  return 255;
+}
+
+std::string ViewLabel(const camera::View& view) {
+  return !view.mask_file.empty() ? view.mask_file : (!view.image_file.empty() ? view.image_file : view.name);
+}
+
+}  // namespace
+
+void SilhouetteOptions::Validate() const {
+  core::Validator v("SilhouetteOptions");
+  v.Require(threshold > 0 && threshold < 1, "threshold", threshold, "must be in (0, 1)")
+      .Require(background_delta > 0 && background_delta < 1, "background_delta", background_delta,
+               "must be in (0, 1)")
+      .Require(open_px >= 0 && open_px <= 50, "open_px", open_px, "must be in [0, 50]")
+      .Require(close_px >= 0 && close_px <= 50, "close_px", close_px, "must be in [0, 50]")
+      .Require(dilate_px >= 0 && dilate_px <= 50, "dilate_px", dilate_px, "must be in [0, 50]")
+      .Require(erode_px >= 0 && erode_px <= 50, "erode_px", erode_px, "must be in [0, 50]");
+  v.Throw();
+}
+
+double OtsuThreshold(const core::Image& grey) {
+  cv::Mat dst;
+  const double t = cv::threshold(Wrap(grey), dst, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  return t / 255.0;
+}
+
+Silhouette SilhouetteFromMask(core::Image mask) {
+  Silhouette s;
+  s.mask = std::move(mask);
+  const int W = s.mask.width, H = s.mask.height;
+  s.box = {W, H, -1, -1};
+  double su = 0, sv = 0;
+  for (int v = 0; v < H; ++v) {
+    const std::uint8_t* row = &s.mask.pixels[static_cast<size_t>(v) * W];
+    for (int u = 0; u < W; ++u) {
+      if (row[u] == 0) continue;
+      ++s.area_px;
+      su += u;
+      sv += v;
+      s.box.u0 = std::min(s.box.u0, u);
+      s.box.u1 = std::max(s.box.u1, u);
+      s.box.v0 = std::min(s.box.v0, v);
+      s.box.v1 = std::max(s.box.v1, v);
+      if (u == 0 || v == 0 || u == W - 1 || v == H - 1) ++s.border_pixels;
+    }
+  }
+  if (s.area_px > 0) {
+    s.centroid_px = Eigen::Vector2d(su / s.area_px, sv / s.area_px);
+    s.touches_left = s.box.u0 == 0;
+    s.touches_top = s.box.v0 == 0;
+    s.touches_right = s.box.u1 == W - 1;
+    s.touches_bottom = s.box.v1 == H - 1;
+  } else {
+    s.box = {};
+  }
+  return s;
+}
+
+Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& o) {
+  o.Validate();
+  cv::Mat bin;
+  if (o.prefer_masks && !view.mask.empty()) {
+    bin = Wrap(view.mask).clone();
+  } else if (!view.image.empty()) {
+    cv::Mat img = Wrap(view.image), grey;
+    if (view.image.channels == 3) {
+      cv::cvtColor(img, grey, cv::COLOR_RGB2GRAY);
+    } else {
+      grey = img;
+    }
+    int type = o.object_darker ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY;
+    double t = o.threshold * 255;
+    if (o.mode == ThresholdMode::kOtsu) {
+      type |= cv::THRESH_OTSU;
+      t = 0;
+    } else if (o.mode == ThresholdMode::kBackground) {
+      t = BorderMedian(grey) + (o.object_darker ? -1 : 1) * o.background_delta * 255;
+    }
+    cv::threshold(grey, bin, t, 255, type);
+    if (o.open_px > 0) cv::morphologyEx(bin, bin, cv::MORPH_OPEN, Disk(o.open_px));
+    if (o.close_px > 0) cv::morphologyEx(bin, bin, cv::MORPH_CLOSE, Disk(o.close_px));
+  } else if (!view.mask.empty()) {
+    bin = Wrap(view.mask).clone();
+  } else {
+    core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
+  }
+  if (o.dilate_px > 0) cv::dilate(bin, bin, Disk(o.dilate_px));
+  if (o.erode_px > 0) cv::erode(bin, bin, Disk(o.erode_px));
+  if (o.largest_component && cv::countNonZero(bin) > 0) {
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+    int best = 0, best_area = 0;
+    for (int i = 1; i < n; ++i) {
+      if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) {
+        best_area = stats.at<int>(i, cv::CC_STAT_AREA);
+        best = i;
+      }
+    }
+    bin = (labels == best);
+  }
+  if (o.fill_holes && cv::countNonZero(bin) > 0) {
+    // Background reachable from the border stays background; every other zero is a hole.
+    cv::Mat padded;
+    cv::copyMakeBorder(bin, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
+    cv::floodFill(padded, cv::Point(0, 0), 128);
+    cv::Mat holes = padded(cv::Rect(1, 1, bin.cols, bin.rows)) == 0;
+    bin.setTo(255, holes);
+  }
+  Silhouette s = SilhouetteFromMask(FromMat(bin));
+  const long total = static_cast<long>(bin.cols) * bin.rows;
+  if (s.area_px == 0) {
+    core::ThrowInvalid(ViewLabel(view), "view " + view.name, "0 pixels",
+                       "empty silhouette: no object found (check the mask or the threshold)");
+  }
+  if (s.area_px >= total - 0) {
+    core::ThrowInvalid(ViewLabel(view), "view " + view.name, ToText(s.area_px) + " pixels",
+                       "the silhouette covers the whole image: no background to bound the object");
+  }
+  return s;
+}
+
+std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views, const SilhouetteOptions& o) {
+  std::vector<Silhouette> out;
+  out.reserve(views.size());
+  for (const auto& v : views.views) out.push_back(ExtractSilhouette(v, o));
+  return out;
+}
+
+SilhouetteLookup::SilhouetteLookup(const camera::ViewSet& views,
+                                   const std::vector<Silhouette>& silhouettes,
+                                   bool unknown_is_inside)
+    : unknown_is_inside_(unknown_is_inside) {
+  VISGRASP_ASSERT(views.size() == silhouettes.size());
+  cameras_.reserve(views.size());
+  for (const auto& v : views.views) cameras_.push_back(v.camera);
+  views_.reserve(views.size());
+  for (size_t i = 0; i < views.size(); ++i) {
+    const camera::Camera& c = cameras_[i];
+    ViewData d;
+    const camera::Pose T = c.T_world_cam.Inverse();
+    Eigen::Matrix<double, 3, 4> Rt;
+    Rt.leftCols<3>() = T.rotation.toRotationMatrix();
+    Rt.col(3) = T.translation;
+    d.P = c.K * Rt;
+    d.camera = &cameras_[i];
+    d.distorted = c.HasDistortion();
+    d.width = c.width;
+    d.height = c.height;
+    const auto& m = silhouettes[i].mask.pixels;
+    d.mask.resize(m.size());
+    for (size_t k = 0; k < m.size(); ++k) d.mask[k] = m[k] != 0 ? 1 : 0;
+    views_.push_back(std::move(d));
+  }
+}
+
+Membership SilhouetteLookup::Test(size_t i, const Eigen::Vector3d& p) const {
+  const ViewData& d = views_[i];
+  double u, v;
+  if (!d.distorted) {
+    const Eigen::Vector3d h = d.P.leftCols<3>() * p + d.P.col(3);
+    if (!(h.z() > 1e-9)) return Membership::kUnknown;
+    u = h.x() / h.z();
+    v = h.y() / h.z();
+  } else {
+    Eigen::Vector2d uv;
+    if (!d.camera->Project(p, &uv)) return Membership::kUnknown;
+    u = uv.x();
+    v = uv.y();
+  }
+  // Nearest pixel centre: pixel (iu, iv) covers [iu - 0.5, iu + 0.5).
+  const double fu = std::floor(u + 0.5), fv = std::floor(v + 0.5);
+  if (!(fu >= 0 && fv >= 0 && fu < d.width && fv < d.height)) return Membership::kUnknown;
+  const size_t idx = static_cast<size_t>(fv) * d.width + static_cast<size_t>(fu);
+  return d.mask[idx] ? Membership::kInside : Membership::kOutside;
+}
+
+bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) const {
+  int unknown = 0;
+  bool inside = true;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const Membership m = Test(i, p);
+    if (m == Membership::kOutside) {
+      inside = false;
+      if (unknown_views == nullptr) return false;
+    } else if (m == Membership::kUnknown) {
+      ++unknown;
+      if (!unknown_is_inside_) {
+        inside = false;
+        if (unknown_views == nullptr) return false;
+      }
+    }
+  }
+  if (unknown_views != nullptr) *unknown_views = unknown;
+  return inside;
+}
+
+CentroidResult TriangulateCentroid(const camera::ViewSet& views,
+                                   const std::vector<Silhouette>& silhouettes) {
+  VISGRASP_ASSERT(views.size() == silhouettes.size());
+  if (views.size() < 2) {
+    core::ThrowInvalid(views.source, "views", ToText(views.size()),
+                       "at least 2 views are needed to triangulate the object");
+  }
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  std::vector<camera::Ray> rays;
+  for (size_t i = 0; i < views.size(); ++i) {
+    const camera::Ray r = views.views[i].camera.BackProject(silhouettes[i].centroid_px);
+    const Eigen::Matrix3d M = Eigen::Matrix3d::Identity() - r.direction * r.direction.transpose();
+    A += M;
+    b += M * r.origin;
+    rays.push_back(r);
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
+  CentroidResult out;
+  out.condition = es.eigenvalues()(0) / es.eigenvalues()(2);
+  if (!(out.condition > 1e-8)) {
+    core::ThrowInvalid(views.source, "views", "parallel rays",
+                       "the views' rays through the silhouette centroids are parallel: the "
+                       "cameras do not surround the object");
+  }
+  out.point = A.ldlt().solve(b);
+  double sum = 0;
+  for (const auto& r : rays) {
+    const Eigen::Vector3d v = out.point - r.origin;
+    sum += (v - v.dot(r.direction) * r.direction).squaredNorm();
+  }
+  out.residual_m = std::sqrt(sum / rays.size());
+  return out;
+}
+
+core::Image DrawSilhouette(const camera::View& view, const Silhouette& s) {
+  cv::Mat canvas;
+  if (!view.image.empty()) {
+    canvas = view.image.channels == 3 ? Wrap(view.image).clone() : cv::Mat();
+    if (view.image.channels == 1) cv::cvtColor(Wrap(view.image), canvas, cv::COLOR_GRAY2RGB);
+  } else {
+    cv::cvtColor(Wrap(s.mask), canvas, cv::COLOR_GRAY2RGB);
+    canvas *= 0.5;
+  }
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(Wrap(s.mask).clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(canvas, contours, -1, cv::Scalar(40, 230, 40), 1);
+  if (!s.box.empty()) {
+    cv::rectangle(canvas, cv::Point(s.box.u0, s.box.v0), cv::Point(s.box.u1, s.box.v1),
+                  cv::Scalar(230, 40, 40), 1);
+  }
+  cv::circle(canvas, cv::Point(static_cast<int>(std::lround(s.centroid_px.x())),
+                               static_cast<int>(std::lround(s.centroid_px.y()))),
+             3, cv::Scalar(255, 220, 0), cv::FILLED);
+  return FromMat(canvas);
+}
+
+}  // namespace visgrasp::vision

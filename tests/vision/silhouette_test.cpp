@@ -1,0 +1,146 @@
+#include "visgrasp/vision/silhouette.hpp"
+
+#include <gtest/gtest.h>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/recon/preshape.hpp"
+#include "visgrasp/scene/cameras.hpp"
+#include "visgrasp/scene/objects.hpp"
+#include "visgrasp/scene/render.hpp"
+
+namespace visgrasp::vision {
+namespace {
+
+// A 5 cm sphere about 0.5 m from 8 cameras.
+camera::ViewSet SphereViews(int n = 8, double jitter = 0.02) {
+  const scene::Object sphere = scene::MakeProceduralObject("sphere");
+  scene::CameraRigOptions rig;
+  rig.views = n;
+  rig.distance = 0.5;
+  rig.jitter = jitter;
+  return scene::RenderViews(sphere.mesh, scene::MakeEyeInHandCameras(sphere.mesh, rig));
+}
+
+TEST(Silhouette, MaskStatisticsAndBorderContact) {
+  core::Image mask(20, 10, 1, 0);
+  for (int v = 2; v <= 4; ++v)
+    for (int u = 0; u <= 5; ++u) mask.at(u, v) = 255;
+  const Silhouette s = SilhouetteFromMask(mask);
+  EXPECT_EQ(s.area_px, 18);
+  EXPECT_EQ(s.box.u0, 0);
+  EXPECT_EQ(s.box.u1, 5);
+  EXPECT_EQ(s.box.v0, 2);
+  EXPECT_EQ(s.box.v1, 4);
+  EXPECT_DOUBLE_EQ(s.centroid_px.x(), 2.5);
+  EXPECT_DOUBLE_EQ(s.centroid_px.y(), 3.0);
+  EXPECT_TRUE(s.touches_left);
+  EXPECT_FALSE(s.touches_right || s.touches_top || s.touches_bottom);
+  EXPECT_EQ(s.border_pixels, 3);
+}
+
+TEST(Silhouette, FromShadedImagesMatchesTheExactMask) {
+  const camera::ViewSet views = SphereViews(4);
+  SilhouetteOptions from_images;
+  from_images.prefer_masks = false;
+  for (const auto& v : views.views) {
+    const Silhouette s = ExtractSilhouette(v, from_images);
+    long both = 0, either = 0;
+    for (size_t i = 0; i < s.mask.pixels.size(); ++i) {
+      const bool a = s.mask.pixels[i] != 0, b = v.mask.pixels[i] != 0;
+      both += a && b;
+      either += a || b;
+    }
+    // Otsu + morphology on a Lambert-shaded sphere: the border may move by a pixel.
+    EXPECT_GT(static_cast<double>(both) / either, 0.98) << v.name;
+  }
+}
+
+TEST(Silhouette, EmptyAndFullMasksAreErrorsNamingTheView) {
+  camera::View v = SphereViews(1).views[0];
+  v.image = core::Image();
+  v.mask_file = "masks/view_000.png";
+  std::fill(v.mask.pixels.begin(), v.mask.pixels.end(), 0);
+  try {
+    ExtractSilhouette(v);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_EQ(std::string(e.what()), "masks/view_000.png: view view_000 = 0 pixels: empty "
+                                     "silhouette: no object found (check the mask or the threshold)");
+  }
+  std::fill(v.mask.pixels.begin(), v.mask.pixels.end(), 255);
+  try {
+    ExtractSilhouette(v);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("covers the whole image"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Silhouette, CentroidOfASphereTriangulatesWithinHalfAMillimetre) {
+  const camera::ViewSet views = SphereViews(8);
+  const auto sil = ExtractSilhouettes(views);
+  const CentroidResult c = TriangulateCentroid(views, sil);
+  // The silhouette centroid of a sphere is not exactly the projection of its centre (perspective
+  // moves it outward by ~ (r/d)^2 of the offset), hence a sub-millimetre, not exact, bound.
+  EXPECT_LT((c.point - Eigen::Vector3d(0, 0, 0.05)).norm(), 0.0005) << c.point.transpose();
+  EXPECT_LT(c.residual_m, 0.0005);
+  EXPECT_GT(c.condition, 0.1);
+}
+
+TEST(Silhouette, SingleViewCannotTriangulate) {
+  camera::ViewSet views = SphereViews(1);
+  const auto sil = ExtractSilhouettes(views);
+  EXPECT_THROW(TriangulateCentroid(views, sil), core::Error);
+}
+
+TEST(SilhouetteLookup, InsideOutsideAndUnknown) {
+  const camera::ViewSet views = SphereViews(8);
+  const auto sil = ExtractSilhouettes(views);
+  const SilhouetteLookup lookup(views, sil);
+  EXPECT_TRUE(lookup.InsideHull({0, 0, 0.05}));
+  EXPECT_TRUE(lookup.InsideHull({0.045, 0, 0.05}));
+  EXPECT_FALSE(lookup.InsideHull({0.07, 0, 0.05}));
+  EXPECT_FALSE(lookup.InsideHull({0, 0, 0.11}));
+  // Far below the table: outside some images' frames (unknown there) and outside others.
+  int unknown = -1;
+  lookup.InsideHull({0, 0, -2.0}, &unknown);
+  EXPECT_GT(unknown, 0);
+  // A point seen by no camera at all (behind every one of them) is unknown everywhere: inside
+  // by default, outside when unknown counts as outside.
+  const Eigen::Vector3d behind_all(0, 0, 50.0);
+  const SilhouetteLookup strict(views, sil, false);
+  int u2 = 0;
+  EXPECT_TRUE(lookup.InsideHull(behind_all, &u2) || u2 < static_cast<int>(views.size()));
+  EXPECT_FALSE(strict.InsideHull({0, 0, -2.0}));
+}
+
+TEST(Silhouette, MiddleburyDinoWithItsRecipe) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  const camera::ViewSet views = camera::ReadViewSet(testing::SharedData("views/dinoSparseRing"));
+  SilhouetteOptions o;  // the README's recipe: threshold 0.19, dilate 10, erode 7
+  o.threshold = 0.19;
+  o.open_px = 0;
+  o.close_px = 0;
+  o.dilate_px = 10;
+  o.erode_px = 7;
+  const auto sil = ExtractSilhouettes(views, o);
+  ASSERT_EQ(sil.size(), 16u);
+  int touching = 0;
+  for (const auto& s : sil) {
+    EXPECT_GT(s.area_px, 10000);             // the dino fills a good part of the frame
+    EXPECT_LT(s.area_px, 640 * 480 * 6 / 10);  // and leaves background
+    touching += s.TouchesBorder() ? 1 : 0;
+  }
+  EXPECT_GT(touching, 0);  // "the object is partially outside the field of view in some images"
+  const recon::PreshapeResult pre = recon::Preshape(views, sil);
+  EXPECT_GT(pre.vertices.size(), 8u);  // bounded (an unbounded one throws)
+  // The triangulated centroid lies inside the published (tight) bounding box.
+  const Eigen::Vector3d lo(-0.061897, -0.018874, -0.057845), hi(0.010897, 0.068227, 0.015495);
+  const Eigen::Vector3d c = pre.centroid.point;
+  EXPECT_TRUE((c.array() >= lo.array()).all() && (c.array() <= hi.array()).all()) << c.transpose();
+  EXPECT_LT(pre.ellipsoid.Level(0.5 * (lo + hi)), 1.0);
+}
+
+}  // namespace
+}  // namespace visgrasp::vision
