@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <filesystem>
 #include <string>
-#include <unistd.h>
 
 namespace visgrasp::testing {
 
@@ -15,12 +15,12 @@ inline std::string SharedData(const std::string& rel) {
 }
 
 /// Skips the current test, with a message, when the shared data is not there.
-#define VISGRASP_REQUIRE_SHARED(rel)                                                      \
-  do {                                                                                    \
-    if (!std::filesystem::exists(::visgrasp::testing::SharedData(rel))) {                 \
-      GTEST_SKIP() << "shared data absent: " << ::visgrasp::testing::SharedData(rel)      \
-                   << " (tests on real data skipped)";                                    \
-    }                                                                                     \
+#define VISGRASP_REQUIRE_SHARED(rel)                                                 \
+  do {                                                                               \
+    if (!std::filesystem::exists(::visgrasp::testing::SharedData(rel))) {            \
+      GTEST_SKIP() << "shared data absent: " << ::visgrasp::testing::SharedData(rel) \
+                   << " (tests on real data skipped)";                               \
+    }                                                                                \
   } while (false)
 
 /// A fresh, empty temporary folder for one test.

@@ -44,8 +44,10 @@ void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--up", s.source.up, "which axis of the mesh file points up: x, y, z, -x, -y, -z")
       ->capture_default_str();
-  cmd->add_option("--num-views", rig.views, "number of simulated camera views")->capture_default_str();
-  cmd->add_option("--seed", rig.seed, "seed of the camera jitter and image noise")->capture_default_str();
+  cmd->add_option("--num-views", rig.views, "number of simulated camera views")
+      ->capture_default_str();
+  cmd->add_option("--seed", rig.seed, "seed of the camera jitter and image noise")
+      ->capture_default_str();
   cmd->add_option("--distance", rig.distance,
                   "camera distance from the object centre, m (0: fit the object in the frame)")
       ->capture_default_str();
@@ -53,12 +55,14 @@ void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
       ->capture_default_str();
   cmd->add_option("--elevation-max", rig.elevation_max_deg, "highest camera elevation, degrees")
       ->capture_default_str();
-  cmd->add_option("--azimuth-range", rig.azimuth_range_deg, "azimuth coverage of the cameras, degrees")
+  cmd->add_option("--azimuth-range", rig.azimuth_range_deg,
+                  "azimuth coverage of the cameras, degrees")
       ->capture_default_str();
   cmd->add_option("--jitter", rig.jitter, "relative jitter of camera poses")->capture_default_str();
   cmd->add_option("--width", rig.width, "image width, pixels")->capture_default_str();
   cmd->add_option("--height", rig.height, "image height, pixels")->capture_default_str();
-  cmd->add_option("--hfov", rig.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
+  cmd->add_option("--hfov", rig.hfov_deg, "horizontal field of view, degrees")
+      ->capture_default_str();
   cmd->add_option("--background", s.background, "background of the shaded images: plain or table")
       ->check(CLI::IsMember({"plain", "table"}))
       ->capture_default_str();
@@ -88,14 +92,17 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
       "--otsu", [&o](std::int64_t) { o.mode = vision::ThresholdMode::kOtsu; },
       "threshold images with Otsu's method");
   cmd->add_flag("--dark-object", o.object_darker, "the object is darker than the background");
-  cmd->add_option("--open", o.open_px, "morphological opening radius, pixels")->capture_default_str();
-  cmd->add_option("--close", o.close_px, "morphological closing radius, pixels")->capture_default_str();
+  cmd->add_option("--open", o.open_px, "morphological opening radius, pixels")
+      ->capture_default_str();
+  cmd->add_option("--close", o.close_px, "morphological closing radius, pixels")
+      ->capture_default_str();
   cmd->add_option("--dilate", o.dilate_px, "dilation radius, pixels (Middlebury recipe: 10)")
       ->capture_default_str();
   cmd->add_option("--erode", o.erode_px, "erosion radius after dilation, pixels (Middlebury: 7)")
       ->capture_default_str();
-  cmd->add_flag("--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
-                "threshold the images even where masks are given");
+  cmd->add_flag(
+      "--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
+      "threshold the images even where masks are given");
 }
 
 double MsSince(std::chrono::steady_clock::time_point t0) {
@@ -107,7 +114,8 @@ void PrintSceneSummary(const std::string& dir, const scene::Object& object, size
   std::printf("object %s: %zu triangles, %.1f x %.1f x %.1f cm, volume %.1f cm^3\n",
               object.name.c_str(), object.mesh.triangles.size(), 100 * box.Size().x(),
               100 * box.Size().y(), 100 * box.Size().z(), 1e6 * mesh::Volume(object.mesh));
-  std::printf("wrote %zu views (images, masks, views.yaml) and object.ply to %s\n", views, dir.c_str());
+  std::printf("wrote %zu views (images, masks, views.yaml) and object.ply to %s\n", views,
+              dir.c_str());
 }
 
 void WriteRenderedScene(const std::string& dir, const pipeline::SceneInput& in) {
@@ -200,7 +208,8 @@ void PrintPreshape(const std::string& dir, const PreshapeOutput& p) {
               pre.half_spaces.rows(), pre.half_spaces.sides_skipped, pre.vertices.size());
   std::printf("ellipsoid: semi-axes %.1f, %.1f, %.1f mm\n", 1e3 * pre.ellipsoid.semi_axes[0],
               1e3 * pre.ellipsoid.semi_axes[1], 1e3 * pre.ellipsoid.semi_axes[2]);
-  std::printf("initial grasp: %zu contacts, plane %s\n", pre.grasp.contacts.size(), pre.grasp.reason.c_str());
+  std::printf("initial grasp: %zu contacts, plane %s\n", pre.grasp.contacts.size(),
+              pre.grasp.reason.c_str());
   std::printf("silhouettes %.2f ms, preshape %.2f ms; wrote %s/result.json\n",
               p.record.timing_ms.at("silhouettes"), p.record.timing_ms.at("preshape"), dir.c_str());
 }
@@ -223,14 +232,17 @@ int main(int argc, char** argv) {
   auto* render = app.add_subcommand(
       "render", "render a synthetic view set of an object: images, masks, views.yaml, object.ply");
   AddObjectOptions(render, render_flags, true);
-  render->add_option("--views", render_flags.source.rig.views, "number of camera views (as --num-views)")
+  render
+      ->add_option("--views", render_flags.source.rig.views,
+                   "number of camera views (as --num-views)")
       ->capture_default_str();
   render->add_option("--out", render_out, "output folder")->required();
 
   std::string views_in;
   auto* views = app.add_subcommand(
       "views", "read a view set (views.yaml folder or Middlebury folder) and print its cameras");
-  views->add_option("--views", views_in, "folder with views.yaml, or a Middlebury folder")->required();
+  views->add_option("--views", views_in, "folder with views.yaml, or a Middlebury folder")
+      ->required();
 
   SceneFlags pre_flags;
   vision::SilhouetteOptions pre_sil;
@@ -244,8 +256,10 @@ int main(int argc, char** argv) {
                        "folder with views.yaml, or a Middlebury folder");
   AddObjectOptions(preshape, pre_flags, false);
   AddSilhouetteOptions(preshape, pre_sil);
-  preshape->add_option("--fingers", pre_opts.fingers, "number of fingers n_f")->capture_default_str();
-  preshape->add_option("--margin", pre_opts.margin, "ellipsoid enlargement (0.1 = 10 %)")->capture_default_str();
+  preshape->add_option("--fingers", pre_opts.fingers, "number of fingers n_f")
+      ->capture_default_str();
+  preshape->add_option("--margin", pre_opts.margin, "ellipsoid enlargement (0.1 = 10 %)")
+      ->capture_default_str();
   preshape->add_option("--out", pre_out, "output folder")->required();
 
   SceneFlags demo_flags;
@@ -285,14 +299,16 @@ int main(int argc, char** argv) {
       if (!quiet) PrintPreshape(pre_out, p);
     } else if (*demo) {
       FinishSceneFlags(demo_flags);
-      PreshapeOutput p = RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
+      PreshapeOutput p =
+          RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
       WriteRenderedScene(demo_out, p.scene);
       WritePreshape(demo_out, p);
       if (!quiet) {
         PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
         PrintPreshape(demo_out, p);
-        std::printf("note: reconstruction, grasp planning and control are not implemented yet; "
-                    "the demo stops after preshaping\n");
+        std::printf(
+            "note: reconstruction, grasp planning and control are not implemented yet; "
+            "the demo stops after preshaping\n");
       }
     }
   } catch (const core::Error& e) {

@@ -153,8 +153,6 @@ Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
   return Pose::FromRt(R, eye);
 }
 
-double FocalFromHorizontalFov(int width, double hfov) {
-  return 0.5 * width / std::tan(0.5 * hfov);
-}
+double FocalFromHorizontalFov(int width, double hfov) { return 0.5 * width / std::tan(0.5 * hfov); }
 
 }  // namespace visgrasp::camera

@@ -47,7 +47,8 @@ T Get(const YAML::Node& node, const std::string& file, const std::string& field)
   try {
     return node.as<T>();
   } catch (const YAML::Exception&) {
-    ThrowParse(file, field, "has the wrong type (a " + std::string(typeid(T).name()) + " expected)");
+    ThrowParse(file, field,
+               "has the wrong type (a " + std::string(typeid(T).name()) + " expected)");
   }
 }
 
@@ -82,7 +83,8 @@ std::vector<double> GetNumbers(const YAML::Node& node, const std::string& file,
   for (size_t i = 0; i < node.size(); ++i) {
     if (node[i].IsSequence()) {
       for (size_t j = 0; j < node[i].size(); ++j) {
-        values.push_back(GetDouble(node[i][j], file, field + "[" + ToText(i) + "][" + ToText(j) + "]"));
+        values.push_back(
+            GetDouble(node[i][j], file, field + "[" + ToText(i) + "][" + ToText(j) + "]"));
       }
     } else {
       values.push_back(GetDouble(node[i], file, field + "[" + ToText(i) + "]"));
@@ -105,7 +107,8 @@ Eigen::Matrix3d MatrixFromRowMajor(const std::vector<double>& v) {
 std::vector<double> GetMatrixMap(const YAML::Node& node, const std::string& file,
                                  const std::string& field, int rows, int cols_or_any) {
   if (!node) ThrowParse(file, field, "missing");
-  if (node.IsSequence()) return GetNumbers(node, file, field, static_cast<size_t>(rows * cols_or_any));
+  if (node.IsSequence())
+    return GetNumbers(node, file, field, static_cast<size_t>(rows * cols_or_any));
   if (!node.IsMap()) ThrowParse(file, field, "not a matrix");
   const int r = GetInt(node["rows"], file, field + ".rows");
   const int c = GetInt(node["cols"], file, field + ".cols");
@@ -143,10 +146,10 @@ void LoadViewPixels(View& view, const std::string& file, const std::string& pref
                     const ReadViewsOptions& options) {
   auto check_size = [&](const core::Image& img, const std::string& path, const std::string& what) {
     if (img.width != view.camera.width || img.height != view.camera.height) {
-      ThrowInvalid(file, prefix + "." + what, path + " (" + ToText(img.width) + "x" +
-                                                   ToText(img.height) + ")",
-                   "image size disagrees with the calibration " + ToText(view.camera.width) +
-                       "x" + ToText(view.camera.height));
+      ThrowInvalid(file, prefix + "." + what,
+                   path + " (" + ToText(img.width) + "x" + ToText(img.height) + ")",
+                   "image size disagrees with the calibration " + ToText(view.camera.width) + "x" +
+                       ToText(view.camera.height));
     }
   };
   if (options.load_images && !view.image_file.empty()) {
@@ -183,10 +186,16 @@ Intrinsics ReadIntrinsicsYaml(const std::string& path) {
   const char* d_names[] = {"distortion_coefficients", "dist_coeffs", "distCoeffs", "D"};
   std::string k_field, d_field;
   for (const char* n : k_names) {
-    if (root[n]) { k_field = n; break; }
+    if (root[n]) {
+      k_field = n;
+      break;
+    }
   }
   for (const char* n : d_names) {
-    if (root[n]) { d_field = n; break; }
+    if (root[n]) {
+      d_field = n;
+      break;
+    }
   }
   if (k_field.empty()) ThrowParse(path, "camera_matrix", "missing");
   in.K = MatrixFromRowMajor(GetMatrixMap(root[k_field], path, k_field, 3, 3));
@@ -239,10 +248,12 @@ ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& opti
     if (!v.IsMap()) ThrowParse(file, prefix, "not a map");
     View view;
     view.name = v["name"] ? GetString(v["name"], file, prefix + ".name") : "view_" + ToText(i);
-    if (!names.insert(view.name).second) ThrowInvalid(file, prefix + ".name", view.name, "duplicate view name");
+    if (!names.insert(view.name).second)
+      ThrowInvalid(file, prefix + ".name", view.name, "duplicate view name");
     Camera& cam = view.camera;
     if (v["intrinsics"]) {
-      const std::string calib = Resolve(base, GetString(v["intrinsics"], file, prefix + ".intrinsics"));
+      const std::string calib =
+          Resolve(base, GetString(v["intrinsics"], file, prefix + ".intrinsics"));
       Intrinsics in = ReadIntrinsicsYaml(calib);
       cam.width = in.width;
       cam.height = in.height;
@@ -253,9 +264,10 @@ ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& opti
       cam.height = GetInt(v["height"], file, prefix + ".height");
       cam.K = MatrixFromRowMajor(GetNumbers(v["K"], file, prefix + ".K", 9));
       if (v["distortion"]) {
-        cam.distortion = DistortionFrom(GetNumbers(v["distortion"], file, prefix + ".distortion",
-                                                   v["distortion"].IsSequence() ? v["distortion"].size() : 0),
-                                        file, prefix + ".distortion");
+        cam.distortion =
+            DistortionFrom(GetNumbers(v["distortion"], file, prefix + ".distortion",
+                                      v["distortion"].IsSequence() ? v["distortion"].size() : 0),
+                           file, prefix + ".distortion");
       }
     }
     const YAML::Node pose = v["T_world_cam"];
@@ -266,7 +278,8 @@ ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& opti
     cam.T_world_cam.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
     ValidateCamera(cam, file, prefix);
     // Bit-exact round trip: keep a quaternion that is already unit length to 1e-12 as written.
-    if (std::abs(cam.T_world_cam.rotation.norm() - 1.0) > 1e-12) cam.T_world_cam.rotation.normalize();
+    if (std::abs(cam.T_world_cam.rotation.norm() - 1.0) > 1e-12)
+      cam.T_world_cam.rotation.normalize();
     if (v["image"]) view.image_file = Resolve(base, GetString(v["image"], file, prefix + ".image"));
     if (v["mask"]) view.mask_file = Resolve(base, GetString(v["mask"], file, prefix + ".mask"));
     if (view.image_file.empty() && view.mask_file.empty()) {
@@ -319,8 +332,8 @@ ViewSet ReadMiddlebury(const std::string& par_path, const ReadViewsOptions& opti
     const Eigen::Vector3d t_cam_world(v[18], v[19], v[20]);
     if (std::abs(R_cam_world.determinant() - 1.0) > 1e-3 ||
         !(R_cam_world * R_cam_world.transpose()).isIdentity(1e-3)) {
-      ThrowInvalid(file, "line " + ToText(line_no) + " R", "det " + ToText(R_cam_world.determinant()),
-                   "not a rotation matrix");
+      ThrowInvalid(file, "line " + ToText(line_no) + " R",
+                   "det " + ToText(R_cam_world.determinant()), "not a rotation matrix");
     }
     Pose T_cam_world = Pose::FromRt(R_cam_world, t_cam_world);
     cam.T_world_cam = T_cam_world.Inverse();
@@ -334,8 +347,8 @@ ViewSet ReadMiddlebury(const std::string& par_path, const ReadViewsOptions& opti
     set.views.push_back(std::move(view));
   }
   if (static_cast<int>(set.views.size()) != count) {
-    ThrowParse(file, "line 1", "announces " + ToText(count) + " views but holds " +
-                                   ToText(set.views.size()));
+    ThrowParse(file, "line 1",
+               "announces " + ToText(count) + " views but holds " + ToText(set.views.size()));
   }
   return set;
 }
@@ -356,7 +369,8 @@ ViewSet ReadViewSet(const std::string& path, const ReadViewsOptions& options) {
   }
   if (!fs::exists(path, ec)) ThrowIo(path, "no such file or folder");
   const std::string n = fs::path(path).filename().string();
-  if (n.size() > 8 && n.compare(n.size() - 8, 8, "_par.txt") == 0) return ReadMiddlebury(path, options);
+  if (n.size() > 8 && n.compare(n.size() - 8, 8, "_par.txt") == 0)
+    return ReadMiddlebury(path, options);
   return ReadViewsYaml(path, options);
 }
 

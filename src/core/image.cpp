@@ -27,10 +27,17 @@ Image ReadImage(const std::string& path) {
   }
   cv::Mat rgb;
   switch (mat.channels()) {
-    case 1: rgb = mat; break;
-    case 3: cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB); break;
-    case 4: cv::cvtColor(mat, rgb, cv::COLOR_BGRA2RGB); break;
-    default: ThrowParse(path, "channels", "unsupported channel count " + ToText(mat.channels()));
+    case 1:
+      rgb = mat;
+      break;
+    case 3:
+      cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB);
+      break;
+    case 4:
+      cv::cvtColor(mat, rgb, cv::COLOR_BGRA2RGB);
+      break;
+    default:
+      ThrowParse(path, "channels", "unsupported channel count " + ToText(mat.channels()));
   }
   Image image(rgb.cols, rgb.rows, rgb.channels());
   for (int v = 0; v < rgb.rows; ++v) {

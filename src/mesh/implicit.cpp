@@ -9,6 +9,8 @@
 #include <CGAL/Surface_mesh_default_triangulation_3.h>
 #include <CGAL/make_surface_mesh.h>
 
+#include <cstdlib>
+
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::mesh {
@@ -46,12 +48,14 @@ TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOp
   }
   // CGAL seeds its initial points from a thread-local generator: fix it for repeatable meshes.
   CGAL::get_default_random() = CGAL::Random(20090101);
+  std::srand(20090101);  // and whatever still draws from the C generator
   Tr tr;
   C2t3 c2t3(tr);
   const Eigen::Vector3d& c = options.inside_point;
   FunctionAdapter adapter{&f};
   CGAL::Implicit_surface_3<GT, FunctionAdapter> surface(
-      adapter, Sphere_3(Point_3(c.x(), c.y(), c.z()), options.bounding_radius * options.bounding_radius),
+      adapter,
+      Sphere_3(Point_3(c.x(), c.y(), c.z()), options.bounding_radius * options.bounding_radius),
       1e-7);
   CGAL::Surface_mesh_default_criteria_3<Tr> criteria(options.facet_angle_deg, options.facet_size,
                                                      options.facet_distance);
@@ -77,7 +81,8 @@ TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOp
     if (k == 3) out.triangles.push_back(t);
   }
   if (out.triangles.empty()) {
-    core::ThrowInvalid("", "implicit surface", "0 triangles", "the surface mesher found no surface");
+    core::ThrowInvalid("", "implicit surface", "0 triangles",
+                       "the surface mesher found no surface");
   }
   if (Volume(out) < 0) FlipOrientation(out);
   ComputeVertexNormals(out);

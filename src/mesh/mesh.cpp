@@ -35,7 +35,8 @@ void CollectNode(const aiScene* scene, const aiNode* node, const aiMatrix4x4& pa
                                  base + static_cast<int>(face.mIndices[2]));
     }
   }
-  for (unsigned c = 0; c < node->mNumChildren; ++c) CollectNode(scene, node->mChildren[c], transform, out);
+  for (unsigned c = 0; c < node->mNumChildren; ++c)
+    CollectNode(scene, node->mChildren[c], transform, out);
 }
 
 struct Vec3Hash {
@@ -77,7 +78,8 @@ TriangleMesh LoadMesh(const std::string& path) {
     if (!v.allFinite()) core::ThrowParse(path, "vertices", "non-finite coordinate");
   }
   MergeDuplicateVertices(mesh, 0.0);
-  if (mesh.triangles.empty()) core::ThrowInvalid(path, "triangles", "0", "the mesh has no triangles");
+  if (mesh.triangles.empty())
+    core::ThrowInvalid(path, "triangles", "0", "the mesh has no triangles");
   ComputeVertexNormals(mesh);
   return mesh;
 }
@@ -148,7 +150,8 @@ double Volume(const TriangleMesh& mesh) {
   const Eigen::Vector3d o = BoundingBox(mesh).Centre();
   double six_v = 0;
   for (const auto& t : mesh.triangles) {
-    six_v += (mesh.vertices[t[0]] - o).dot((mesh.vertices[t[1]] - o).cross(mesh.vertices[t[2]] - o));
+    six_v +=
+        (mesh.vertices[t[0]] - o).dot((mesh.vertices[t[1]] - o).cross(mesh.vertices[t[2]] - o));
   }
   return six_v / 6.0;
 }
@@ -177,7 +180,8 @@ size_t CountBoundaryOrNonManifoldEdges(const TriangleMesh& mesh) {
   std::unordered_map<std::uint64_t, int> uses;
   for (const auto& t : mesh.triangles) {
     for (int k = 0; k < 3; ++k) {
-      std::uint64_t a = static_cast<std::uint32_t>(t[k]), b = static_cast<std::uint32_t>(t[(k + 1) % 3]);
+      std::uint64_t a = static_cast<std::uint32_t>(t[k]),
+                    b = static_cast<std::uint32_t>(t[(k + 1) % 3]);
       if (a > b) std::swap(a, b);
       ++uses[(a << 32) | b];
     }
@@ -249,7 +253,8 @@ void WriteObj(const std::string& path, const TriangleMesh& mesh) {
   f << "# visgrasp\n";
   for (const auto& v : mesh.vertices) f << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
   if (normals) {
-    for (const auto& n : mesh.vertex_normals) f << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
+    for (const auto& n : mesh.vertex_normals)
+      f << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
   }
   for (const auto& t : mesh.triangles) {
     if (normals) {

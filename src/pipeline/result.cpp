@@ -44,7 +44,8 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     for (int k = 0; k < 3; ++k) axes.push_back(Vec(p.ellipsoid.axes.col(k)));
     json contacts = json::array();
     for (size_t i = 0; i < p.grasp.contacts.size(); ++i) {
-      contacts.push_back({{"position", Vec(p.grasp.contacts[i])}, {"normal", Vec(p.grasp.normals[i])}});
+      contacts.push_back(
+          {{"position", Vec(p.grasp.contacts[i])}, {"normal", Vec(p.grasp.normals[i])}});
     }
     j["preshape"] = {
         {"centroid", Vec(p.centroid.point)},
@@ -54,13 +55,16 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
           {"sides_skipped_at_border", p.half_spaces.sides_skipped},
           {"vertices", p.vertices.size()}}},
         {"ellipsoid",
-         {{"centre", Vec(p.ellipsoid.centre)}, {"axes", axes}, {"semi_axes_m", Vec(p.ellipsoid.semi_axes)}}},
+         {{"centre", Vec(p.ellipsoid.centre)},
+          {"axes", axes},
+          {"semi_axes_m", Vec(p.ellipsoid.semi_axes)}}},
         {"initial_grasp",
          {{"fingers", p.grasp.contacts.size()},
           {"plane", p.grasp.plane},
           {"plane_normal", Vec(p.grasp.plane_normal)},
           {"plane_choice", p.grasp.reason},
-          {"support_clearance_m", std::isfinite(p.grasp.clearance_m) ? json(p.grasp.clearance_m) : json(nullptr)},
+          {"support_clearance_m",
+           std::isfinite(p.grasp.clearance_m) ? json(p.grasp.clearance_m) : json(nullptr)},
           {"contacts", contacts}}}};
   }
   std::ofstream f(path);

@@ -7,8 +7,8 @@
 #include <mutex>
 
 extern "C" {
-#include <cdd/setoper.h>
 #include <cdd/cdd.h>
+#include <cdd/setoper.h>
 #include <libqhull_r/qhull_ra.h>
 }
 
@@ -55,8 +55,8 @@ bool NormalsPositivelySpan(const Eigen::Matrix<double, Eigen::Dynamic, 3>& A) {
   qh_zero(qh, nullptr);
   FILE* devnull = std::fopen("/dev/null", "w");
   char cmd[] = "qhull";
-  const int exitcode = qh_new_qhull(qh, 3, static_cast<int>(A.rows()), coords.data(), False, cmd,
-                                    nullptr, devnull);
+  const int exitcode =
+      qh_new_qhull(qh, 3, static_cast<int>(A.rows()), coords.data(), False, cmd, nullptr, devnull);
   bool inside = exitcode == 0;
   if (inside) {
     facetT* facet;
@@ -301,7 +301,8 @@ mesh::TriangleMesh Ellipsoid::Mesh(int parallels, int meridians) const {
       m.triangles.emplace_back(id(j, i), id(j + 1, i), id(j + 1, i + 1));
       m.triangles.emplace_back(id(j, i), id(j + 1, i + 1), id(j, i + 1));
     }
-  for (int i = 0; i < meridians; ++i) m.triangles.emplace_back(south, id(parallels, i + 1), id(parallels, i));
+  for (int i = 0; i < meridians; ++i)
+    m.triangles.emplace_back(south, id(parallels, i + 1), id(parallels, i));
   if (mesh::Volume(m) < 0) mesh::FlipOrientation(m);
   mesh::ComputeVertexNormals(m);
   return m;
@@ -339,7 +340,8 @@ void PreshapeOptions::Validate() const {
 }
 
 InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
-                                       const std::optional<Eigen::Vector4d>& support, double clearance) {
+                                       const std::optional<Eigen::Vector4d>& support,
+                                       double clearance) {
   auto height = [&](const Vector3d& p) {
     if (!support) return std::numeric_limits<double>::infinity();
     return (support->head<3>().dot(p) + (*support)[3]) / support->head<3>().norm();
@@ -382,7 +384,8 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
       best.clearance_m = plane_best;
     }
   }
-  static const char* kNames[3] = {"perpendicular to the major axis", "perpendicular to the middle axis",
+  static const char* kNames[3] = {"perpendicular to the major axis",
+                                  "perpendicular to the middle axis",
                                   "perpendicular to the minor axis"};
   best.above_support = found;
   best.contacts = contacts_for(best.plane, best.phase);
@@ -390,9 +393,9 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
   best.plane_normal = e.axes.col(best.plane);
   best.reason = std::string(kNames[best.plane]) +
                 (best.plane == 0 ? " (the paper's choice)"
-                                 : found ? ": the planes before it put a contact under the support clearance"
-                                         : ": no principal plane keeps every contact above the support "
-                                           "clearance; the highest one was taken");
+                 : found ? ": the planes before it put a contact under the support clearance"
+                         : ": no principal plane keeps every contact above the support "
+                           "clearance; the highest one was taken");
   return best;
 }
 
@@ -412,8 +415,8 @@ PreshapeResult Preshape(const camera::ViewSet& views, const std::vector<vision::
     centre /= static_cast<double>(r.vertices.size());
   }
   r.ellipsoid = FitPseudoInertiaEllipsoid(r.vertices, centre, o.margin);
-  r.grasp = InitialGraspConfiguration(r.ellipsoid, o.fingers, o.use_support_plane ? views.support_plane
-                                                                                   : std::nullopt,
+  r.grasp = InitialGraspConfiguration(r.ellipsoid, o.fingers,
+                                      o.use_support_plane ? views.support_plane : std::nullopt,
                                       o.support_clearance);
   return r;
 }

@@ -16,8 +16,8 @@ void CameraRigOptions::Validate() const {
       .Require(hfov_deg > 1 && hfov_deg < 170, "hfov_deg", hfov_deg, "must be in (1, 170) degrees")
       .Require(distance >= 0 && std::isfinite(distance), "distance", distance,
                "must be >= 0 m (0 = automatic)")
-      .Require(elevation_min_deg >= -89 && elevation_min_deg <= elevation_max_deg, "elevation_min_deg",
-               elevation_min_deg, "must be in [-89, elevation_max_deg]")
+      .Require(elevation_min_deg >= -89 && elevation_min_deg <= elevation_max_deg,
+               "elevation_min_deg", elevation_min_deg, "must be in [-89, elevation_max_deg]")
       .Require(elevation_max_deg <= 89, "elevation_max_deg", elevation_max_deg,
                "must be <= 89 degrees (a camera straight above has no defined up)")
       .Require(azimuth_range_deg > 0 && azimuth_range_deg <= 360, "azimuth_range_deg",
@@ -48,14 +48,14 @@ std::vector<camera::Camera> MakeEyeInHandCameras(const mesh::TriangleMesh& objec
   cameras.reserve(o.views);
   for (int i = 0; i < o.views; ++i) {
     const double t = o.views == 1 ? 0.5 : static_cast<double>(i) / (o.views - 1);
-    double elevation = (o.elevation_min_deg + (o.elevation_max_deg - o.elevation_min_deg) * t) *
-                       M_PI / 180;
+    double elevation =
+        (o.elevation_min_deg + (o.elevation_max_deg - o.elevation_min_deg) * t) * M_PI / 180;
     double azimuth;
     if (full) {
       azimuth = (o.azimuth_start_deg + 360.0 * i / o.views) * M_PI / 180;
     } else {
-      azimuth = (o.azimuth_start_deg - 0.5 * o.azimuth_range_deg + o.azimuth_range_deg * t) *
-                M_PI / 180;
+      azimuth =
+          (o.azimuth_start_deg - 0.5 * o.azimuth_range_deg + o.azimuth_range_deg * t) * M_PI / 180;
     }
     elevation += o.jitter * gauss(rng);
     azimuth += o.jitter * gauss(rng);

@@ -36,7 +36,9 @@ Implicit Union(std::vector<Implicit> parts) {
   };
 }
 
-Eigen::Matrix3d RotX(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitX()).toRotationMatrix(); }
+Eigen::Matrix3d RotX(double a) {
+  return Eigen::AngleAxisd(a, Vector3d::UnitX()).toRotationMatrix();
+}
 
 struct Spec {
   Implicit f;
@@ -47,17 +49,19 @@ struct Spec {
 
 Spec TeddySpec() {
   std::vector<Implicit> parts = {
-      Ellipsoid({0, 0, 0.075}, {0.040, 0.045, 0.055}),                 // body
-      Ellipsoid({0.025, 0.028, 0.022}, {0.035, 0.021, 0.022}),         // left leg
-      Ellipsoid({0.025, -0.028, 0.022}, {0.035, 0.021, 0.022}),        // right leg
-      Ellipsoid({0.012, 0.052, 0.088}, {0.017, 0.016, 0.036}, RotX(0.6)),   // left arm
-      Ellipsoid({0.012, -0.052, 0.088}, {0.017, 0.016, 0.036}, RotX(-0.6)), // right arm
-      Ellipsoid({0, 0, 0.158}, {0.036, 0.038, 0.036}),                 // head
-      Ellipsoid({0.034, 0, 0.150}, {0.018, 0.016, 0.013}),             // snout
-      Ellipsoid({-0.004, 0.030, 0.190}, {0.008, 0.014, 0.013}),        // left ear
-      Ellipsoid({-0.004, -0.030, 0.190}, {0.008, 0.014, 0.013}),       // right ear
+      Ellipsoid({0, 0, 0.075}, {0.040, 0.045, 0.055}),                       // body
+      Ellipsoid({0.025, 0.028, 0.022}, {0.035, 0.021, 0.022}),               // left leg
+      Ellipsoid({0.025, -0.028, 0.022}, {0.035, 0.021, 0.022}),              // right leg
+      Ellipsoid({0.012, 0.052, 0.088}, {0.017, 0.016, 0.036}, RotX(0.6)),    // left arm
+      Ellipsoid({0.012, -0.052, 0.088}, {0.017, 0.016, 0.036}, RotX(-0.6)),  // right arm
+      Ellipsoid({0, 0, 0.158}, {0.036, 0.038, 0.036}),                       // head
+      Ellipsoid({0.034, 0, 0.150}, {0.018, 0.016, 0.013}),                   // snout
+      Ellipsoid({-0.004, 0.030, 0.190}, {0.008, 0.014, 0.013}),              // left ear
+      Ellipsoid({-0.004, -0.030, 0.190}, {0.008, 0.014, 0.013}),             // right ear
   };
-  return {Union(std::move(parts)), {0, 0, 0.08}, 0.14,
+  return {Union(std::move(parts)),
+          {0, 0, 0.08},
+          0.14,
           "teddy bear, 20 cm tall: body, head, snout, ears, arms and legs (nine ellipsoids)"};
 }
 
@@ -85,7 +89,9 @@ Spec BottleSpec() {
     const double zc = std::clamp(p.z(), 0.0, h);
     return std::max({rho - BottleRadius(zc), -p.z(), p.z() - h});
   };
-  return {f, {0, 0, 0.05}, 0.13,
+  return {f,
+          {0, 0, 0.05},
+          0.13,
           "small bottle, 15 cm: a surface of revolution with rounded foot, shoulder, neck and lip"};
 }
 
@@ -94,7 +100,9 @@ Spec SphereSpec() {
 }
 
 Spec EllipsoidSpec() {
-  return {Ellipsoid({0, 0, 0.02}, {0.045, 0.025, 0.02}), {0, 0, 0.02}, 0.06,
+  return {Ellipsoid({0, 0, 0.02}, {0.045, 0.025, 0.02}),
+          {0, 0, 0.02},
+          0.06,
           "ellipsoid 9 x 5 x 4 cm lying on the table"};
 }
 
@@ -123,14 +131,16 @@ Spec TorusSpec() {
     const double q = std::hypot(p.x(), p.y()) - R;
     return std::hypot(q, p.z() - r) - r;
   };
-  return {f, {R, 0, r}, 0.1,
+  return {f,
+          {R, 0, r},
+          0.1,
           "torus lying flat, 10.4 cm across, tube radius 1.2 cm (genus 1: a hard case)"};
 }
 
 const std::map<std::string, Spec (*)()>& Registry() {
   static const std::map<std::string, Spec (*)()> registry = {
-      {"teddy", TeddySpec},       {"bottle", BottleSpec}, {"sphere", SphereSpec},
-      {"box", BoxSpec},           {"cylinder", CylinderSpec}, {"ellipsoid", EllipsoidSpec},
+      {"teddy", TeddySpec}, {"bottle", BottleSpec},     {"sphere", SphereSpec},
+      {"box", BoxSpec},     {"cylinder", CylinderSpec}, {"ellipsoid", EllipsoidSpec},
       {"torus", TorusSpec}};
   return registry;
 }
@@ -173,7 +183,7 @@ bool Object::Inside(const Vector3d& p) const {
 }
 
 const std::vector<std::string>& ProceduralObjectNames() {
-  static const std::vector<std::string> names = {"teddy", "bottle", "sphere", "box",
+  static const std::vector<std::string> names = {"teddy",    "bottle",    "sphere", "box",
                                                  "cylinder", "ellipsoid", "torus"};
   return names;
 }
@@ -190,7 +200,8 @@ Object MakeProceduralObject(const std::string& name, double size) {
     for (const auto& n : ProceduralObjectNames()) known += (known.empty() ? "" : ", ") + n;
     core::ThrowInvalid("", "object", name, "unknown procedural object (known: " + known + ")");
   }
-  if (!(size >= 0) || !std::isfinite(size)) core::ThrowInvalid("", "size", core::ToText(size), "must be >= 0 metres");
+  if (!(size >= 0) || !std::isfinite(size))
+    core::ThrowInvalid("", "size", core::ToText(size), "must be >= 0 metres");
   Spec spec = it->second();
   mesh::ImplicitMeshOptions mo;
   mo.inside_point = spec.inside;
@@ -219,18 +230,25 @@ Object LoadObject(const std::string& name_or_path, double size, const std::strin
     std::map<std::string, Eigen::Matrix3d> m;
     // Rows map mesh coordinates to world coordinates, with the named axis to +z (right-handed).
     Eigen::Matrix3d R;
-    R << 1, 0, 0, 0, 1, 0, 0, 0, 1;   m["z"] = R;
-    R << 1, 0, 0, 0, -1, 0, 0, 0, -1; m["-z"] = R;
-    R << 1, 0, 0, 0, 0, -1, 0, 1, 0;  m["y"] = R;
-    R << 1, 0, 0, 0, 0, 1, 0, -1, 0;  m["-y"] = R;
-    R << 0, 0, -1, 0, 1, 0, 1, 0, 0;  m["x"] = R;
-    R << 0, 0, 1, 0, 1, 0, -1, 0, 0;  m["-x"] = R;
+    R << 1, 0, 0, 0, 1, 0, 0, 0, 1;
+    m["z"] = R;
+    R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+    m["-z"] = R;
+    R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+    m["y"] = R;
+    R << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+    m["-y"] = R;
+    R << 0, 0, -1, 0, 1, 0, 1, 0, 0;
+    m["x"] = R;
+    R << 0, 0, 1, 0, 1, 0, -1, 0, 0;
+    m["-x"] = R;
     return m;
   }();
   auto up_it = kUp.find(up);
   if (up_it == kUp.end()) core::ThrowInvalid("", "up", up, "must be one of x, y, z, -x, -y, -z");
   if (Registry().count(name_or_path) != 0) {
-    if (up != "z") core::ThrowInvalid("", "up", up, "applies to mesh files, not procedural objects");
+    if (up != "z")
+      core::ThrowInvalid("", "up", up, "applies to mesh files, not procedural objects");
     return MakeProceduralObject(name_or_path, size);
   }
   std::error_code ec;
@@ -239,13 +257,15 @@ Object LoadObject(const std::string& name_or_path, double size, const std::strin
     for (const auto& n : ProceduralObjectNames()) known += (known.empty() ? "" : ", ") + n;
     core::ThrowIo(name_or_path, "no such mesh file, nor a procedural object (" + known + ")");
   }
-  if (!(size >= 0) || !std::isfinite(size)) core::ThrowInvalid(name_or_path, "size", core::ToText(size), "must be >= 0 metres");
+  if (!(size >= 0) || !std::isfinite(size))
+    core::ThrowInvalid(name_or_path, "size", core::ToText(size), "must be >= 0 metres");
   Object obj;
   obj.name = std::filesystem::path(name_or_path).stem().string();
   obj.mesh = mesh::LoadMesh(name_or_path);
   for (auto& v : obj.mesh.vertices) v = up_it->second * v;
   const double longest = mesh::BoundingBox(obj.mesh).Size().maxCoeff();
-  if (!(longest > 0)) core::ThrowInvalid(name_or_path, "vertices", "all equal", "the mesh has zero extent");
+  if (!(longest > 0))
+    core::ThrowInvalid(name_or_path, "vertices", "all equal", "the mesh has zero extent");
   double target = size;
   if (target == 0) {
     if (longest >= 0.01 && longest <= 1.0) {

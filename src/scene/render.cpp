@@ -29,8 +29,8 @@ Projected ProjectVertices(const mesh::TriangleMesh& mesh, const camera::Camera& 
     out.depth[i] = p.z();
     if (p.z() <= 1e-9) continue;
     const double x = p.x() / p.z(), y = p.y() / p.z();
-    out.uv[i] = distorted ? cam.DistortAndScale({x, y})
-                          : Eigen::Vector2d(fx * x + s * y + cx, fy * y + cy);
+    out.uv[i] =
+        distorted ? cam.DistortAndScale({x, y}) : Eigen::Vector2d(fx * x + s * y + cx, fy * y + cy);
   }
   return out;
 }
@@ -45,7 +45,8 @@ void RasteriseTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const
   const int u0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
   const int u1 = std::min(width - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
   const int v0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
-  const int v1 = std::min(height - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+  const int v1 =
+      std::min(height - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
   if (u0 > u1 || v0 > v1) return;
   const double inv = 1.0 / area;
   // Edge functions e_k(u, v) = A_k u + B_k v + C_k, weight of the opposite vertex.
@@ -65,13 +66,20 @@ void RasteriseTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const
 
 }  // namespace
 
-core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& cam) {
+core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& cam,
+                       bool cull_back_faces) {
   core::Image mask(cam.width, cam.height, 1, 0);
   const Projected pr = ProjectVertices(mesh, cam);
   std::uint8_t* px = mask.pixels.data();
   const int w = cam.width;
   for (const auto& t : mesh.triangles) {
     if (pr.depth[t[0]] <= 1e-9 || pr.depth[t[1]] <= 1e-9 || pr.depth[t[2]] <= 1e-9) continue;
+    if (cull_back_faces) {
+      // Image y points down: a counter-clockwise (outward) triangle seen from outside has a
+      // positive signed area in (u, v), a back face a negative one.
+      const Eigen::Vector2d e1 = pr.uv[t[1]] - pr.uv[t[0]], e2 = pr.uv[t[2]] - pr.uv[t[0]];
+      if (e1.x() * e2.y() - e1.y() * e2.x() < 0) continue;
+    }
     RasteriseTriangle(pr.uv[t[0]], pr.uv[t[1]], pr.uv[t[2]], cam.width, cam.height,
                       [&](int u, int v, double, double, double) { px[v * w + u] = 255; });
   }
@@ -92,13 +100,16 @@ core::Image RenderShaded(const mesh::TriangleMesh& mesh, const camera::Camera& c
           const double s = -ray.origin.z() / ray.direction.z();
           const Eigen::Vector3d p = ray.origin + s * ray.direction;
           const bool tile = (static_cast<long>(std::floor(p.x() / 0.05)) +
-                             static_cast<long>(std::floor(p.y() / 0.05))) % 2 == 0;
+                             static_cast<long>(std::floor(p.y() / 0.05))) %
+                                2 ==
+                            0;
           rgb = tile ? Eigen::Vector3d(0.45, 0.33, 0.22) : Eigen::Vector3d(0.40, 0.29, 0.19);
         } else {
           rgb = Eigen::Vector3d(0.55, 0.58, 0.62);
         }
       }
-      for (int c = 0; c < 3; ++c) img.at(u, v, c) = static_cast<std::uint8_t>(std::lround(255 * rgb[c]));
+      for (int c = 0; c < 3; ++c)
+        img.at(u, v, c) = static_cast<std::uint8_t>(std::lround(255 * rgb[c]));
     }
   }
   const Projected pr = ProjectVertices(mesh, cam);
@@ -130,23 +141,26 @@ core::Image RenderShaded(const mesh::TriangleMesh& mesh, const camera::Camera& c
   if (o.noise_sigma > 0) {
     std::mt19937_64 rng(o.seed);
     std::normal_distribution<double> gauss(0.0, o.noise_sigma);
-    for (auto& p : img.pixels) p = static_cast<std::uint8_t>(std::clamp(std::lround(p + gauss(rng)), 0L, 255L));
+    for (auto& p : img.pixels)
+      p = static_cast<std::uint8_t>(std::clamp(std::lround(p + gauss(rng)), 0L, 255L));
   }
   return img;
 }
 
-camera::ViewSet RenderViews(const mesh::TriangleMesh& mesh, const std::vector<camera::Camera>& cameras,
+camera::ViewSet RenderViews(const mesh::TriangleMesh& mesh,
+                            const std::vector<camera::Camera>& cameras,
                             const ShadingOptions& shading) {
   if (mesh.empty()) core::ThrowInvalid("", "object", "empty", "the object mesh has no triangles");
   camera::ViewSet set;
   set.support_plane = Eigen::Vector4d(0, 0, 1, 0);
+  const bool closed = mesh::CountBoundaryOrNonManifoldEdges(mesh) == 0 && mesh::Volume(mesh) > 0;
   for (size_t i = 0; i < cameras.size(); ++i) {
     camera::View view;
     char name[32];
     std::snprintf(name, sizeof name, "view_%03zu", i);
     view.name = name;
     view.camera = cameras[i];
-    view.mask = RenderMask(mesh, cameras[i]);
+    view.mask = RenderMask(mesh, cameras[i], closed);
     ShadingOptions s = shading;
     s.seed = shading.seed + i;
     view.image = RenderShaded(mesh, cameras[i], s);

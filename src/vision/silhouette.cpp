@@ -27,13 +27,18 @@ core::Image FromMat(const cv::Mat& m) {
   return img;
 }
 
-cv::Mat Disk(int r) { return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)); }
+cv::Mat Disk(int r) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+}
 
 // Median grey level of the image border: the background of an object that is mostly in view.
 double BorderMedian(const cv::Mat& grey) {
   int hist[256] = {0};
   long n = 0;
-  auto add = [&](int u, int v) { ++hist[grey.at<std::uint8_t>(v, u)]; ++n; };
+  auto add = [&](int u, int v) {
+    ++hist[grey.at<std::uint8_t>(v, u)];
+    ++n;
+  };
   for (int u = 0; u < grey.cols; ++u) add(u, 0), add(u, grey.rows - 1);
   for (int v = 1; v + 1 < grey.rows; ++v) add(0, v), add(grey.cols - 1, v);
   long acc = 0;
@@ -45,7 +50,8 @@ double BorderMedian(const cv::Mat& grey) {
 }
 
 std::string ViewLabel(const camera::View& view) {
-  return !view.mask_file.empty() ? view.mask_file : (!view.image_file.empty() ? view.image_file : view.name);
+  return !view.mask_file.empty() ? view.mask_file
+                                 : (!view.image_file.empty() ? view.image_file : view.name);
 }
 
 }  // namespace
@@ -121,18 +127,27 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
       t = BorderMedian(grey) + (o.object_darker ? -1 : 1) * o.background_delta * 255;
     }
     cv::threshold(grey, bin, t, 255, type);
-    if (o.open_px > 0) cv::morphologyEx(bin, bin, cv::MORPH_OPEN, Disk(o.open_px));
-    if (o.close_px > 0) cv::morphologyEx(bin, bin, cv::MORPH_CLOSE, Disk(o.close_px));
   } else if (!view.mask.empty()) {
     bin = Wrap(view.mask).clone();
   } else {
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
   }
-  if (o.dilate_px > 0) cv::dilate(bin, bin, Disk(o.dilate_px));
-  if (o.erode_px > 0) cv::erode(bin, bin, Disk(o.erode_px));
-  if (o.largest_component && cv::countNonZero(bin) > 0) {
+  // Everything after thresholding works on the region around the foreground only: the object
+  // covers a small part of a typical frame (5-10x less work).
+  const cv::Rect fg = cv::boundingRect(bin);
+  const int pad = o.open_px + o.close_px + o.dilate_px + o.erode_px + 2;
+  const cv::Rect roi = (cv::Rect(fg.x - pad, fg.y - pad, fg.width + 2 * pad, fg.height + 2 * pad) &
+                        cv::Rect(0, 0, bin.cols, bin.rows));
+  cv::Mat sub = roi.area() > 0 ? bin(roi).clone() : cv::Mat(1, 1, CV_8UC1, cv::Scalar(0));
+  if (roi.area() > 0 && !(o.prefer_masks && !view.mask.empty())) {
+    if (o.open_px > 0) cv::morphologyEx(sub, sub, cv::MORPH_OPEN, Disk(o.open_px));
+    if (o.close_px > 0) cv::morphologyEx(sub, sub, cv::MORPH_CLOSE, Disk(o.close_px));
+  }
+  if (o.dilate_px > 0) cv::dilate(sub, sub, Disk(o.dilate_px));
+  if (o.erode_px > 0) cv::erode(sub, sub, Disk(o.erode_px));
+  if (o.largest_component && cv::countNonZero(sub) > 0) {
     cv::Mat labels, stats, centroids;
-    const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+    const int n = cv::connectedComponentsWithStats(sub, labels, stats, centroids, 8, CV_32S);
     int best = 0, best_area = 0;
     for (int i = 1; i < n; ++i) {
       if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) {
@@ -140,16 +155,18 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
         best = i;
       }
     }
-    bin = (labels == best);
+    if (n > 2) sub = (labels == best);
   }
-  if (o.fill_holes && cv::countNonZero(bin) > 0) {
+  if (o.fill_holes && cv::countNonZero(sub) > 0) {
     // Background reachable from the border stays background; every other zero is a hole.
     cv::Mat padded;
-    cv::copyMakeBorder(bin, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
+    cv::copyMakeBorder(sub, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
     cv::floodFill(padded, cv::Point(0, 0), 128);
-    cv::Mat holes = padded(cv::Rect(1, 1, bin.cols, bin.rows)) == 0;
-    bin.setTo(255, holes);
+    cv::Mat holes = padded(cv::Rect(1, 1, sub.cols, sub.rows)) == 0;
+    sub.setTo(255, holes);
   }
+  bin = cv::Mat::zeros(bin.rows, bin.cols, CV_8UC1);
+  if (roi.area() > 0) sub.copyTo(bin(roi));
   Silhouette s = SilhouetteFromMask(FromMat(bin));
   const long total = static_cast<long>(bin.cols) * bin.rows;
   if (s.area_px == 0) {
@@ -163,7 +180,8 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
   return s;
 }
 
-std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views, const SilhouetteOptions& o) {
+std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
+                                           const SilhouetteOptions& o) {
   std::vector<Silhouette> out;
   out.reserve(views.size());
   for (const auto& v : views.views) out.push_back(ExtractSilhouette(v, o));
@@ -289,8 +307,9 @@ core::Image DrawSilhouette(const camera::View& view, const Silhouette& s) {
     cv::rectangle(canvas, cv::Point(s.box.u0, s.box.v0), cv::Point(s.box.u1, s.box.v1),
                   cv::Scalar(230, 40, 40), 1);
   }
-  cv::circle(canvas, cv::Point(static_cast<int>(std::lround(s.centroid_px.x())),
-                               static_cast<int>(std::lround(s.centroid_px.y()))),
+  cv::circle(canvas,
+             cv::Point(static_cast<int>(std::lround(s.centroid_px.x())),
+                       static_cast<int>(std::lround(s.centroid_px.y()))),
              3, cv::Scalar(255, 220, 0), cv::FILLED);
   return FromMat(canvas);
 }

@@ -75,8 +75,7 @@ TEST(Camera, ProjectionJacobianEqualsCentralDifferences) {
       c.Project(p - dp, &b);
       const Eigen::Vector2d fd = (a - b) / (2 * h);
       // Central differences are exact to O(h^2) ~ 1e-12 relative, plus rounding ~ 1e-10/h.
-      EXPECT_LT((J.col(k) - fd).norm(), 1e-6 * std::max(1.0, fd.norm()))
-          << "column " << k;
+      EXPECT_LT((J.col(k) - fd).norm(), 1e-6 * std::max(1.0, fd.norm())) << "column " << k;
     }
   }
 }

@@ -87,7 +87,8 @@ TEST(ViewSet, BadInputNamesTheFileAndTheProblem) {
   EXPECT_EQ(ErrorOf(dir + "/nothing_here"), dir + "/nothing_here: no such file or folder");
 
   Write(yaml, "format: visgrasp.views\nversion: 1\nviews: [ {name: a, \n");
-  EXPECT_NE(ErrorOf(dir).find(yaml + ": malformed YAML at line"), std::string::npos) << ErrorOf(dir);
+  EXPECT_NE(ErrorOf(dir).find(yaml + ": malformed YAML at line"), std::string::npos)
+      << ErrorOf(dir);
 
   std::string s = good;
   s.replace(s.find("K: ["), 4, "K: [1, ");
@@ -102,7 +103,8 @@ TEST(ViewSet, BadInputNamesTheFileAndTheProblem) {
   s = good;
   s.replace(s.find("width: 64"), 9, "width: 65");
   Write(yaml, s);
-  EXPECT_EQ(ErrorOf(dir), yaml + ": views[0].image = " + dir + "/images/cam0.png (64x48): image "
+  EXPECT_EQ(ErrorOf(dir), yaml + ": views[0].image = " + dir +
+                              "/images/cam0.png (64x48): image "
                               "size disagrees with the calibration 65x48");
 
   s = good;
@@ -180,8 +182,9 @@ TEST(Intrinsics, ViewsYamlCanReferToACalibrationFile) {
   set.views.resize(1);
   set.views[0].image = core::Image();
   WriteViewSet(dir, set);
-  Write(dir + "/cam.yaml", "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
-                           "data: [40, 0, 32, 0, 41, 24, 0, 0, 1]}\n");
+  Write(dir + "/cam.yaml",
+        "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
+        "data: [40, 0, 32, 0, 41, 24, 0, 0, 1]}\n");
   std::string s = Slurp(dir + "/views.yaml");
   const size_t a = s.find("    width:"), b = s.find("    T_world_cam:");
   s.replace(a, b - a, "    intrinsics: cam.yaml\n");
@@ -194,8 +197,9 @@ TEST(Intrinsics, ViewsYamlCanReferToACalibrationFile) {
 
 TEST(Intrinsics, WrongMatrixSizeIsNamed) {
   const std::string dir = testing::TempDir("ros_bad");
-  Write(dir + "/cam.yaml", "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
-                           "data: [40, 0, 32, 0, 41, 24, 0, 0]}\n");
+  Write(dir + "/cam.yaml",
+        "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
+        "data: [40, 0, 32, 0, 41, 24, 0, 0]}\n");
   try {
     ReadIntrinsicsYaml(dir + "/cam.yaml");
     FAIL();
@@ -243,8 +247,9 @@ TEST(Middlebury, DinoReadsAndItsBoundingBoxProjectsOntoTheObject) {
 TEST(Middlebury, MalformedLineIsNamed) {
   const std::string dir = testing::TempDir("mb_bad");
   Write(dir + "/x_par.txt", "1\nimg.png 1 2 3\n");
-  EXPECT_EQ(ErrorOf(dir), dir + "/x_par.txt: line 2: expected 'imgname k11..k33 r11..r33 t1 t2 t3' "
-                                "(21 numbers)");
+  EXPECT_EQ(ErrorOf(dir), dir +
+                              "/x_par.txt: line 2: expected 'imgname k11..k33 r11..r33 t1 t2 t3' "
+                              "(21 numbers)");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "test_support.hpp"
 #include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/core/image.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp {
@@ -49,7 +50,8 @@ TEST(Cli, HelpAndVersion) {
   }
   Outcome render_help = RunCli("render --help");
   EXPECT_EQ(render_help.code, 0);
-  for (const char* opt : {"--object", "--size", "--views", "--seed", "--out", "--up", "--background"}) {
+  for (const char* opt :
+       {"--object", "--size", "--views", "--seed", "--out", "--up", "--background"}) {
     EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
   }
   Outcome version = RunCli("--version");
@@ -84,7 +86,8 @@ TEST(Cli, BadInputExitsTwoWithOneLineNamingTheFile) {
   fs::create_directories(dir + "/bad_yaml");
   { std::ofstream(dir + "/bad_yaml/views.yaml") << "format: [unclosed\n"; }
   const Case cases[] = {
-      {"render --object " + dir + "/nope.obj --out " + dir + "/o1", dir + "/nope.obj: no such mesh file"},
+      {"render --object " + dir + "/nope.obj --out " + dir + "/o1",
+       dir + "/nope.obj: no such mesh file"},
       {"render --object " + dir + "/empty.obj --out " + dir + "/o2", dir + "/empty.obj"},
       {"render --object sphere --views 0 --out " + dir + "/o3", "CameraRigOptions.views = 0"},
       {"views --views " + dir + "/bad_yaml", dir + "/bad_yaml/views.yaml: malformed YAML"},
@@ -108,12 +111,100 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   Outcome o = RunCli("demo --out " + dir + "/demo");
   ASSERT_EQ(o.code, 0) << o.out;
   int images = 0, masks = 0;
-  for (const auto& e : fs::directory_iterator(dir + "/demo/images")) images += e.path().extension() == ".png";
-  for (const auto& e : fs::directory_iterator(dir + "/demo/masks")) masks += e.path().extension() == ".png";
+  for (const auto& e : fs::directory_iterator(dir + "/demo/images"))
+    images += e.path().extension() == ".png";
+  for (const auto& e : fs::directory_iterator(dir + "/demo/masks"))
+    masks += e.path().extension() == ".png";
   EXPECT_EQ(images, 13);
   EXPECT_EQ(masks, 13);
   EXPECT_TRUE(fs::exists(dir + "/demo/views.yaml"));
   EXPECT_TRUE(fs::exists(dir + "/demo/object.ply"));
+}
+
+// A rendered view set on disk whose masks or cameras a test then spoils.
+std::string RenderSet(const std::string& dir, const std::string& extra = "", int views = 8) {
+  const Outcome o = RunCli("render --object sphere --views " + std::to_string(views) +
+                           " --distance 0.5 " + extra + " --out " + dir);
+  EXPECT_EQ(o.code, 0) << o.out;
+  return dir;
+}
+
+void SetMask(const std::string& path, std::uint8_t value) {
+  core::Image m = core::ReadImage(path);
+  std::fill(m.pixels.begin(), m.pixels.end(), value);
+  core::WriteImage(path, m);
+}
+
+TEST(Cli, PreshapeWritesItsFilesAndResult) {
+  const std::string dir = testing::TempDir("cli_preshape");
+  const Outcome o =
+      RunCli("preshape --object sphere --num-views 8 --distance 0.5 --out " + dir + "/p");
+  ASSERT_EQ(o.code, 0) << o.out;
+  for (const char* f : {"polyhedron.ply", "ellipsoid.ply", "result.json", "object.ply",
+                        "silhouettes/view_000.png", "silhouettes/view_007.png"}) {
+    EXPECT_TRUE(fs::exists(dir + "/p/" + f)) << f;
+  }
+  std::ifstream in(dir + "/p/result.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_NE(text.str().find("\"format\": \"visgrasp.result/1\""), std::string::npos);
+  EXPECT_NE(text.str().find("\"initial_grasp\""), std::string::npos);
+  const mesh::TriangleMesh poly = mesh::LoadMesh(dir + "/p/polyhedron.ply");
+  EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(poly), 0u);
+  EXPECT_GT(mesh::Volume(poly), 4.0 / 3.0 * M_PI * 0.05 * 0.05 * 0.05);  // it holds the sphere
+}
+
+TEST(Cli, PreshapeBadInputExitsTwo) {
+  const std::string dir = testing::TempDir("cli_preshape_bad");
+  struct Case {
+    std::string name, expect;
+  };
+  const std::string empty = RenderSet(dir + "/empty");
+  SetMask(empty + "/masks/view_002.png", 0);
+  const std::string full = RenderSet(dir + "/full");
+  SetMask(full + "/masks/view_005.png", 255);
+  const std::string single = RenderSet(dir + "/single", "", 1);
+  const std::string aside = RenderSet(
+      dir + "/aside", "--jitter 0 --azimuth-range 2 --elevation-min 0 --elevation-max 0", 3);
+  const std::string wrong = RenderSet(dir + "/wrong");
+  {  // one camera moved 30 cm up: inconsistent calibration
+    std::ifstream in(wrong + "/views.yaml");
+    std::stringstream t;
+    t << in.rdbuf();
+    std::string s = t.str();
+    const size_t at = s.find("translation: [", s.find("name: view_003")) + 14;
+    const size_t z = s.find(',', s.find(',', at) + 1) + 2;
+    const size_t end = s.find(']', z);
+    const double old = std::stod(s.substr(z, end - z));
+    s.replace(z, end - z, std::to_string(old + 0.3));
+    std::ofstream(wrong + "/views.yaml") << s;
+  }
+  const Case cases[] = {
+      {empty, "view_002.png: view view_002 = 0 pixels: empty silhouette"},
+      {full, "view_005.png: view view_005"},
+      {single, "at least 2 views"},
+      {aside, "bounding polyhedron = unbounded"},
+      {wrong, "bounding polyhedron = empty"},
+  };
+  for (const Case& c : cases) {
+    const Outcome o = RunCli("preshape --views " + c.name + " --out " + c.name + "/out");
+    EXPECT_EQ(o.code, 2) << c.name << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << o.out;
+    EXPECT_FALSE(fs::exists(c.name + "/out/result.json")) << "no partial result";
+  }
+}
+
+TEST(Cli, PreshapeOnTheMiddleburyDino) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  const std::string dir = testing::TempDir("cli_dino");
+  const Outcome o =
+      RunCli("preshape --views " + testing::SharedData("views/dinoSparseRing") +
+             " --threshold 0.19 --open 0 --close 0 --dilate 10 --erode 7 --out " + dir);
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_TRUE(fs::exists(dir + "/silhouettes/dinoSR0001.png"));
+  EXPECT_TRUE(fs::exists(dir + "/ellipsoid.ply"));
+  EXPECT_FALSE(fs::exists(dir + "/object.ply"));  // the truth is unknown for real images
 }
 
 }  // namespace

@@ -4,8 +4,8 @@
 
 #include <fstream>
 
-#include "visgrasp/core/image.hpp"
 #include "test_support.hpp"
+#include "visgrasp/core/image.hpp"
 
 namespace visgrasp::core {
 namespace {
@@ -31,7 +31,9 @@ TEST(Error, IoErrorHasNoField) {
 
 TEST(Validator, ReportsFirstViolatedConstraint) {
   Validator v("Options", "config.yaml");
-  v.Require(true, "a", 1, "never").Require(false, "mass", -0.5, "must be > 0").Require(false, "dt", 0, "later");
+  v.Require(true, "a", 1, "never")
+      .Require(false, "mass", -0.5, "must be > 0")
+      .Require(false, "dt", 0, "later");
   EXPECT_FALSE(v.ok());
   EXPECT_EQ(v.Message(), "Options.mass = -0.5: must be > 0");
   try {

@@ -52,7 +52,8 @@ TEST(Preshape, SphereSeenByEightCameras) {
   }
   EXPECT_LT(sagitta, 1e-4);
   for (size_t i = 0; i < pre.half_spaces.rows(); ++i) {
-    EXPECT_LE(pre.half_spaces.A.row(i).dot(c) + 0.05, pre.half_spaces.d[i] + sagitta) << "plane " << i;
+    EXPECT_LE(pre.half_spaces.A.row(i).dot(c) + 0.05, pre.half_spaces.d[i] + sagitta)
+        << "plane " << i;
   }
   for (const auto& v : sphere.mesh.vertices) {
     EXPECT_TRUE(((pre.half_spaces.A * v - pre.half_spaces.d).array() <= 0).all());
@@ -101,7 +102,8 @@ TEST(Preshape, BoxEllipsoidAxesFollowTheBoxAxes) {
   ASSERT_EQ(vertices.size(), 8u);
   const Ellipsoid e = FitPseudoInertiaEllipsoid(vertices, centre, 0.1);
   for (int k = 0; k < 3; ++k) {
-    const double angle_deg = std::acos(std::min(1.0, std::abs(e.axes.col(k).dot(R.col(k))))) * 180 / M_PI;
+    const double angle_deg =
+        std::acos(std::min(1.0, std::abs(e.axes.col(k).dot(R.col(k))))) * 180 / M_PI;
     EXPECT_LT(angle_deg, 2.0) << "axis " << k;
   }
   // Semi-axes in the box's proportions, the corners just inside before the 10 % margin.
@@ -170,7 +172,8 @@ TEST(Preshape, ViewsThatDoNotSurroundTheObjectAreUnbounded) {
     FAIL();
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("views.yaml: bounding polyhedron = unbounded"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -185,7 +188,8 @@ TEST(Preshape, InconsistentCalibrationGivesAnEmptyPolyhedron) {
     FAIL();
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("views.yaml: bounding polyhedron = empty"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
 }
 

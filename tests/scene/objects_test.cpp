@@ -63,8 +63,8 @@ TEST(Objects, TeddySizeAndUnionCentreOfMassMatchAVoxelEstimate) {
   EXPECT_NEAR(box.Size().z(), 0.20, 0.01);  // "about 20 cm tall"
   const VoxelEstimate vox = Voxelise(teddy, 0.001);
   const Eigen::Vector3d com = mesh::SolidCentreOfMass(teddy.mesh);
-  EXPECT_LT((com - vox.centre).norm(), 0.002) << "mesh " << com.transpose() << " voxels "
-                                              << vox.centre.transpose();
+  EXPECT_LT((com - vox.centre).norm(), 0.002)
+      << "mesh " << com.transpose() << " voxels " << vox.centre.transpose();
   // Overlapping parts count once: the mesh of the union and the voxels agree on the volume
   // (a sum over the nine parts would be far larger).
   EXPECT_NEAR(mesh::Volume(teddy.mesh) / vox.volume, 1.0, 0.02);
@@ -88,7 +88,8 @@ TEST(Objects, UnknownNameAndMissingFileAreErrors) {
     FAIL();
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("dragon: no such mesh file, nor a procedural object"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(MakeProceduralObject("dragon"), core::Error);
   EXPECT_THROW(LoadObject("teddy", 0, "w"), core::Error);

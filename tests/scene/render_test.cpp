@@ -16,7 +16,8 @@ namespace {
 double ProjectedSphereArea(const camera::Camera& cam, const Eigen::Vector3d& centre_world,
                            double r) {
   const Eigen::Vector3d C = cam.T_world_cam.Inverse() * centre_world;
-  const Eigen::Matrix3d M = C * C.transpose() - (C.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d M =
+      C * C.transpose() - (C.squaredNorm() - r * r) * Eigen::Matrix3d::Identity();
   const double area_normalised =
       M_PI * std::abs(M.determinant()) / std::pow(M.topLeftCorner<2, 2>().determinant(), 1.5);
   return area_normalised * cam.K(0, 0) * cam.K(1, 1);
@@ -33,8 +34,27 @@ TEST(Render, SphereMaskAreaMatchesTheProjectedEllipse) {
     long pixels = 0;
     for (auto p : mask.pixels) pixels += p == 255 ? 1 : 0;
     const double analytic = ProjectedSphereArea(cams[i], {0, 0, 0.05}, 0.05);
-    EXPECT_NEAR(pixels / analytic, 1.0, 0.005) << "view " << i << ": " << pixels << " vs "
-                                               << analytic;
+    EXPECT_NEAR(pixels / analytic, 1.0, 0.005)
+        << "view " << i << ": " << pixels << " vs " << analytic;
+  }
+}
+
+TEST(Render, BackFaceCullingGivesTheSameMaskForClosedMeshes) {
+  for (const std::string name : {"teddy", "torus", "bottle"}) {
+    const Object obj = MakeProceduralObject(name);
+    CameraRigOptions rig;
+    rig.views = 4;
+    for (const auto& cam : MakeEyeInHandCameras(obj.mesh, rig)) {
+      const core::Image all = RenderMask(obj.mesh, cam, false);
+      const core::Image culled = RenderMask(obj.mesh, cam, true);
+      long differ = 0, area = 0;
+      for (size_t i = 0; i < all.pixels.size(); ++i) {
+        differ += all.pixels[i] != culled.pixels[i];
+        area += all.pixels[i] != 0;
+      }
+      // Only pixel centres exactly on a silhouette edge may differ.
+      EXPECT_LE(differ, area / 10000 + 2) << name;
+    }
   }
 }
 

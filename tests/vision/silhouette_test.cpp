@@ -65,8 +65,9 @@ TEST(Silhouette, EmptyAndFullMasksAreErrorsNamingTheView) {
     ExtractSilhouette(v);
     FAIL();
   } catch (const core::Error& e) {
-    EXPECT_EQ(std::string(e.what()), "masks/view_000.png: view view_000 = 0 pixels: empty "
-                                     "silhouette: no object found (check the mask or the threshold)");
+    EXPECT_EQ(std::string(e.what()),
+              "masks/view_000.png: view view_000 = 0 pixels: empty "
+              "silhouette: no object found (check the mask or the threshold)");
   }
   std::fill(v.mask.pixels.begin(), v.mask.pixels.end(), 255);
   try {
@@ -128,7 +129,7 @@ TEST(Silhouette, MiddleburyDinoWithItsRecipe) {
   ASSERT_EQ(sil.size(), 16u);
   int touching = 0;
   for (const auto& s : sil) {
-    EXPECT_GT(s.area_px, 10000);             // the dino fills a good part of the frame
+    EXPECT_GT(s.area_px, 10000);               // the dino fills a good part of the frame
     EXPECT_LT(s.area_px, 640 * 480 * 6 / 10);  // and leaves background
     touching += s.TouchesBorder() ? 1 : 0;
   }

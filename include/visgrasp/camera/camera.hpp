@@ -64,7 +64,7 @@ struct Camera {
 void ValidateCamera(const Camera& camera, const std::string& file, const std::string& field_prefix);
 
 /// A camera at `eye` looking at `target`, with the image's "up" (−y) as close as possible to
-/// `up_world`. 
+/// `up_world`.
 Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
             const Eigen::Vector3d& up_world = Eigen::Vector3d::UnitZ());
 

@@ -16,9 +16,9 @@ namespace visgrasp::camera {
 struct View {
   std::string name;
   Camera camera;
-  core::Image image;        ///< RGB or grey, camera.width x camera.height; may be empty
-  core::Image mask;         ///< 1 channel, 0 background / 255 object; may be empty
-  std::string image_file;   ///< where the image came from (for messages); may be empty
+  core::Image image;       ///< RGB or grey, camera.width x camera.height; may be empty
+  core::Image mask;        ///< 1 channel, 0 background / 255 object; may be empty
+  std::string image_file;  ///< where the image came from (for messages); may be empty
   std::string mask_file;
 };
 

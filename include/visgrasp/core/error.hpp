@@ -19,8 +19,7 @@ enum class ErrorKind {
 /// (may be empty) and the reason. what() is the one-line message "file: field = value: reason".
 class Error : public std::runtime_error {
  public:
-  Error(ErrorKind kind, std::string file, std::string field, std::string value,
-        std::string reason);
+  Error(ErrorKind kind, std::string file, std::string field, std::string value, std::string reason);
 
   ErrorKind kind() const { return kind_; }
   const std::string& file() const { return file_; }
@@ -79,8 +78,8 @@ class Validator {
 };
 
 /// Aborts on a broken internal invariant (a bug, never a user's error).
-#define VISGRASP_ASSERT(cond)                                                    \
-  do {                                                                           \
+#define VISGRASP_ASSERT(cond)                                                       \
+  do {                                                                              \
     if (!(cond)) ::visgrasp::core::internal::AssertFail(#cond, __FILE__, __LINE__); \
   } while (false)
 

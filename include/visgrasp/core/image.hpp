@@ -11,8 +11,8 @@ namespace visgrasp::core {
 struct Image {
   int width = 0;
   int height = 0;
-  int channels = 0;                   ///< 1 (grey or mask: 0 background, 255 object) or 3 (RGB)
-  std::vector<std::uint8_t> pixels;   ///< width * height * channels bytes
+  int channels = 0;                  ///< 1 (grey or mask: 0 background, 255 object) or 3 (RGB)
+  std::vector<std::uint8_t> pixels;  ///< width * height * channels bytes
 
   Image() = default;
   Image(int w, int h, int c, std::uint8_t fill = 0)

@@ -24,8 +24,8 @@ struct HalfSpaces {
 };
 
 /// \brief Four planes per view through the camera centre and two adjacent corners of the
-/// silhouette's bounding box (widened by one pixel, so the box is conservative), normals outward; a side
-/// touching the image border gives no plane. Plus the support plane when given.
+/// silhouette's bounding box (widened by one pixel, so the box is conservative), normals outward; a
+/// side touching the image border gives no plane. Plus the support plane when given.
 HalfSpaces BoundingHalfSpaces(const camera::ViewSet& views,
                               const std::vector<vision::Silhouette>& silhouettes,
                               bool use_support_plane = true);
@@ -33,7 +33,8 @@ HalfSpaces BoundingHalfSpaces(const camera::ViewSet& views,
 /// \brief The vertices of {x : A x <= d} by cddlib (its basic feasible solutions).
 /// Throws core::Error for an empty polyhedron (inconsistent calibration) or an unbounded one
 /// (views that do not surround the object).
-std::vector<Eigen::Vector3d> PolyhedronVertices(const HalfSpaces& h, const std::string& source = {});
+std::vector<Eigen::Vector3d> PolyhedronVertices(const HalfSpaces& h,
+                                                const std::string& source = {});
 
 /// Test oracle: every plane triple solved and kept when feasible (tolerance `tol` metres).
 std::vector<Eigen::Vector3d> PolyhedronVerticesBruteForce(const HalfSpaces& h, double tol = 1e-9);
@@ -68,18 +69,19 @@ Ellipsoid FitPseudoInertiaEllipsoid(const std::vector<Eigen::Vector3d>& vertices
 struct InitialGrasp {
   std::vector<Eigen::Vector3d> contacts;  ///< world, on the ellipsoid
   std::vector<Eigen::Vector3d> normals;   ///< outward unit normals there
-  int plane = 0;  ///< 0: perpendicular to the major axis (the paper's), 1: to the middle, 2: to the minor
+  int plane =
+      0;  ///< 0: perpendicular to the major axis (the paper's), 1: to the middle, 2: to the minor
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
-  double phase = 0;          ///< rad, angle of the first contact in the plane
-  double clearance_m = 0;    ///< smallest height of a contact above the support plane (inf if none)
-  bool above_support = true; ///< every contact at least the required clearance above the support
-  std::string reason;        ///< why this plane was chosen
+  double phase = 0;        ///< rad, angle of the first contact in the plane
+  double clearance_m = 0;  ///< smallest height of a contact above the support plane (inf if none)
+  bool above_support = true;  ///< every contact at least the required clearance above the support
+  std::string reason;         ///< why this plane was chosen
 };
 
 struct PreshapeOptions {
-  double margin = 0.10;           ///< ellipsoid enlargement
-  int fingers = 3;                ///< n_f
-  bool use_support_plane = true;  ///< add the view set's support plane to the half-spaces
+  double margin = 0.10;              ///< ellipsoid enlargement
+  int fingers = 3;                   ///< n_f
+  bool use_support_plane = true;     ///< add the view set's support plane to the half-spaces
   double support_clearance = 0.005;  ///< m, contacts must be this far above the support plane
 
   void Validate() const;

@@ -12,15 +12,15 @@ namespace visgrasp::scene {
 
 struct CameraRigOptions {
   int views = 13;
-  int width = 640;              ///< pixels
-  int height = 480;             ///< pixels
-  double hfov_deg = 60;         ///< horizontal field of view
-  double distance = 0;          ///< m from the target; 0 = fit the object in the frame with margin
+  int width = 640;       ///< pixels
+  int height = 480;      ///< pixels
+  double hfov_deg = 60;  ///< horizontal field of view
+  double distance = 0;   ///< m from the target; 0 = fit the object in the frame with margin
   double elevation_min_deg = 15;
   double elevation_max_deg = 65;
   double azimuth_range_deg = 360;  ///< azimuth coverage, centred on azimuth_start_deg
   double azimuth_start_deg = 0;
-  double jitter = 0.02;         ///< relative jitter of distance, angles (rad) and aim
+  double jitter = 0.02;  ///< relative jitter of distance, angles (rad) and aim
   std::uint64_t seed = 1;
 
   void Validate() const;

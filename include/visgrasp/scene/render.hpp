@@ -14,8 +14,11 @@ namespace visgrasp::scene {
 
 /// \brief The silhouette of `mesh` in `camera`: 255 where a pixel centre is covered by a
 /// projected triangle, else 0. Triangles are projected vertex by vertex (exact for cameras
-/// without distortion). Vertices behind the camera make the triangle skipped.
-core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& camera);
+/// without distortion). Vertices behind the camera make the triangle skipped. For a closed,
+/// outward-oriented mesh `cull_back_faces` gives the same mask at half the cost (every ray into
+/// the object enters through a front face).
+core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& camera,
+                       bool cull_back_faces = false);
 
 enum class Background { kPlain, kTable };
 

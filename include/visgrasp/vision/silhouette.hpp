@@ -54,7 +54,9 @@ struct Silhouette {
   Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();
   bool touches_left = false, touches_right = false, touches_top = false, touches_bottom = false;
   long border_pixels = 0;  ///< silhouette pixels on the image border
-  bool TouchesBorder() const { return touches_left || touches_right || touches_top || touches_bottom; }
+  bool TouchesBorder() const {
+    return touches_left || touches_right || touches_top || touches_bottom;
+  }
 };
 
 /// \brief Silhouette of one view. Throws core::Error naming the view for an empty silhouette or
