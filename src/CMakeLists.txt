@@ -18,7 +18,8 @@ add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_compile_options(visgrasp PRIVATE -Wall -Wextra -Wpedantic)
+# -Wno-restrict: GCC 12 reports a false positive inside std::string concatenation (GCC bug 105329).
+target_compile_options(visgrasp PRIVATE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(visgrasp
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE opencv::core opencv::imgproc opencv::imgcodecs
