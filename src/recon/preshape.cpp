@@ -7,8 +7,11 @@
 #include <mutex>
 
 extern "C" {
-#include <cdd/cdd.h>
+// setoper.h must come before cdd.h (kept apart so include sorting leaves the order alone).
 #include <cdd/setoper.h>
+
+#include <cdd/cdd.h>
+
 #include <libqhull_r/qhull_ra.h>
 }
 
