@@ -195,6 +195,36 @@ TEST(Cli, PreshapeBadInputExitsTwo) {
   }
 }
 
+TEST(Cli, BadCalibrationExitsTwoNamingFileFieldAndValue) {
+  const std::string dir = testing::TempDir("cli_calib");
+  const std::string set = RenderSet(dir + "/set", "", 2);
+  std::ifstream in(set + "/views.yaml");
+  std::stringstream t;
+  t << in.rdbuf();
+  const std::string good = t.str();
+  const std::string yaml = set + "/views.yaml";
+  struct Case {
+    std::string from, to, expect;
+  };
+  const Case cases[] = {
+      {"K: [", "K: [1, ", yaml + ": views[0].K = 10 numbers: wrong size: expected 9"},
+      {"K: [554", "K: [-554", yaml + ": views[0].K.fx = -554"},
+      {"width: 640", "width: 800",
+       yaml + ": views[0].image = " + set +
+           "/images/view_000.png (640x480): image size disagrees with "
+           "the calibration 800x480"},
+  };
+  for (const Case& c : cases) {
+    std::string s = good;
+    s.replace(s.find(c.from), c.from.size(), c.to);
+    std::ofstream(yaml) << s;
+    const Outcome o = RunCli("views --views " + set);
+    EXPECT_EQ(o.code, 2) << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << o.out;
+  }
+}
+
 TEST(Cli, PreshapeOnTheMiddleburyDino) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const std::string dir = testing::TempDir("cli_dino");
