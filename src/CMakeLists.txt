@@ -6,13 +6,16 @@ add_library(visgrasp
   camera/view_set.cpp
   mesh/mesh.cpp
   mesh/implicit.cpp
+  mesh/distance.cpp
   scene/objects.cpp
   scene/cameras.cpp
   scene/render.cpp
   vision/silhouette.cpp
   recon/preshape.cpp
+  recon/surface.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
+  eval/reconstruction.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC
@@ -26,4 +29,4 @@ target_link_libraries(visgrasp
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
           assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL)
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
-set_source_files_properties(mesh/implicit.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")
+set_source_files_properties(mesh/implicit.cpp mesh/distance.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")

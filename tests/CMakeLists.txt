@@ -10,6 +10,7 @@ set(VISGRASP_TESTS
   scene/render_test.cpp
   vision/silhouette_test.cpp
   recon/preshape_test.cpp
+  recon/surface_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
 target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

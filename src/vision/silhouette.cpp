@@ -190,8 +190,12 @@ std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
 
 SilhouetteLookup::SilhouetteLookup(const camera::ViewSet& views,
                                    const std::vector<Silhouette>& silhouettes,
-                                   bool unknown_is_inside)
+                                   bool unknown_is_inside, bool use_support_plane)
     : unknown_is_inside_(unknown_is_inside) {
+  if (use_support_plane && views.support_plane) {
+    has_plane_ = true;
+    plane_ = *views.support_plane / views.support_plane->head<3>().norm();
+  }
   VISGRASP_ASSERT(views.size() == silhouettes.size());
   cameras_.reserve(views.size());
   for (const auto& v : views.views) cameras_.push_back(v.camera);
@@ -237,7 +241,11 @@ Membership SilhouetteLookup::Test(size_t i, const Eigen::Vector3d& p) const {
 }
 
 bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) const {
-  int unknown = 0;
+  if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) {
+    if (unknown_views != nullptr) *unknown_views = 0;
+    return false;
+  }
+  int unknown = 0, known_inside = 0;
   bool inside = true;
   for (size_t i = 0; i < views_.size(); ++i) {
     const Membership m = Test(i, p);
@@ -250,10 +258,14 @@ bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) 
         inside = false;
         if (unknown_views == nullptr) return false;
       }
+    } else {
+      ++known_inside;
     }
   }
   if (unknown_views != nullptr) *unknown_views = unknown;
-  return inside;
+  // Unknown views give the benefit of the doubt, but some view must actually see the point
+  // inside its silhouette: a point outside every frame is not evidence of the object.
+  return inside && known_inside > 0;
 }
 
 CentroidResult TriangulateCentroid(const camera::ViewSet& views,

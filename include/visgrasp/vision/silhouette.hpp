@@ -79,17 +79,20 @@ enum class Membership : std::uint8_t { kOutside = 0, kInside = 1, kUnknown = 2 }
 /// \brief Fast point-in-silhouette tests for all views at once. Projection matrices are
 /// precomputed (cameras with distortion go through Camera::Project). A point projecting outside
 /// an image, or behind a camera, is unknown for that view; unknown counts as inside unless
-/// `unknown_is_inside` is false. Thread-safe for concurrent readers.
+/// `unknown_is_inside` is false. When `use_support_plane` and the view set has a support plane,
+/// points on its far side (under the table) are outside the hull: the cameras cannot see there,
+/// but the object cannot be there either. Thread-safe for concurrent readers.
 class SilhouetteLookup {
  public:
   SilhouetteLookup(const camera::ViewSet& views, const std::vector<Silhouette>& silhouettes,
-                   bool unknown_is_inside = true);
+                   bool unknown_is_inside = true, bool use_support_plane = true);
 
   size_t size() const { return views_.size(); }
   /// Membership of `p_world` in view `i`.
   Membership Test(size_t i, const Eigen::Vector3d& p_world) const;
-  /// Inside every view's silhouette (the visual hull); `unknown_views`, when given, receives the
-  /// number of views that could not tell.
+  /// Inside every view's silhouette (the visual hull): no view says outside and at least one
+  /// says inside (unknown views count as inside unless unknown_is_inside is false);
+  /// `unknown_views`, when given, receives the number of views that could not tell.
   bool InsideHull(const Eigen::Vector3d& p_world, int* unknown_views = nullptr) const;
   bool unknown_is_inside() const { return unknown_is_inside_; }
 
@@ -104,6 +107,8 @@ class SilhouetteLookup {
   std::vector<ViewData> views_;
   std::vector<camera::Camera> cameras_;
   bool unknown_is_inside_;
+  bool has_plane_ = false;
+  Eigen::Vector4d plane_ = Eigen::Vector4d::Zero();
 };
 
 /// \brief The point nearest (least squares) to the rays through the silhouette centroids:

@@ -1,0 +1,67 @@
+// How good a reconstruction is: image consistency against the silhouettes (pixels), and, when
+// the true object is known, distances to the true surface and to a dense visual hull carved in
+// voxels (an evaluation reference only), and coverage of the true surface.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <vector>
+
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/vision/silhouette.hpp"
+
+namespace visgrasp::eval {
+
+struct AccuracyOptions {
+  double inside_tolerance_px = 1.0;  ///< inside every silhouette within this
+  double border_tolerance_px = 1.5;  ///< on the border of at least one within this
+  double voxel_m = 0.001;            ///< dense visual hull resolution (1 mm or finer)
+  double coverage_tolerance_px = 3;  ///< true surface within this (pixel-equivalents) is covered
+  bool carve_hull = true;  ///< (the dense hull uses the view set's support plane, as the
+                           ///< reconstruction's hull test does)
+
+  void Validate() const;
+};
+
+struct ReconstructionAccuracy {
+  int points = 0;
+  int consistent_points = 0;
+  double consistent_fraction = 0;
+  double mean_outside_px = 0;  ///< mean over points of max(0, largest signed distance)
+  double max_outside_px = 0;
+  double mean_border_px = 0;   ///< mean over points of the smallest |signed distance|
+  double metres_per_pixel = 0; ///< pixel-equivalent at the object: mean depth / focal length
+  // With the truth:
+  bool truth_known = false;
+  double to_truth_mean_mm = 0, to_truth_max_mm = 0;
+  double to_hull_mean_mm = 0, to_hull_max_mm = 0;
+  double to_hull_mean_px = 0;  ///< the same in pixel-equivalents
+  double coverage = 0;         ///< fraction of the true surface area covered
+  double hull_voxel_mm = 0;
+  long hull_voxels = 0;
+};
+
+/// \brief Signed pixel distance of `p_world` to view i's silhouette outline (negative inside),
+/// bilinear in the distance transform; nullopt when it projects outside the image.
+class SilhouetteDistances {
+ public:
+  SilhouetteDistances(const camera::ViewSet& views, const std::vector<vision::Silhouette>& sil);
+  std::optional<double> Signed(size_t view, const Eigen::Vector3d& p_world) const;
+  size_t size() const { return sdf_.size(); }
+
+ private:
+  std::vector<camera::Camera> cameras_;
+  std::vector<std::vector<float>> sdf_;
+};
+
+/// \brief Evaluates reconstruction points (and its surface mesh, for the truth distances).
+/// `truth` may be null.
+ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
+                                              const std::vector<vision::Silhouette>& silhouettes,
+                                              const std::vector<Eigen::Vector3d>& points,
+                                              const mesh::TriangleMesh& surface,
+                                              const mesh::TriangleMesh* truth,
+                                              const AccuracyOptions& options = {});
+
+}  // namespace visgrasp::eval

@@ -1,0 +1,29 @@
+// Closest-point and distance queries against a triangle mesh (CGAL's AABB tree behind a pimpl).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace visgrasp::mesh {
+
+/// \brief Distance queries to a fixed mesh; build once, query from any number of threads.
+class MeshDistance {
+ public:
+  explicit MeshDistance(const TriangleMesh& mesh);
+  ~MeshDistance();
+  MeshDistance(const MeshDistance&) = delete;
+  MeshDistance& operator=(const MeshDistance&) = delete;
+
+  /// Unsigned distance from `p` to the surface, m.
+  double Distance(const Eigen::Vector3d& p) const;
+  /// The surface point nearest to `p`.
+  Eigen::Vector3d Closest(const Eigen::Vector3d& p) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace visgrasp::mesh

@@ -1,0 +1,267 @@
+#include "visgrasp/recon/surface.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <thread>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/eval/reconstruction.hpp"
+#include "visgrasp/scene/cameras.hpp"
+#include "visgrasp/scene/objects.hpp"
+#include "visgrasp/scene/render.hpp"
+
+namespace visgrasp::recon {
+namespace {
+
+struct Scene {
+  scene::Object object;
+  camera::ViewSet views;
+  std::vector<vision::Silhouette> silhouettes;
+  PreshapeResult pre;
+};
+
+Scene MakeScene(scene::Object obj, int views = 13) {
+  Scene s{std::move(obj), {}, {}, {}};
+  scene::CameraRigOptions rig;
+  rig.views = views;
+  s.views = scene::RenderViews(s.object.mesh, scene::MakeEyeInHandCameras(s.object.mesh, rig));
+  s.silhouettes = vision::ExtractSilhouettes(s.views);
+  s.pre = Preshape(s.views, s.silhouettes);
+  return s;
+}
+
+ReconstructionResult RunSurface(const Scene& s, const ReconstructionOptions& o = {}) {
+  const vision::SilhouetteLookup hull(s.views, s.silhouettes);
+  return Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, o);
+}
+
+TEST(Grid, FromPointsAndEqualAreaParallels) {
+  const Grid g = Grid::FromPoints(1500);
+  EXPECT_EQ(g.parallels, 38);
+  EXPECT_EQ(g.meridians, 38);
+  EXPECT_EQ(g.size(), 1446);
+  Ellipsoid e;
+  e.centre = {0.01, 0.02, 0.1};
+  e.axes = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  e.semi_axes = {0.1, 0.06, 0.04};
+  const auto p = GridOnEllipsoid(g, e);
+  for (const auto& x : p) EXPECT_NEAR(e.Level(x), 1.0, 1e-12);
+  // Poles on the major axis; parallels equally spaced along it (equal-area bands of a sphere).
+  EXPECT_LT((p[g.North()] - (e.centre + 0.1 * e.axes.col(0))).norm(), 1e-12);
+  for (int j = 0; j < g.parallels; ++j) {
+    const double along = e.axes.col(0).dot(p[g.Index(j, 5)] - e.centre) / 0.1;
+    EXPECT_NEAR(along, 1.0 - 2.0 * (j + 1) / (g.parallels + 1), 1e-12);
+  }
+  // Meridians wrap.
+  EXPECT_EQ(g.Index(3, -1), g.Index(3, g.meridians - 1));
+  EXPECT_EQ(g.Index(3, g.meridians), g.Index(3, 0));
+  // The triangulated grid is closed, outward, and its volume that of the ellipsoid (inscribed).
+  const mesh::TriangleMesh m = GridMesh(g, p);
+  EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(m), 0u);
+  const double v = 4.0 / 3.0 * M_PI * 0.1 * 0.06 * 0.04;
+  EXPECT_GT(mesh::Volume(m), 0.98 * v);
+  EXPECT_LT(mesh::Volume(m), v);
+  // Normals point away from the centre.
+  const auto n = GridNormals(g, p, e.centre);
+  for (size_t i = 0; i < p.size(); ++i) EXPECT_GT(n[i].dot(p[i] - e.centre), 0);
+}
+
+TEST(Reconstruction, SphereEndsOnTheVisualHull) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("sphere"));
+  const ReconstructionResult r = RunSurface(s);
+  ASSERT_EQ(r.status, ReconstructionStatus::kConverged) << r.message;
+  // Every final point inside every silhouette within 1 px, on the border of one within 1 px
+  // (or on the table, which bounds the hull from below).
+  const eval::SilhouetteDistances sd(s.views, s.silhouettes);
+  int on_table = 0;
+  for (const auto& p : r.surface.positions) {
+    double worst = -1e9, border = 1e9;
+    for (size_t i = 0; i < sd.size(); ++i) {
+      const auto d = sd.Signed(i, p);
+      ASSERT_TRUE(d.has_value());
+      worst = std::max(worst, *d);
+      border = std::min(border, std::abs(*d));
+    }
+    EXPECT_LE(worst, 1.0);
+    // Cameras above the table cannot see under the sphere: there the hull is bounded by the
+    // table, and points rest on it.
+    if (std::abs(p.z()) < 1e-4) {
+      ++on_table;
+    } else {
+      EXPECT_LE(border, 1.0) << p.transpose();
+    }
+  }
+  EXPECT_LT(on_table, static_cast<int>(r.surface.positions.size()) / 10);
+  eval::AccuracyOptions ao;
+  const auto acc = eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions, r.Mesh(),
+                                                &s.object.mesh, ao);
+  EXPECT_EQ(acc.consistent_fraction, 1.0);
+  EXPECT_LT(acc.to_hull_mean_px, 0.5);
+  // The hull of 13 views is a little larger than the sphere: the distance to the true sphere.
+  EXPECT_LT(acc.to_truth_mean_mm, 1.5);
+  std::printf("sphere: %d steps, hull %.3f mm mean / %.3f max, true sphere %.3f mm mean / %.3f max\n",
+              r.stats.steps, acc.to_hull_mean_mm, acc.to_hull_max_mm, acc.to_truth_mean_mm,
+              acc.to_truth_max_mm);
+}
+
+void ExpectGoodReconstruction(const Scene& s, const std::string& name) {
+  const ReconstructionResult r = RunSurface(s);
+  EXPECT_EQ(r.status, ReconstructionStatus::kConverged) << name << ": " << r.message;
+  const auto acc = eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions, r.Mesh(),
+                                                s.object.mesh.empty() ? nullptr : &s.object.mesh);
+  EXPECT_GE(acc.consistent_fraction, 0.98) << name;
+  EXPECT_LE(acc.to_hull_mean_px, 1.5) << name;
+  std::printf("%-22s %5d steps %8.1f ms  never-inside %d  consistent %.4f  hull %.3f px (%.3f mm)  truth %.2f mm\n",
+              name.c_str(), r.stats.steps, r.stats.time_ms, r.stats.points_never_inside, acc.consistent_fraction,
+              acc.to_hull_mean_px, acc.to_hull_mean_mm, acc.to_truth_mean_mm);
+}
+
+TEST(Reconstruction, EveryProceduralObjectReachesEquilibriumOnItsHull) {
+  for (const std::string name : {"teddy", "bottle", "sphere", "box", "cylinder", "ellipsoid"}) {
+    ExpectGoodReconstruction(MakeScene(scene::MakeProceduralObject(name)), name);
+  }
+}
+
+TEST(Reconstruction, EverySharedMeshReachesEquilibriumOnItsHull) {
+  VISGRASP_REQUIRE_SHARED("objects");
+  for (const auto& entry : std::filesystem::directory_iterator(testing::SharedData("objects"))) {
+    if (entry.path().extension() != ".obj") continue;
+    const bool y_up = entry.path().stem() == "teddy";
+    ExpectGoodReconstruction(MakeScene(scene::LoadObject(entry.path().string(), 0, y_up ? "y" : "z")),
+                             entry.path().stem().string());
+  }
+}
+
+TEST(Reconstruction, MiddleburyDinoReachesEquilibrium) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  Scene s;
+  s.views = camera::ReadViewSet(testing::SharedData("views/dinoSparseRing"));
+  vision::SilhouetteOptions so;
+  so.mode = vision::ThresholdMode::kFixed;
+  so.threshold = 0.19;
+  so.open_px = so.close_px = 0;
+  so.dilate_px = 10;
+  so.erode_px = 7;
+  s.silhouettes = vision::ExtractSilhouettes(s.views, so);
+  s.pre = Preshape(s.views, s.silhouettes);
+  ExpectGoodReconstruction(s, "middlebury dino");
+}
+
+TEST(Reconstruction, LiteralModeDivergesOurRuleConverges) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("sphere"));
+  ReconstructionOptions literal;
+  literal.reset_velocity_on_crossing = false;
+  literal.max_steps = 3000;
+  const ReconstructionResult lit = RunSurface(s, literal);
+  const ReconstructionResult ours = RunSurface(s);
+  EXPECT_EQ(ours.status, ReconstructionStatus::kConverged);
+  EXPECT_EQ(lit.status, ReconstructionStatus::kStepCap);
+  // Each crossing sends a literal point out again faster against a force shrunk by epsilon: its
+  // excursions beyond the first crossing grow to many centimetres; ours stay at millimetres.
+  EXPECT_GT(lit.stats.max_excursion, 0.05) << lit.stats.max_excursion;
+  EXPECT_LT(ours.stats.max_excursion, 0.005) << ours.stats.max_excursion;
+  EXPECT_GT(lit.stats.max_speed, 100 * std::max(ours.stats.max_speed, 1e-3));
+}
+
+TEST(Reconstruction, TorusPointsWithoutHullOnTheirRayAreRedirected) {
+  // A flat torus: the centroid is in the hole, outside the hull, so some points' rays never meet
+  // the hull. Taken literally they fly through the centroid (a probe: 825 of 1446 at 15 m/s);
+  // ours are redirected to the hull, or carried by their neighbours.
+  const Scene s = MakeScene(scene::MakeProceduralObject("torus"));
+  const ReconstructionResult r = RunSurface(s);
+  EXPECT_EQ(r.status, ReconstructionStatus::kConverged) << r.message;
+  EXPECT_GT(r.stats.points_redirected, 50);
+  EXPECT_LT(r.stats.points_never_inside, r.stats.points_redirected);
+  EXPECT_LT(r.stats.max_speed, 0.1);  // nothing flies (the probe saw 15 m/s)
+  const mesh::Box box = mesh::BoundingBox(s.object.mesh);
+  for (const auto& p : r.surface.positions) {
+    EXPECT_LT((p - box.Centre()).norm(), 0.1) << p.transpose();
+    EXPECT_GE(p.z(), -1e-6);
+  }
+}
+
+TEST(Reconstruction, StepCapAndCancellationAreStatuses) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("ellipsoid"), 8);
+  ReconstructionOptions o;
+  o.max_steps = 5;
+  const ReconstructionResult capped = RunSurface(s, o);
+  EXPECT_EQ(capped.status, ReconstructionStatus::kStepCap);
+  EXPECT_EQ(capped.stats.steps, 5);
+  EXPECT_NE(capped.message.find("step cap of 5 reached"), std::string::npos) << capped.message;
+  const vision::SilhouetteLookup hull(s.views, s.silhouettes);
+  const ReconstructionResult cancelled = Reconstruct(
+      s.pre.ellipsoid, s.pre.centroid.point, hull, {}, nullptr, false,
+      [](std::string_view, double) { return false; });
+  EXPECT_EQ(cancelled.status, ReconstructionStatus::kCancelled);
+}
+
+TEST(Reconstruction, DegenerateOptionsAreNamed) {
+  auto message = [](ReconstructionOptions o) {
+    try {
+      o.Validate();
+    } catch (const core::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("valid");
+  };
+  ReconstructionOptions o;
+  o.mass = 0;
+  EXPECT_EQ(message(o), "ReconstructionOptions.mass = 0: must be > 0 kg");
+  o = {};
+  o.dt = -1e-4;
+  EXPECT_EQ(message(o), "ReconstructionOptions.dt = -0.0001: must be in (0, 0.01] s");
+  o = {};
+  o.epsilon = 1;
+  EXPECT_EQ(message(o), "ReconstructionOptions.epsilon = 1: must be in (0, 1)");
+  o = {};
+  o.grid = Grid::FromPoints(10);
+  EXPECT_EQ(message(o), "Grid.parallels = 2: must be >= 3 (n_s too small for a grid)");
+}
+
+TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("bottle"), 8);
+  const vision::SilhouetteLookup hull(s.views, s.silhouettes);
+  SnapshotBuffer buffer;
+  std::atomic<bool> done{false};
+  int seen = 0, last_step = -1;
+  bool monotonic = true, sizes_ok = true;
+  double first_volume = -1, last_volume = -1;
+  std::thread reader([&] {
+    while (!done.load()) {
+      auto snap = buffer.Latest();
+      if (snap) {
+        if (snap->step < last_step) monotonic = false;
+        if (snap->step != last_step) ++seen;
+        last_step = snap->step;
+        sizes_ok = sizes_ok && snap->positions.size() == snap->normals.size() &&
+                   static_cast<int>(snap->positions.size()) == snap->grid.size();
+        if (first_volume < 0) first_volume = snap->volume_m3;
+        last_volume = snap->volume_m3;
+      }
+      std::this_thread::yield();
+    }
+  });
+  ReconstructionOptions o;
+  o.snapshot_every = 5;
+  const ReconstructionResult r = Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, o, &buffer);
+  done = true;
+  reader.join();
+  EXPECT_TRUE(monotonic);
+  EXPECT_TRUE(sizes_ok);
+  EXPECT_GE(seen, 1);
+  EXPECT_EQ(buffer.Count(), r.stats.steps / 5 + 2);  // initial, every 5 steps, final
+  const auto final = buffer.Latest();
+  ASSERT_TRUE(final);
+  EXPECT_TRUE(final->final);
+  EXPECT_EQ(final->step, r.stats.steps);
+  // The reader saw the surface shrink (volume of the enclosed region decreases).
+  EXPECT_LE(last_volume, first_volume);
+  // The snapshot's centre of mass is that of the enclosed volume, near the bottle's.
+  EXPECT_LT((final->centre_of_mass - mesh::SolidCentreOfMass(s.object.mesh)).norm(), 0.005);
+}
+
+}  // namespace
+}  // namespace visgrasp::recon
