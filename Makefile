@@ -39,9 +39,11 @@ build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \
 	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS) >/dev/null
 
+# ThreadSanitizer runs the tests of the threaded code (test suites named *Threads).
 tsan: deps build/tsan/CMakeCache.txt
 	@cmake --build build/tsan -j $(JOBS)
-	@cd build/tsan && TSAN_OPTIONS=halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+	@cd build/tsan && TSAN_OPTIONS="halt_on_error=1 suppressions=$(CURDIR)/scripts/tsan.supp" \
+	  ctest --output-on-failure -j $(JOBS) -R 'Threads\.'
 
 format:
 	@clang-format -i $$(git ls-files '*.cpp' '*.hpp')

@@ -13,7 +13,9 @@
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/pipeline/result.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
+#include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/recon/preshape.hpp"
+#include "visgrasp/recon/surface.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
@@ -214,6 +216,84 @@ void PrintPreshape(const std::string& dir, const PreshapeOutput& p) {
               p.record.timing_ms.at("silhouettes"), p.record.timing_ms.at("preshape"), dir.c_str());
 }
 
+struct ReconFlags {
+  int points = 1500;
+  bool literal = false;
+  int snapshots_every = 0;
+  recon::ReconstructionOptions options;
+};
+
+void AddReconOptions(CLI::App* cmd, ReconFlags& f) {
+  cmd->add_option("--points", f.points, "number of surface points n_s (grid n x n + 2)")->capture_default_str();
+  cmd->add_flag("--literal", f.literal,
+                "the paper's equations taken literally (no velocity reset at a crossing: diverges)");
+  cmd->add_option("--epsilon", f.options.epsilon, "alpha <- -epsilon alpha at a crossing")->capture_default_str();
+  cmd->add_option("--dt", f.options.dt, "integration step, s")->capture_default_str();
+  cmd->add_option("--mass", f.options.mass, "mass per point m, kg")->capture_default_str();
+  cmd->add_option("--stiffness", f.options.stiffness, "spring constant k, N/m")->capture_default_str();
+  cmd->add_option("--damping", f.options.damping, "damper b, N s/m")->capture_default_str();
+  cmd->add_option("--force", f.options.force, "reconstruction force amplitude F_a, N")->capture_default_str();
+  cmd->add_option("--max-steps", f.options.max_steps, "step cap")->capture_default_str();
+  cmd->add_option("--snapshots", f.snapshots_every,
+                  "write the surface every K steps into snapshots/ (0: none)")->capture_default_str();
+}
+
+void RunReconstruct(PreshapeOutput& p, const ReconFlags& flags, const vision::SilhouetteOptions& so) {
+  recon::ReconstructionOptions o = flags.options;
+  o.grid = recon::Grid::FromPoints(flags.points);
+  o.reset_velocity_on_crossing = !flags.literal;
+  o.snapshot_every = flags.snapshots_every;
+  o.Validate();
+  (void)so;
+  const auto& pre = *p.record.preshape;
+  const vision::SilhouetteLookup hull(p.scene.views, p.record.silhouettes);
+  auto t0 = std::chrono::steady_clock::now();
+  p.record.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, o, nullptr,
+                                               flags.snapshots_every > 0);
+  p.record.timing_ms["reconstruction"] = MsSince(t0);
+  p.record.timing_ms["total"] += p.record.timing_ms["reconstruction"];
+  const auto& rec = *p.record.reconstruction;
+  p.record.reconstruction_accuracy = eval::EvaluateReconstruction(
+      p.scene.views, p.record.silhouettes, rec.surface.positions, rec.Mesh(),
+      p.scene.truth ? &p.scene.truth->mesh : nullptr);
+  p.record.stage = "reconstruct";
+  if (rec.status != recon::ReconstructionStatus::kConverged) {
+    p.record.status = std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
+  }
+}
+
+void WriteReconstruct(const std::string& dir, PreshapeOutput& p) {
+  const auto& rec = *p.record.reconstruction;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  mesh::WritePly((fs::path(dir) / "reconstruction.ply").string(), rec.Mesh());
+  p.record.files["reconstruction"] = "reconstruction.ply";
+  if (!rec.history.empty()) {
+    fs::create_directories(fs::path(dir) / "snapshots", ec);
+    for (const auto& s : rec.history) {
+      char name[64];
+      std::snprintf(name, sizeof name, "step_%05d.ply", s->step);
+      mesh::WritePly((fs::path(dir) / "snapshots" / name).string(), recon::GridMesh(s->grid, s->positions));
+    }
+    p.record.files["snapshots"] = "snapshots/";
+  }
+  WritePreshape(dir, p);  // writes result.json last
+}
+
+void PrintReconstruct(const PreshapeOutput& p) {
+  const auto& rec = *p.record.reconstruction;
+  const auto& a = *p.record.reconstruction_accuracy;
+  std::printf("reconstruction: %s, %d steps, %zu points, %.2f ms\n", recon::ToString(rec.status),
+              rec.stats.steps, rec.surface.positions.size(), p.record.timing_ms.at("reconstruction"));
+  std::printf("  image-consistent %.1f %% of points; dense visual hull %.3f mm mean (%.2f px)",
+              100 * a.consistent_fraction, a.to_hull_mean_mm, a.to_hull_mean_px);
+  if (a.truth_known) std::printf("; true surface %.2f mm mean, %.2f mm max", a.to_truth_mean_mm, a.to_truth_max_mm);
+  std::printf("\n");
+  if (rec.status != recon::ReconstructionStatus::kConverged) {
+    std::fprintf(stderr, "visgrasp: warning: %s\n", rec.message.c_str());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -262,6 +342,23 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   preshape->add_option("--out", pre_out, "output folder")->required();
 
+  SceneFlags rec_flags;
+  vision::SilhouetteOptions rec_sil;
+  recon::PreshapeOptions rec_pre;
+  ReconFlags rec_opts;
+  std::string rec_out;
+  auto* reconstruct = app.add_subcommand(
+      "reconstruct",
+      "preshape, then shrink the elastic surface onto the visual hull: writes reconstruction.ply, "
+      "the preshape files, optional snapshots/ and result.json");
+  reconstruct->add_option("--views", rec_flags.source.views_dir,
+                          "folder with views.yaml, or a Middlebury folder");
+  AddObjectOptions(reconstruct, rec_flags, false);
+  AddSilhouetteOptions(reconstruct, rec_sil);
+  AddReconOptions(reconstruct, rec_opts);
+  reconstruct->add_option("--fingers", rec_pre.fingers, "number of fingers n_f")->capture_default_str();
+  reconstruct->add_option("--out", rec_out, "output folder")->required();
+
   SceneFlags demo_flags;
   demo_flags.source.object = "teddy";
   std::string demo_out = "out/demo";
@@ -297,18 +394,31 @@ int main(int argc, char** argv) {
       PreshapeOutput p = RunPreshape(pre_flags, pre_sil, pre_opts);
       WritePreshape(pre_out, p);
       if (!quiet) PrintPreshape(pre_out, p);
+    } else if (*reconstruct) {
+      FinishSceneFlags(rec_flags);
+      PreshapeOutput p = RunPreshape(rec_flags, rec_sil, rec_pre);
+      RunReconstruct(p, rec_opts, rec_sil);
+      WriteReconstruct(rec_out, p);
+      if (!quiet) {
+        PrintPreshape(rec_out, p);
+        PrintReconstruct(p);
+      }
     } else if (*demo) {
       FinishSceneFlags(demo_flags);
       PreshapeOutput p =
           RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
+      ReconFlags rf;
+      rf.snapshots_every = 20;
+      RunReconstruct(p, rf, {});
       WriteRenderedScene(demo_out, p.scene);
-      WritePreshape(demo_out, p);
+      WriteReconstruct(demo_out, p);
       if (!quiet) {
         PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
         PrintPreshape(demo_out, p);
+        PrintReconstruct(p);
         std::printf(
-            "note: reconstruction, grasp planning and control are not implemented yet; "
-            "the demo stops after preshaping\n");
+            "note: grasp planning, hand models and control are not implemented yet; the demo "
+            "stops after the reconstruction\n");
       }
     }
   } catch (const core::Error& e) {

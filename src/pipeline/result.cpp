@@ -67,6 +67,46 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
            std::isfinite(p.grasp.clearance_m) ? json(p.grasp.clearance_m) : json(nullptr)},
           {"contacts", contacts}}}};
   }
+  if (r.reconstruction) {
+    const auto& rec = *r.reconstruction;
+    const auto& st = rec.stats;
+    j["reconstruction"] = {
+        {"points", rec.surface.positions.size()},
+        {"grid", {{"parallels", rec.surface.grid.parallels}, {"meridians", rec.surface.grid.meridians}}},
+        {"steps", st.steps},
+        {"converged", rec.status == recon::ReconstructionStatus::kConverged},
+        {"status", recon::ToString(rec.status)},
+        {"message", rec.message},
+        {"mesh", r.files.count("reconstruction") ? r.files.at("reconstruction") : ""},
+        {"centre_of_mass", Vec(rec.surface.centre_of_mass)},
+        {"volume_m3", rec.surface.volume_m3},
+        {"statistics",
+         {{"crossings", st.crossings},
+          {"max_crossings", st.max_crossings},
+          {"points_redirected", st.points_redirected},
+          {"points_never_inside", st.points_never_inside},
+          {"max_residual_force_n", st.max_residual_force},
+          {"max_speed_m_s", st.max_speed},
+          {"max_settle_motion_m", st.max_settle_motion},
+          {"points_with_unknown_views", st.unknown_tests}}}};
+  }
+  if (r.reconstruction_accuracy) {
+    const auto& a = *r.reconstruction_accuracy;
+    json acc = {{"consistent_fraction", a.consistent_fraction},
+                {"consistent_points", a.consistent_points},
+                {"mean_outside_px", a.mean_outside_px},
+                {"max_outside_px", a.max_outside_px},
+                {"mean_border_px", a.mean_border_px},
+                {"metres_per_pixel", a.metres_per_pixel},
+                {"dense_hull", {{"voxel_mm", a.hull_voxel_mm}, {"voxels", a.hull_voxels},
+                                {"mean_mm", a.to_hull_mean_mm}, {"max_mm", a.to_hull_max_mm},
+                                {"mean_px", a.to_hull_mean_px}}}};
+    if (a.truth_known) {
+      acc["true_surface"] = {{"mean_mm", a.to_truth_mean_mm}, {"max_mm", a.to_truth_max_mm},
+                             {"coverage", a.coverage}};
+    }
+    j["evaluation"]["reconstruction"] = acc;
+  }
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");
   f << j.dump(2) << "\n";

@@ -7,7 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/recon/preshape.hpp"
+#include "visgrasp/recon/surface.hpp"
 #include "visgrasp/vision/silhouette.hpp"
 
 namespace visgrasp::pipeline {
@@ -23,6 +25,8 @@ struct RunRecord {
   std::vector<std::string> view_names;
   std::vector<vision::Silhouette> silhouettes;  ///< masks are not written, only statistics
   std::optional<recon::PreshapeResult> preshape;
+  std::optional<recon::ReconstructionResult> reconstruction;
+  std::optional<eval::ReconstructionAccuracy> reconstruction_accuracy;
   std::map<std::string, std::string> files;  ///< role -> file name relative to the run folder
   bool truth_known = false;
 };
