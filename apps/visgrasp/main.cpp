@@ -238,13 +238,17 @@ void AddReconOptions(CLI::App* cmd, ReconFlags& f) {
                   "write the surface every K steps into snapshots/ (0: none)")->capture_default_str();
 }
 
-void RunReconstruct(PreshapeOutput& p, const ReconFlags& flags, const vision::SilhouetteOptions& so) {
+recon::ReconstructionOptions ReconOptions(const ReconFlags& flags) {
   recon::ReconstructionOptions o = flags.options;
   o.grid = recon::Grid::FromPoints(flags.points);
   o.reset_velocity_on_crossing = !flags.literal;
   o.snapshot_every = flags.snapshots_every;
   o.Validate();
-  (void)so;
+  return o;
+}
+
+void RunReconstruct(PreshapeOutput& p, const ReconFlags& flags) {
+  const recon::ReconstructionOptions o = ReconOptions(flags);
   const auto& pre = *p.record.preshape;
   const vision::SilhouetteLookup hull(p.scene.views, p.record.silhouettes);
   auto t0 = std::chrono::steady_clock::now();
@@ -396,8 +400,9 @@ int main(int argc, char** argv) {
       if (!quiet) PrintPreshape(pre_out, p);
     } else if (*reconstruct) {
       FinishSceneFlags(rec_flags);
+      ReconOptions(rec_opts);  // bad parameters fail before any work
       PreshapeOutput p = RunPreshape(rec_flags, rec_sil, rec_pre);
-      RunReconstruct(p, rec_opts, rec_sil);
+      RunReconstruct(p, rec_opts);
       WriteReconstruct(rec_out, p);
       if (!quiet) {
         PrintPreshape(rec_out, p);
@@ -409,7 +414,7 @@ int main(int argc, char** argv) {
           RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
       ReconFlags rf;
       rf.snapshots_every = 20;
-      RunReconstruct(p, rf, {});
+      RunReconstruct(p, rf);
       WriteRenderedScene(demo_out, p.scene);
       WriteReconstruct(demo_out, p);
       if (!quiet) {

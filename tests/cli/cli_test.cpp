@@ -225,6 +225,55 @@ TEST(Cli, BadCalibrationExitsTwoNamingFileFieldAndValue) {
   }
 }
 
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream t;
+  t << in.rdbuf();
+  return t.str();
+}
+
+TEST(Cli, ReconstructWritesTheSurfaceSnapshotsAndResult) {
+  const std::string dir = testing::TempDir("cli_recon");
+  const Outcome o = RunCli("reconstruct --object sphere --num-views 8 --points 500 --snapshots 10 --out " + dir);
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_TRUE(fs::exists(dir + "/reconstruction.ply"));
+  EXPECT_TRUE(fs::exists(dir + "/snapshots/step_00000.ply"));
+  EXPECT_TRUE(fs::exists(dir + "/snapshots/step_00010.ply"));
+  const std::string json = Slurp(dir + "/result.json");
+  EXPECT_NE(json.find("\"stage\": \"reconstruct\""), std::string::npos);
+  EXPECT_NE(json.find("\"converged\": true"), std::string::npos);
+  EXPECT_NE(json.find("\"consistent_fraction\""), std::string::npos);
+  const mesh::TriangleMesh surface = mesh::LoadMesh(dir + "/reconstruction.ply");
+  EXPECT_EQ(surface.vertices.size(), 22u * 22u + 2u);
+  EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(surface), 0u);
+}
+
+TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {
+  const std::string dir = testing::TempDir("cli_recon_bad");
+  const Outcome capped = RunCli("reconstruct --object ellipsoid --num-views 6 --points 200 --max-steps 3 --out " + dir + "/cap");
+  EXPECT_EQ(capped.code, 0) << capped.out;
+  EXPECT_NE(capped.out.find("warning: step cap of 3 reached"), std::string::npos) << capped.out;
+  EXPECT_NE(Slurp(dir + "/cap/result.json").find("\"status\": \"reconstruction step cap reached"),
+            std::string::npos);
+  EXPECT_NE(Slurp(dir + "/cap/result.json").find("\"converged\": false"), std::string::npos);
+  struct Case {
+    std::string args, expect;
+  };
+  const Case cases[] = {
+      {"--mass 0", "ReconstructionOptions.mass = 0: must be > 0 kg"},
+      {"--dt 0", "ReconstructionOptions.dt = 0: must be in (0, 0.01] s"},
+      {"--epsilon 1.5", "ReconstructionOptions.epsilon = 1.5: must be in (0, 1)"},
+      {"--points 12", "Grid.meridians = 3: must be >= 4 (n_s too small for a grid)"},
+  };
+  for (const Case& c : cases) {
+    const Outcome o = RunCli("reconstruct --object sphere --num-views 4 " + c.args + " --out " + dir + "/x");
+    EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << o.out;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/x/result.json"));
+}
+
 TEST(Cli, PreshapeOnTheMiddleburyDino) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const std::string dir = testing::TempDir("cli_dino");
