@@ -42,19 +42,23 @@ void RunReconstruction(benchmark::State& state, int views, int points) {
   int steps = 0;
   bool converged = true;
   for (auto _ : state) {
-    const recon::ReconstructionResult r = recon::Reconstruct(p.pre.ellipsoid, p.pre.centroid.point, hull, o);
+    const recon::ReconstructionResult r =
+        recon::Reconstruct(p.pre.ellipsoid, p.pre.centroid.point, hull, o);
     steps = r.stats.steps;
     converged = converged && r.status == recon::ReconstructionStatus::kConverged;
     benchmark::DoNotOptimize(r.surface.positions.data());
   }
   state.counters["steps"] = steps;
   state.counters["points"] = o.grid.size();
-  state.counters["steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(steps, benchmark::Counter::kIsIterationInvariantRate);
   if (!converged) state.SkipWithError("did not converge");
 }
 }  // namespace
 
-static void BM_ReconstructDefaultScene(benchmark::State& state) { RunReconstruction(state, 13, 1500); }
+static void BM_ReconstructDefaultScene(benchmark::State& state) {
+  RunReconstruction(state, 13, 1500);
+}
 BENCHMARK(BM_ReconstructDefaultScene)->Unit(benchmark::kMillisecond);
 
 static void BM_ReconstructPoints(benchmark::State& state) {

@@ -10,10 +10,10 @@
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/core/log.hpp"
 #include "visgrasp/core/version.hpp"
+#include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/pipeline/result.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
-#include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/recon/surface.hpp"
 #include "visgrasp/scene/cameras.hpp"
@@ -224,18 +224,24 @@ struct ReconFlags {
 };
 
 void AddReconOptions(CLI::App* cmd, ReconFlags& f) {
-  cmd->add_option("--points", f.points, "number of surface points n_s (grid n x n + 2)")->capture_default_str();
-  cmd->add_flag("--literal", f.literal,
-                "the paper's equations taken literally (no velocity reset at a crossing: diverges)");
-  cmd->add_option("--epsilon", f.options.epsilon, "alpha <- -epsilon alpha at a crossing")->capture_default_str();
+  cmd->add_option("--points", f.points, "number of surface points n_s (grid n x n + 2)")
+      ->capture_default_str();
+  cmd->add_flag(
+      "--literal", f.literal,
+      "the paper's equations taken literally (no velocity reset at a crossing: diverges)");
+  cmd->add_option("--epsilon", f.options.epsilon, "alpha <- -epsilon alpha at a crossing")
+      ->capture_default_str();
   cmd->add_option("--dt", f.options.dt, "integration step, s")->capture_default_str();
   cmd->add_option("--mass", f.options.mass, "mass per point m, kg")->capture_default_str();
-  cmd->add_option("--stiffness", f.options.stiffness, "spring constant k, N/m")->capture_default_str();
+  cmd->add_option("--stiffness", f.options.stiffness, "spring constant k, N/m")
+      ->capture_default_str();
   cmd->add_option("--damping", f.options.damping, "damper b, N s/m")->capture_default_str();
-  cmd->add_option("--force", f.options.force, "reconstruction force amplitude F_a, N")->capture_default_str();
+  cmd->add_option("--force", f.options.force, "reconstruction force amplitude F_a, N")
+      ->capture_default_str();
   cmd->add_option("--max-steps", f.options.max_steps, "step cap")->capture_default_str();
   cmd->add_option("--snapshots", f.snapshots_every,
-                  "write the surface every K steps into snapshots/ (0: none)")->capture_default_str();
+                  "write the surface every K steps into snapshots/ (0: none)")
+      ->capture_default_str();
 }
 
 recon::ReconstructionOptions ReconOptions(const ReconFlags& flags) {
@@ -257,12 +263,13 @@ void RunReconstruct(PreshapeOutput& p, const ReconFlags& flags) {
   p.record.timing_ms["reconstruction"] = MsSince(t0);
   p.record.timing_ms["total"] += p.record.timing_ms["reconstruction"];
   const auto& rec = *p.record.reconstruction;
-  p.record.reconstruction_accuracy = eval::EvaluateReconstruction(
-      p.scene.views, p.record.silhouettes, rec.surface.positions, rec.Mesh(),
-      p.scene.truth ? &p.scene.truth->mesh : nullptr);
+  p.record.reconstruction_accuracy =
+      eval::EvaluateReconstruction(p.scene.views, p.record.silhouettes, rec.surface.positions,
+                                   rec.Mesh(), p.scene.truth ? &p.scene.truth->mesh : nullptr);
   p.record.stage = "reconstruct";
   if (rec.status != recon::ReconstructionStatus::kConverged) {
-    p.record.status = std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
+    p.record.status =
+        std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
   }
 }
 
@@ -277,7 +284,8 @@ void WriteReconstruct(const std::string& dir, PreshapeOutput& p) {
     for (const auto& s : rec.history) {
       char name[64];
       std::snprintf(name, sizeof name, "step_%05d.ply", s->step);
-      mesh::WritePly((fs::path(dir) / "snapshots" / name).string(), recon::GridMesh(s->grid, s->positions));
+      mesh::WritePly((fs::path(dir) / "snapshots" / name).string(),
+                     recon::GridMesh(s->grid, s->positions));
     }
     p.record.files["snapshots"] = "snapshots/";
   }
@@ -288,10 +296,12 @@ void PrintReconstruct(const PreshapeOutput& p) {
   const auto& rec = *p.record.reconstruction;
   const auto& a = *p.record.reconstruction_accuracy;
   std::printf("reconstruction: %s, %d steps, %zu points, %.2f ms\n", recon::ToString(rec.status),
-              rec.stats.steps, rec.surface.positions.size(), p.record.timing_ms.at("reconstruction"));
+              rec.stats.steps, rec.surface.positions.size(),
+              p.record.timing_ms.at("reconstruction"));
   std::printf("  image-consistent %.1f %% of points; dense visual hull %.3f mm mean (%.2f px)",
               100 * a.consistent_fraction, a.to_hull_mean_mm, a.to_hull_mean_px);
-  if (a.truth_known) std::printf("; true surface %.2f mm mean, %.2f mm max", a.to_truth_mean_mm, a.to_truth_max_mm);
+  if (a.truth_known)
+    std::printf("; true surface %.2f mm mean, %.2f mm max", a.to_truth_mean_mm, a.to_truth_max_mm);
   std::printf("\n");
   if (rec.status != recon::ReconstructionStatus::kConverged) {
     std::fprintf(stderr, "visgrasp: warning: %s\n", rec.message.c_str());
@@ -360,7 +370,8 @@ int main(int argc, char** argv) {
   AddObjectOptions(reconstruct, rec_flags, false);
   AddSilhouetteOptions(reconstruct, rec_sil);
   AddReconOptions(reconstruct, rec_opts);
-  reconstruct->add_option("--fingers", rec_pre.fingers, "number of fingers n_f")->capture_default_str();
+  reconstruct->add_option("--fingers", rec_pre.fingers, "number of fingers n_f")
+      ->capture_default_str();
   reconstruct->add_option("--out", rec_out, "output folder")->required();
 
   SceneFlags demo_flags;

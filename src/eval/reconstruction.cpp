@@ -19,7 +19,8 @@ void AccuracyOptions::Validate() const {
       .Require(border_tolerance_px >= 0, "border_tolerance_px", border_tolerance_px, "must be >= 0")
       .Require(voxel_m > 1e-5 && voxel_m <= 0.001, "voxel_m", voxel_m,
                "must be in (1e-5, 0.001] m (1 mm or finer)")
-      .Require(coverage_tolerance_px > 0, "coverage_tolerance_px", coverage_tolerance_px, "must be > 0");
+      .Require(coverage_tolerance_px > 0, "coverage_tolerance_px", coverage_tolerance_px,
+               "must be > 0");
   v.Throw();
 }
 
@@ -47,11 +48,15 @@ std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3
   const camera::Camera& c = cameras_[i];
   Eigen::Vector2d uv;
   if (!c.Project(p, &uv)) return std::nullopt;
-  if (!(uv.x() >= 0 && uv.y() >= 0 && uv.x() <= c.width - 1 && uv.y() <= c.height - 1)) return std::nullopt;
-  const int u0 = std::min(static_cast<int>(uv.x()), c.width - 2), v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
+  if (!(uv.x() >= 0 && uv.y() >= 0 && uv.x() <= c.width - 1 && uv.y() <= c.height - 1))
+    return std::nullopt;
+  const int u0 = std::min(static_cast<int>(uv.x()), c.width - 2),
+            v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
   const double fu = uv.x() - u0, fv = uv.y() - v0;
   const auto& s = sdf_[i];
-  auto at = [&](int u, int v) { return static_cast<double>(s[static_cast<size_t>(v) * c.width + u]); };
+  auto at = [&](int u, int v) {
+    return static_cast<double>(s[static_cast<size_t>(v) * c.width + u]);
+  };
   return (1 - fv) * ((1 - fu) * at(u0, v0) + fu * at(u0 + 1, v0)) +
          fv * ((1 - fu) * at(u0, v0 + 1) + fu * at(u0 + 1, v0 + 1));
 }
@@ -62,7 +67,8 @@ namespace {
 class PointGrid {
  public:
   PointGrid(const std::vector<Eigen::Vector3d>& pts, double cell) : pts_(pts), cell_(cell) {
-    for (size_t i = 0; i < pts.size(); ++i) buckets_[Key(Cell(pts[i]))].push_back(static_cast<int>(i));
+    for (size_t i = 0; i < pts.size(); ++i)
+      buckets_[Key(Cell(pts[i]))].push_back(static_cast<int>(i));
   }
   /// Indices of the k nearest points, nearest first.
   std::vector<int> KNearest(const Eigen::Vector3d& p, size_t k) const {
@@ -112,7 +118,8 @@ class PointGrid {
     return (p / cell_).array().floor().cast<int>().matrix();
   }
   static long long Key(const Eigen::Vector3i& c) {
-    return (static_cast<long long>(c.x() + 1048576) << 42) ^ (static_cast<long long>(c.y() + 1048576) << 21) ^
+    return (static_cast<long long>(c.x() + 1048576) << 42) ^
+           (static_cast<long long>(c.y() + 1048576) << 21) ^
            static_cast<long long>(c.z() + 1048576);
   }
   const std::vector<Eigen::Vector3d>& pts_;
@@ -151,7 +158,8 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();
   if (views.support_plane) plane = *views.support_plane / views.support_plane->head<3>().norm();
   for (const auto& p : points) {
-    double worst = -std::numeric_limits<double>::infinity(), border = std::numeric_limits<double>::infinity();
+    double worst = -std::numeric_limits<double>::infinity(),
+           border = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < sd.size(); ++i) {
       const auto s = sd.Signed(i, p);
       if (!s) continue;
@@ -210,7 +218,9 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   const Eigen::Vector3i n = ((box.max - box.min) / h).array().ceil().cast<int>().matrix();
   std::vector<char> in(static_cast<size_t>(n.x()) * n.y() * n.z(), 0);
   auto idx = [&](int x, int y, int z) { return (static_cast<size_t>(z) * n.y() + y) * n.x() + x; };
-  auto centre_of = [&](int x, int y, int z) { return Eigen::Vector3d(box.min + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5)); };
+  auto centre_of = [&](int x, int y, int z) {
+    return Eigen::Vector3d(box.min + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5));
+  };
   for (int z = 0; z < n.z(); ++z)
     for (int y = 0; y < n.y(); ++y)
       for (int x = 0; x < n.x(); ++x) {
@@ -223,7 +233,8 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   // Hull boundary samples: on every voxel edge from an inside to an outside centre, the
   // crossing found by bisection with the hull test itself (to h / 2^12).
   std::vector<Eigen::Vector3d> boundary;
-  const Eigen::Vector3i steps[3] = {Eigen::Vector3i(1, 0, 0), Eigen::Vector3i(0, 1, 0), Eigen::Vector3i(0, 0, 1)};
+  const Eigen::Vector3i steps[3] = {Eigen::Vector3i(1, 0, 0), Eigen::Vector3i(0, 1, 0),
+                                    Eigen::Vector3i(0, 0, 1)};
   for (int z = 0; z < n.z(); ++z)
     for (int y = 0; y < n.y(); ++y)
       for (int x = 0; x < n.x(); ++x) {
@@ -246,7 +257,8 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   const PointGrid grid(boundary, 4 * h);
   for (const auto& p : points) {
     const std::vector<int> near = grid.KNearest(p, 8);
-    double d = near.empty() ? std::numeric_limits<double>::infinity() : (boundary[near[0]] - p).norm();
+    double d =
+        near.empty() ? std::numeric_limits<double>::infinity() : (boundary[near[0]] - p).norm();
     if (near.size() >= 3 && d < 2 * h) {
       Eigen::Vector3d mean = Eigen::Vector3d::Zero();
       for (int k : near) mean += boundary[k];

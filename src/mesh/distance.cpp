@@ -33,7 +33,8 @@ MeshDistance::MeshDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Im
     K::Triangle_3 tri(P(t[0]), P(t[1]), P(t[2]));
     if (!tri.is_degenerate()) impl_->triangles.push_back(tri);
   }
-  if (impl_->triangles.empty()) core::ThrowInvalid("", "mesh", "degenerate", "every triangle is degenerate");
+  if (impl_->triangles.empty())
+    core::ThrowInvalid("", "mesh", "degenerate", "every triangle is degenerate");
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
   impl_->tree.build();
   impl_->tree.accelerate_distance_queries();

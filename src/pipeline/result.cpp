@@ -72,7 +72,8 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     const auto& st = rec.stats;
     j["reconstruction"] = {
         {"points", rec.surface.positions.size()},
-        {"grid", {{"parallels", rec.surface.grid.parallels}, {"meridians", rec.surface.grid.meridians}}},
+        {"grid",
+         {{"parallels", rec.surface.grid.parallels}, {"meridians", rec.surface.grid.meridians}}},
         {"steps", st.steps},
         {"converged", rec.status == recon::ReconstructionStatus::kConverged},
         {"status", recon::ToString(rec.status)},
@@ -98,12 +99,15 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
                 {"max_outside_px", a.max_outside_px},
                 {"mean_border_px", a.mean_border_px},
                 {"metres_per_pixel", a.metres_per_pixel},
-                {"dense_hull", {{"voxel_mm", a.hull_voxel_mm}, {"voxels", a.hull_voxels},
-                                {"mean_mm", a.to_hull_mean_mm}, {"max_mm", a.to_hull_max_mm},
-                                {"mean_px", a.to_hull_mean_px}}}};
+                {"dense_hull",
+                 {{"voxel_mm", a.hull_voxel_mm},
+                  {"voxels", a.hull_voxels},
+                  {"mean_mm", a.to_hull_mean_mm},
+                  {"max_mm", a.to_hull_max_mm},
+                  {"mean_px", a.to_hull_mean_px}}}};
     if (a.truth_known) {
-      acc["true_surface"] = {{"mean_mm", a.to_truth_mean_mm}, {"max_mm", a.to_truth_max_mm},
-                             {"coverage", a.coverage}};
+      acc["true_surface"] = {
+          {"mean_mm", a.to_truth_mean_mm}, {"max_mm", a.to_truth_max_mm}, {"coverage", a.coverage}};
     }
     j["evaluation"]["reconstruction"] = acc;
   }

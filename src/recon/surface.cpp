@@ -45,14 +45,16 @@ mesh::TriangleMesh GridMesh(const Grid& g, const std::vector<Eigen::Vector3d>& p
   m.vertices = p;
   // Orientation: theta grows southwards, phi about the major axis; (d/dtheta x d/dphi) points
   // outward, so (j, i) -> (j+1, i) -> (j+1, i+1) is counter-clockwise from outside.
-  for (int i = 0; i < g.meridians; ++i) m.triangles.emplace_back(g.North(), g.Index(0, i), g.Index(0, i + 1));
+  for (int i = 0; i < g.meridians; ++i)
+    m.triangles.emplace_back(g.North(), g.Index(0, i), g.Index(0, i + 1));
   for (int j = 0; j + 1 < g.parallels; ++j)
     for (int i = 0; i < g.meridians; ++i) {
       m.triangles.emplace_back(g.Index(j, i), g.Index(j + 1, i), g.Index(j + 1, i + 1));
       m.triangles.emplace_back(g.Index(j, i), g.Index(j + 1, i + 1), g.Index(j, i + 1));
     }
   const int last = g.parallels - 1;
-  for (int i = 0; i < g.meridians; ++i) m.triangles.emplace_back(g.South(), g.Index(last, i + 1), g.Index(last, i));
+  for (int i = 0; i < g.meridians; ++i)
+    m.triangles.emplace_back(g.South(), g.Index(last, i + 1), g.Index(last, i));
   mesh::ComputeVertexNormals(m);
   return m;
 }
@@ -90,7 +92,8 @@ void ReconstructionOptions::Validate() const {
   grid.Validate();
   core::Validator v("ReconstructionOptions");
   v.Require(mass > 0 && std::isfinite(mass), "mass", mass, "must be > 0 kg")
-      .Require(stiffness >= 0 && std::isfinite(stiffness), "stiffness", stiffness, "must be >= 0 N/m")
+      .Require(stiffness >= 0 && std::isfinite(stiffness), "stiffness", stiffness,
+               "must be >= 0 N/m")
       .Require(damping >= 0 && std::isfinite(damping), "damping", damping, "must be >= 0 N s/m")
       .Require(force > 0 && std::isfinite(force), "force", force, "must be > 0 N")
       .Require(epsilon > 0 && epsilon < 1, "epsilon", epsilon, "must be in (0, 1)")
@@ -107,9 +110,12 @@ void ReconstructionOptions::Validate() const {
 
 const char* ToString(ReconstructionStatus s) {
   switch (s) {
-    case ReconstructionStatus::kConverged: return "converged";
-    case ReconstructionStatus::kStepCap: return "step cap reached";
-    case ReconstructionStatus::kCancelled: return "cancelled";
+    case ReconstructionStatus::kConverged:
+      return "converged";
+    case ReconstructionStatus::kStepCap:
+      return "step cap reached";
+    case ReconstructionStatus::kCancelled:
+      return "cancelled";
   }
   return "?";
 }
@@ -173,9 +179,9 @@ std::shared_ptr<Snapshot> MakeSnapshot(const Grid& g, const std::vector<Eigen::V
 }  // namespace
 
 ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
-                                 const vision::SilhouetteLookup& hull, const ReconstructionOptions& o,
-                                 SnapshotBuffer* buffer, bool keep_history,
-                                 const core::ProgressCallback& progress) {
+                                 const vision::SilhouetteLookup& hull,
+                                 const ReconstructionOptions& o, SnapshotBuffer* buffer,
+                                 bool keep_history, const core::ProgressCallback& progress) {
   o.Validate();
   const auto t0 = std::chrono::steady_clock::now();
   const Grid& g = o.grid;
@@ -239,7 +245,8 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
       if (now && !ever_inside[i]) entry[i] = x[i];
       ever_inside[i] |= now;
       if (first_cross_radius[i] >= 0) {
-        r.stats.max_excursion = std::max(r.stats.max_excursion, (x[i] - c).norm() - first_cross_radius[i]);
+        r.stats.max_excursion =
+            std::max(r.stats.max_excursion, (x[i] - c).norm() - first_cross_radius[i]);
       }
       // The trap of a centroid outside the hull: the point reached the centroid's neighbourhood
       // without ever meeting the hull. Its neighbours carry it from now on.
@@ -290,7 +297,8 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
         r.status = ReconstructionStatus::kConverged;
         break;
       }
-      if (!core::ReportProgress(progress, "reconstruction", static_cast<double>(step) / o.max_steps)) {
+      if (!core::ReportProgress(progress, "reconstruction",
+                                static_cast<double>(step) / o.max_steps)) {
         r.status = ReconstructionStatus::kCancelled;
         break;
       }
@@ -302,7 +310,9 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
     r.stats.max_crossings = std::max(r.stats.max_crossings, crossings[i]);
     r.stats.points_never_inside += ever_inside[i] ? 0 : 1;
     r.stats.points_redirected += redirected[i] ? 1 : 0;
-    if (!orphan[i]) r.stats.max_residual_force = std::max(r.stats.max_residual_force, std::abs(alpha[i]) * o.force);
+    if (!orphan[i])
+      r.stats.max_residual_force =
+          std::max(r.stats.max_residual_force, std::abs(alpha[i]) * o.force);
     r.stats.max_speed = std::max(r.stats.max_speed, v[i].norm());
     int unknown = 0;
     hull.InsideHull(x[i], &unknown);
@@ -310,15 +320,18 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
   }
   r.crossings = std::move(crossings);
   r.surface = *publish(step, true);
-  r.stats.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  r.stats.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   switch (r.status) {
     case ReconstructionStatus::kConverged:
       r.message = "equilibrium after " + std::to_string(step) + " steps";
       break;
     case ReconstructionStatus::kStepCap:
-      r.message = "step cap of " + std::to_string(o.max_steps) + " reached before equilibrium (max |alpha| F_a " +
+      r.message = "step cap of " + std::to_string(o.max_steps) +
+                  " reached before equilibrium (max |alpha| F_a " +
                   core::ToText(r.stats.max_residual_force) + " N, max motion " +
-                  core::ToText(r.stats.max_settle_motion) + " m over " + std::to_string(o.settle_steps) + " steps)";
+                  core::ToText(r.stats.max_settle_motion) + " m over " +
+                  std::to_string(o.settle_steps) + " steps)";
       break;
     case ReconstructionStatus::kCancelled:
       r.message = "cancelled at step " + std::to_string(step);

@@ -234,7 +234,8 @@ std::string Slurp(const std::string& path) {
 
 TEST(Cli, ReconstructWritesTheSurfaceSnapshotsAndResult) {
   const std::string dir = testing::TempDir("cli_recon");
-  const Outcome o = RunCli("reconstruct --object sphere --num-views 8 --points 500 --snapshots 10 --out " + dir);
+  const Outcome o =
+      RunCli("reconstruct --object sphere --num-views 8 --points 500 --snapshots 10 --out " + dir);
   ASSERT_EQ(o.code, 0) << o.out;
   EXPECT_TRUE(fs::exists(dir + "/reconstruction.ply"));
   EXPECT_TRUE(fs::exists(dir + "/snapshots/step_00000.ply"));
@@ -250,7 +251,9 @@ TEST(Cli, ReconstructWritesTheSurfaceSnapshotsAndResult) {
 
 TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {
   const std::string dir = testing::TempDir("cli_recon_bad");
-  const Outcome capped = RunCli("reconstruct --object ellipsoid --num-views 6 --points 200 --max-steps 3 --out " + dir + "/cap");
+  const Outcome capped =
+      RunCli("reconstruct --object ellipsoid --num-views 6 --points 200 --max-steps 3 --out " +
+             dir + "/cap");
   EXPECT_EQ(capped.code, 0) << capped.out;
   EXPECT_NE(capped.out.find("warning: step cap of 3 reached"), std::string::npos) << capped.out;
   EXPECT_NE(Slurp(dir + "/cap/result.json").find("\"status\": \"reconstruction step cap reached"),
@@ -266,7 +269,8 @@ TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {
       {"--points 12", "Grid.meridians = 3: must be >= 4 (n_s too small for a grid)"},
   };
   for (const Case& c : cases) {
-    const Outcome o = RunCli("reconstruct --object sphere --num-views 4 " + c.args + " --out " + dir + "/x");
+    const Outcome o =
+        RunCli("reconstruct --object sphere --num-views 4 " + c.args + " --out " + dir + "/x");
     EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
     EXPECT_EQ(Lines(o.out), 1) << o.out;
     EXPECT_NE(o.out.find(c.expect), std::string::npos) << o.out;

@@ -96,27 +96,31 @@ TEST(Reconstruction, SphereEndsOnTheVisualHull) {
   }
   EXPECT_LT(on_table, static_cast<int>(r.surface.positions.size()) / 10);
   eval::AccuracyOptions ao;
-  const auto acc = eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions, r.Mesh(),
-                                                &s.object.mesh, ao);
+  const auto acc = eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions,
+                                                r.Mesh(), &s.object.mesh, ao);
   EXPECT_EQ(acc.consistent_fraction, 1.0);
   EXPECT_LT(acc.to_hull_mean_px, 0.5);
   // The hull of 13 views is a little larger than the sphere: the distance to the true sphere.
   EXPECT_LT(acc.to_truth_mean_mm, 1.5);
-  std::printf("sphere: %d steps, hull %.3f mm mean / %.3f max, true sphere %.3f mm mean / %.3f max\n",
-              r.stats.steps, acc.to_hull_mean_mm, acc.to_hull_max_mm, acc.to_truth_mean_mm,
-              acc.to_truth_max_mm);
+  std::printf(
+      "sphere: %d steps, hull %.3f mm mean / %.3f max, true sphere %.3f mm mean / %.3f max\n",
+      r.stats.steps, acc.to_hull_mean_mm, acc.to_hull_max_mm, acc.to_truth_mean_mm,
+      acc.to_truth_max_mm);
 }
 
 void ExpectGoodReconstruction(const Scene& s, const std::string& name) {
   const ReconstructionResult r = RunSurface(s);
   EXPECT_EQ(r.status, ReconstructionStatus::kConverged) << name << ": " << r.message;
-  const auto acc = eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions, r.Mesh(),
-                                                s.object.mesh.empty() ? nullptr : &s.object.mesh);
+  const auto acc =
+      eval::EvaluateReconstruction(s.views, s.silhouettes, r.surface.positions, r.Mesh(),
+                                   s.object.mesh.empty() ? nullptr : &s.object.mesh);
   EXPECT_GE(acc.consistent_fraction, 0.98) << name;
   EXPECT_LE(acc.to_hull_mean_px, 1.5) << name;
-  std::printf("%-22s %5d steps %8.1f ms  never-inside %d  consistent %.4f  hull %.3f px (%.3f mm)  truth %.2f mm\n",
-              name.c_str(), r.stats.steps, r.stats.time_ms, r.stats.points_never_inside, acc.consistent_fraction,
-              acc.to_hull_mean_px, acc.to_hull_mean_mm, acc.to_truth_mean_mm);
+  std::printf(
+      "%-22s %5d steps %8.1f ms  never-inside %d  consistent %.4f  hull %.3f px (%.3f mm)  truth "
+      "%.2f mm\n",
+      name.c_str(), r.stats.steps, r.stats.time_ms, r.stats.points_never_inside,
+      acc.consistent_fraction, acc.to_hull_mean_px, acc.to_hull_mean_mm, acc.to_truth_mean_mm);
 }
 
 TEST(Reconstruction, EveryProceduralObjectReachesEquilibriumOnItsHull) {
@@ -130,8 +134,9 @@ TEST(Reconstruction, EverySharedMeshReachesEquilibriumOnItsHull) {
   for (const auto& entry : std::filesystem::directory_iterator(testing::SharedData("objects"))) {
     if (entry.path().extension() != ".obj") continue;
     const bool y_up = entry.path().stem() == "teddy";
-    ExpectGoodReconstruction(MakeScene(scene::LoadObject(entry.path().string(), 0, y_up ? "y" : "z")),
-                             entry.path().stem().string());
+    ExpectGoodReconstruction(
+        MakeScene(scene::LoadObject(entry.path().string(), 0, y_up ? "y" : "z")),
+        entry.path().stem().string());
   }
 }
 
@@ -192,9 +197,9 @@ TEST(Reconstruction, StepCapAndCancellationAreStatuses) {
   EXPECT_EQ(capped.stats.steps, 5);
   EXPECT_NE(capped.message.find("step cap of 5 reached"), std::string::npos) << capped.message;
   const vision::SilhouetteLookup hull(s.views, s.silhouettes);
-  const ReconstructionResult cancelled = Reconstruct(
-      s.pre.ellipsoid, s.pre.centroid.point, hull, {}, nullptr, false,
-      [](std::string_view, double) { return false; });
+  const ReconstructionResult cancelled =
+      Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, {}, nullptr, false,
+                  [](std::string_view, double) { return false; });
   EXPECT_EQ(cancelled.status, ReconstructionStatus::kCancelled);
 }
 
@@ -246,7 +251,8 @@ TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
   });
   ReconstructionOptions o;
   o.snapshot_every = 5;
-  const ReconstructionResult r = Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, o, &buffer);
+  const ReconstructionResult r =
+      Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, o, &buffer);
   done = true;
   reader.join();
   EXPECT_TRUE(monotonic);

@@ -103,17 +103,25 @@ TEST(SilhouetteLookup, InsideOutsideAndUnknown) {
   EXPECT_TRUE(lookup.InsideHull({0.045, 0, 0.05}));
   EXPECT_FALSE(lookup.InsideHull({0.07, 0, 0.05}));
   EXPECT_FALSE(lookup.InsideHull({0, 0, 0.11}));
-  // Far below the table: outside some images' frames (unknown there) and outside others.
+  // Under the table: outside, because the scene's support plane bounds the hull.
+  EXPECT_FALSE(lookup.InsideHull({0, 0, -0.001}));
+  const SilhouetteLookup no_table(views, sil, true, false);
+  EXPECT_TRUE(no_table.InsideHull({0, 0, -0.001}));  // the cameras cannot see under the sphere
+  // Far below: outside some images' frames (unknown there), outside the others' silhouettes.
   int unknown = -1;
-  lookup.InsideHull({0, 0, -2.0}, &unknown);
+  EXPECT_FALSE(no_table.InsideHull({0, 0, -2.0}, &unknown));
   EXPECT_GT(unknown, 0);
-  // A point seen by no camera at all (behind every one of them) is unknown everywhere: inside
-  // by default, outside when unknown counts as outside.
-  const Eigen::Vector3d behind_all(0, 0, 50.0);
-  const SilhouetteLookup strict(views, sil, false);
-  int u2 = 0;
-  EXPECT_TRUE(lookup.InsideHull(behind_all, &u2) || u2 < static_cast<int>(views.size()));
-  EXPECT_FALSE(strict.InsideHull({0, 0, -2.0}));
+  // A point no camera sees (outside every frame) is not evidence of the object: outside, even
+  // though every single view counts it as inside.
+  const Eigen::Vector3d unseen(0, 0, 50.0);
+  int all_unknown = 0;
+  EXPECT_FALSE(no_table.InsideHull(unseen, &all_unknown));
+  EXPECT_EQ(all_unknown, static_cast<int>(views.size()));
+  for (size_t i = 0; i < views.size(); ++i)
+    EXPECT_EQ(no_table.Test(i, unseen), Membership::kUnknown);
+  // With unknown counted as outside, a point that leaves one frame is outside.
+  const SilhouetteLookup strict(views, sil, false, false);
+  EXPECT_TRUE(strict.InsideHull({0, 0, 0.05}));
 }
 
 TEST(Silhouette, MiddleburyDinoWithItsRecipe) {

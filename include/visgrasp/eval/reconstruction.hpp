@@ -18,8 +18,8 @@ struct AccuracyOptions {
   double border_tolerance_px = 1.5;  ///< on the border of at least one within this
   double voxel_m = 0.001;            ///< dense visual hull resolution (1 mm or finer)
   double coverage_tolerance_px = 3;  ///< true surface within this (pixel-equivalents) is covered
-  bool carve_hull = true;  ///< (the dense hull uses the view set's support plane, as the
-                           ///< reconstruction's hull test does)
+  bool carve_hull = true;            ///< (the dense hull uses the view set's support plane, as the
+                                     ///< reconstruction's hull test does)
 
   void Validate() const;
 };
@@ -30,8 +30,8 @@ struct ReconstructionAccuracy {
   double consistent_fraction = 0;
   double mean_outside_px = 0;  ///< mean over points of max(0, largest signed distance)
   double max_outside_px = 0;
-  double mean_border_px = 0;   ///< mean over points of the smallest |signed distance|
-  double metres_per_pixel = 0; ///< pixel-equivalent at the object: mean depth / focal length
+  double mean_border_px = 0;    ///< mean over points of the smallest |signed distance|
+  double metres_per_pixel = 0;  ///< pixel-equivalent at the object: mean depth / focal length
   // With the truth:
   bool truth_known = false;
   double to_truth_mean_mm = 0, to_truth_max_mm = 0;

@@ -49,12 +49,12 @@ std::vector<Eigen::Vector3d> GridNormals(const Grid& grid, const std::vector<Eig
 
 struct ReconstructionOptions {
   Grid grid;
-  double mass = 1e-3;          ///< m, kg (the paper's)
-  double stiffness = 0.3e-3;   ///< k, N/m
-  double damping = 0.09e-3;    ///< b, N s/m
-  double force = 5.0;          ///< F_a, N
-  double epsilon = 0.5;        ///< alpha <- -epsilon alpha at a crossing
-  double dt = 1e-4;            ///< s, semi-implicit Euler step
+  double mass = 1e-3;         ///< m, kg (the paper's)
+  double stiffness = 0.3e-3;  ///< k, N/m
+  double damping = 0.09e-3;   ///< b, N s/m
+  double force = 5.0;         ///< F_a, N
+  double epsilon = 0.5;       ///< alpha <- -epsilon alpha at a crossing
+  double dt = 1e-4;           ///< s, semi-implicit Euler step
   /// Our rule: zero a point's velocity when it crosses (DESIGN.md: the literal equations diverge).
   bool reset_velocity_on_crossing = true;
   int max_steps = 20000;
@@ -106,15 +106,16 @@ class SnapshotBuffer {
 
 struct ReconstructionStats {
   int steps = 0;
-  long crossings = 0;          ///< summed over points
-  int points_never_inside = 0; ///< points that never reached the hull (carried by neighbours)
-  int points_redirected = 0;   ///< points whose ray to the centroid missed the hull
+  long crossings = 0;           ///< summed over points
+  int points_never_inside = 0;  ///< points that never reached the hull (carried by neighbours)
+  int points_redirected = 0;    ///< points whose ray to the centroid missed the hull
   int max_crossings = 0;
   double max_residual_force = 0;  ///< max |alpha| F_a at the end, N
   double max_speed = 0;           ///< m/s at the end
   double max_settle_motion = 0;   ///< m over the last settle window
-  double max_excursion = 0;       ///< largest distance from the centroid reached after the first crossing, m
-  int unknown_tests = 0;          ///< hull tests in which some view could not tell (last step)
+  double max_excursion =
+      0;  ///< largest distance from the centroid reached after the first crossing, m
+  int unknown_tests = 0;  ///< hull tests in which some view could not tell (last step)
   double time_ms = 0;
 };
 
@@ -122,8 +123,8 @@ struct ReconstructionResult {
   ReconstructionStatus status = ReconstructionStatus::kStepCap;
   std::string message;
   ReconstructionStats stats;
-  Snapshot surface;  ///< the final surface
-  std::vector<int> crossings;  ///< per point
+  Snapshot surface;                                      ///< the final surface
+  std::vector<int> crossings;                            ///< per point
   std::vector<std::shared_ptr<const Snapshot>> history;  ///< every snapshot, when kept
   mesh::TriangleMesh Mesh() const { return GridMesh(surface.grid, surface.positions); }
 };
