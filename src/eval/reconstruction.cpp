@@ -95,23 +95,6 @@ class PointGrid {
     for (size_t i = 0; i < std::min(k, found.size()); ++i) out.push_back(found[i].second);
     return out;
   }
-  double Nearest(const Eigen::Vector3d& p) const {
-    if (pts_.empty()) return std::numeric_limits<double>::infinity();
-    const Eigen::Vector3i c = Cell(p);
-    double best = std::numeric_limits<double>::infinity();
-    for (int r = 0; r < 4096; ++r) {
-      for (int dx = -r; dx <= r; ++dx)
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dz = -r; dz <= r; ++dz) {
-            if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;
-            auto it = buckets_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
-            if (it == buckets_.end()) continue;
-            for (int k : it->second) best = std::min(best, (pts_[k] - p).norm());
-          }
-      if (best <= r * cell_) break;  // nothing in a farther ring can be nearer
-    }
-    return best;
-  }
 
  private:
   Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
