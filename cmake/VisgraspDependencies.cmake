@@ -21,3 +21,5 @@ endforeach()
 
 pkg_check_modules(CDD REQUIRED IMPORTED_TARGET cddlib)
 pkg_check_modules(QHULL REQUIRED IMPORTED_TARGET qhull_r)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+pkg_check_modules(KDL REQUIRED IMPORTED_TARGET orocos-kdl)

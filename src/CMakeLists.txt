@@ -13,6 +13,8 @@ add_library(visgrasp
   vision/silhouette.cpp
   recon/preshape.cpp
   recon/surface.cpp
+  hand/hand_model.cpp
+  hand/kinematics.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
   eval/reconstruction.cpp
@@ -27,6 +29,8 @@ target_link_libraries(visgrasp
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE opencv::core opencv::imgproc opencv::imgcodecs
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
-          assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL)
+          assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM
+          PkgConfig::KDL)
+target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
 set_source_files_properties(mesh/implicit.cpp mesh/distance.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")

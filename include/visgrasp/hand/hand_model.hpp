@@ -1,0 +1,120 @@
+// Hand models from URDF: the fingers as kinematic chains from the palm to their tips (with joint
+// limits and mimic joints, which KDL ignores), their collision capsules, and a HandData
+// workspace for the kinematics of kinematics.hpp. HandModel is read-only and shared; HandData
+// belongs to one thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace visgrasp::hand {
+
+enum class JointType { kRevolute, kContinuous, kPrismatic };
+
+/// One movable joint of a finger chain, in the frame of its parent link.
+struct Joint {
+  std::string name;
+  JointType type = JointType::kRevolute;
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  ///< parent link (after fixed joints) -> joint frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           ///< unit, joint frame
+  double lower = 0, upper = 0;   ///< rad or m
+  double velocity = 0;           ///< rad/s or m/s; 0 when the URDF gives none
+  bool has_limits = false;
+  /// Mimic: q = multiplier * q[mimic_of] + offset, mimic_of an index into this finger's joints
+  /// (-1: independent).
+  int mimic_of = -1;
+  double multiplier = 1, offset = 0;
+};
+
+/// A capsule (segment a-b with a radius) rigidly attached to a finger link, in that link's frame
+/// (link k = the frame after joint k). A sphere is a capsule with a = b.
+struct Capsule {
+  int link = 0;
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
+  double radius = 0.01;
+};
+
+/// A finger: the movable joints from the palm to the tip link, the tip point in the tip link.
+struct Finger {
+  std::string name;      ///< the tip link's name
+  std::string tip_link;
+  std::vector<Joint> joints;
+  std::vector<int> independent;  ///< indices of the joints that are not mimics (the finger's dofs)
+  Eigen::Isometry3d tip_origin = Eigen::Isometry3d::Identity();  ///< last joint frame -> tip link frame
+  Eigen::Vector3d tip_point = Eigen::Vector3d::Zero();           ///< fingertip, tip link frame
+  std::vector<Capsule> capsules;
+  /// The finger's base point in the palm frame (the first joint's origin).
+  Eigen::Vector3d base_palm = Eigen::Vector3d::Zero();
+
+  int dofs() const { return static_cast<int>(independent.size()); }
+  /// Limits of the independent joints.
+  Eigen::VectorXd Lower() const;
+  Eigen::VectorXd Upper() const;
+  Eigen::VectorXd MidRange() const;
+  /// The full joint vector (mimics filled in) from the independent one.
+  Eigen::VectorXd Expand(const Eigen::VectorXd& q) const;
+};
+
+/// The palm as an oriented box in the palm frame (the union of its collision boxes).
+struct PalmBox {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();
+  bool valid = false;
+};
+
+/// Where the fingertip point of a finger comes from.
+enum class TipPoint {
+  kAuto,             ///< collision sphere centre, else collision mesh/box centre farthest out, else origin
+  kLinkOrigin,       ///< the tip link's origin
+  kCollisionSphere,  ///< the centre of the tip link's collision sphere (error if none)
+};
+
+struct HandOptions {
+  std::string palm_link;                 ///< empty: the URDF's root link
+  std::vector<std::string> finger_tips;  ///< empty: every leaf reached through a movable joint
+  TipPoint tip_point = TipPoint::kAuto;
+  double default_capsule_radius = 0.01;  ///< m, for links without collision geometry
+  bool require_limits = true;            ///< revolute/prismatic joints must have limits
+};
+
+/// \brief A hand: palm frame = the palm link's frame; fingers in URDF order of their tips.
+struct HandModel {
+  std::string name;
+  std::string source;  ///< the URDF file
+  std::string palm_link;
+  std::vector<Finger> fingers;
+  PalmBox palm;
+  /// The palm's outward normal (towards the fingers' workspace), palm frame: the mean direction
+  /// from the palm centre to the fingertips at mid-range.
+  Eigen::Vector3d palm_normal = Eigen::Vector3d::UnitZ();
+
+  size_t size() const { return fingers.size(); }
+};
+
+/// \brief Parses a URDF file (urdfdom) into a HandModel (our own converter; KDL chains are built
+/// from the same segments for cross-checks). Throws core::Error naming the file and the problem:
+/// malformed URDF, no finger found, a named fingertip link that does not exist, a joint without
+/// limits where limits are required.
+HandModel LoadHand(const std::string& urdf_path, const HandOptions& options = {});
+HandModel LoadHandFromString(const std::string& urdf_xml, const std::string& source,
+                             const HandOptions& options = {});
+
+/// A shipped hand name ("radial3", "radial4") or a URDF file. Shipped hands are looked up in the
+/// data folder (VISGRASP_DATA_DIR, or the source tree's data/).
+HandModel LoadHandByName(const std::string& name_or_path, const HandOptions& options = {});
+
+/// Names of the hands shipped in data/hands.
+std::vector<std::string> ShippedHandNames();
+
+/// Per-thread workspace for the kinematics: joint frames of one finger, its Jacobian.
+struct HandData {
+  std::vector<Eigen::Isometry3d> frames;  ///< after each joint, palm frame
+  Eigen::Matrix<double, 3, Eigen::Dynamic> J_full;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+  explicit HandData(const HandModel& model);
+};
+
+}  // namespace visgrasp::hand

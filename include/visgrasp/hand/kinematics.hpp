@@ -1,0 +1,100 @@
+// Finger kinematics as free functions on (HandModel, HandData): forward kinematics, the
+// fingertip position Jacobian, position IK by damped least squares inside the joint limits, the
+// singularity and joint-limit margins, collision distances, and the placement of the hand
+// relative to a grasp plane. Positions are in the palm frame, metres, unless a name says world.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "visgrasp/hand/hand_model.hpp"
+
+namespace visgrasp::hand {
+
+/// \brief Fingertip position of finger `f`, palm frame, for the finger's independent joint
+/// vector `q` (dim Finger::dofs()). Fills `data.frames`.
+Eigen::Vector3d FingertipPosition(const HandModel& model, HandData& data, int f,
+                                  const Eigen::VectorXd& q);
+
+/// Fingertip position and the 3 x dofs position Jacobian (mimic columns folded in) in `data.J`.
+Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int f,
+                                  const Eigen::VectorXd& q);
+
+/// KDL's ChainFkSolverPos_recursive on a KDL chain built from the same finger (a cross-check).
+Eigen::Vector3d FingertipPositionKdl(const HandModel& model, int f, const Eigen::VectorXd& q);
+
+enum class IkStatus { kConverged, kUnreachable };
+const char* ToString(IkStatus s);
+
+struct IkOptions {
+  double tolerance = 1e-4;  ///< m
+  int max_iterations = 60;
+  int restarts = 8;          ///< deterministic restarts from spread in-limit seeds when stuck
+  double damping = 1e-3;     ///< initial lambda (m)
+
+  void Validate() const;
+};
+
+struct IkResult {
+  IkStatus status = IkStatus::kUnreachable;
+  Eigen::VectorXd q;       ///< inside the limits; the best found when unreachable
+  double residual = 0;     ///< m, |target - FK(q)|
+  int iterations = 0;
+};
+
+/// \brief Position IK of finger `f` by our own damped least squares (Levenberg-Marquardt
+/// damping, joint limits enforced by clamping and freezing joints pushed against them), warm
+/// started from `q0`. Never throws for an unreachable target: it returns kUnreachable.
+IkResult SolveIk(const HandModel& model, HandData& data, int f, const Eigen::Vector3d& target_palm,
+                 const Eigen::VectorXd& q0, const IkOptions& options = {});
+
+/// sigma_min / sigma_max of the 3 x n fingertip Jacobian (0 when singular; for n < 3 uses the
+/// n singular values).
+double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J);
+
+/// Joint-limit margin in [0, 1]: min over joints of 2 min(q - lo, hi - q) / (hi - lo).
+double JointLimitMargin(const Finger& finger, const Eigen::VectorXd& q);
+
+/// World-frame (palm-frame) segments of a finger's capsules at q.
+struct PlacedCapsule {
+  Eigen::Vector3d a, b;
+  double radius;
+  int link;
+};
+std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data, int f,
+                                         const Eigen::VectorXd& q);
+
+/// Smallest surface distance between two fingers' capsules (negative when they overlap), m.
+double FingerFingerDistance(const std::vector<PlacedCapsule>& a, const std::vector<PlacedCapsule>& b);
+/// Smallest distance between a finger's capsules (except those of its first link) and the palm.
+double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger);
+/// Distance between segments [p0, p1] and [q0, q1].
+double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                       const Eigen::Vector3d& q0, const Eigen::Vector3d& q1);
+
+/// Workspace extents of a finger: the box of fingertip positions over a joint grid, palm frame.
+struct Workspace {
+  Eigen::Vector3d min, max;
+  double reach_min = 0, reach_max = 0;  ///< distance from the finger base
+};
+Workspace FingerWorkspace(const HandModel& model, int f, int samples_per_joint = 7);
+
+/// \brief The wrist (palm) pose for a grasp: palm normal along -plane_normal (facing the plane
+/// from the side `plane_normal` points to), palm centre on the line through `centre` along the
+/// normal at the standoff that puts the fingertips at mid-range on the plane, rotated about the normal so
+/// that the chosen fingers' bases best align with the contacts (in their cyclic order).
+struct Placement {
+  Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
+  std::vector<int> fingers;  ///< finger index assigned to each contact
+  double standoff = 0;       ///< m, palm to grasp plane
+};
+Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& contacts_world,
+                    const Eigen::Vector3d& plane_normal_world, const Eigen::Vector3d& centre_world);
+
+/// The n_f fingers of a hand to use: the n_f whose bases are most evenly spread around the palm
+/// (for radial4 with 3 fingers: three of the four). Throws if the hand has fewer fingers.
+std::vector<int> ChooseFingers(const HandModel& model, int n_f);
+
+}  // namespace visgrasp::hand

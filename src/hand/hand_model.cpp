@@ -1,0 +1,429 @@
+#include "visgrasp/hand/hand_model.hpp"
+
+#include <console_bridge/console.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace fs = std::filesystem;
+
+namespace visgrasp::hand {
+namespace {
+
+using core::ToText;
+
+// urdfdom reports its reasons through console_bridge: collect them instead of printing.
+class CollectingHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error.empty()) first_error = text;
+  }
+  std::string first_error;
+};
+
+Eigen::Isometry3d ToIsometry(const urdf::Pose& p) {
+  double x, y, z, w;
+  p.rotation.getQuaternion(x, y, z, w);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return T;
+}
+
+bool Movable(const urdf::JointConstSharedPtr& j) {
+  return j && (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS ||
+               j->type == urdf::Joint::PRISMATIC);
+}
+
+// Paths from `root` to every leaf link.
+void Leaves(const urdf::LinkConstSharedPtr& link, std::vector<urdf::LinkConstSharedPtr>& out) {
+  if (link->child_links.empty()) {
+    out.push_back(link);
+    return;
+  }
+  for (const auto& c : link->child_links) Leaves(c, out);
+}
+
+std::vector<urdf::LinkConstSharedPtr> PathFrom(const urdf::LinkConstSharedPtr& root,
+                                               const urdf::LinkConstSharedPtr& leaf) {
+  std::vector<urdf::LinkConstSharedPtr> path;
+  for (auto l = leaf; l; l = l->getParent()) {
+    path.push_back(l);
+    if (l->name == root->name) break;
+  }
+  std::reverse(path.begin(), path.end());
+  if (path.empty() || path.front()->name != root->name) path.clear();
+  return path;
+}
+
+std::string ResolveMesh(const std::string& urdf_dir, std::string file) {
+  if (file.rfind("package://", 0) == 0) {
+    file = file.substr(10);
+    const size_t slash = file.find('/');
+    file = slash == std::string::npos ? file : file.substr(slash + 1);
+  } else if (file.rfind("file://", 0) == 0) {
+    file = file.substr(7);
+  }
+  fs::path p(file);
+  return (p.is_absolute() ? p : fs::path(urdf_dir) / p).lexically_normal().string();
+}
+
+struct LinkGeometry {
+  std::vector<Capsule> capsules;         // in the link frame (link index set later)
+  std::vector<Eigen::Vector3d> sphere_centres;
+  std::vector<Eigen::Vector3d> solid_centres;  // boxes, cylinders, meshes
+  std::vector<Eigen::Vector3d> box_corners;    // for the palm box
+};
+
+LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& urdf_dir) {
+  LinkGeometry g;
+  for (const auto& col : link->collision_array) {
+    if (!col || !col->geometry) continue;
+    const Eigen::Isometry3d T = ToIsometry(col->origin);
+    switch (col->geometry->type) {
+      case urdf::Geometry::SPHERE: {
+        const auto* s = dynamic_cast<const urdf::Sphere*>(col->geometry.get());
+        g.capsules.push_back({0, T.translation(), T.translation(), s->radius});
+        g.sphere_centres.push_back(T.translation());
+        for (int k = 0; k < 8; ++k)
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? s->radius : -s->radius, k & 2 ? s->radius : -s->radius,
+                                                      k & 4 ? s->radius : -s->radius));
+        break;
+      }
+      case urdf::Geometry::CYLINDER: {
+        const auto* c = dynamic_cast<const urdf::Cylinder*>(col->geometry.get());
+        g.capsules.push_back({0, T * Eigen::Vector3d(0, 0, -c->length / 2), T * Eigen::Vector3d(0, 0, c->length / 2),
+                              c->radius});
+        g.solid_centres.push_back(T.translation());
+        for (int k = 0; k < 8; ++k)
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? c->radius : -c->radius, k & 2 ? c->radius : -c->radius,
+                                                      k & 4 ? c->length / 2 : -c->length / 2));
+        break;
+      }
+      case urdf::Geometry::BOX: {
+        const auto* b = dynamic_cast<const urdf::Box*>(col->geometry.get());
+        Eigen::Vector3d d(b->dim.x, b->dim.y, b->dim.z);
+        int axis = 0;
+        d.maxCoeff(&axis);
+        const double r = 0.5 * std::max(d[(axis + 1) % 3], d[(axis + 2) % 3]);
+        const double half = std::max(0.0, 0.5 * d[axis] - r);
+        Eigen::Vector3d e = Eigen::Vector3d::Zero();
+        e[axis] = half;
+        g.capsules.push_back({0, T * (-e), T * e, r});
+        g.solid_centres.push_back(T.translation());
+        for (int k = 0; k < 8; ++k)
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2, k & 2 ? d.y() / 2 : -d.y() / 2,
+                                                      k & 4 ? d.z() / 2 : -d.z() / 2));
+        break;
+      }
+      case urdf::Geometry::MESH: {
+        const auto* m = dynamic_cast<const urdf::Mesh*>(col->geometry.get());
+        const std::string path = ResolveMesh(urdf_dir, m->filename);
+        std::error_code ec;
+        if (!fs::exists(path, ec)) break;  // geometry we cannot see: a fitted capsule stands in
+        try {
+          mesh::TriangleMesh tm = mesh::LoadMesh(path);
+          for (auto& v : tm.vertices) v = v.cwiseProduct(Eigen::Vector3d(m->scale.x, m->scale.y, m->scale.z));
+          const mesh::Box box = mesh::BoundingBox(tm);
+          const Eigen::Vector3d c = T * box.Centre();
+          g.solid_centres.push_back(c);
+          const Eigen::Vector3d s = box.Size();
+          int axis = 0;
+          s.maxCoeff(&axis);
+          const double r = 0.5 * std::max(s[(axis + 1) % 3], s[(axis + 2) % 3]);
+          Eigen::Vector3d e = Eigen::Vector3d::Zero();
+          e[axis] = std::max(0.0, 0.5 * s[axis] - r);
+          g.capsules.push_back({0, T * (box.Centre() - e), T * (box.Centre() + e), r});
+          // A round mesh (all sides within 20 %) counts as a sphere for the fingertip point.
+          if (s.minCoeff() > 0.8 * s.maxCoeff()) g.sphere_centres.push_back(c);
+          for (int k = 0; k < 8; ++k)
+            g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? box.max.x() : box.min.x(), k & 2 ? box.max.y() : box.min.y(),
+                                                        k & 4 ? box.max.z() : box.min.z()));
+        } catch (const core::Error&) {
+          // unreadable collision mesh: the fitted capsule stands in
+        }
+        break;
+      }
+      default:
+        break;
+    }
+  }
+  return g;
+}
+
+}  // namespace
+
+Eigen::VectorXd Finger::Lower() const {
+  Eigen::VectorXd v(dofs());
+  for (int i = 0; i < dofs(); ++i) v[i] = joints[independent[i]].lower;
+  return v;
+}
+Eigen::VectorXd Finger::Upper() const {
+  Eigen::VectorXd v(dofs());
+  for (int i = 0; i < dofs(); ++i) v[i] = joints[independent[i]].upper;
+  return v;
+}
+Eigen::VectorXd Finger::MidRange() const { return 0.5 * (Lower() + Upper()); }
+
+Eigen::VectorXd Finger::Expand(const Eigen::VectorXd& q) const {
+  Eigen::VectorXd full(static_cast<int>(joints.size()));
+  std::vector<int> slot(joints.size(), -1);
+  for (int i = 0; i < dofs(); ++i) slot[independent[i]] = i;
+  for (size_t j = 0; j < joints.size(); ++j) {
+    if (slot[j] >= 0) {
+      full[static_cast<int>(j)] = q[slot[j]];
+    } else {
+      const Joint& jt = joints[j];
+      full[static_cast<int>(j)] = jt.multiplier * q[slot[jt.mimic_of]] + jt.offset;
+    }
+  }
+  return full;
+}
+
+HandData::HandData(const HandModel& model) {
+  size_t most = 0;
+  for (const auto& f : model.fingers) most = std::max(most, f.joints.size());
+  frames.resize(most + 1);
+  J_full.resize(3, static_cast<int>(most));
+  J.resize(3, static_cast<int>(most));
+}
+
+HandModel LoadHandFromString(const std::string& xml, const std::string& source, const HandOptions& o) {
+  static std::mutex console_mutex;  // console_bridge's handler is global
+  urdf::ModelInterfaceSharedPtr urdf;
+  std::string reason;
+  {
+    std::lock_guard<std::mutex> lock(console_mutex);
+    CollectingHandler handler;
+    console_bridge::useOutputHandler(&handler);
+    try {
+      urdf = urdf::parseURDF(xml);
+    } catch (const std::exception& e) {
+      handler.first_error = e.what();
+      urdf.reset();
+    }
+    console_bridge::restorePreviousOutputHandler();
+    reason = handler.first_error;
+  }
+  if (!urdf) core::ThrowParse(source, "urdf", "malformed URDF" + (reason.empty() ? "" : ": " + reason));
+  HandModel model;
+  model.name = urdf->getName();
+  model.source = source;
+  const std::string urdf_dir = fs::path(source).parent_path().string();
+  urdf::LinkConstSharedPtr palm = o.palm_link.empty() ? urdf->getRoot() : urdf->getLink(o.palm_link);
+  if (!palm) core::ThrowInvalid(source, "palm_link", o.palm_link, "no such link in the URDF");
+  model.palm_link = palm->name;
+
+  std::vector<urdf::LinkConstSharedPtr> tips;
+  if (o.finger_tips.empty()) {
+    std::vector<urdf::LinkConstSharedPtr> leaves;
+    Leaves(palm, leaves);
+    for (const auto& leaf : leaves) {
+      for (auto l = leaf; l && l->name != palm->name; l = l->getParent()) {
+        if (Movable(l->parent_joint)) {
+          tips.push_back(leaf);
+          break;
+        }
+      }
+    }
+  } else {
+    for (const auto& name : o.finger_tips) {
+      auto link = urdf->getLink(name);
+      if (!link) core::ThrowInvalid(source, "fingertip link", name, "no such link in the URDF");
+      tips.push_back(link);
+    }
+  }
+  if (tips.empty()) {
+    core::ThrowInvalid(source, "fingers", "0", "no finger found: no leaf link is reached from " + palm->name +
+                                                  " through a movable joint");
+  }
+  std::vector<Eigen::Vector3d> palm_corners;
+  std::vector<std::string> palm_links_done;
+  for (const auto& tip : tips) {
+    const auto path = PathFrom(palm, tip);
+    if (path.empty()) core::ThrowInvalid(source, "fingertip link", tip->name, "is not below the palm link " + palm->name);
+    Finger f;
+    f.name = f.tip_link = tip->name;
+    Eigen::Isometry3d pending = Eigen::Isometry3d::Identity();  // since the last movable joint
+    std::vector<std::pair<int, Eigen::Isometry3d>> link_frame(path.size());  // movable index, offset
+    link_frame[0] = {-1, Eigen::Isometry3d::Identity()};
+    for (size_t k = 1; k < path.size(); ++k) {
+      const auto& j = path[k]->parent_joint;
+      const Eigen::Isometry3d T = ToIsometry(j->parent_to_joint_origin_transform);
+      if (Movable(j)) {
+        Joint jt;
+        jt.name = j->name;
+        jt.type = j->type == urdf::Joint::PRISMATIC ? JointType::kPrismatic
+                  : j->type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
+                                                       : JointType::kRevolute;
+        jt.origin = pending * T;
+        Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
+        if (axis.norm() < 1e-12) core::ThrowInvalid(source, "joint " + j->name + " axis", "0 0 0", "axis must be non-zero");
+        jt.axis = axis.normalized();
+        if (jt.type == JointType::kContinuous) {
+          jt.lower = -M_PI;
+          jt.upper = M_PI;
+          jt.has_limits = true;
+          if (j->limits) jt.velocity = j->limits->velocity;
+        } else if (j->limits && j->limits->upper > j->limits->lower) {
+          jt.lower = j->limits->lower;
+          jt.upper = j->limits->upper;
+          jt.velocity = j->limits->velocity;
+          jt.has_limits = true;
+        } else if (o.require_limits) {
+          core::ThrowInvalid(source, "joint " + j->name + " limits",
+                             j->limits ? ToText(j->limits->lower) + " .. " + ToText(j->limits->upper) : "none",
+                             "a movable joint needs lower < upper limits");
+        }
+        if (j->mimic) {
+          jt.mimic_of = -2;  // resolved below
+          jt.multiplier = j->mimic->multiplier;
+          jt.offset = j->mimic->offset;
+          jt.name += "|" + j->mimic->joint_name;
+        }
+        f.joints.push_back(jt);
+        pending = Eigen::Isometry3d::Identity();
+        link_frame[k] = {static_cast<int>(f.joints.size()) - 1, Eigen::Isometry3d::Identity()};
+      } else {
+        // A fixed joint: the link belongs to the last movable joint's frame (or the palm's).
+        pending = pending * T;
+        link_frame[k] = {link_frame[k - 1].first, link_frame[k - 1].second * T};
+      }
+    }
+    f.tip_origin = pending;
+    // Mimics: their master must be in the same finger.
+    for (auto& jt : f.joints) {
+      if (jt.mimic_of != -2) continue;
+      const std::string master = jt.name.substr(jt.name.find('|') + 1);
+      jt.name = jt.name.substr(0, jt.name.find('|'));
+      int found = -1;
+      for (size_t m = 0; m < f.joints.size(); ++m) {
+        if (f.joints[m].name == master) found = static_cast<int>(m);
+      }
+      if (found < 0 || f.joints[found].mimic_of != -1) {
+        core::ThrowInvalid(source, "joint " + jt.name + " mimic", master,
+                           "the mimicked joint must be an independent joint of the same finger");
+      }
+      jt.mimic_of = found;
+    }
+    for (size_t m = 0; m < f.joints.size(); ++m) {
+      if (f.joints[m].mimic_of < 0) f.independent.push_back(static_cast<int>(m));
+    }
+    // Geometry of every link on the path: capsules on finger links, boxes on the palm.
+    for (size_t k = 0; k < path.size(); ++k) {
+      const LinkGeometry g = Geometry(path[k], urdf_dir);
+      const int idx = link_frame[k].first;
+      const Eigen::Isometry3d& off = link_frame[k].second;
+      if (idx < 0) {
+        if (std::find(palm_links_done.begin(), palm_links_done.end(), path[k]->name) == palm_links_done.end()) {
+          palm_links_done.push_back(path[k]->name);
+          for (const auto& c : g.box_corners) palm_corners.push_back(off * c);
+        }
+        continue;
+      }
+      for (Capsule c : g.capsules) {
+        c.link = idx;
+        c.a = off * c.a;
+        c.b = off * c.b;
+        f.capsules.push_back(c);
+      }
+      if (path[k]->name == tip->name) {
+        // Tip point, in the tip link frame.
+        if (o.tip_point == TipPoint::kCollisionSphere && g.sphere_centres.empty()) {
+          core::ThrowInvalid(source, "fingertip " + tip->name, "no collision sphere",
+                             "tip_point = collision sphere needs a sphere on the tip link");
+        }
+        if (o.tip_point != TipPoint::kLinkOrigin) {
+          if (!g.sphere_centres.empty()) {
+            f.tip_point = g.sphere_centres.front();
+          } else if (o.tip_point == TipPoint::kAuto && !g.solid_centres.empty()) {
+            f.tip_point = g.solid_centres.front();
+            for (const auto& c : g.solid_centres) {
+              if (c.norm() > f.tip_point.norm()) f.tip_point = c;
+            }
+          }
+        }
+      }
+    }
+    // Links without geometry get a capsule from their joint to the next joint (or the tip).
+    for (size_t m = 0; m < f.joints.size(); ++m) {
+      bool has = false;
+      for (const auto& c : f.capsules) has = has || c.link == static_cast<int>(m);
+      if (has) continue;
+      const Eigen::Vector3d end = m + 1 < f.joints.size() ? f.joints[m + 1].origin.translation()
+                                                          : Eigen::Vector3d(f.tip_origin * f.tip_point);
+      f.capsules.push_back({static_cast<int>(m), Eigen::Vector3d::Zero(), end, o.default_capsule_radius});
+    }
+    if (f.joints.empty()) continue;
+    f.base_palm = f.joints.front().origin.translation();
+    model.fingers.push_back(std::move(f));
+  }
+  if (model.fingers.empty()) core::ThrowInvalid(source, "fingers", "0", "no finger found");
+  if (!palm_corners.empty()) {
+    Eigen::Vector3d lo = palm_corners[0], hi = palm_corners[0];
+    for (const auto& c : palm_corners) lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
+    model.palm.centre = 0.5 * (lo + hi);
+    model.palm.half_extents = 0.5 * (hi - lo);
+    model.palm.valid = true;
+  } else {
+    // No palm geometry: a thin box spanning the finger bases.
+    Eigen::Vector3d lo = model.fingers[0].base_palm, hi = lo;
+    for (const auto& f : model.fingers) lo = lo.cwiseMin(f.base_palm), hi = hi.cwiseMax(f.base_palm);
+    model.palm.centre = 0.5 * (lo + hi);
+    model.palm.half_extents = (0.5 * (hi - lo)).cwiseMax(0.005);
+    model.palm.valid = true;
+  }
+  // The palm normal: from the palm centre towards the fingertips at mid-range.
+  HandData data(model);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int i = 0; i < static_cast<int>(model.fingers.size()); ++i) {
+    sum += FingertipPosition(model, data, i, model.fingers[static_cast<size_t>(i)].MidRange()) - model.palm.centre;
+  }
+  if (sum.norm() > 1e-9) model.palm_normal = sum.normalized();
+  return model;
+}
+
+HandModel LoadHand(const std::string& path, const HandOptions& options) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) core::ThrowIo(path, "no such URDF file");
+  std::ifstream in(path);
+  if (!in) core::ThrowIo(path, "cannot open for reading");
+  std::stringstream s;
+  s << in.rdbuf();
+  return LoadHandFromString(s.str(), path, options);
+}
+
+std::vector<std::string> ShippedHandNames() { return {"radial3", "radial4"}; }
+
+HandModel LoadHandByName(const std::string& name, const HandOptions& options) {
+  for (const auto& n : ShippedHandNames()) {
+    if (n != name) continue;
+    std::vector<fs::path> dirs;
+    if (const char* env = std::getenv("VISGRASP_DATA_DIR")) dirs.emplace_back(env);
+#ifdef VISGRASP_DEFAULT_DATA_DIR
+    dirs.emplace_back(VISGRASP_DEFAULT_DATA_DIR);
+#endif
+    for (const auto& d : dirs) {
+      const fs::path p = d / "hands" / (name + ".urdf");
+      std::error_code ec;
+      if (fs::is_regular_file(p, ec)) return LoadHand(p.string(), options);
+    }
+    core::ThrowIo(name + ".urdf", "shipped hand not found (set VISGRASP_DATA_DIR to the data folder)");
+  }
+  std::error_code ec;
+  if (!fs::exists(name, ec)) {
+    core::ThrowIo(name, "no such URDF file, nor a shipped hand (radial3, radial4)");
+  }
+  return LoadHand(name, options);
+}
+
+}  // namespace visgrasp::hand

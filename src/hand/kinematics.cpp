@@ -1,0 +1,399 @@
+#include "visgrasp/hand/kinematics.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <kdl/chain.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/frames.hpp>
+#include <kdl/jntarray.hpp>
+#include <limits>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::hand {
+namespace {
+
+Eigen::Isometry3d Motion(const Joint& j, double q) {
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  if (j.type == JointType::kPrismatic) {
+    M.translation() = q * j.axis;
+  } else {
+    M.linear() = Eigen::AngleAxisd(q, j.axis).toRotationMatrix();
+  }
+  return M;
+}
+
+Eigen::Vector3d Forward(const Finger& f, HandData& d, const Eigen::VectorXd& full) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (size_t k = 0; k < f.joints.size(); ++k) {
+    T = T * f.joints[k].origin * Motion(f.joints[k], full[static_cast<int>(k)]);
+    d.frames[k] = T;
+  }
+  return T * (f.tip_origin * f.tip_point);
+}
+
+const Finger& FingerOf(const HandModel& m, int f) {
+  VISGRASP_ASSERT(f >= 0 && f < static_cast<int>(m.fingers.size()));
+  return m.fingers[static_cast<size_t>(f)];
+}
+
+void CheckSize(const Finger& f, const Eigen::VectorXd& q) {
+  if (q.size() != f.dofs()) {
+    core::ThrowInvalid("", "finger " + f.name + " q", std::to_string(q.size()) + " values",
+                       "wrong size: expected " + std::to_string(f.dofs()));
+  }
+}
+
+}  // namespace
+
+Eigen::Vector3d FingertipPosition(const HandModel& model, HandData& data, int fi, const Eigen::VectorXd& q) {
+  const Finger& f = FingerOf(model, fi);
+  CheckSize(f, q);
+  return Forward(f, data, f.Expand(q));
+}
+
+Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int fi, const Eigen::VectorXd& q) {
+  const Finger& f = FingerOf(model, fi);
+  CheckSize(f, q);
+  const Eigen::Vector3d p = Forward(f, data, f.Expand(q));
+  const int n = static_cast<int>(f.joints.size());
+  data.J.resize(3, f.dofs());
+  data.J.setZero();
+  std::vector<int> slot(f.joints.size(), -1);
+  for (int i = 0; i < f.dofs(); ++i) slot[f.independent[i]] = i;
+  for (int k = 0; k < n; ++k) {
+    const Joint& j = f.joints[k];
+    const Eigen::Vector3d z = data.frames[k].linear() * j.axis;
+    const Eigen::Vector3d col =
+        j.type == JointType::kPrismatic ? z : Eigen::Vector3d(z.cross(p - data.frames[k].translation()));
+    if (slot[k] >= 0) {
+      data.J.col(slot[k]) += col;
+    } else {
+      data.J.col(slot[j.mimic_of]) += j.multiplier * col;
+    }
+  }
+  return p;
+}
+
+Eigen::Vector3d FingertipPositionKdl(const HandModel& model, int fi, const Eigen::VectorXd& q) {
+  const Finger& f = FingerOf(model, fi);
+  CheckSize(f, q);
+  auto frame = [](const Eigen::Isometry3d& T) {
+    const Eigen::Matrix3d& R = T.linear();
+    return KDL::Frame(KDL::Rotation(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)),
+                      KDL::Vector(T.translation().x(), T.translation().y(), T.translation().z()));
+  };
+  KDL::Chain chain;
+  for (const Joint& j : f.joints) {
+    const KDL::Frame O = frame(j.origin);
+    const KDL::Vector axis = O.M * KDL::Vector(j.axis.x(), j.axis.y(), j.axis.z());
+    const KDL::Joint::JointType type = j.type == JointType::kPrismatic ? KDL::Joint::TransAxis : KDL::Joint::RotAxis;
+    chain.addSegment(KDL::Segment(j.name, KDL::Joint(j.name, O.p, axis, type), O));
+  }
+  Eigen::Isometry3d tip = f.tip_origin;
+  tip.translation() += f.tip_origin.linear() * f.tip_point;
+  chain.addSegment(KDL::Segment("tip", KDL::Joint(KDL::Joint::None), frame(tip)));
+  const Eigen::VectorXd full = f.Expand(q);
+  KDL::JntArray jq(chain.getNrOfJoints());
+  for (unsigned i = 0; i < chain.getNrOfJoints(); ++i) jq(i) = full[static_cast<int>(i)];
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::Frame out;
+  fk.JntToCart(jq, out);
+  return {out.p.x(), out.p.y(), out.p.z()};
+}
+
+const char* ToString(IkStatus s) { return s == IkStatus::kConverged ? "converged" : "unreachable"; }
+
+void IkOptions::Validate() const {
+  core::Validator v("IkOptions");
+  v.Require(tolerance > 0, "tolerance", tolerance, "must be > 0 m")
+      .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
+      .Require(restarts >= 0, "restarts", restarts, "must be >= 0")
+      .Require(damping > 0, "damping", damping, "must be > 0");
+  v.Throw();
+}
+
+namespace {
+
+// One damped-least-squares descent from q (in place); returns the residual.
+double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target, Eigen::VectorXd& q,
+               const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, const IkOptions& o, int* iterations) {
+  const int n = static_cast<int>(q.size());
+  double lambda = o.damping;
+  Eigen::Vector3d p = FingertipJacobian(model, d, fi, q);
+  double err = (target - p).norm();
+  for (int it = 0; it < o.max_iterations && err > o.tolerance; ++it) {
+    ++*iterations;
+    const Eigen::Vector3d e = target - p;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> J = d.J;
+    // Joints at a limit that the unconstrained step would push further out are frozen.
+    Eigen::VectorXd dq;
+    for (int pass = 0; pass < 2; ++pass) {
+      const Eigen::Matrix3d A = J * J.transpose() + lambda * lambda * Eigen::Matrix3d::Identity();
+      dq = J.transpose() * A.ldlt().solve(e);
+      bool froze = false;
+      for (int i = 0; i < n; ++i) {
+        if ((q[i] <= lo[i] + 1e-12 && dq[i] < 0) || (q[i] >= hi[i] - 1e-12 && dq[i] > 0)) {
+          if (J.col(i).squaredNorm() > 0) froze = true;
+          J.col(i).setZero();
+        }
+      }
+      if (!froze) break;
+    }
+    Eigen::VectorXd qn = (q + dq).cwiseMax(lo).cwiseMin(hi);
+    const Eigen::Vector3d pn = FingertipPosition(model, d, fi, qn);
+    const double en = (target - pn).norm();
+    if (en < err) {
+      q = qn;
+      p = FingertipJacobian(model, d, fi, q);
+      err = en;
+      lambda = std::max(lambda * 0.3, 1e-9);
+    } else {
+      lambda *= 5;
+      if (lambda > 10) break;
+      FingertipJacobian(model, d, fi, q);
+    }
+  }
+  return err;
+}
+
+}  // namespace
+
+IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target,
+                 const Eigen::VectorXd& q0, const IkOptions& o) {
+  const Finger& f = FingerOf(model, fi);
+  CheckSize(f, q0);
+  const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
+  IkResult best;
+  best.residual = std::numeric_limits<double>::infinity();
+  for (int attempt = 0; attempt <= o.restarts; ++attempt) {
+    Eigen::VectorXd q;
+    if (attempt == 0) {
+      q = q0.cwiseMax(lo).cwiseMin(hi);
+    } else {
+      // Deterministic spread seeds: a Halton-like sequence over the joint box.
+      q.resize(f.dofs());
+      static const int primes[8] = {2, 3, 5, 7, 11, 13, 17, 19};
+      for (int i = 0; i < f.dofs(); ++i) {
+        double x = 0, base = 1.0 / primes[i % 8];
+        for (int k = attempt; k > 0; k /= primes[i % 8], base /= primes[i % 8]) x += (k % primes[i % 8]) * base;
+        q[i] = lo[i] + (0.1 + 0.8 * x) * (hi[i] - lo[i]);
+      }
+    }
+    const double err = Descend(model, d, fi, target, q, lo, hi, o, &best.iterations);
+    if (err < best.residual) {
+      best.residual = err;
+      best.q = q;
+    }
+    if (best.residual <= o.tolerance) break;
+  }
+  best.status = best.residual <= o.tolerance ? IkStatus::kConverged : IkStatus::kUnreachable;
+  return best;
+}
+
+double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J) {
+  if (J.cols() == 0) return 0;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+  const auto& s = svd.singularValues();
+  if (!(s[0] > 0)) return 0;
+  return s[s.size() - 1] / s[0];
+}
+
+double JointLimitMargin(const Finger& f, const Eigen::VectorXd& q) {
+  double m = 1;
+  for (int i = 0; i < f.dofs(); ++i) {
+    const Joint& j = f.joints[f.independent[i]];
+    const double range = j.upper - j.lower;
+    if (!(range > 0)) continue;
+    m = std::min(m, 2 * std::min(q[i] - j.lower, j.upper - q[i]) / range);
+  }
+  return std::clamp(m, 0.0, 1.0);
+}
+
+std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, int fi, const Eigen::VectorXd& q) {
+  const Finger& f = FingerOf(model, fi);
+  FingertipPosition(model, d, fi, q);
+  std::vector<PlacedCapsule> out;
+  for (const auto& c : f.capsules) {
+    const Eigen::Isometry3d& T = d.frames[static_cast<size_t>(c.link)];
+    out.push_back({T * c.a, T * c.b, c.radius, c.link});
+  }
+  return out;
+}
+
+double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
+                       const Eigen::Vector3d& q1) {
+  // Closest points of two segments (Ericson, Real-Time Collision Detection, 5.1.9).
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0, t = 0;
+  if (a <= 1e-18 && e <= 1e-18) return r.norm();
+  if (a <= 1e-18) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 1e-18) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > 1e-18 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + s * d1) - (q0 + t * d2)).norm();
+}
+
+double FingerFingerDistance(const std::vector<PlacedCapsule>& a, const std::vector<PlacedCapsule>& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& x : a)
+    for (const auto& y : b) best = std::min(best, SegmentDistance(x.a, x.b, y.a, y.b) - x.radius - y.radius);
+  return best;
+}
+
+double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger) {
+  if (!model.palm.valid) return std::numeric_limits<double>::infinity();
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& c : finger) {
+    if (c.link == 0) continue;  // the first link is attached to the palm
+    for (int k = 0; k <= 8; ++k) {
+      const Eigen::Vector3d p = c.a + (c.b - c.a) * (k / 8.0);
+      const Eigen::Vector3d d = ((p - model.palm.centre).cwiseAbs() - model.palm.half_extents).cwiseMax(0.0);
+      best = std::min(best, d.norm() - c.radius);
+    }
+  }
+  return best;
+}
+
+Workspace FingerWorkspace(const HandModel& model, int fi, int samples) {
+  const Finger& f = FingerOf(model, fi);
+  HandData d(model);
+  Workspace w;
+  w.min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  w.max = -w.min;
+  w.reach_min = std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
+  const int n = f.dofs();
+  long total = 1;
+  for (int i = 0; i < n; ++i) total *= samples;
+  Eigen::VectorXd q(n);
+  for (long idx = 0; idx < total; ++idx) {
+    long r = idx;
+    for (int i = 0; i < n; ++i) {
+      q[i] = lo[i] + (hi[i] - lo[i]) * (r % samples) / (samples - 1.0);
+      r /= samples;
+    }
+    const Eigen::Vector3d p = FingertipPosition(model, d, fi, q);
+    w.min = w.min.cwiseMin(p);
+    w.max = w.max.cwiseMax(p);
+    const double reach = (p - f.base_palm).norm();
+    w.reach_min = std::min(w.reach_min, reach);
+    w.reach_max = std::max(w.reach_max, reach);
+  }
+  return w;
+}
+
+std::vector<int> ChooseFingers(const HandModel& model, int n_f) {
+  const int n = static_cast<int>(model.fingers.size());
+  if (n_f < 1 || n_f > n) {
+    core::ThrowInvalid(model.source, "fingers", std::to_string(n_f),
+                       "the hand has " + std::to_string(n) + " fingers");
+  }
+  // Azimuth of each finger base about the palm normal.
+  const Eigen::Vector3d z = model.palm_normal.normalized();
+  Eigen::Vector3d x = z.unitOrthogonal();
+  const Eigen::Vector3d y = z.cross(x);
+  std::vector<double> az(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d b = model.fingers[static_cast<size_t>(i)].base_palm - model.palm.centre;
+    az[static_cast<size_t>(i)] = std::atan2(b.dot(y), b.dot(x));
+  }
+  std::vector<int> best;
+  double best_gap = -1;
+  std::vector<int> pick(static_cast<size_t>(n_f));
+  // Every subset of size n_f (hands have few fingers).
+  for (int mask = 0; mask < (1 << n); ++mask) {
+    if (__builtin_popcount(static_cast<unsigned>(mask)) != n_f) continue;
+    std::vector<double> a;
+    std::vector<int> ids;
+    for (int i = 0; i < n; ++i)
+      if (mask & (1 << i)) a.push_back(az[static_cast<size_t>(i)]), ids.push_back(i);
+    std::vector<double> s = a;
+    std::sort(s.begin(), s.end());
+    double gap = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < s.size(); ++i) {
+      const double next = i + 1 < s.size() ? s[i + 1] : s[0] + 2 * M_PI;
+      gap = std::min(gap, next - s[i]);
+    }
+    if (n_f == 1) gap = 0;
+    if (gap > best_gap + 1e-9) {
+      best_gap = gap;
+      best = ids;
+    }
+  }
+  return best;
+}
+
+Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& contacts,
+                    const Eigen::Vector3d& plane_normal, const Eigen::Vector3d& centre) {
+  const int n_f = static_cast<int>(contacts.size());
+  Placement out;
+  out.fingers = ChooseFingers(model, n_f);
+  const Eigen::Vector3d n = plane_normal.normalized();
+  // Rotation taking the palm normal to -n.
+  const Eigen::Quaterniond q0 = Eigen::Quaterniond::FromTwoVectors(model.palm_normal.normalized(), -n);
+  // Standoff: the chosen fingers' tips at mid-range (the middle of their joint workspace) lie
+  // on the grasp plane.
+  HandData data(model);
+  Eigen::Vector3d ws = Eigen::Vector3d::Zero();
+  for (int f : out.fingers) {
+    ws += FingertipPosition(model, data, f, model.fingers[static_cast<size_t>(f)].MidRange());
+  }
+  ws /= std::max(1, n_f);
+  out.standoff = model.palm_normal.normalized().dot(ws - model.palm.centre);
+  // Contact azimuths about n around the centre, in cyclic order.
+  const Eigen::Vector3d ex = n.unitOrthogonal(), ey = n.cross(ex);
+  auto azimuth = [&](const Eigen::Vector3d& v) { return std::atan2(v.dot(ey), v.dot(ex)); };
+  std::vector<std::pair<double, int>> ca;
+  for (int i = 0; i < n_f; ++i) ca.emplace_back(azimuth(contacts[static_cast<size_t>(i)] - centre), i);
+  std::sort(ca.begin(), ca.end());
+  double best_cost = std::numeric_limits<double>::infinity();
+  Eigen::Matrix3d best_R = q0.toRotationMatrix();
+  std::vector<int> assignment(static_cast<size_t>(n_f));
+  for (int s = 0; s < 360; ++s) {
+    const double psi = 2 * M_PI * s / 360;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(psi, n).toRotationMatrix() * q0.toRotationMatrix();
+    std::vector<std::pair<double, int>> fa;
+    for (int f : out.fingers) {
+      const Eigen::Vector3d b = R * (model.fingers[static_cast<size_t>(f)].base_palm - model.palm.centre);
+      fa.emplace_back(azimuth(b), f);
+    }
+    std::sort(fa.begin(), fa.end());
+    for (int shift = 0; shift < n_f; ++shift) {
+      double cost = 0;
+      for (int i = 0; i < n_f; ++i) {
+        double d = std::remainder(fa[static_cast<size_t>((i + shift) % n_f)].first - ca[static_cast<size_t>(i)].first, 2 * M_PI);
+        cost += d * d;
+      }
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_R = R;
+        for (int i = 0; i < n_f; ++i) assignment[static_cast<size_t>(ca[static_cast<size_t>(i)].second)] = fa[static_cast<size_t>((i + shift) % n_f)].second;
+      }
+    }
+  }
+  out.fingers = assignment;
+  out.T_world_palm.linear() = best_R;
+  // Palm centre on the normal through `centre`, at the standoff on the side n points to.
+  out.T_world_palm.translation() = centre + n * out.standoff - best_R * model.palm.centre;
+  return out;
+}
+
+}  // namespace visgrasp::hand

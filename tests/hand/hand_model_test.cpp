@@ -1,0 +1,141 @@
+#include "visgrasp/hand/hand_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/kinematics.hpp"
+
+namespace visgrasp::hand {
+namespace {
+
+std::string Allegro() { return testing::SharedData("hands/allegro_hand/allegro_hand_right.urdf"); }
+std::string Barrett() { return testing::SharedData("hands/barrett_hand/bhand_model.urdf"); }
+
+TEST(HandModel, ShippedRadialHandsLoad) {
+  for (int n : {3, 4}) {
+    const HandModel h = LoadHandByName("radial" + std::to_string(n));
+    ASSERT_EQ(h.size(), static_cast<size_t>(n));
+    EXPECT_EQ(h.palm_link, "palm");
+    for (size_t i = 0; i < h.size(); ++i) {
+      const Finger& f = h.fingers[i];
+      EXPECT_EQ(f.joints.size(), 4u);
+      EXPECT_EQ(f.dofs(), 4);
+      EXPECT_EQ(f.tip_link, "f" + std::to_string(i) + "_tip");
+      EXPECT_NEAR(f.joints[0].lower, -0.4, 1e-12);
+      // Bases on a circle of 5 cm, evenly spaced.
+      EXPECT_NEAR(f.base_palm.head<2>().norm(), 0.05, 1e-9);
+      EXPECT_NEAR(std::atan2(f.base_palm.y(), f.base_palm.x()),
+                  std::remainder(2 * M_PI * i / n, 2 * M_PI), 1e-9);
+      // The tip is the centre of the tip link's collision sphere (its origin here).
+      EXPECT_LT(f.tip_point.norm(), 1e-12);
+    }
+    EXPECT_NEAR(h.palm_normal.z(), 1.0, 1e-9);  // fingers rise from the palm along +z
+    EXPECT_TRUE(h.palm.valid);
+    EXPECT_NEAR(h.palm.half_extents.x(), 0.06, 1e-9);
+  }
+}
+
+TEST(HandModel, AllegroHasFourFingersWithTheFilesLimits) {
+  VISGRASP_REQUIRE_SHARED("hands/allegro_hand/allegro_hand_right.urdf");
+  const HandModel h = LoadHand(Allegro());
+  ASSERT_EQ(h.size(), 4u);
+  int joints = 0;
+  for (const auto& f : h.fingers) {
+    EXPECT_EQ(f.joints.size(), 4u) << f.name;
+    joints += static_cast<int>(f.joints.size());
+  }
+  EXPECT_EQ(joints, 16);
+  // As in the file: joint_0.0 [-0.47, 0.47], joint_1.0 [-0.196, 1.61].
+  EXPECT_EQ(h.fingers[0].joints[0].name, "joint_0.0");
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[0].lower, -0.47);
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[0].upper, 0.47);
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].lower, -0.196);
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].upper, 1.61);
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[0].velocity, 3.14);
+  for (const auto& f : h.fingers) EXPECT_NE(f.tip_link.find("_tip"), std::string::npos) << f.tip_link;
+}
+
+TEST(HandModel, BarrettHasThreeFingersAndEightJoints) {
+  VISGRASP_REQUIRE_SHARED("hands/barrett_hand/bhand_model.urdf");
+  const HandModel h = LoadHand(Barrett());
+  ASSERT_EQ(h.size(), 3u);
+  int joints = 0;
+  for (const auto& f : h.fingers) joints += static_cast<int>(f.joints.size());
+  EXPECT_EQ(joints, 8);
+  EXPECT_EQ(h.fingers[0].joints.size(), 3u);
+  EXPECT_EQ(h.fingers[2].joints.size(), 2u);  // the thumb has no spread joint
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[0].lower, -3.14);
+  EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].lower, -2.44);
+  // The distal links have no sphere: the tip is the collision box centre farthest out.
+  EXPECT_GT(h.fingers[0].tip_point.norm(), 0.04);
+}
+
+std::string ErrorOf(const std::string& xml, const HandOptions& o = {}) {
+  try {
+    LoadHandFromString(xml, "hand.urdf", o);
+  } catch (const core::Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+const char* kTwoLink = R"(<robot name="two">
+  <link name="palm"/><link name="l1"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="palm"/><child link="l1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="tip"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+    MIMIC</joint>
+</robot>)";
+
+std::string TwoLink(const std::string& mimic = "") {
+  std::string s = kTwoLink;
+  s.replace(s.find("MIMIC"), 5, mimic);
+  return s;
+}
+
+TEST(HandModel, BadUrdfsAreNamed) {
+  EXPECT_NE(ErrorOf("<robot name='x'><link name='a'></robot>").find("hand.urdf: urdf: malformed URDF"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("<robot name='x'><link name='a'/></robot>"),
+            "hand.urdf: fingers = 0: no finger found: no leaf link is reached from a through a movable joint");
+  HandOptions named;
+  named.finger_tips = {"nope"};
+  EXPECT_EQ(ErrorOf(TwoLink(), named), "hand.urdf: fingertip link = nope: no such link in the URDF");
+  std::string no_limits = TwoLink();
+  no_limits.replace(no_limits.find("<limit lower=\"-1\""), std::string("<limit lower=\"-1\" upper=\"1\"").size(),
+                    "<limit lower=\"0\" upper=\"0\"");
+  EXPECT_EQ(ErrorOf(no_limits), "hand.urdf: joint j1 limits = 0 .. 0: a movable joint needs lower < upper limits");
+}
+
+TEST(HandModel, MimicJointsAreCoupled) {
+  const HandModel h = LoadHandFromString(TwoLink("<mimic joint=\"j1\" multiplier=\"0.5\" offset=\"0.1\"/>"), "two.urdf");
+  ASSERT_EQ(h.size(), 1u);
+  const Finger& f = h.fingers[0];
+  EXPECT_EQ(f.joints.size(), 2u);
+  EXPECT_EQ(f.dofs(), 1);
+  const Eigen::VectorXd full = f.Expand(Eigen::VectorXd::Constant(1, 0.4));
+  EXPECT_DOUBLE_EQ(full[1], 0.5 * 0.4 + 0.1);
+  // Jacobian of the single dof folds in the mimic: equals central differences.
+  HandData d(h);
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(1, 0.3);
+  FingertipJacobian(h, d, 0, q);
+  const double eps = 1e-6;
+  const Eigen::Vector3d fd = (FingertipPosition(h, d, 0, q + Eigen::VectorXd::Constant(1, eps)) -
+                              FingertipPosition(h, d, 0, q - Eigen::VectorXd::Constant(1, eps))) / (2 * eps);
+  EXPECT_LT((d.J.col(0) - fd).norm(), 1e-8);
+}
+
+TEST(HandModel, MissingFileAndUnknownName) {
+  EXPECT_THROW(LoadHandByName("/no/such.urdf"), core::Error);
+  try {
+    LoadHandByName("octopus");
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("octopus: no such URDF file, nor a shipped hand"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace visgrasp::hand

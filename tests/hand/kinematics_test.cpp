@@ -1,0 +1,153 @@
+#include "visgrasp/hand/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+
+#include "visgrasp/core/error.hpp"
+
+#include "test_support.hpp"
+
+namespace visgrasp::hand {
+namespace {
+
+std::vector<std::pair<std::string, HandModel>> Hands() {
+  std::vector<std::pair<std::string, HandModel>> out;
+  out.emplace_back("radial3", LoadHandByName("radial3"));
+  out.emplace_back("radial4", LoadHandByName("radial4"));
+  const std::string allegro = testing::SharedData("hands/allegro_hand/allegro_hand_right.urdf");
+  const std::string barrett = testing::SharedData("hands/barrett_hand/bhand_model.urdf");
+  if (std::filesystem::exists(allegro)) out.emplace_back("allegro", LoadHand(allegro));
+  if (std::filesystem::exists(barrett)) out.emplace_back("barrett", LoadHand(barrett));
+  return out;
+}
+
+Eigen::VectorXd RandomQ(const Finger& f, std::mt19937& rng) {
+  Eigen::VectorXd q(f.dofs());
+  const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
+  for (int i = 0; i < f.dofs(); ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
+  return q;
+}
+
+TEST(Kinematics, JacobianEqualsCentralDifferencesAndFkEqualsKdl) {
+  std::mt19937 rng(7);
+  for (const auto& [name, h] : Hands()) {
+    HandData d(h);
+    for (int f = 0; f < static_cast<int>(h.size()); ++f) {
+      for (int trial = 0; trial < 20; ++trial) {
+        const Eigen::VectorXd q = RandomQ(h.fingers[f], rng);
+        const Eigen::Vector3d p = FingertipJacobian(h, d, f, q);
+        const Eigen::Matrix<double, 3, Eigen::Dynamic> J = d.J;
+        const double eps = 1e-6;
+        for (int i = 0; i < q.size(); ++i) {
+          Eigen::VectorXd a = q, b = q;
+          a[i] += eps;
+          b[i] -= eps;
+          const Eigen::Vector3d fd = (FingertipPosition(h, d, f, a) - FingertipPosition(h, d, f, b)) / (2 * eps);
+          EXPECT_LT((J.col(i) - fd).norm(), 1e-6) << name << " finger " << f << " joint " << i;
+        }
+        EXPECT_LT((p - FingertipPositionKdl(h, f, q)).norm(), 1e-12) << name << " finger " << f;
+      }
+    }
+  }
+}
+
+TEST(Kinematics, IkReachesRandomReachableTargetsFromMidRange) {
+  std::mt19937 rng(11);
+  for (const auto& [name, h] : Hands()) {
+    HandData d(h);
+    int converged = 0, total = 0;
+    double worst_converged = 0;
+    for (int trial = 0; trial < 1000; ++trial) {
+      const int f = trial % static_cast<int>(h.size());
+      const Finger& finger = h.fingers[f];
+      const Eigen::Vector3d target = FingertipPosition(h, d, f, RandomQ(finger, rng));
+      const IkResult r = SolveIk(h, d, f, target, finger.MidRange());
+      ++total;
+      ASSERT_EQ(r.q.size(), finger.dofs());
+      EXPECT_TRUE((r.q.array() >= finger.Lower().array() - 1e-12).all() &&
+                  (r.q.array() <= finger.Upper().array() + 1e-12).all());
+      EXPECT_NEAR((FingertipPosition(h, d, f, r.q) - target).norm(), r.residual, 1e-12);
+      if (r.status == IkStatus::kConverged) {
+        ++converged;
+        worst_converged = std::max(worst_converged, r.residual);
+      }
+    }
+    EXPECT_GE(converged, 995) << name << ": " << converged << " of " << total;
+    EXPECT_LE(worst_converged, 1e-4) << name;
+    std::printf("%s: IK converged on %d of %d random reachable targets (cold start at mid-range)\n",
+                name.c_str(), converged, total);
+  }
+}
+
+TEST(Kinematics, UnreachableTargetIsAStatus) {
+  const HandModel h = LoadHandByName("radial4");
+  HandData d(h);
+  const IkResult r = SolveIk(h, d, 0, Eigen::Vector3d(1.0, 0, 0), h.fingers[0].MidRange());
+  EXPECT_EQ(r.status, IkStatus::kUnreachable);
+  EXPECT_GT(r.residual, 0.5);
+  EXPECT_STREQ(ToString(r.status), "unreachable");
+}
+
+TEST(Kinematics, MarginsAndSingularity) {
+  const HandModel h = LoadHandByName("radial4");
+  HandData d(h);
+  const Finger& f = h.fingers[0];
+  EXPECT_DOUBLE_EQ(JointLimitMargin(f, f.MidRange()), 1.0);
+  EXPECT_DOUBLE_EQ(JointLimitMargin(f, f.Lower()), 0.0);
+  // A straight finger (all flexions 0) is singular: it cannot extend.
+  Eigen::VectorXd straight = Eigen::VectorXd::Zero(4);
+  FingertipJacobian(h, d, 0, straight);
+  EXPECT_LT(InverseConditionNumber(d.J), 1e-9);
+  FingertipJacobian(h, d, 0, f.MidRange());
+  EXPECT_GT(InverseConditionNumber(d.J), 0.05);
+}
+
+TEST(Kinematics, SegmentAndCollisionDistances) {
+  EXPECT_NEAR(SegmentDistance({0, 0, 0}, {1, 0, 0}, {0.5, 1, 0}, {0.5, 2, 0}), 1.0, 1e-15);
+  EXPECT_NEAR(SegmentDistance({0, 0, 0}, {1, 0, 0}, {2, 0, 1}, {3, 0, 1}), std::sqrt(2.0), 1e-15);
+  EXPECT_NEAR(SegmentDistance({0, 0, 0}, {0, 0, 0}, {0, 3, 0}, {0, 3, 0}), 3.0, 1e-15);
+  const HandModel h = LoadHandByName("radial4");
+  HandData d(h);
+  const auto a = PlaceCapsules(h, d, 0, h.fingers[0].MidRange());
+  const auto b = PlaceCapsules(h, d, 2, h.fingers[2].MidRange());
+  // Opposite fingers at mid-range lean slightly inward: apart by the tips' distance less radii.
+  EXPECT_GT(FingerFingerDistance(a, b), 0.0);
+  EXPECT_GT(FingerPalmDistance(h, a), 0.0);
+  // Curled fully, a finger's distal link comes down towards the palm.
+  const auto curled = PlaceCapsules(h, d, 0, h.fingers[0].Upper());
+  EXPECT_LT(FingerPalmDistance(h, curled), FingerPalmDistance(h, a));
+}
+
+TEST(Kinematics, ChooseFingersSpreadsThem) {
+  const HandModel h = LoadHandByName("radial4");
+  EXPECT_EQ(ChooseFingers(h, 4).size(), 4u);
+  const auto three = ChooseFingers(h, 3);
+  EXPECT_EQ(three.size(), 3u);
+  EXPECT_THROW(ChooseFingers(h, 5), core::Error);
+}
+
+TEST(Kinematics, PlacementPutsTheContactsWithinReach) {
+  const HandModel h = LoadHandByName("radial3");
+  // Three contacts 120 degrees apart on a 4.5 cm circle in the plane z = 0.1, normal +z.
+  const Eigen::Vector3d c(0.01, -0.02, 0.1), n(0, 0, 1);
+  std::vector<Eigen::Vector3d> contacts;
+  for (int i = 0; i < 3; ++i) {
+    const double a = 0.3 + 2 * M_PI * i / 3;
+    contacts.push_back(c + 0.045 * Eigen::Vector3d(std::cos(a), std::sin(a), 0));
+  }
+  const Placement p = PlaceHand(h, contacts, n, c);
+  // The palm faces the plane from above: its normal points down, its centre above the plane.
+  EXPECT_NEAR((p.T_world_palm.linear() * h.palm_normal).dot(n), -1.0, 1e-9);
+  EXPECT_GT((p.T_world_palm * h.palm.centre - c).dot(n), 0.02);
+  HandData d(h);
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d target_palm = p.T_world_palm.inverse() * contacts[i];
+    const IkResult r = SolveIk(h, d, p.fingers[i], target_palm, h.fingers[p.fingers[i]].MidRange());
+    EXPECT_EQ(r.status, IkStatus::kConverged) << "contact " << i << " residual " << r.residual << " target " << target_palm.transpose() << " standoff " << p.standoff;
+  }
+}
+
+}  // namespace
+}  // namespace visgrasp::hand
