@@ -25,7 +25,8 @@ using core::ToText;
 class CollectingHandler : public console_bridge::OutputHandler {
  public:
   void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
-    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error.empty()) first_error = text;
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error.empty())
+      first_error = text;
   }
   std::string first_error;
 };
@@ -78,7 +79,7 @@ std::string ResolveMesh(const std::string& urdf_dir, std::string file) {
 }
 
 struct LinkGeometry {
-  std::vector<Capsule> capsules;         // in the link frame (link index set later)
+  std::vector<Capsule> capsules;  // in the link frame (link index set later)
   std::vector<Eigen::Vector3d> sphere_centres;
   std::vector<Eigen::Vector3d> solid_centres;  // boxes, cylinders, meshes
   std::vector<Eigen::Vector3d> box_corners;    // for the palm box
@@ -95,17 +96,19 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.capsules.push_back({0, T.translation(), T.translation(), s->radius});
         g.sphere_centres.push_back(T.translation());
         for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? s->radius : -s->radius, k & 2 ? s->radius : -s->radius,
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? s->radius : -s->radius,
+                                                      k & 2 ? s->radius : -s->radius,
                                                       k & 4 ? s->radius : -s->radius));
         break;
       }
       case urdf::Geometry::CYLINDER: {
         const auto* c = dynamic_cast<const urdf::Cylinder*>(col->geometry.get());
-        g.capsules.push_back({0, T * Eigen::Vector3d(0, 0, -c->length / 2), T * Eigen::Vector3d(0, 0, c->length / 2),
-                              c->radius});
+        g.capsules.push_back({0, T * Eigen::Vector3d(0, 0, -c->length / 2),
+                              T * Eigen::Vector3d(0, 0, c->length / 2), c->radius});
         g.solid_centres.push_back(T.translation());
         for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? c->radius : -c->radius, k & 2 ? c->radius : -c->radius,
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? c->radius : -c->radius,
+                                                      k & 2 ? c->radius : -c->radius,
                                                       k & 4 ? c->length / 2 : -c->length / 2));
         break;
       }
@@ -121,7 +124,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.capsules.push_back({0, T * (-e), T * e, r});
         g.solid_centres.push_back(T.translation());
         for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2, k & 2 ? d.y() / 2 : -d.y() / 2,
+          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2,
+                                                      k & 2 ? d.y() / 2 : -d.y() / 2,
                                                       k & 4 ? d.z() / 2 : -d.z() / 2));
         break;
       }
@@ -132,7 +136,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         if (!fs::exists(path, ec)) break;  // geometry we cannot see: a fitted capsule stands in
         try {
           mesh::TriangleMesh tm = mesh::LoadMesh(path);
-          for (auto& v : tm.vertices) v = v.cwiseProduct(Eigen::Vector3d(m->scale.x, m->scale.y, m->scale.z));
+          for (auto& v : tm.vertices)
+            v = v.cwiseProduct(Eigen::Vector3d(m->scale.x, m->scale.y, m->scale.z));
           const mesh::Box box = mesh::BoundingBox(tm);
           const Eigen::Vector3d c = T * box.Centre();
           g.solid_centres.push_back(c);
@@ -146,7 +151,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
           // A round mesh (all sides within 20 %) counts as a sphere for the fingertip point.
           if (s.minCoeff() > 0.8 * s.maxCoeff()) g.sphere_centres.push_back(c);
           for (int k = 0; k < 8; ++k)
-            g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? box.max.x() : box.min.x(), k & 2 ? box.max.y() : box.min.y(),
+            g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? box.max.x() : box.min.x(),
+                                                        k & 2 ? box.max.y() : box.min.y(),
                                                         k & 4 ? box.max.z() : box.min.z()));
         } catch (const core::Error&) {
           // unreadable collision mesh: the fitted capsule stands in
@@ -197,7 +203,8 @@ HandData::HandData(const HandModel& model) {
   J.resize(3, static_cast<int>(most));
 }
 
-HandModel LoadHandFromString(const std::string& xml, const std::string& source, const HandOptions& o) {
+HandModel LoadHandFromString(const std::string& xml, const std::string& source,
+                             const HandOptions& o) {
   static std::mutex console_mutex;  // console_bridge's handler is global
   urdf::ModelInterfaceSharedPtr urdf;
   std::string reason;
@@ -214,12 +221,14 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
     console_bridge::restorePreviousOutputHandler();
     reason = handler.first_error;
   }
-  if (!urdf) core::ThrowParse(source, "urdf", "malformed URDF" + (reason.empty() ? "" : ": " + reason));
+  if (!urdf)
+    core::ThrowParse(source, "urdf", "malformed URDF" + (reason.empty() ? "" : ": " + reason));
   HandModel model;
   model.name = urdf->getName();
   model.source = source;
   const std::string urdf_dir = fs::path(source).parent_path().string();
-  urdf::LinkConstSharedPtr palm = o.palm_link.empty() ? urdf->getRoot() : urdf->getLink(o.palm_link);
+  urdf::LinkConstSharedPtr palm =
+      o.palm_link.empty() ? urdf->getRoot() : urdf->getLink(o.palm_link);
   if (!palm) core::ThrowInvalid(source, "palm_link", o.palm_link, "no such link in the URDF");
   model.palm_link = palm->name;
 
@@ -243,18 +252,22 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
     }
   }
   if (tips.empty()) {
-    core::ThrowInvalid(source, "fingers", "0", "no finger found: no leaf link is reached from " + palm->name +
-                                                  " through a movable joint");
+    core::ThrowInvalid(
+        source, "fingers", "0",
+        "no finger found: no leaf link is reached from " + palm->name + " through a movable joint");
   }
   std::vector<Eigen::Vector3d> palm_corners;
   std::vector<std::string> palm_links_done;
   for (const auto& tip : tips) {
     const auto path = PathFrom(palm, tip);
-    if (path.empty()) core::ThrowInvalid(source, "fingertip link", tip->name, "is not below the palm link " + palm->name);
+    if (path.empty())
+      core::ThrowInvalid(source, "fingertip link", tip->name,
+                         "is not below the palm link " + palm->name);
     Finger f;
     f.name = f.tip_link = tip->name;
     Eigen::Isometry3d pending = Eigen::Isometry3d::Identity();  // since the last movable joint
-    std::vector<std::pair<int, Eigen::Isometry3d>> link_frame(path.size());  // movable index, offset
+    std::vector<std::pair<int, Eigen::Isometry3d>> link_frame(
+        path.size());  // movable index, offset
     link_frame[0] = {-1, Eigen::Isometry3d::Identity()};
     for (size_t k = 1; k < path.size(); ++k) {
       const auto& j = path[k]->parent_joint;
@@ -262,12 +275,14 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
       if (Movable(j)) {
         Joint jt;
         jt.name = j->name;
-        jt.type = j->type == urdf::Joint::PRISMATIC ? JointType::kPrismatic
+        jt.type = j->type == urdf::Joint::PRISMATIC    ? JointType::kPrismatic
                   : j->type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
                                                        : JointType::kRevolute;
         jt.origin = pending * T;
         Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
-        if (axis.norm() < 1e-12) core::ThrowInvalid(source, "joint " + j->name + " axis", "0 0 0", "axis must be non-zero");
+        if (axis.norm() < 1e-12)
+          core::ThrowInvalid(source, "joint " + j->name + " axis", "0 0 0",
+                             "axis must be non-zero");
         jt.axis = axis.normalized();
         if (jt.type == JointType::kContinuous) {
           jt.lower = -M_PI;
@@ -280,9 +295,10 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
           jt.velocity = j->limits->velocity;
           jt.has_limits = true;
         } else if (o.require_limits) {
-          core::ThrowInvalid(source, "joint " + j->name + " limits",
-                             j->limits ? ToText(j->limits->lower) + " .. " + ToText(j->limits->upper) : "none",
-                             "a movable joint needs lower < upper limits");
+          core::ThrowInvalid(
+              source, "joint " + j->name + " limits",
+              j->limits ? ToText(j->limits->lower) + " .. " + ToText(j->limits->upper) : "none",
+              "a movable joint needs lower < upper limits");
         }
         if (j->mimic) {
           jt.mimic_of = -2;  // resolved below
@@ -324,7 +340,8 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
       const int idx = link_frame[k].first;
       const Eigen::Isometry3d& off = link_frame[k].second;
       if (idx < 0) {
-        if (std::find(palm_links_done.begin(), palm_links_done.end(), path[k]->name) == palm_links_done.end()) {
+        if (std::find(palm_links_done.begin(), palm_links_done.end(), path[k]->name) ==
+            palm_links_done.end()) {
           palm_links_done.push_back(path[k]->name);
           for (const auto& c : g.box_corners) palm_corners.push_back(off * c);
         }
@@ -359,9 +376,11 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
       bool has = false;
       for (const auto& c : f.capsules) has = has || c.link == static_cast<int>(m);
       if (has) continue;
-      const Eigen::Vector3d end = m + 1 < f.joints.size() ? f.joints[m + 1].origin.translation()
-                                                          : Eigen::Vector3d(f.tip_origin * f.tip_point);
-      f.capsules.push_back({static_cast<int>(m), Eigen::Vector3d::Zero(), end, o.default_capsule_radius});
+      const Eigen::Vector3d end = m + 1 < f.joints.size()
+                                      ? f.joints[m + 1].origin.translation()
+                                      : Eigen::Vector3d(f.tip_origin * f.tip_point);
+      f.capsules.push_back(
+          {static_cast<int>(m), Eigen::Vector3d::Zero(), end, o.default_capsule_radius});
     }
     if (f.joints.empty()) continue;
     f.base_palm = f.joints.front().origin.translation();
@@ -377,7 +396,8 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
   } else {
     // No palm geometry: a thin box spanning the finger bases.
     Eigen::Vector3d lo = model.fingers[0].base_palm, hi = lo;
-    for (const auto& f : model.fingers) lo = lo.cwiseMin(f.base_palm), hi = hi.cwiseMax(f.base_palm);
+    for (const auto& f : model.fingers)
+      lo = lo.cwiseMin(f.base_palm), hi = hi.cwiseMax(f.base_palm);
     model.palm.centre = 0.5 * (lo + hi);
     model.palm.half_extents = (0.5 * (hi - lo)).cwiseMax(0.005);
     model.palm.valid = true;
@@ -386,7 +406,8 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source, 
   HandData data(model);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int i = 0; i < static_cast<int>(model.fingers.size()); ++i) {
-    sum += FingertipPosition(model, data, i, model.fingers[static_cast<size_t>(i)].MidRange()) - model.palm.centre;
+    sum += FingertipPosition(model, data, i, model.fingers[static_cast<size_t>(i)].MidRange()) -
+           model.palm.centre;
   }
   if (sum.norm() > 1e-9) model.palm_normal = sum.normalized();
   return model;
@@ -417,7 +438,8 @@ HandModel LoadHandByName(const std::string& name, const HandOptions& options) {
       std::error_code ec;
       if (fs::is_regular_file(p, ec)) return LoadHand(p.string(), options);
     }
-    core::ThrowIo(name + ".urdf", "shipped hand not found (set VISGRASP_DATA_DIR to the data folder)");
+    core::ThrowIo(name + ".urdf",
+                  "shipped hand not found (set VISGRASP_DATA_DIR to the data folder)");
   }
   std::error_code ec;
   if (!fs::exists(name, ec)) {

@@ -47,13 +47,15 @@ void CheckSize(const Finger& f, const Eigen::VectorXd& q) {
 
 }  // namespace
 
-Eigen::Vector3d FingertipPosition(const HandModel& model, HandData& data, int fi, const Eigen::VectorXd& q) {
+Eigen::Vector3d FingertipPosition(const HandModel& model, HandData& data, int fi,
+                                  const Eigen::VectorXd& q) {
   const Finger& f = FingerOf(model, fi);
   CheckSize(f, q);
   return Forward(f, data, f.Expand(q));
 }
 
-Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int fi, const Eigen::VectorXd& q) {
+Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int fi,
+                                  const Eigen::VectorXd& q) {
   const Finger& f = FingerOf(model, fi);
   CheckSize(f, q);
   const Eigen::Vector3d p = Forward(f, data, f.Expand(q));
@@ -65,8 +67,9 @@ Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int fi
   for (int k = 0; k < n; ++k) {
     const Joint& j = f.joints[k];
     const Eigen::Vector3d z = data.frames[k].linear() * j.axis;
-    const Eigen::Vector3d col =
-        j.type == JointType::kPrismatic ? z : Eigen::Vector3d(z.cross(p - data.frames[k].translation()));
+    const Eigen::Vector3d col = j.type == JointType::kPrismatic
+                                    ? z
+                                    : Eigen::Vector3d(z.cross(p - data.frames[k].translation()));
     if (slot[k] >= 0) {
       data.J.col(slot[k]) += col;
     } else {
@@ -81,14 +84,16 @@ Eigen::Vector3d FingertipPositionKdl(const HandModel& model, int fi, const Eigen
   CheckSize(f, q);
   auto frame = [](const Eigen::Isometry3d& T) {
     const Eigen::Matrix3d& R = T.linear();
-    return KDL::Frame(KDL::Rotation(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)),
+    return KDL::Frame(KDL::Rotation(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
+                                    R(2, 1), R(2, 2)),
                       KDL::Vector(T.translation().x(), T.translation().y(), T.translation().z()));
   };
   KDL::Chain chain;
   for (const Joint& j : f.joints) {
     const KDL::Frame O = frame(j.origin);
     const KDL::Vector axis = O.M * KDL::Vector(j.axis.x(), j.axis.y(), j.axis.z());
-    const KDL::Joint::JointType type = j.type == JointType::kPrismatic ? KDL::Joint::TransAxis : KDL::Joint::RotAxis;
+    const KDL::Joint::JointType type =
+        j.type == JointType::kPrismatic ? KDL::Joint::TransAxis : KDL::Joint::RotAxis;
     chain.addSegment(KDL::Segment(j.name, KDL::Joint(j.name, O.p, axis, type), O));
   }
   Eigen::Isometry3d tip = f.tip_origin;
@@ -117,8 +122,9 @@ void IkOptions::Validate() const {
 namespace {
 
 // One damped-least-squares descent from q (in place); returns the residual.
-double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target, Eigen::VectorXd& q,
-               const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, const IkOptions& o, int* iterations) {
+double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target,
+               Eigen::VectorXd& q, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+               const IkOptions& o, int* iterations) {
   const int n = static_cast<int>(q.size());
   double lambda = o.damping;
   Eigen::Vector3d p = FingertipJacobian(model, d, fi, q);
@@ -177,7 +183,8 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
       static const int primes[8] = {2, 3, 5, 7, 11, 13, 17, 19};
       for (int i = 0; i < f.dofs(); ++i) {
         double x = 0, base = 1.0 / primes[i % 8];
-        for (int k = attempt; k > 0; k /= primes[i % 8], base /= primes[i % 8]) x += (k % primes[i % 8]) * base;
+        for (int k = attempt; k > 0; k /= primes[i % 8], base /= primes[i % 8])
+          x += (k % primes[i % 8]) * base;
         q[i] = lo[i] + (0.1 + 0.8 * x) * (hi[i] - lo[i]);
       }
     }
@@ -211,7 +218,8 @@ double JointLimitMargin(const Finger& f, const Eigen::VectorXd& q) {
   return std::clamp(m, 0.0, 1.0);
 }
 
-std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, int fi, const Eigen::VectorXd& q) {
+std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, int fi,
+                                         const Eigen::VectorXd& q) {
   const Finger& f = FingerOf(model, fi);
   FingertipPosition(model, d, fi, q);
   std::vector<PlacedCapsule> out;
@@ -222,8 +230,8 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, in
   return out;
 }
 
-double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
-                       const Eigen::Vector3d& q1) {
+double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                       const Eigen::Vector3d& q0, const Eigen::Vector3d& q1) {
   // Closest points of two segments (Ericson, Real-Time Collision Detection, 5.1.9).
   const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
   const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
@@ -251,10 +259,12 @@ double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, con
   return ((p0 + s * d1) - (q0 + t * d2)).norm();
 }
 
-double FingerFingerDistance(const std::vector<PlacedCapsule>& a, const std::vector<PlacedCapsule>& b) {
+double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
+                            const std::vector<PlacedCapsule>& b) {
   double best = std::numeric_limits<double>::infinity();
   for (const auto& x : a)
-    for (const auto& y : b) best = std::min(best, SegmentDistance(x.a, x.b, y.a, y.b) - x.radius - y.radius);
+    for (const auto& y : b)
+      best = std::min(best, SegmentDistance(x.a, x.b, y.a, y.b) - x.radius - y.radius);
   return best;
 }
 
@@ -265,7 +275,8 @@ double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsul
     if (c.link == 0) continue;  // the first link is attached to the palm
     for (int k = 0; k <= 8; ++k) {
       const Eigen::Vector3d p = c.a + (c.b - c.a) * (k / 8.0);
-      const Eigen::Vector3d d = ((p - model.palm.centre).cwiseAbs() - model.palm.half_extents).cwiseMax(0.0);
+      const Eigen::Vector3d d =
+          ((p - model.palm.centre).cwiseAbs() - model.palm.half_extents).cwiseMax(0.0);
       best = std::min(best, d.norm() - c.radius);
     }
   }
@@ -348,7 +359,8 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
   out.fingers = ChooseFingers(model, n_f);
   const Eigen::Vector3d n = plane_normal.normalized();
   // Rotation taking the palm normal to -n.
-  const Eigen::Quaterniond q0 = Eigen::Quaterniond::FromTwoVectors(model.palm_normal.normalized(), -n);
+  const Eigen::Quaterniond q0 =
+      Eigen::Quaterniond::FromTwoVectors(model.palm_normal.normalized(), -n);
   // Standoff: the chosen fingers' tips at mid-range (the middle of their joint workspace) lie
   // on the grasp plane.
   HandData data(model);
@@ -362,7 +374,8 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
   const Eigen::Vector3d ex = n.unitOrthogonal(), ey = n.cross(ex);
   auto azimuth = [&](const Eigen::Vector3d& v) { return std::atan2(v.dot(ey), v.dot(ex)); };
   std::vector<std::pair<double, int>> ca;
-  for (int i = 0; i < n_f; ++i) ca.emplace_back(azimuth(contacts[static_cast<size_t>(i)] - centre), i);
+  for (int i = 0; i < n_f; ++i)
+    ca.emplace_back(azimuth(contacts[static_cast<size_t>(i)] - centre), i);
   std::sort(ca.begin(), ca.end());
   double best_cost = std::numeric_limits<double>::infinity();
   Eigen::Matrix3d best_R = q0.toRotationMatrix();
@@ -372,20 +385,25 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
     const Eigen::Matrix3d R = Eigen::AngleAxisd(psi, n).toRotationMatrix() * q0.toRotationMatrix();
     std::vector<std::pair<double, int>> fa;
     for (int f : out.fingers) {
-      const Eigen::Vector3d b = R * (model.fingers[static_cast<size_t>(f)].base_palm - model.palm.centre);
+      const Eigen::Vector3d b =
+          R * (model.fingers[static_cast<size_t>(f)].base_palm - model.palm.centre);
       fa.emplace_back(azimuth(b), f);
     }
     std::sort(fa.begin(), fa.end());
     for (int shift = 0; shift < n_f; ++shift) {
       double cost = 0;
       for (int i = 0; i < n_f; ++i) {
-        double d = std::remainder(fa[static_cast<size_t>((i + shift) % n_f)].first - ca[static_cast<size_t>(i)].first, 2 * M_PI);
+        double d = std::remainder(
+            fa[static_cast<size_t>((i + shift) % n_f)].first - ca[static_cast<size_t>(i)].first,
+            2 * M_PI);
         cost += d * d;
       }
       if (cost < best_cost) {
         best_cost = cost;
         best_R = R;
-        for (int i = 0; i < n_f; ++i) assignment[static_cast<size_t>(ca[static_cast<size_t>(i)].second)] = fa[static_cast<size_t>((i + shift) % n_f)].second;
+        for (int i = 0; i < n_f; ++i)
+          assignment[static_cast<size_t>(ca[static_cast<size_t>(i)].second)] =
+              fa[static_cast<size_t>((i + shift) % n_f)].second;
       }
     }
   }

@@ -278,6 +278,57 @@ TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {
   EXPECT_FALSE(fs::exists(dir + "/x/result.json"));
 }
 
+TEST(Cli, HandPrintsFingersAndEvaluatesOne) {
+  const Outcome o = RunCli("hand --hand radial3");
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_NE(o.out.find("3 fingers"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("f2_flexion3"), std::string::npos);
+  EXPECT_NE(o.out.find("workspace"), std::string::npos);
+  const Outcome fk = RunCli("hand --hand radial4 --finger 1 --fk 0 0 0 0");
+  ASSERT_EQ(fk.code, 0) << fk.out;
+  // Straight up from the base at (0, 0.05, 0): knuckle 1 cm, links 5 + 4 + 3 cm.
+  EXPECT_NE(fk.out.find("fingertip 0.000000 0.050000 0.130000"), std::string::npos) << fk.out;
+  const Outcome ik = RunCli("hand --hand radial4 --finger 0 --ik 0.04 0 0.1");
+  ASSERT_EQ(ik.code, 0) << ik.out;
+  EXPECT_NE(ik.out.find("IK converged"), std::string::npos) << ik.out;
+  const Outcome far = RunCli("hand --hand radial4 --finger 0 --ik 1 0 0");
+  EXPECT_EQ(far.code, 0) << far.out;  // unreachable is a result, not an error
+  EXPECT_NE(far.out.find("IK unreachable"), std::string::npos) << far.out;
+}
+
+TEST(Cli, HandBadInputExitsTwo) {
+  const std::string dir = testing::TempDir("cli_hand");
+  std::ofstream(dir + "/broken.urdf") << "<robot name='x'><link name='a'></robot>";
+  std::ofstream(dir + "/rigid.urdf")
+      << "<robot name='x'><link name='a'/><link name='b'/>"
+         "<joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>";
+  std::ofstream(dir + "/nolimit.urdf") << "<robot name='x'><link name='a'/><link name='b'/><joint "
+                                          "name='j' type='revolute'><parent link='a'/>"
+                                          "<child link='b'/><axis xyz='0 0 1'/><limit lower='0' "
+                                          "upper='0' effort='1' velocity='1'/></joint></robot>";
+  struct Case {
+    std::string args, expect;
+  };
+  const Case cases[] = {
+      {"hand --hand " + dir + "/broken.urdf", dir + "/broken.urdf: urdf: malformed URDF"},
+      {"hand --hand " + dir + "/rigid.urdf", dir + "/rigid.urdf: fingers = 0: no finger found"},
+      {"hand --hand radial4 --tips f0_tip nope", "fingertip link = nope: no such link in the URDF"},
+      {"hand --hand " + dir + "/nolimit.urdf",
+       "joint j limits = 0 .. 0: a movable joint needs lower < upper limits"},
+      {"hand --hand " + dir + "/missing.urdf", dir + "/missing.urdf: no such URDF file"},
+      {"hand --hand radial4 --finger 0 --fk 0 0", "--fk = 2 values: finger f0_tip has 4 joints"},
+      {"hand --hand radial4 --finger 9 --fk 0 0 0 0", "--finger = 9: must name a finger 0..3"},
+      {"hand --hand radial4 --finger 0 --fk 0 3 0 0",
+       "--fk f0_flexion1 = 3: outside the limits [-0.9, 0.5]"},
+  };
+  for (const Case& c : cases) {
+    const Outcome o = RunCli(c.args);
+    EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << c.args << "\n" << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << c.args << "\n" << o.out;
+  }
+}
+
 TEST(Cli, PreshapeOnTheMiddleburyDino) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const std::string dir = testing::TempDir("cli_dino");

@@ -53,7 +53,8 @@ TEST(HandModel, AllegroHasFourFingersWithTheFilesLimits) {
   EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].lower, -0.196);
   EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].upper, 1.61);
   EXPECT_DOUBLE_EQ(h.fingers[0].joints[0].velocity, 3.14);
-  for (const auto& f : h.fingers) EXPECT_NE(f.tip_link.find("_tip"), std::string::npos) << f.tip_link;
+  for (const auto& f : h.fingers)
+    EXPECT_NE(f.tip_link.find("_tip"), std::string::npos) << f.tip_link;
 }
 
 TEST(HandModel, BarrettHasThreeFingersAndEightJoints) {
@@ -96,21 +97,27 @@ std::string TwoLink(const std::string& mimic = "") {
 }
 
 TEST(HandModel, BadUrdfsAreNamed) {
-  EXPECT_NE(ErrorOf("<robot name='x'><link name='a'></robot>").find("hand.urdf: urdf: malformed URDF"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf("<robot name='x'><link name='a'></robot>").find("hand.urdf: urdf: malformed URDF"),
+      std::string::npos);
   EXPECT_EQ(ErrorOf("<robot name='x'><link name='a'/></robot>"),
-            "hand.urdf: fingers = 0: no finger found: no leaf link is reached from a through a movable joint");
+            "hand.urdf: fingers = 0: no finger found: no leaf link is reached from a through a "
+            "movable joint");
   HandOptions named;
   named.finger_tips = {"nope"};
-  EXPECT_EQ(ErrorOf(TwoLink(), named), "hand.urdf: fingertip link = nope: no such link in the URDF");
+  EXPECT_EQ(ErrorOf(TwoLink(), named),
+            "hand.urdf: fingertip link = nope: no such link in the URDF");
   std::string no_limits = TwoLink();
-  no_limits.replace(no_limits.find("<limit lower=\"-1\""), std::string("<limit lower=\"-1\" upper=\"1\"").size(),
+  no_limits.replace(no_limits.find("<limit lower=\"-1\""),
+                    std::string("<limit lower=\"-1\" upper=\"1\"").size(),
                     "<limit lower=\"0\" upper=\"0\"");
-  EXPECT_EQ(ErrorOf(no_limits), "hand.urdf: joint j1 limits = 0 .. 0: a movable joint needs lower < upper limits");
+  EXPECT_EQ(ErrorOf(no_limits),
+            "hand.urdf: joint j1 limits = 0 .. 0: a movable joint needs lower < upper limits");
 }
 
 TEST(HandModel, MimicJointsAreCoupled) {
-  const HandModel h = LoadHandFromString(TwoLink("<mimic joint=\"j1\" multiplier=\"0.5\" offset=\"0.1\"/>"), "two.urdf");
+  const HandModel h = LoadHandFromString(
+      TwoLink("<mimic joint=\"j1\" multiplier=\"0.5\" offset=\"0.1\"/>"), "two.urdf");
   ASSERT_EQ(h.size(), 1u);
   const Finger& f = h.fingers[0];
   EXPECT_EQ(f.joints.size(), 2u);
@@ -123,7 +130,8 @@ TEST(HandModel, MimicJointsAreCoupled) {
   FingertipJacobian(h, d, 0, q);
   const double eps = 1e-6;
   const Eigen::Vector3d fd = (FingertipPosition(h, d, 0, q + Eigen::VectorXd::Constant(1, eps)) -
-                              FingertipPosition(h, d, 0, q - Eigen::VectorXd::Constant(1, eps))) / (2 * eps);
+                              FingertipPosition(h, d, 0, q - Eigen::VectorXd::Constant(1, eps))) /
+                             (2 * eps);
   EXPECT_LT((d.J.col(0) - fd).norm(), 1e-8);
 }
 
@@ -133,7 +141,8 @@ TEST(HandModel, MissingFileAndUnknownName) {
     LoadHandByName("octopus");
     FAIL();
   } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("octopus: no such URDF file, nor a shipped hand"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("octopus: no such URDF file, nor a shipped hand"),
+              std::string::npos);
   }
 }
 

@@ -26,7 +26,8 @@ std::vector<std::pair<std::string, HandModel>> Hands() {
 Eigen::VectorXd RandomQ(const Finger& f, std::mt19937& rng) {
   Eigen::VectorXd q(f.dofs());
   const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
-  for (int i = 0; i < f.dofs(); ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
+  for (int i = 0; i < f.dofs(); ++i)
+    q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
   return q;
 }
 
@@ -44,7 +45,8 @@ TEST(Kinematics, JacobianEqualsCentralDifferencesAndFkEqualsKdl) {
           Eigen::VectorXd a = q, b = q;
           a[i] += eps;
           b[i] -= eps;
-          const Eigen::Vector3d fd = (FingertipPosition(h, d, f, a) - FingertipPosition(h, d, f, b)) / (2 * eps);
+          const Eigen::Vector3d fd =
+              (FingertipPosition(h, d, f, a) - FingertipPosition(h, d, f, b)) / (2 * eps);
           EXPECT_LT((J.col(i) - fd).norm(), 1e-6) << name << " finger " << f << " joint " << i;
         }
         EXPECT_LT((p - FingertipPositionKdl(h, f, q)).norm(), 1e-12) << name << " finger " << f;
@@ -145,7 +147,9 @@ TEST(Kinematics, PlacementPutsTheContactsWithinReach) {
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d target_palm = p.T_world_palm.inverse() * contacts[i];
     const IkResult r = SolveIk(h, d, p.fingers[i], target_palm, h.fingers[p.fingers[i]].MidRange());
-    EXPECT_EQ(r.status, IkStatus::kConverged) << "contact " << i << " residual " << r.residual << " target " << target_palm.transpose() << " standoff " << p.standoff;
+    EXPECT_EQ(r.status, IkStatus::kConverged)
+        << "contact " << i << " residual " << r.residual << " target " << target_palm.transpose()
+        << " standoff " << p.standoff;
   }
 }
 

@@ -217,7 +217,7 @@ TEST(Reconstruction, DegenerateOptionsAreNamed) {
   EXPECT_EQ(message(o), "ReconstructionOptions.mass = 0: must be > 0 kg");
   o = {};
   o.dt = -1e-4;
-  EXPECT_EQ(message(o), "ReconstructionOptions.dt = -0.0001: must be in (0, 0.01] s");
+  EXPECT_EQ(message(o), "ReconstructionOptions.dt = -1e-04: must be in (0, 0.01] s");
   o = {};
   o.epsilon = 1;
   EXPECT_EQ(message(o), "ReconstructionOptions.epsilon = 1: must be in (0, 1)");

@@ -2,9 +2,11 @@
 // so the command-line tool can print one line and exit with code 2.
 #pragma once
 
+#include <charconv>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace visgrasp::core {
 
@@ -32,13 +34,19 @@ class Error : public std::runtime_error {
   std::string file_, field_, value_, reason_;
 };
 
-/// Formats any streamable value for an error message (doubles with full precision).
+/// Formats any streamable value for an error message; floating-point values in the shortest
+/// form that reads back to the same number (0.9, not 0.90000000000000002).
 template <typename T>
 std::string ToText(const T& value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
+  if constexpr (std::is_floating_point_v<T>) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, value);
+    return std::string(buf, r.ptr);
+  } else {
+    std::ostringstream out;
+    out << value;
+    return out.str();
+  }
 }
 
 [[noreturn]] void ThrowInvalid(const std::string& file, const std::string& field,

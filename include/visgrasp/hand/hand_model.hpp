@@ -18,10 +18,11 @@ enum class JointType { kRevolute, kContinuous, kPrismatic };
 struct Joint {
   std::string name;
   JointType type = JointType::kRevolute;
-  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  ///< parent link (after fixed joints) -> joint frame
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           ///< unit, joint frame
-  double lower = 0, upper = 0;   ///< rad or m
-  double velocity = 0;           ///< rad/s or m/s; 0 when the URDF gives none
+  Eigen::Isometry3d origin =
+      Eigen::Isometry3d::Identity();  ///< parent link (after fixed joints) -> joint frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  ///< unit, joint frame
+  double lower = 0, upper = 0;                      ///< rad or m
+  double velocity = 0;                              ///< rad/s or m/s; 0 when the URDF gives none
   bool has_limits = false;
   /// Mimic: q = multiplier * q[mimic_of] + offset, mimic_of an index into this finger's joints
   /// (-1: independent).
@@ -39,12 +40,13 @@ struct Capsule {
 
 /// A finger: the movable joints from the palm to the tip link, the tip point in the tip link.
 struct Finger {
-  std::string name;      ///< the tip link's name
+  std::string name;  ///< the tip link's name
   std::string tip_link;
   std::vector<Joint> joints;
   std::vector<int> independent;  ///< indices of the joints that are not mimics (the finger's dofs)
-  Eigen::Isometry3d tip_origin = Eigen::Isometry3d::Identity();  ///< last joint frame -> tip link frame
-  Eigen::Vector3d tip_point = Eigen::Vector3d::Zero();           ///< fingertip, tip link frame
+  Eigen::Isometry3d tip_origin =
+      Eigen::Isometry3d::Identity();                    ///< last joint frame -> tip link frame
+  Eigen::Vector3d tip_point = Eigen::Vector3d::Zero();  ///< fingertip, tip link frame
   std::vector<Capsule> capsules;
   /// The finger's base point in the palm frame (the first joint's origin).
   Eigen::Vector3d base_palm = Eigen::Vector3d::Zero();
@@ -67,7 +69,7 @@ struct PalmBox {
 
 /// Where the fingertip point of a finger comes from.
 enum class TipPoint {
-  kAuto,             ///< collision sphere centre, else collision mesh/box centre farthest out, else origin
+  kAuto,  ///< collision sphere centre, else collision mesh/box centre farthest out, else origin
   kLinkOrigin,       ///< the tip link's origin
   kCollisionSphere,  ///< the centre of the tip link's collision sphere (error if none)
 };

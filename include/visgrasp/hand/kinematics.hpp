@@ -31,16 +31,16 @@ const char* ToString(IkStatus s);
 struct IkOptions {
   double tolerance = 1e-4;  ///< m
   int max_iterations = 60;
-  int restarts = 8;          ///< deterministic restarts from spread in-limit seeds when stuck
-  double damping = 1e-3;     ///< initial lambda (m)
+  int restarts = 8;       ///< deterministic restarts from spread in-limit seeds when stuck
+  double damping = 1e-3;  ///< initial lambda (m)
 
   void Validate() const;
 };
 
 struct IkResult {
   IkStatus status = IkStatus::kUnreachable;
-  Eigen::VectorXd q;       ///< inside the limits; the best found when unreachable
-  double residual = 0;     ///< m, |target - FK(q)|
+  Eigen::VectorXd q;    ///< inside the limits; the best found when unreachable
+  double residual = 0;  ///< m, |target - FK(q)|
   int iterations = 0;
 };
 
@@ -67,7 +67,8 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data,
                                          const Eigen::VectorXd& q);
 
 /// Smallest surface distance between two fingers' capsules (negative when they overlap), m.
-double FingerFingerDistance(const std::vector<PlacedCapsule>& a, const std::vector<PlacedCapsule>& b);
+double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
+                            const std::vector<PlacedCapsule>& b);
 /// Smallest distance between a finger's capsules (except those of its first link) and the palm.
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger);
 /// Distance between segments [p0, p1] and [q0, q1].
@@ -83,8 +84,8 @@ Workspace FingerWorkspace(const HandModel& model, int f, int samples_per_joint =
 
 /// \brief The wrist (palm) pose for a grasp: palm normal along -plane_normal (facing the plane
 /// from the side `plane_normal` points to), palm centre on the line through `centre` along the
-/// normal at the standoff that puts the fingertips at mid-range on the plane, rotated about the normal so
-/// that the chosen fingers' bases best align with the contacts (in their cyclic order).
+/// normal at the standoff that puts the fingertips at mid-range on the plane, rotated about the
+/// normal so that the chosen fingers' bases best align with the contacts (in their cyclic order).
 struct Placement {
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   std::vector<int> fingers;  ///< finger index assigned to each contact
