@@ -74,24 +74,39 @@ double OtsuThreshold(const core::Image& grey) {
   return t / 255.0;
 }
 
-Silhouette SilhouetteFromMask(core::Image mask) {
-  Silhouette s;
-  s.mask = std::move(mask);
+namespace {
+
+// Statistics of the non-zero pixels of mask rows [v0, v1) and columns [u0, u1): the rest of the
+// mask is known to be zero. Integer sums per row keep the inner loop branch-light.
+void MaskStatistics(Silhouette& s, int u0, int v0, int u1, int v1) {
   const int W = s.mask.width, H = s.mask.height;
   s.box = {W, H, -1, -1};
   double su = 0, sv = 0;
-  for (int v = 0; v < H; ++v) {
+  for (int v = v0; v < v1; ++v) {
     const std::uint8_t* row = &s.mask.pixels[static_cast<size_t>(v) * W];
-    for (int u = 0; u < W; ++u) {
-      if (row[u] == 0) continue;
-      ++s.area_px;
-      su += u;
-      sv += v;
-      s.box.u0 = std::min(s.box.u0, u);
-      s.box.u1 = std::max(s.box.u1, u);
-      s.box.v0 = std::min(s.box.v0, v);
-      s.box.v1 = std::max(s.box.v1, v);
-      if (u == 0 || v == 0 || u == W - 1 || v == H - 1) ++s.border_pixels;
+    long count = 0, sum_u = 0;
+    int first = -1, last = -1;
+    for (int u = u0; u < u1; ++u) {
+      const int on = row[u] != 0;
+      count += on;
+      sum_u += on * u;
+      if (on) {
+        if (first < 0) first = u;
+        last = u;
+      }
+    }
+    if (count == 0) continue;
+    s.area_px += count;
+    su += static_cast<double>(sum_u);
+    sv += static_cast<double>(count) * v;
+    s.box.u0 = std::min(s.box.u0, first);
+    s.box.u1 = std::max(s.box.u1, last);
+    s.box.v0 = std::min(s.box.v0, v);
+    s.box.v1 = std::max(s.box.v1, v);
+    if (v == 0 || v == H - 1) {
+      s.border_pixels += count;
+    } else {
+      s.border_pixels += (row[0] != 0) + (W > 1 && row[W - 1] != 0);
     }
   }
   if (s.area_px > 0) {
@@ -103,6 +118,14 @@ Silhouette SilhouetteFromMask(core::Image mask) {
   } else {
     s.box = {};
   }
+}
+
+}  // namespace
+
+Silhouette SilhouetteFromMask(core::Image mask) {
+  Silhouette s;
+  s.mask = std::move(mask);
+  MaskStatistics(s, 0, 0, s.mask.width, s.mask.height);
   return s;
 }
 
@@ -110,7 +133,7 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
   o.Validate();
   cv::Mat bin;
   if (o.prefer_masks && !view.mask.empty()) {
-    bin = Wrap(view.mask).clone();
+    bin = Wrap(view.mask);  // read only: the region below is cloned before any change
   } else if (!view.image.empty()) {
     cv::Mat img = Wrap(view.image), grey;
     if (view.image.channels == 3) {
@@ -128,7 +151,7 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
     }
     cv::threshold(grey, bin, t, 255, type);
   } else if (!view.mask.empty()) {
-    bin = Wrap(view.mask).clone();
+    bin = Wrap(view.mask);
   } else {
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
   }
@@ -165,9 +188,13 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
     cv::Mat holes = padded(cv::Rect(1, 1, sub.cols, sub.rows)) == 0;
     sub.setTo(255, holes);
   }
-  bin = cv::Mat::zeros(bin.rows, bin.cols, CV_8UC1);
-  if (roi.area() > 0) sub.copyTo(bin(roi));
-  Silhouette s = SilhouetteFromMask(FromMat(bin));
+  Silhouette s;
+  s.mask = core::Image(bin.cols, bin.rows, 1, 0);
+  for (int v = 0; v < roi.height; ++v) {
+    std::memcpy(&s.mask.pixels[static_cast<size_t>(roi.y + v) * bin.cols + roi.x], sub.ptr(v),
+                static_cast<size_t>(roi.width));
+  }
+  MaskStatistics(s, roi.x, roi.y, roi.x + roi.width, roi.y + roi.height);
   const long total = static_cast<long>(bin.cols) * bin.rows;
   if (s.area_px == 0) {
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, "0 pixels",
