@@ -15,6 +15,7 @@ add_library(visgrasp
   recon/surface.cpp
   hand/hand_model.cpp
   hand/kinematics.cpp
+  grasp/planner.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
   eval/reconstruction.cpp

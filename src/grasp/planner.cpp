@@ -1,0 +1,228 @@
+#include "visgrasp/grasp/planner.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+double Wrap(double u, int n) {
+  u = std::fmod(u, static_cast<double>(n));
+  return u < 0 ? u + n : u;
+}
+
+}  // namespace
+
+void PlannerOptions::Validate() const {
+  core::Validator v("PlannerOptions");
+  v.Require(k_plane >= 0, "k_plane", k_plane, "must be >= 0")
+      .Require(k_cm >= 0, "k_cm", k_cm, "must be >= 0")
+      .Require(k_e >= 0, "k_e", k_e, "must be >= 0")
+      .Require(k_a >= 0, "k_a", k_a, "must be >= 0")
+      .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
+      .Require(sigma_f > 0, "sigma_f", sigma_f, "must be > 0")
+      .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
+      .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
+      .Require(table_clearance >= 0, "table_clearance", table_clearance, "must be >= 0 m")
+      .Require(length_scale >= 0, "length_scale", length_scale, "must be >= 0 m (0: automatic)");
+  v.Throw();
+}
+
+ContactFrame EvaluateContact(const recon::Snapshot& s, const FloatingContact& c) {
+  const recon::Grid& g = s.grid;
+  const double u = Wrap(c.u, g.meridians);
+  const double v = std::clamp(c.v, 0.0, g.parallels - 1.0);
+  const int i0 = std::min(static_cast<int>(u), g.meridians - 1), i1 = i0 + 1;
+  const int j0 = std::min(static_cast<int>(v), g.parallels - 2), j1 = j0 + 1;
+  const double a = u - i0, b = v - j0;
+  const Vector3d& x00 = s.positions[g.Index(j0, i0)];
+  const Vector3d& x01 = s.positions[g.Index(j0, i1)];
+  const Vector3d& x10 = s.positions[g.Index(j1, i0)];
+  const Vector3d& x11 = s.positions[g.Index(j1, i1)];
+  ContactFrame f;
+  f.position = (1 - b) * ((1 - a) * x00 + a * x01) + b * ((1 - a) * x10 + a * x11);
+  f.t_u = (1 - b) * (x01 - x00) + b * (x11 - x10);
+  f.t_v = (1 - a) * (x10 - x00) + a * (x11 - x01);
+  const Vector3d n =
+      (1 - b) * ((1 - a) * s.normals[g.Index(j0, i0)] + a * s.normals[g.Index(j0, i1)]) +
+      b * ((1 - a) * s.normals[g.Index(j1, i0)] + a * s.normals[g.Index(j1, i1)]);
+  f.normal = n.normalized();
+  return f;
+}
+
+FloatingContact NearestContact(const recon::Snapshot& s, const Vector3d& p) {
+  const recon::Grid& g = s.grid;
+  FloatingContact best;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < g.parallels; ++j)
+    for (int i = 0; i < g.meridians; ++i) {
+      const double d = (s.positions[g.Index(j, i)] - p).squaredNorm();
+      if (d < best_d) best_d = d, best = {static_cast<double>(i), static_cast<double>(j)};
+    }
+  return best;
+}
+
+GraspMetrics MeasureGrasp(const std::vector<Vector3d>& p, const Vector3d& com,
+                          const Vector3d& hint) {
+  GraspMetrics m;
+  const size_t n = p.size();
+  Vector3d mean = Vector3d::Zero();
+  for (const auto& x : p) mean += x;
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& x : p) C += (x - mean) * (x - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  Vector3d normal = es.eigenvectors().col(0);
+  if (normal.dot(hint) < 0) normal = -normal;
+  m.plane_normal = normal;
+  for (const auto& x : p)
+    m.coplanarity_m = std::max(m.coplanarity_m, std::abs(normal.dot(x - mean)));
+  m.com_plane_distance_m = std::abs(normal.dot(com - mean));
+  const Vector3d c_pi = com - normal.dot(com - mean) * normal;
+  // Angles about the normal, in cyclic order.
+  const Vector3d ex = normal.unitOrthogonal(), ey = normal.cross(ex);
+  std::vector<std::pair<double, Vector3d>> ring;
+  for (const auto& x : p) {
+    const Vector3d r = x - normal.dot(x - mean) * normal - c_pi;
+    ring.emplace_back(std::atan2(r.dot(ey), r.dot(ex)), r);
+  }
+  std::sort(ring.begin(), ring.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  double err = 0, area = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const auto& a = ring[i];
+    const auto& b = ring[(i + 1) % n];
+    double theta = b.first - a.first;
+    if (i + 1 == n) theta += 2 * M_PI;
+    err += std::abs(theta - 2 * M_PI / n);
+    area += 0.5 * normal.dot(a.second.cross(b.second));
+  }
+  m.equilateral_error_deg = err / n * 180 / M_PI;
+  m.polygon_area_m2 = std::abs(area);
+  return m;
+}
+
+PlannerState InitialState(const recon::Snapshot& s, const std::vector<Vector3d>& points,
+                          const Vector3d& normal, const PlannerOptions& o) {
+  PlannerState st;
+  for (const auto& p : points) st.contacts.push_back(NearestContact(s, p));
+  st.step.assign(points.size(), o.step);
+  st.last_force.assign(points.size(), Vector3d::Zero());
+  st.plane_normal = normal.normalized();
+  st.trace.resize(points.size());
+  return st;
+}
+
+SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const PlannerOptions& o,
+                            const std::optional<Eigen::Vector4d>& support) {
+  o.Validate();
+  const size_t n = st.contacts.size();
+  VISGRASP_ASSERT(n >= 2);
+  const Vector3d com = s.centre_of_mass;
+  double L = o.length_scale;
+  if (L <= 0) {
+    for (const auto& x : s.positions) L += (x - com).norm();
+    L /= static_cast<double>(s.positions.size());
+  }
+  Eigen::Vector4d plane = Eigen::Vector4d::Zero();
+  if (support) plane = *support / support->head<3>().norm();
+  SnapshotPlan out;
+  std::vector<ContactFrame> frames(n);
+  for (int it = 0; it < o.max_iterations; ++it) {
+    for (size_t i = 0; i < n; ++i) frames[i] = EvaluateContact(s, st.contacts[i]);
+    // The interpolating plane of the contacts, its normal kept on the side of the last one.
+    std::vector<Vector3d> p(n);
+    Vector3d mean = Vector3d::Zero();
+    for (size_t i = 0; i < n; ++i) mean += (p[i] = frames[i].position);
+    mean /= static_cast<double>(n);
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& x : p) C += (x - mean) * (x - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    Vector3d nrm = es.eigenvectors().col(0);
+    if (nrm.dot(st.plane_normal) < 0) nrm = -nrm;
+    st.plane_normal = nrm;
+    const Vector3d c_pi = com - nrm.dot(com - mean) * nrm;
+    const Vector3d f_cm = o.k_cm * (com - c_pi) / L;
+    // Cyclic order about the normal, theta_i to the next contact.
+    const Vector3d ex = nrm.unitOrthogonal(), ey = nrm.cross(ex);
+    std::vector<std::pair<double, size_t>> order;
+    std::vector<Vector3d> r(n);
+    for (size_t i = 0; i < n; ++i) {
+      r[i] = p[i] - nrm.dot(p[i] - mean) * nrm - c_pi;
+      order.emplace_back(std::atan2(r[i].dot(ey), r[i].dot(ex)), i);
+    }
+    std::sort(order.begin(), order.end());
+    double max_force = 0;
+    std::vector<Vector3d> fp(n);
+    for (size_t k = 0; k < n; ++k) {
+      const size_t i = order[k].second, j = order[(k + 1) % n].second;
+      double theta = order[(k + 1) % n].first - order[k].first;
+      if (k + 1 == n) theta += 2 * M_PI;
+      const Vector3d p_pi = p[i] - nrm.dot(p[i] - mean) * nrm;
+      Vector3d f = o.k_plane * (p_pi - p[i]) / L + f_cm;
+      const double rn = r[i].norm();
+      if (rn > 1e-12) {
+        const Vector3d t =
+            nrm.cross(r[i]).normalized();  // towards increasing angle, i.e. contact j
+        f += o.k_e * (theta - 2 * M_PI / n) * t;
+        f += o.k_a * r[i] / rn;
+      }
+      (void)j;
+      if (support && o.table_clearance > 0) {
+        const double h = plane.head<3>().dot(p[i]) + plane[3];
+        if (h < o.table_clearance) {
+          const double s_b = std::max(h / o.table_clearance, 1e-3);
+          f += std::min(o.k_b * (1.0 / s_b - 1.0), 10.0) * plane.head<3>();
+        }
+      }
+      const Vector3d& v = frames[i].normal;
+      fp[i] = f - f.dot(v) * v;
+      max_force = std::max(max_force, fp[i].norm());
+    }
+    out.max_force = max_force;
+    out.iterations = it;
+    if (max_force <= o.sigma_f) {
+      out.converged = true;
+      break;
+    }
+    // Move each contact by eta f' in the tangent plane, expressed in grid coordinates.
+    for (size_t i = 0; i < n; ++i) {
+      if (fp[i].dot(st.last_force[i]) < 0) {
+        st.step[i] *= 0.5;  // the force reversed: we overshot
+      } else {
+        st.step[i] = std::min(st.step[i] * 1.1, o.max_step);
+      }
+      st.last_force[i] = fp[i];
+      const Vector3d dp = st.step[i] * L * fp[i];
+      Eigen::Matrix<double, 3, 2> T;
+      T.col(0) = frames[i].t_u;
+      T.col(1) = frames[i].t_v;
+      Eigen::Vector2d duv = (T.transpose() * T + 1e-12 * Eigen::Matrix2d::Identity())
+                                .ldlt()
+                                .solve(T.transpose() * dp);
+      const double cap = 0.5;  // at most half a cell per iteration
+      if (duv.cwiseAbs().maxCoeff() > cap) duv *= cap / duv.cwiseAbs().maxCoeff();
+      st.contacts[i].u = Wrap(st.contacts[i].u + duv.x(), s.grid.meridians);
+      st.contacts[i].v = std::clamp(st.contacts[i].v + duv.y(), 0.0, s.grid.parallels - 1.0);
+      st.trace[i].push_back(frames[i].position);
+    }
+    ++st.iterations;
+  }
+  out.positions.resize(n);
+  out.normals.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const ContactFrame f = EvaluateContact(s, st.contacts[i]);
+    out.positions[i] = f.position;
+    out.normals[i] = f.normal;
+  }
+  out.metrics = MeasureGrasp(out.positions, com, st.plane_normal);
+  return out;
+}
+
+}  // namespace visgrasp::grasp
