@@ -18,6 +18,7 @@ add_library(visgrasp
   grasp/planner.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
+  pipeline/plan.cpp
   eval/reconstruction.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)

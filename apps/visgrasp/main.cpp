@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 #include "visgrasp/camera/view_set.hpp"
@@ -14,6 +15,7 @@
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/pipeline/result.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -310,6 +312,163 @@ void PrintReconstruct(const PreshapeOutput& p) {
   }
 }
 
+struct PlanFlags {
+  std::string hand = "radial4";
+  double k_cm = 1.0;
+  double k_a = grasp::PlannerOptions{}.k_a;
+  double delta_f = 0.02;
+  bool serial = false;
+};
+
+void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
+  cmd->add_option("--hand", f.hand, "shipped hand (radial3, radial4) or a URDF file")
+      ->capture_default_str();
+  cmd->add_option("--kcm", f.k_cm,
+                  "centre-of-mass weight k_cm (1: grasp plane through the centre of mass)")
+      ->capture_default_str();
+  cmd->add_option("--ka", f.k_a, "area weight k_a")->capture_default_str();
+  cmd->add_option("--delta-f", f.delta_f, "floating safety distance delta_f, m")
+      ->capture_default_str();
+  cmd->add_flag("--serial", f.serial,
+                "reconstruct first, then plan on every snapshot (no second thread)");
+}
+
+// Plans on top of a preshape, checks the hand, fills the record. Returns the exit code.
+int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
+  const hand::HandModel hand_model = hand::LoadHandByName(pf.hand);
+  const int n_f = static_cast<int>(p.record.preshape->grasp.contacts.size());
+  hand::ChooseFingers(hand_model, n_f);  // a hand with too few fingers is bad input
+  pipeline::PlanningOptions o;
+  o.reconstruction = ReconOptions(rf);
+  o.planner.k_cm = pf.k_cm;
+  o.planner.k_a = pf.k_a;
+  o.parallel = !pf.serial;
+  const vision::SilhouetteLookup hull(p.scene.views, p.record.silhouettes);
+  auto t0 = std::chrono::steady_clock::now();
+  pipeline::PlanningResult pl =
+      pipeline::ReconstructAndPlan(*p.record.preshape, hull, p.scene.views.support_plane, o);
+  const double wall = MsSince(t0);
+  p.record.timing_ms["reconstruction"] = pl.reconstruction_ms;
+  p.record.timing_ms["reconstruction_and_planning_wall"] = wall;
+  p.record.timing_ms["total"] += wall;
+  p.record.reconstruction = pl.reconstruction;
+  const auto& rec = *p.record.reconstruction;
+  p.record.reconstruction_accuracy =
+      eval::EvaluateReconstruction(p.scene.views, p.record.silhouettes, rec.surface.positions,
+                                   rec.Mesh(), p.scene.truth ? &p.scene.truth->mesh : nullptr);
+  // The hand: placed for the final contacts, each finger's IK to its floating target.
+  pipeline::RunRecord::HandCheck hc;
+  hc.hand = hand_model.name;
+  Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
+  if (p.scene.views.support_plane && n.dot(p.scene.views.support_plane->head<3>()) < 0) n = -n;
+  const Eigen::Vector3d com = rec.surface.centre_of_mass;
+  const Eigen::Vector3d mean = [&] {
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const auto& c : pl.final_plan.positions) m += c;
+    return Eigen::Vector3d(m / static_cast<double>(n_f));
+  }();
+  const Eigen::Vector3d centre = com - n.dot(com - mean) * n;
+  hand::Placement placement = hand::PlaceHand(hand_model, pl.final_plan.positions, n, centre);
+  hand::HandData hd(hand_model);
+  // Each finger's IK to its floating target (contact + delta_f along the normal) for a placement.
+  auto solve_all = [&](const hand::Placement& pc, std::vector<hand::IkResult>* out) {
+    double worst = 0;
+    for (int i = 0; i < n_f; ++i) {
+      const int f = pc.fingers[static_cast<size_t>(i)];
+      const Eigen::Vector3d target =
+          pc.T_world_palm.inverse() *
+          Eigen::Vector3d(pl.final_plan.positions[static_cast<size_t>(i)] +
+                          pf.delta_f * pl.final_plan.normals[static_cast<size_t>(i)]);
+      const hand::IkResult ik = hand::SolveIk(
+          hand_model, hd, f, target, hand_model.fingers[static_cast<size_t>(f)].MidRange());
+      worst = std::max(worst, ik.residual);
+      if (out) out->push_back(ik);
+    }
+    return worst;
+  };
+  // The standoff that puts mid-range tips on the plane is a start: search along the normal for
+  // the one with the smallest worst IK residual (the palm never below the plane's side).
+  {
+    double best = solve_all(placement, nullptr);
+    hand::Placement best_p = placement;
+    for (int k = 0; k <= 40; ++k) {
+      hand::Placement c = placement;
+      const double standoff = 0.0025 * k;
+      c.standoff = standoff;
+      c.T_world_palm.translation() =
+          centre + n * standoff - c.T_world_palm.linear() * hand_model.palm.centre;
+      const double w = solve_all(c, nullptr);
+      if (w < best - 1e-9) best = w, best_p = c;
+    }
+    placement = best_p;
+  }
+  hc.T_world_palm = placement.T_world_palm;
+  hc.fingers = placement.fingers;
+  std::vector<std::vector<hand::PlacedCapsule>> capsules;
+  hc.reachable = true;
+  hc.min_palm_distance_m = std::numeric_limits<double>::infinity();
+  std::vector<hand::IkResult> iks;
+  solve_all(placement, &iks);
+  for (int i = 0; i < n_f; ++i) {
+    const int f = placement.fingers[static_cast<size_t>(i)];
+    const hand::IkResult& ik = iks[static_cast<size_t>(i)];
+    hc.ik_residual_m.push_back(ik.residual);
+    hc.reachable = hc.reachable && ik.status == hand::IkStatus::kConverged;
+    hand::FingertipJacobian(hand_model, hd, f, ik.q);
+    hc.inverse_condition.push_back(hand::InverseConditionNumber(hd.J));
+    hc.joint_margin.push_back(
+        hand::JointLimitMargin(hand_model.fingers[static_cast<size_t>(f)], ik.q));
+    capsules.push_back(hand::PlaceCapsules(hand_model, hd, f, ik.q));
+    hc.min_palm_distance_m =
+        std::min(hc.min_palm_distance_m, hand::FingerPalmDistance(hand_model, capsules.back()));
+  }
+  hc.min_finger_distance_m = std::numeric_limits<double>::infinity();
+  for (size_t a = 0; a < capsules.size(); ++a)
+    for (size_t b = a + 1; b < capsules.size(); ++b)
+      hc.min_finger_distance_m =
+          std::min(hc.min_finger_distance_m, hand::FingerFingerDistance(capsules[a], capsules[b]));
+  p.record.hand = hc;
+  p.record.planning = std::move(pl);
+  p.record.stage = "plan";
+  const auto& fp = p.record.planning->final_plan;
+  if (rec.status != recon::ReconstructionStatus::kConverged) {
+    p.record.status =
+        std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
+  } else if (!fp.converged) {
+    p.record.status = "planner did not converge: max projected force " + core::ToText(fp.max_force);
+  } else if (!hc.reachable) {
+    p.record.status =
+        "no grasp found: the hand " + hc.hand + " cannot reach every floating contact";
+    return 1;
+  }
+  return 0;
+}
+
+void PrintPlan(const PreshapeOutput& p) {
+  const auto& pl = *p.record.planning;
+  const auto& m = pl.final_plan.metrics;
+  std::printf(
+      "grasp: %s after %zu snapshots; equilateral error %.2f deg, centre of mass %.2f mm from "
+      "the plane, polygon %.1f cm^2\n",
+      pl.final_plan.converged ? "converged" : "NOT converged", pl.iterations_per_snapshot.size(),
+      m.equilateral_error_deg, 1e3 * m.com_plane_distance_m, 1e4 * m.polygon_area_m2);
+  if (p.record.hand) {
+    const auto& h = *p.record.hand;
+    double worst = 0;
+    for (double r : h.ik_residual_m) worst = std::max(worst, r);
+    std::printf("hand %s: %s (worst IK residual %.2f mm), fingers apart %.1f mm, palm %.1f mm\n",
+                h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
+                1e3 * worst, 1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m);
+  }
+  std::printf(
+      "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
+      p.record.timing_ms.at("reconstruction_and_planning_wall"), pl.reconstruction_ms,
+      pl.planning_ms);
+  std::printf(
+      "note: the kinematic barrier forces are not implemented yet: the hand is placed and "
+      "checked after planning\n");
+}
+
 struct HandFlags {
   std::string hand = "radial4";
   std::string palm_link;
@@ -467,6 +626,25 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   reconstruct->add_option("--out", rec_out, "output folder")->required();
 
+  SceneFlags plan_flags;
+  vision::SilhouetteOptions plan_sil;
+  recon::PreshapeOptions plan_pre;
+  ReconFlags plan_rec;
+  PlanFlags plan_opts;
+  std::string plan_out;
+  auto* plan = app.add_subcommand(
+      "plan",
+      "preshape, then reconstruction and grasp planning in parallel: writes the reconstruction "
+      "files and result.json with the grasp (contacts, metrics, wrist pose, floating points)");
+  plan->add_option("--views", plan_flags.source.views_dir,
+                   "folder with views.yaml, or a Middlebury folder");
+  AddObjectOptions(plan, plan_flags, false);
+  AddSilhouetteOptions(plan, plan_sil);
+  AddReconOptions(plan, plan_rec);
+  AddPlanOptions(plan, plan_opts);
+  plan->add_option("--fingers", plan_pre.fingers, "number of fingers n_f")->capture_default_str();
+  plan->add_option("--out", plan_out, "output folder")->required();
+
   HandFlags hand_flags;
   auto* hand_cmd = app.add_subcommand(
       "hand",
@@ -524,6 +702,20 @@ int main(int argc, char** argv) {
       PreshapeOutput p = RunPreshape(pre_flags, pre_sil, pre_opts);
       WritePreshape(pre_out, p);
       if (!quiet) PrintPreshape(pre_out, p);
+    } else if (*plan) {
+      FinishSceneFlags(plan_flags);
+      ReconOptions(plan_rec);
+      hand::LoadHandByName(plan_opts.hand);  // a bad hand fails before any work
+      PreshapeOutput p = RunPreshape(plan_flags, plan_sil, plan_pre);
+      const int code = RunPlan(p, plan_rec, plan_opts);
+      WriteReconstruct(plan_out, p);
+      if (!quiet) {
+        PrintPreshape(plan_out, p);
+        PrintReconstruct(p);
+        PrintPlan(p);
+      }
+      if (code != 0) std::fprintf(stderr, "visgrasp: %s\n", p.record.status.c_str());
+      return code;
     } else if (*hand_cmd) {
       RunHand(hand_flags);
     } else if (*reconstruct) {
@@ -542,16 +734,20 @@ int main(int argc, char** argv) {
           RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
       ReconFlags rf;
       rf.snapshots_every = 20;
-      RunReconstruct(p, rf);
+      PlanFlags pf;
+      pf.hand = "radial3";
+      const int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
       WriteRenderedScene(demo_out, p.scene);
       WriteReconstruct(demo_out, p);
       if (!quiet) {
         PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
         PrintPreshape(demo_out, p);
         PrintReconstruct(p);
+        PrintPlan(p);
+        if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
         std::printf(
-            "note: grasp planning, hand models and control are not implemented yet; the demo "
-            "stops after the reconstruction\n");
+            "note: finger trajectories, control, the evaluation on the true object and the "
+            "figures are not implemented yet; the demo stops after planning\n");
       }
     }
   } catch (const core::Error& e) {

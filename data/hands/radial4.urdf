@@ -3,12 +3,12 @@
 <robot name="radial4">
   <link name="palm">
     <collision><origin xyz="0 0 -0.01" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.06" length="0.02"/></geometry></collision>
+      <geometry><cylinder radius="0.075" length="0.02"/></geometry></collision>
   </link>
   <link name="f0_knuckle"></link>
   <joint name="f0_abduction" type="revolute">
     <parent link="palm"/><child link="f0_knuckle"/>
-    <origin xyz="0.050000000000 0.000000000000 0" rpy="0 0 0.000000000000"/>
+    <origin xyz="0.065000000000 0.000000000000 0" rpy="0 0 0.000000000000"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.4" upper="0.4" effort="2" velocity="3"/>
   </joint>
@@ -49,7 +49,7 @@
   <link name="f1_knuckle"></link>
   <joint name="f1_abduction" type="revolute">
     <parent link="palm"/><child link="f1_knuckle"/>
-    <origin xyz="0.000000000000 0.050000000000 0" rpy="0 0 1.570796326795"/>
+    <origin xyz="0.000000000000 0.065000000000 0" rpy="0 0 1.570796326795"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.4" upper="0.4" effort="2" velocity="3"/>
   </joint>
@@ -90,7 +90,7 @@
   <link name="f2_knuckle"></link>
   <joint name="f2_abduction" type="revolute">
     <parent link="palm"/><child link="f2_knuckle"/>
-    <origin xyz="-0.050000000000 0.000000000000 0" rpy="0 0 3.141592653590"/>
+    <origin xyz="-0.065000000000 0.000000000000 0" rpy="0 0 3.141592653590"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.4" upper="0.4" effort="2" velocity="3"/>
   </joint>
@@ -131,7 +131,7 @@
   <link name="f3_knuckle"></link>
   <joint name="f3_abduction" type="revolute">
     <parent link="palm"/><child link="f3_knuckle"/>
-    <origin xyz="-0.000000000000 -0.050000000000 0" rpy="0 0 4.712388980385"/>
+    <origin xyz="-0.000000000000 -0.065000000000 0" rpy="0 0 4.712388980385"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.4" upper="0.4" effort="2" velocity="3"/>
   </joint>

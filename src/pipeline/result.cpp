@@ -111,6 +111,49 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     }
     j["evaluation"]["reconstruction"] = acc;
   }
+  if (r.planning) {
+    const auto& pl = *r.planning;
+    const auto& m = pl.final_plan.metrics;
+    json contacts = json::array();
+    for (size_t i = 0; i < pl.final_plan.positions.size(); ++i) {
+      contacts.push_back({{"position", Vec(pl.final_plan.positions[i])},
+                          {"normal", Vec(pl.final_plan.normals[i])}});
+    }
+    json trace = json::array();
+    for (const auto& t : pl.state.trace) {
+      json line = json::array();
+      for (const auto& p : t) line.push_back(Vec(p));
+      trace.push_back(line);
+    }
+    json g = {{"fingers", pl.final_plan.positions.size()},
+              {"converged", pl.final_plan.converged},
+              {"contacts", contacts},
+              {"equilateral_error_deg", m.equilateral_error_deg},
+              {"polygon_area_m2", m.polygon_area_m2},
+              {"com_plane_distance_m", m.com_plane_distance_m},
+              {"coplanarity_m", m.coplanarity_m},
+              {"plane_normal", Vec(m.plane_normal)},
+              {"max_projected_force", pl.final_plan.max_force},
+              {"iterations_per_snapshot", pl.iterations_per_snapshot},
+              {"snapshots_planned", pl.iterations_per_snapshot.size()},
+              {"floating_points", trace}};
+    if (r.hand) {
+      const auto& h = *r.hand;
+      const Eigen::Quaterniond q(h.T_world_palm.linear());
+      g["wrist_pose"] = {{"translation", Vec(h.T_world_palm.translation())},
+                         {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+      g["hand"] = {{"name", h.hand},
+                   {"finger_of_contact", h.fingers},
+                   {"ik_residual_m", h.ik_residual_m},
+                   {"joint_limit_margin", h.joint_margin},
+                   {"inverse_condition", h.inverse_condition},
+                   {"min_finger_distance_m", h.min_finger_distance_m},
+                   {"min_palm_distance_m", h.min_palm_distance_m},
+                   {"reachable", h.reachable}};
+    }
+    j["grasp"] = g;
+    j["timing_ms"]["planning"] = pl.planning_ms;
+  }
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");
   f << j.dump(2) << "\n";

@@ -286,9 +286,9 @@ TEST(Cli, HandPrintsFingersAndEvaluatesOne) {
   EXPECT_NE(o.out.find("workspace"), std::string::npos);
   const Outcome fk = RunCli("hand --hand radial4 --finger 1 --fk 0 0 0 0");
   ASSERT_EQ(fk.code, 0) << fk.out;
-  // Straight up from the base at (0, 0.05, 0): knuckle 1 cm, links 5 + 4 + 3 cm.
-  EXPECT_NE(fk.out.find("fingertip 0.000000 0.050000 0.130000"), std::string::npos) << fk.out;
-  const Outcome ik = RunCli("hand --hand radial4 --finger 0 --ik 0.04 0 0.1");
+  // Straight up from the base at (0, 0.065, 0): knuckle 1 cm, links 5 + 4 + 3 cm.
+  EXPECT_NE(fk.out.find("fingertip 0.000000 0.065000 0.130000"), std::string::npos) << fk.out;
+  const Outcome ik = RunCli("hand --hand radial4 --finger 0 --ik 0.055 0 0.1");
   ASSERT_EQ(ik.code, 0) << ik.out;
   EXPECT_NE(ik.out.find("IK converged"), std::string::npos) << ik.out;
   const Outcome far = RunCli("hand --hand radial4 --finger 0 --ik 1 0 0");

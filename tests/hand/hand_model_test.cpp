@@ -23,8 +23,8 @@ TEST(HandModel, ShippedRadialHandsLoad) {
       EXPECT_EQ(f.dofs(), 4);
       EXPECT_EQ(f.tip_link, "f" + std::to_string(i) + "_tip");
       EXPECT_NEAR(f.joints[0].lower, -0.4, 1e-12);
-      // Bases on a circle of 5 cm, evenly spaced.
-      EXPECT_NEAR(f.base_palm.head<2>().norm(), 0.05, 1e-9);
+      // Bases on a circle of 6.5 cm, evenly spaced.
+      EXPECT_NEAR(f.base_palm.head<2>().norm(), 0.065, 1e-9);
       EXPECT_NEAR(std::atan2(f.base_palm.y(), f.base_palm.x()),
                   std::remainder(2 * M_PI * i / n, 2 * M_PI), 1e-9);
       // The tip is the centre of the tip link's collision sphere (its origin here).
@@ -32,7 +32,7 @@ TEST(HandModel, ShippedRadialHandsLoad) {
     }
     EXPECT_NEAR(h.palm_normal.z(), 1.0, 1e-9);  // fingers rise from the palm along +z
     EXPECT_TRUE(h.palm.valid);
-    EXPECT_NEAR(h.palm.half_extents.x(), 0.06, 1e-9);
+    EXPECT_NEAR(h.palm.half_extents.x(), 0.075, 1e-9);
   }
 }
 

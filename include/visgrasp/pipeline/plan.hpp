@@ -1,0 +1,43 @@
+// Reconstruction and grasp planning together, as the paper runs them: the elastic surface in one
+// thread publishing snapshots, the planner in another always working on the newest one (or both
+// in series, for tests and comparisons).
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <vector>
+
+#include "visgrasp/grasp/planner.hpp"
+#include "visgrasp/recon/preshape.hpp"
+#include "visgrasp/recon/surface.hpp"
+#include "visgrasp/vision/silhouette.hpp"
+
+namespace visgrasp::pipeline {
+
+struct PlanningOptions {
+  recon::ReconstructionOptions reconstruction;
+  grasp::PlannerOptions planner;
+  bool parallel = true;
+  int iterations_per_snapshot =
+      100;  ///< planner cap on an intermediate snapshot (the final one uses planner.max_iterations)
+};
+
+struct PlanningResult {
+  recon::ReconstructionResult reconstruction;
+  grasp::PlannerState state;
+  grasp::SnapshotPlan final_plan;
+  std::vector<int> iterations_per_snapshot;  ///< one entry per snapshot planned on
+  double reconstruction_ms = 0;              ///< the reconstruction thread's own time
+  double planning_ms = 0;                    ///< time spent planning (summed over snapshots)
+  double wall_ms = 0;
+};
+
+/// \brief Runs the reconstruction from the preshape and the planner from its initial grasp.
+/// In parallel mode the planner follows the newest snapshot until the reconstruction has
+/// finished and it has converged on the final surface.
+PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
+                                  const vision::SilhouetteLookup& hull,
+                                  const std::optional<Eigen::Vector4d>& support_plane,
+                                  const PlanningOptions& options);
+
+}  // namespace visgrasp::pipeline

@@ -1,0 +1,71 @@
+#include "visgrasp/pipeline/plan.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+namespace visgrasp::pipeline {
+namespace {
+
+double Ms(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+}  // namespace
+
+PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
+                                  const vision::SilhouetteLookup& hull,
+                                  const std::optional<Eigen::Vector4d>& support,
+                                  const PlanningOptions& o) {
+  o.reconstruction.Validate();
+  o.planner.Validate();
+  PlanningResult out;
+  const auto t0 = std::chrono::steady_clock::now();
+  grasp::PlannerOptions intermediate = o.planner;
+  intermediate.max_iterations = std::max(1, o.iterations_per_snapshot);
+  bool seeded = false;
+  auto plan_on = [&](const recon::Snapshot& s, bool final) {
+    const auto a = std::chrono::steady_clock::now();
+    if (!seeded) {
+      out.state = grasp::InitialState(s, pre.grasp.contacts, pre.grasp.plane_normal, o.planner);
+      seeded = true;
+    }
+    out.final_plan = grasp::PlanOnSnapshot(s, out.state, final ? o.planner : intermediate, support);
+    out.iterations_per_snapshot.push_back(out.final_plan.iterations);
+    out.planning_ms += Ms(a, std::chrono::steady_clock::now());
+  };
+  if (!o.parallel) {
+    out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
+                                            o.reconstruction, nullptr, true);
+    out.reconstruction_ms = out.reconstruction.stats.time_ms;
+    for (const auto& s : out.reconstruction.history) plan_on(*s, s->final);
+  } else {
+    recon::SnapshotBuffer buffer;
+    std::atomic<bool> done{false};
+    std::thread planner([&] {
+      int last_step = -1;
+      for (;;) {
+        const bool finished = done.load(std::memory_order_acquire);
+        const auto s = buffer.Latest();
+        if (s && s->step != last_step) {
+          last_step = s->step;
+          plan_on(*s, s->final);
+          if (s->final) break;
+        } else if (finished) {
+          break;  // the final snapshot was planned on (or there was none)
+        } else {
+          std::this_thread::yield();
+        }
+      }
+    });
+    out.reconstruction =
+        recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, o.reconstruction, &buffer);
+    out.reconstruction_ms = out.reconstruction.stats.time_ms;
+    done.store(true, std::memory_order_release);
+    planner.join();
+  }
+  out.wall_ms = Ms(t0, std::chrono::steady_clock::now());
+  return out;
+}
+
+}  // namespace visgrasp::pipeline

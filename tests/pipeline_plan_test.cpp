@@ -1,0 +1,87 @@
+#include "visgrasp/pipeline/plan.hpp"
+
+#include <gtest/gtest.h>
+
+#include "visgrasp/scene/cameras.hpp"
+#include "visgrasp/scene/objects.hpp"
+#include "visgrasp/scene/render.hpp"
+
+namespace visgrasp::pipeline {
+namespace {
+
+struct Prepared {
+  scene::Object object;
+  camera::ViewSet views;
+  std::vector<vision::Silhouette> silhouettes;
+  recon::PreshapeResult pre;
+};
+
+Prepared Prepare(const std::string& name, int fingers) {
+  Prepared p{scene::MakeProceduralObject(name), {}, {}, {}};
+  p.views = scene::RenderViews(p.object.mesh, scene::MakeEyeInHandCameras(p.object.mesh, {}));
+  p.silhouettes = vision::ExtractSilhouettes(p.views);
+  recon::PreshapeOptions po;
+  po.fingers = fingers;
+  p.pre = recon::Preshape(p.views, p.silhouettes, po);
+  return p;
+}
+
+PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel) {
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.planner.k_cm = k_cm;
+  o.parallel = parallel;
+  return ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+}
+
+// The paper's experiments: the teddy with 3 fingers, the bottle with 4, k_cm = 1 and 0. Serial
+// mode, so that the planner sees every snapshot: the result is repeatable (in parallel mode the
+// snapshots it sees depend on timing, and a local planner with k_cm = 0 may settle elsewhere).
+TEST(Planning, TeddyAndBottleForBothCentreOfMassWeights) {
+  for (const auto& [name, fingers] : {std::pair<std::string, int>{"teddy", 3}, {"bottle", 4}}) {
+    const Prepared p = Prepare(name, fingers);
+    const PlanningResult with = RunPlanning(p, 1.0, false);
+    const PlanningResult without = RunPlanning(p, 0.0, false);
+    for (const auto* r : {&with, &without}) {
+      EXPECT_EQ(r->reconstruction.status, recon::ReconstructionStatus::kConverged) << name;
+      EXPECT_TRUE(r->final_plan.converged) << name << " max force " << r->final_plan.max_force;
+      EXPECT_LE(r->final_plan.metrics.equilateral_error_deg, 3.0) << name;
+      for (const auto& c : r->final_plan.positions) EXPECT_GE(c.z(), 0.0) << name;
+    }
+    EXPECT_LE(with.final_plan.metrics.com_plane_distance_m, 0.003) << name;
+    // "At least that of k_cm = 1", to the planner's convergence: sigma_f leaves the polygon a
+    // fraction of a percent short of its extremum (the bottle's two grasps coincide, as in the
+    // paper).
+    EXPECT_GE(without.final_plan.metrics.polygon_area_m2,
+              with.final_plan.metrics.polygon_area_m2 * 0.99)
+        << name;
+    std::printf(
+        "%s (%d fingers): k_cm 1: %.2f deg, com %.2f mm, area %.1f cm2, %zu snapshots; "
+        "k_cm 0: %.2f deg, com %.2f mm, area %.1f cm2; wall %.1f ms (recon %.1f, planning %.1f)\n",
+        name.c_str(), fingers, with.final_plan.metrics.equilateral_error_deg,
+        1e3 * with.final_plan.metrics.com_plane_distance_m,
+        1e4 * with.final_plan.metrics.polygon_area_m2, with.iterations_per_snapshot.size(),
+        without.final_plan.metrics.equilateral_error_deg,
+        1e3 * without.final_plan.metrics.com_plane_distance_m,
+        1e4 * without.final_plan.metrics.polygon_area_m2, with.wall_ms, with.reconstruction_ms,
+        with.planning_ms);
+  }
+}
+
+TEST(PlanningThreads, ThePlannerFollowsTheShrinkingSurfaceInItsOwnThread) {
+  // The planner thread works on whichever snapshots it catches; it must end converged on the
+  // final surface with a valid grasp. (Which grasp depends on timing: without the hand's barrier
+  // forces the parallel and serial runs can settle in different local optima; see the issue's
+  // closing note.)
+  const Prepared p = Prepare("teddy", 3);
+  const PlanningResult par = RunPlanning(p, 1.0, true);
+  EXPECT_EQ(par.reconstruction.status, recon::ReconstructionStatus::kConverged);
+  ASSERT_TRUE(par.final_plan.converged) << par.final_plan.max_force;
+  EXPECT_GE(par.iterations_per_snapshot.size(), 2u);  // at least the first and the final one
+  EXPECT_LE(par.final_plan.metrics.equilateral_error_deg, 3.0);
+  EXPECT_LE(par.final_plan.metrics.com_plane_distance_m, 0.003);
+  for (const auto& c : par.final_plan.positions) EXPECT_GE(c.z(), 0.0);
+}
+
+}  // namespace
+}  // namespace visgrasp::pipeline
