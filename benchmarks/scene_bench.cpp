@@ -70,7 +70,7 @@ BENCHMARK(BM_RenderShaded)->Unit(benchmark::kMillisecond);
 
 static void BM_MeshTeddy(benchmark::State& state) {
   for (auto _ : state) {
-    scene::Object teddy = scene::MakeProceduralObject("teddy");
+    scene::Object teddy = scene::BuildProceduralObject("teddy");
     benchmark::DoNotOptimize(teddy.mesh.vertices.data());
   }
 }

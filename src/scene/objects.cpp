@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <mutex>
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/core/log.hpp"
@@ -194,6 +195,19 @@ std::string DescribeProceduralObject(const std::string& name) {
 }
 
 Object MakeProceduralObject(const std::string& name, double size) {
+  static std::mutex mutex;
+  static std::map<std::pair<std::string, double>, Object> cache;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto hit = cache.find({name, size});
+    if (hit != cache.end()) return hit->second;
+  }
+  Object obj = BuildProceduralObject(name, size);
+  std::lock_guard<std::mutex> lock(mutex);
+  return cache.emplace(std::make_pair(name, size), std::move(obj)).first->second;
+}
+
+Object BuildProceduralObject(const std::string& name, double size) {
   auto it = Registry().find(name);
   if (it == Registry().end()) {
     std::string known;

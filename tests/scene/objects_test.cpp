@@ -49,6 +49,14 @@ TEST(Objects, EveryProceduralObjectIsOneClosedSurfaceOnTheTable) {
   }
 }
 
+TEST(Objects, RepeatedCallsGiveTheSameMesh) {
+  const Object a = MakeProceduralObject("teddy");
+  const Object b = MakeProceduralObject("teddy");
+  ASSERT_EQ(a.mesh.vertices.size(), b.mesh.vertices.size());
+  EXPECT_EQ(a.mesh.triangles, b.mesh.triangles);
+  EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
+}
+
 TEST(Objects, SphereVolumeWithinHalfAPercentOfAnalytic) {
   const Object sphere = MakeProceduralObject("sphere");
   const double r = 0.05;

@@ -30,9 +30,15 @@ const std::vector<std::string>& ProceduralObjectNames();
 /// One-line description of a procedural object (for --help and docs).
 std::string DescribeProceduralObject(const std::string& name);
 
-/// \brief Builds a procedural object. `size` > 0 rescales it so its longest side is `size` m
-/// (0 keeps the natural size given in docs/objects.md). Throws core::Error for an unknown name.
+/// \brief A procedural object. `size` > 0 rescales it so its longest side is `size` m (0 keeps
+/// the natural size given in docs/objects.md). Throws core::Error for an unknown name. Meshed
+/// once per process and size, then copied: CGAL's mesher orders work by memory addresses, so a
+/// second meshing in the same process can differ in its last triangles (20,440 vs 20,302 for the
+/// teddy), and repeatable runs need the same mesh.
 Object MakeProceduralObject(const std::string& name, double size = 0);
+
+/// The same, meshed anew on every call (for benchmarking the mesher).
+Object BuildProceduralObject(const std::string& name, double size = 0);
 
 /// \brief A procedural object name or a mesh file. A mesh is rescaled so its longest side is
 /// `size` m; with size = 0 a mesh whose longest side is between 1 cm and 1 m is taken to be in
