@@ -560,6 +560,30 @@ void RunHand(const HandFlags& f) {
   }
 }
 
+// The options every stage command (preshape, reconstruct, plan) shares.
+struct StageFlags {
+  SceneFlags scene;
+  vision::SilhouetteOptions sil;
+  recon::PreshapeOptions pre;
+  ReconFlags rec;
+  PlanFlags plan;
+  std::string out;
+};
+
+CLI::App* AddStageCommand(CLI::App& app, const std::string& name, const std::string& help,
+                          StageFlags& f, bool reconstruction, bool planning) {
+  auto* cmd = app.add_subcommand(name, help);
+  cmd->add_option("--views", f.scene.source.views_dir,
+                  "folder with views.yaml, or a Middlebury folder");
+  AddObjectOptions(cmd, f.scene, false);
+  AddSilhouetteOptions(cmd, f.sil);
+  if (reconstruction) AddReconOptions(cmd, f.rec);
+  if (planning) AddPlanOptions(cmd, f.plan);
+  cmd->add_option("--fingers", f.pre.fingers, "number of fingers n_f")->capture_default_str();
+  cmd->add_option("--out", f.out, "output folder")->required();
+  return cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -590,60 +614,28 @@ int main(int argc, char** argv) {
   views->add_option("--views", views_in, "folder with views.yaml, or a Middlebury folder")
       ->required();
 
-  SceneFlags pre_flags;
-  vision::SilhouetteOptions pre_sil;
-  recon::PreshapeOptions pre_opts;
-  std::string pre_out;
-  auto* preshape = app.add_subcommand(
-      "preshape",
+  StageFlags pre;
+  auto* preshape = AddStageCommand(
+      app, "preshape",
       "silhouettes, centroid, bounding polyhedron, ellipsoid and initial grasp: writes "
-      "polyhedron.ply, ellipsoid.ply, silhouettes/*.png and result.json");
-  preshape->add_option("--views", pre_flags.source.views_dir,
-                       "folder with views.yaml, or a Middlebury folder");
-  AddObjectOptions(preshape, pre_flags, false);
-  AddSilhouetteOptions(preshape, pre_sil);
-  preshape->add_option("--fingers", pre_opts.fingers, "number of fingers n_f")
+      "polyhedron.ply, ellipsoid.ply, silhouettes/*.png and result.json",
+      pre, false, false);
+  preshape->add_option("--margin", pre.pre.margin, "ellipsoid enlargement (0.1 = 10 %)")
       ->capture_default_str();
-  preshape->add_option("--margin", pre_opts.margin, "ellipsoid enlargement (0.1 = 10 %)")
-      ->capture_default_str();
-  preshape->add_option("--out", pre_out, "output folder")->required();
 
-  SceneFlags rec_flags;
-  vision::SilhouetteOptions rec_sil;
-  recon::PreshapeOptions rec_pre;
-  ReconFlags rec_opts;
-  std::string rec_out;
-  auto* reconstruct = app.add_subcommand(
-      "reconstruct",
+  StageFlags rec;
+  auto* reconstruct = AddStageCommand(
+      app, "reconstruct",
       "preshape, then shrink the elastic surface onto the visual hull: writes reconstruction.ply, "
-      "the preshape files, optional snapshots/ and result.json");
-  reconstruct->add_option("--views", rec_flags.source.views_dir,
-                          "folder with views.yaml, or a Middlebury folder");
-  AddObjectOptions(reconstruct, rec_flags, false);
-  AddSilhouetteOptions(reconstruct, rec_sil);
-  AddReconOptions(reconstruct, rec_opts);
-  reconstruct->add_option("--fingers", rec_pre.fingers, "number of fingers n_f")
-      ->capture_default_str();
-  reconstruct->add_option("--out", rec_out, "output folder")->required();
+      "the preshape files, optional snapshots/ and result.json",
+      rec, true, false);
 
-  SceneFlags plan_flags;
-  vision::SilhouetteOptions plan_sil;
-  recon::PreshapeOptions plan_pre;
-  ReconFlags plan_rec;
-  PlanFlags plan_opts;
-  std::string plan_out;
-  auto* plan = app.add_subcommand(
-      "plan",
+  StageFlags pl;
+  auto* plan = AddStageCommand(
+      app, "plan",
       "preshape, then reconstruction and grasp planning in parallel: writes the reconstruction "
-      "files and result.json with the grasp (contacts, metrics, wrist pose, floating points)");
-  plan->add_option("--views", plan_flags.source.views_dir,
-                   "folder with views.yaml, or a Middlebury folder");
-  AddObjectOptions(plan, plan_flags, false);
-  AddSilhouetteOptions(plan, plan_sil);
-  AddReconOptions(plan, plan_rec);
-  AddPlanOptions(plan, plan_opts);
-  plan->add_option("--fingers", plan_pre.fingers, "number of fingers n_f")->capture_default_str();
-  plan->add_option("--out", plan_out, "output folder")->required();
+      "files and result.json with the grasp (contacts, metrics, wrist pose, floating points)",
+      pl, true, true);
 
   HandFlags hand_flags;
   auto* hand_cmd = app.add_subcommand(
@@ -698,19 +690,19 @@ int main(int argc, char** argv) {
     } else if (*views) {
       PrintViews(camera::ReadViewSet(views_in));
     } else if (*preshape) {
-      FinishSceneFlags(pre_flags);
-      PreshapeOutput p = RunPreshape(pre_flags, pre_sil, pre_opts);
-      WritePreshape(pre_out, p);
-      if (!quiet) PrintPreshape(pre_out, p);
+      FinishSceneFlags(pre.scene);
+      PreshapeOutput p = RunPreshape(pre.scene, pre.sil, pre.pre);
+      WritePreshape(pre.out, p);
+      if (!quiet) PrintPreshape(pre.out, p);
     } else if (*plan) {
-      FinishSceneFlags(plan_flags);
-      ReconOptions(plan_rec);
-      hand::LoadHandByName(plan_opts.hand);  // a bad hand fails before any work
-      PreshapeOutput p = RunPreshape(plan_flags, plan_sil, plan_pre);
-      const int code = RunPlan(p, plan_rec, plan_opts);
-      WriteReconstruct(plan_out, p);
+      FinishSceneFlags(pl.scene);
+      ReconOptions(pl.rec);
+      hand::LoadHandByName(pl.plan.hand);  // a bad hand fails before any work
+      PreshapeOutput p = RunPreshape(pl.scene, pl.sil, pl.pre);
+      const int code = RunPlan(p, pl.rec, pl.plan);
+      WriteReconstruct(pl.out, p);
       if (!quiet) {
-        PrintPreshape(plan_out, p);
+        PrintPreshape(pl.out, p);
         PrintReconstruct(p);
         PrintPlan(p);
       }
@@ -719,13 +711,13 @@ int main(int argc, char** argv) {
     } else if (*hand_cmd) {
       RunHand(hand_flags);
     } else if (*reconstruct) {
-      FinishSceneFlags(rec_flags);
-      ReconOptions(rec_opts);  // bad parameters fail before any work
-      PreshapeOutput p = RunPreshape(rec_flags, rec_sil, rec_pre);
-      RunReconstruct(p, rec_opts);
-      WriteReconstruct(rec_out, p);
+      FinishSceneFlags(rec.scene);
+      ReconOptions(rec.rec);  // bad parameters fail before any work
+      PreshapeOutput p = RunPreshape(rec.scene, rec.sil, rec.pre);
+      RunReconstruct(p, rec.rec);
+      WriteReconstruct(rec.out, p);
       if (!quiet) {
-        PrintPreshape(rec_out, p);
+        PrintPreshape(rec.out, p);
         PrintReconstruct(p);
       }
     } else if (*demo) {
