@@ -340,6 +340,10 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   hand::ChooseFingers(hand_model, n_f);  // a hand with too few fingers is bad input
   pipeline::PlanningOptions o;
   o.reconstruction = ReconOptions(rf);
+  // The planner follows the surface through its snapshots: publish every 10 steps unless the
+  // user asked for another interval; keep them when the user wants the files.
+  if (o.reconstruction.snapshot_every == 0) o.reconstruction.snapshot_every = 10;
+  o.keep_history = rf.snapshots_every > 0;
   o.planner.k_cm = pf.k_cm;
   o.planner.k_a = pf.k_a;
   o.parallel = !pf.serial;

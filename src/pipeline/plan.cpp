@@ -58,8 +58,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         }
       }
     });
-    out.reconstruction =
-        recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, o.reconstruction, &buffer);
+    out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
+                                            o.reconstruction, &buffer, o.keep_history);
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
     done.store(true, std::memory_order_release);
     planner.join();

@@ -20,6 +20,7 @@ struct PlanningOptions {
   bool parallel = true;
   int iterations_per_snapshot =
       100;  ///< planner cap on an intermediate snapshot (the final one uses planner.max_iterations)
+  bool keep_history = false;  ///< keep every snapshot in the result (always in serial mode)
 };
 
 struct PlanningResult {
