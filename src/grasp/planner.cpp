@@ -161,7 +161,7 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     double max_force = 0;
     std::vector<Vector3d> fp(n);
     for (size_t k = 0; k < n; ++k) {
-      const size_t i = order[k].second, j = order[(k + 1) % n].second;
+      const size_t i = order[k].second;
       double theta = order[(k + 1) % n].first - order[k].first;
       if (k + 1 == n) theta += 2 * M_PI;
       const Vector3d p_pi = p[i] - nrm.dot(p[i] - mean) * nrm;
@@ -173,7 +173,6 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
         f += o.k_e * (theta - 2 * M_PI / n) * t;
         f += o.k_a * r[i] / rn;
       }
-      (void)j;
       if (support && o.table_clearance > 0) {
         const double h = plane.head<3>().dot(p[i]) + plane[3];
         if (h < o.table_clearance) {
