@@ -16,6 +16,7 @@ add_library(visgrasp
   hand/hand_model.cpp
   hand/kinematics.cpp
   grasp/planner.cpp
+  grasp/hand_barrier.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
   pipeline/plan.cpp

@@ -14,6 +14,7 @@ set(VISGRASP_TESTS
   hand/hand_model_test.cpp
   hand/kinematics_test.cpp
   grasp/planner_test.cpp
+  grasp/hand_barrier_test.cpp
   pipeline_plan_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
@@ -26,12 +27,29 @@ Prepared Prepare(const std::string& name, int fingers) {
   return p;
 }
 
-PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel) {
+PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel,
+                           const hand::HandModel* hand = nullptr) {
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.planner.k_cm = k_cm;
   o.parallel = parallel;
+  o.hand = hand;
+  o.reconstruction.snapshot_every = 10;
   return ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+}
+
+// The acceptance's kinematic criteria on a planned grasp with a hand.
+void ExpectExecutable(const PlanningResult& r, const std::string& what) {
+  ASSERT_TRUE(r.hand) << what;
+  const grasp::HandCheck& h = *r.hand;
+  EXPECT_TRUE(h.reachable) << what;
+  EXPECT_TRUE(h.within_limits) << what;
+  for (const auto& m : h.margins) EXPECT_LE(m.ik_residual_m, 1e-3) << what;
+  const double safety = grasp::HandBarrierOptions{}.safety_distance;
+  EXPECT_GE(h.min_finger_distance_m, safety) << what;
+  EXPECT_GE(h.min_palm_distance_m, safety) << what;
+  EXPECT_GE(h.min_table_clearance_m, 0.0) << what;  // no link, no palm corner under the table
+  for (const auto& c : r.final_plan.positions) EXPECT_GE(c.z(), 0.0) << what;
 }
 
 // The paper's experiments: the teddy with 3 fingers, the bottle with 4, k_cm = 1 and 0. Serial
@@ -84,6 +102,56 @@ TEST(PlanningThreads, ThePlannerFollowsTheShrinkingSurfaceInItsOwnThread) {
   EXPECT_LE(par.final_plan.metrics.equilateral_error_deg, 3.0);
   EXPECT_LE(par.final_plan.metrics.com_plane_distance_m, 0.003);
   for (const auto& c : par.final_plan.positions) EXPECT_GE(c.z(), 0.0);
+}
+
+// With the hand's kinematic barrier the teddy becomes reachable by radial3 (without it the
+// floating grasp was 2-3 mm out of reach) and the grasp keeps the geometric criteria.
+TEST(Planning, TheBarrierMakesTheTeddyGraspExecutableByRadial3) {
+  const Prepared p = Prepare("teddy", 3);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const PlanningResult r = RunPlanning(p, 1.0, false, &radial3);
+  EXPECT_NE(r.status, grasp::PlanStatus::kUnreachable);
+  EXPECT_NE(r.status, grasp::PlanStatus::kNoReachableStart);
+  ExpectExecutable(r, "teddy radial3");
+  EXPECT_LE(r.final_plan.metrics.equilateral_error_deg, 3.0);
+  EXPECT_LE(r.final_plan.metrics.com_plane_distance_m, 0.003);
+  EXPECT_GT(r.ik_solves, 0);
+  std::printf("teddy radial3: %s, %.2f deg, com %.2f mm, area %.1f cm2, %d IK solves, %.1f ms\n",
+              grasp::ToString(r.status), r.final_plan.metrics.equilateral_error_deg,
+              1e3 * r.final_plan.metrics.com_plane_distance_m,
+              1e4 * r.final_plan.metrics.polygon_area_m2, r.ik_solves, r.planning_ms);
+}
+
+TEST(Planning, SphereAndEllipsoidWithBothRadialHands) {
+  for (const std::string name : {"sphere", "ellipsoid"}) {
+    for (const auto& [hand_name, fingers] :
+         {std::pair<std::string, int>{"radial3", 3}, {"radial4", 4}}) {
+      const Prepared p = Prepare(name, fingers);
+      const hand::HandModel h = hand::LoadHandByName(hand_name);
+      const PlanningResult r = RunPlanning(p, 1.0, false, &h);
+      const std::string what = name + " " + hand_name;
+      EXPECT_TRUE(r.final_plan.converged) << what;
+      ExpectExecutable(r, what);
+      EXPECT_LE(r.final_plan.metrics.equilateral_error_deg, 1.0) << what;
+      EXPECT_LE(r.final_plan.metrics.com_plane_distance_m, 0.001) << what;
+    }
+  }
+}
+
+// A hand far too small for the object: the outcome is a status with the reason, not a throw.
+TEST(Planning, AHandThatCannotReachIsAStatus) {
+  Prepared p{scene::MakeProceduralObject("box", 0.6), {}, {}, {}};
+  p.views = scene::RenderViews(p.object.mesh, scene::MakeEyeInHandCameras(p.object.mesh, {}));
+  p.silhouettes = vision::ExtractSilhouettes(p.views);
+  recon::PreshapeOptions po;
+  po.fingers = 3;
+  p.pre = recon::Preshape(p.views, p.silhouettes, po);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  PlanningResult r;
+  ASSERT_NO_THROW(r = RunPlanning(p, 1.0, false, &radial3));
+  EXPECT_EQ(r.status, grasp::PlanStatus::kNoReachableStart) << grasp::ToString(r.status);
+  ASSERT_TRUE(r.hand);
+  EXPECT_FALSE(r.hand->reachable);
 }
 
 }  // namespace

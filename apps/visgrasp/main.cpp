@@ -317,7 +317,10 @@ struct PlanFlags {
   double k_cm = 1.0;
   double k_a = grasp::PlannerOptions{}.k_a;
   double delta_f = 0.02;
+  double safety = grasp::HandBarrierOptions{}.safety_distance;
   bool serial = false;
+  bool discrete = false;
+  bool paper = false;
 };
 
 void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
@@ -329,8 +332,17 @@ void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
   cmd->add_option("--ka", f.k_a, "area weight k_a")->capture_default_str();
   cmd->add_option("--delta-f", f.delta_f, "floating safety distance delta_f, m")
       ->capture_default_str();
+  cmd->add_option("--safety", f.safety,
+                  "finger-finger and finger-palm safety distance, m (the collision barrier)")
+      ->capture_default_str();
   cmd->add_flag("--serial", f.serial,
                 "reconstruct first, then plan on every snapshot (no second thread)");
+  cmd->add_flag("--discrete", f.discrete,
+                "the paper's discrete rule: move to the best-aligned 8-ring node (cycles; see "
+                "docs/planner.md)");
+  cmd->add_flag("--paper", f.paper,
+                "the paper's parameters: every k = 1 (k_cm from --kcm), sigma_f 0.002, discrete "
+                "rule");
 }
 
 // Plans on top of a preshape, checks the hand, fills the record. Returns the exit code.
@@ -344,9 +356,15 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   // user asked for another interval; keep them when the user wants the files.
   if (o.reconstruction.snapshot_every == 0) o.reconstruction.snapshot_every = 10;
   o.keep_history = rf.snapshots_every > 0;
+  if (pf.paper) o.planner = grasp::PlannerOptions::Paper();
+  if (pf.discrete) o.planner.mode = grasp::PlannerMode::kDiscrete;
   o.planner.k_cm = pf.k_cm;
-  o.planner.k_a = pf.k_a;
+  if (!pf.paper) o.planner.k_a = pf.k_a;
   o.parallel = !pf.serial;
+  o.hand = &hand_model;
+  o.barrier.delta_f = pf.delta_f;
+  o.barrier.safety_distance = pf.safety;
+  p.record.planner_mode = grasp::ToString(o.planner.mode);
   const vision::SilhouetteLookup hull(p.scene.views, p.record.silhouettes);
   auto t0 = std::chrono::steady_clock::now();
   pipeline::PlanningResult pl =
@@ -360,90 +378,33 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   p.record.reconstruction_accuracy =
       eval::EvaluateReconstruction(p.scene.views, p.record.silhouettes, rec.surface.positions,
                                    rec.Mesh(), p.scene.truth ? &p.scene.truth->mesh : nullptr);
-  // The hand: placed for the final contacts, each finger's IK to its floating target.
-  pipeline::RunRecord::HandCheck hc;
-  hc.hand = hand_model.name;
-  Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
-  if (p.scene.views.support_plane && n.dot(p.scene.views.support_plane->head<3>()) < 0) n = -n;
-  const Eigen::Vector3d com = rec.surface.centre_of_mass;
-  const Eigen::Vector3d mean = [&] {
-    Eigen::Vector3d m = Eigen::Vector3d::Zero();
-    for (const auto& c : pl.final_plan.positions) m += c;
-    return Eigen::Vector3d(m / static_cast<double>(n_f));
-  }();
-  const Eigen::Vector3d centre = com - n.dot(com - mean) * n;
-  hand::Placement placement = hand::PlaceHand(hand_model, pl.final_plan.positions, n, centre);
-  hand::HandData hd(hand_model);
-  // Each finger's IK to its floating target (contact + delta_f along the normal) for a placement.
-  auto solve_all = [&](const hand::Placement& pc, std::vector<hand::IkResult>* out) {
-    double worst = 0;
-    for (int i = 0; i < n_f; ++i) {
-      const int f = pc.fingers[static_cast<size_t>(i)];
-      const Eigen::Vector3d target =
-          pc.T_world_palm.inverse() *
-          Eigen::Vector3d(pl.final_plan.positions[static_cast<size_t>(i)] +
-                          pf.delta_f * pl.final_plan.normals[static_cast<size_t>(i)]);
-      const hand::IkResult ik = hand::SolveIk(
-          hand_model, hd, f, target, hand_model.fingers[static_cast<size_t>(f)].MidRange());
-      worst = std::max(worst, ik.residual);
-      if (out) out->push_back(ik);
-    }
-    return worst;
-  };
-  // The standoff that puts mid-range tips on the plane is a start: search along the normal for
-  // the one with the smallest worst IK residual (the palm never below the plane's side).
-  {
-    double best = solve_all(placement, nullptr);
-    hand::Placement best_p = placement;
-    for (int k = 0; k <= 40; ++k) {
-      hand::Placement c = placement;
-      const double standoff = 0.0025 * k;
-      c.standoff = standoff;
-      c.T_world_palm.translation() =
-          centre + n * standoff - c.T_world_palm.linear() * hand_model.palm.centre;
-      const double w = solve_all(c, nullptr);
-      if (w < best - 1e-9) best = w, best_p = c;
-    }
-    placement = best_p;
-  }
-  hc.T_world_palm = placement.T_world_palm;
-  hc.fingers = placement.fingers;
-  std::vector<std::vector<hand::PlacedCapsule>> capsules;
-  hc.reachable = true;
-  hc.min_palm_distance_m = std::numeric_limits<double>::infinity();
-  std::vector<hand::IkResult> iks;
-  solve_all(placement, &iks);
-  for (int i = 0; i < n_f; ++i) {
-    const int f = placement.fingers[static_cast<size_t>(i)];
-    const hand::IkResult& ik = iks[static_cast<size_t>(i)];
-    hc.ik_residual_m.push_back(ik.residual);
-    hc.reachable = hc.reachable && ik.status == hand::IkStatus::kConverged;
-    hand::FingertipJacobian(hand_model, hd, f, ik.q);
-    hc.inverse_condition.push_back(hand::InverseConditionNumber(hd.J));
-    hc.joint_margin.push_back(
-        hand::JointLimitMargin(hand_model.fingers[static_cast<size_t>(f)], ik.q));
-    capsules.push_back(hand::PlaceCapsules(hand_model, hd, f, ik.q));
-    hc.min_palm_distance_m =
-        std::min(hc.min_palm_distance_m, hand::FingerPalmDistance(hand_model, capsules.back()));
-  }
-  hc.min_finger_distance_m = std::numeric_limits<double>::infinity();
-  for (size_t a = 0; a < capsules.size(); ++a)
-    for (size_t b = a + 1; b < capsules.size(); ++b)
-      hc.min_finger_distance_m =
-          std::min(hc.min_finger_distance_m, hand::FingerFingerDistance(capsules[a], capsules[b]));
-  p.record.hand = hc;
   p.record.planning = std::move(pl);
   p.record.stage = "plan";
-  const auto& fp = p.record.planning->final_plan;
+  const auto& pr = *p.record.planning;
+  const auto& hc = *pr.hand;
   if (rec.status != recon::ReconstructionStatus::kConverged) {
     p.record.status =
         std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
-  } else if (!fp.converged) {
-    p.record.status = "planner did not converge: max projected force " + core::ToText(fp.max_force);
-  } else if (!hc.reachable) {
-    p.record.status =
-        "no grasp found: the hand " + hc.hand + " cannot reach every floating contact";
-    return 1;
+  }
+  switch (pr.status) {
+    case grasp::PlanStatus::kConverged:
+    case grasp::PlanStatus::kStationary:
+      if (!hc.ok()) {
+        p.record.status = "no grasp found: the hand " + hc.hand +
+                          (hc.within_limits ? "" : " leaves its joint limits") +
+                          (hc.collision_free ? "" : " collides (fingers, palm or table)");
+        return 1;
+      }
+      return 0;
+    case grasp::PlanStatus::kStepCap:
+      p.record.status = "planner did not converge (step cap): max projected force " +
+                        core::ToText(pr.final_plan.max_force);
+      return 0;
+    case grasp::PlanStatus::kUnreachable:
+    case grasp::PlanStatus::kNoReachableStart:
+      p.record.status = std::string("no grasp found: ") + grasp::ToString(pr.status) +
+                        ": the hand " + hc.hand + " cannot reach every floating contact";
+      return 1;
   }
   return 0;
 }
@@ -452,25 +413,26 @@ void PrintPlan(const PreshapeOutput& p) {
   const auto& pl = *p.record.planning;
   const auto& m = pl.final_plan.metrics;
   std::printf(
-      "grasp: %s after %zu snapshots; equilateral error %.2f deg, centre of mass %.2f mm from "
-      "the plane, polygon %.1f cm^2\n",
-      pl.final_plan.converged ? "converged" : "NOT converged", pl.iterations_per_snapshot.size(),
+      "grasp (%s planner): %s after %zu snapshots; equilateral error %.2f deg, centre of mass "
+      "%.2f mm from the plane, polygon %.1f cm^2\n",
+      p.record.planner_mode.c_str(), grasp::ToString(pl.status), pl.iterations_per_snapshot.size(),
       m.equilateral_error_deg, 1e3 * m.com_plane_distance_m, 1e4 * m.polygon_area_m2);
-  if (p.record.hand) {
-    const auto& h = *p.record.hand;
+  if (pl.hand) {
+    const auto& h = *pl.hand;
     double worst = 0;
-    for (double r : h.ik_residual_m) worst = std::max(worst, r);
-    std::printf("hand %s: %s (worst IK residual %.2f mm), fingers apart %.1f mm, palm %.1f mm\n",
-                h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
-                1e3 * worst, 1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m);
+    for (const auto& m : h.margins) worst = std::max(worst, m.ik_residual_m);
+    std::printf(
+        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, "
+        "links %.1f mm above the table; %d IK solves\n",
+        h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
+        1e3 * worst, h.within_limits ? "inside the joint limits" : "OUTSIDE the joint limits",
+        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, 1e3 * h.min_table_clearance_m,
+        pl.ik_solves);
   }
   std::printf(
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
       p.record.timing_ms.at("reconstruction_and_planning_wall"), pl.reconstruction_ms,
       pl.planning_ms);
-  std::printf(
-      "note: the kinematic barrier forces are not implemented yet: the hand is placed and "
-      "checked after planning\n");
 }
 
 struct HandFlags {

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/grasp/hand_barrier.hpp"
 
 namespace visgrasp::grasp {
 namespace {
@@ -19,6 +20,34 @@ double Wrap(double u, int n) {
 
 }  // namespace
 
+const char* ToString(PlannerMode m) {
+  return m == PlannerMode::kDiscrete ? "discrete" : "continuous";
+}
+
+const char* ToString(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::kConverged:
+      return "converged";
+    case PlanStatus::kStationary:
+      return "stationary";
+    case PlanStatus::kStepCap:
+      return "step cap";
+    case PlanStatus::kUnreachable:
+      return "unreachable";
+    case PlanStatus::kNoReachableStart:
+      return "no reachable initial configuration";
+  }
+  return "?";
+}
+
+PlannerOptions PlannerOptions::Paper() {
+  PlannerOptions o;
+  o.k_plane = o.k_cm = o.k_e = o.k_a = o.k_b = 1.0;
+  o.sigma_f = 0.002;
+  o.mode = PlannerMode::kDiscrete;
+  return o;
+}
+
 void PlannerOptions::Validate() const {
   core::Validator v("PlannerOptions");
   v.Require(k_plane >= 0, "k_plane", k_plane, "must be >= 0")
@@ -30,7 +59,11 @@ void PlannerOptions::Validate() const {
       .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
       .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
       .Require(table_clearance >= 0, "table_clearance", table_clearance, "must be >= 0 m")
-      .Require(length_scale >= 0, "length_scale", length_scale, "must be >= 0 m (0: automatic)");
+      .Require(length_scale >= 0, "length_scale", length_scale, "must be >= 0 m (0: automatic)")
+      .Require(stationary_tolerance >= 0, "stationary_tolerance", stationary_tolerance,
+               "must be >= 0 m")
+      .Require(stationary_iterations >= 1, "stationary_iterations", stationary_iterations,
+               "must be >= 1");
   v.Throw();
 }
 
@@ -120,10 +153,11 @@ PlannerState InitialState(const recon::Snapshot& s, const std::vector<Vector3d>&
 }
 
 SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const PlannerOptions& o,
-                            const std::optional<Eigen::Vector4d>& support) {
+                            const std::optional<Eigen::Vector4d>& support, HandBarrier* hand) {
   o.Validate();
   const size_t n = st.contacts.size();
   VISGRASP_ASSERT(n >= 2);
+  const recon::Grid& g = s.grid;
   const Vector3d com = s.centre_of_mass;
   double L = o.length_scale;
   if (L <= 0) {
@@ -132,14 +166,43 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
   }
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();
   if (support) plane = *support / support->head<3>().norm();
+  const bool discrete = o.mode == PlannerMode::kDiscrete;
+  if (discrete) {
+    for (auto& c : st.contacts) c = {std::round(c.u), std::round(c.v)};
+  }
   SnapshotPlan out;
+  bool stationary = false;
+  int still = 0;  // consecutive iterations without a move above stationary_tolerance
   std::vector<ContactFrame> frames(n);
-  for (int it = 0; it < o.max_iterations; ++it) {
-    for (size_t i = 0; i < n; ++i) frames[i] = EvaluateContact(s, st.contacts[i]);
-    // The interpolating plane of the contacts, its normal kept on the side of the last one.
-    std::vector<Vector3d> p(n);
+  std::vector<Vector3d> p(n), normals(n), fp(n);
+  auto evaluate_all = [&] {
+    for (size_t i = 0; i < n; ++i) {
+      frames[i] = EvaluateContact(s, st.contacts[i]);
+      p[i] = frames[i].position;
+      normals[i] = frames[i].normal;
+    }
+  };
+  if (hand) {
+    evaluate_all();
+    const GraspMetrics m0 = MeasureGrasp(p, com, st.plane_normal);
     Vector3d mean = Vector3d::Zero();
-    for (size_t i = 0; i < n; ++i) mean += (p[i] = frames[i].position);
+    for (const auto& x : p) mean += x;
+    mean /= static_cast<double>(n);
+    const Vector3d centre = com - m0.plane_normal.dot(com - mean) * m0.plane_normal;
+    hand->Place(p, normals, m0.plane_normal, centre, !hand->placed() || s.final);
+    if (!st.initially_reachable) {
+      bool all = true;
+      for (size_t i = 0; i < n; ++i)
+        all = all &&
+              hand->Evaluate(i, p[i] + hand->options().delta_f * normals[i], true).ik_converged;
+      st.initially_reachable = all;
+    }
+  }
+  for (int it = 0; it < o.max_iterations; ++it) {
+    evaluate_all();
+    // The interpolating plane of the contacts, its normal kept on the side of the last one.
+    Vector3d mean = Vector3d::Zero();
+    for (size_t i = 0; i < n; ++i) mean += p[i];
     mean /= static_cast<double>(n);
     Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
     for (const auto& x : p) C += (x - mean) * (x - mean).transpose();
@@ -159,7 +222,6 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     }
     std::sort(order.begin(), order.end());
     double max_force = 0;
-    std::vector<Vector3d> fp(n);
     for (size_t k = 0; k < n; ++k) {
       const size_t i = order[k].second;
       double theta = order[(k + 1) % n].first - order[k].first;
@@ -180,7 +242,13 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
           f += std::min(o.k_b * (1.0 / s_b - 1.0), 10.0) * plane.head<3>();
         }
       }
-      const Vector3d& v = frames[i].normal;
+      const Vector3d& v = normals[i];
+      if (hand) {
+        const Vector3d t1 = (frames[i].t_u - frames[i].t_u.dot(v) * v).normalized();
+        const Vector3d t2 = v.cross(t1);
+        const double cell = 0.5 * (frames[i].t_u.norm() + frames[i].t_v.norm());
+        f += hand->Force(i, p[i], v, t1, t2, hand->options().ring_cells * cell);
+      }
       fp[i] = f - f.dot(v) * v;
       max_force = std::max(max_force, fp[i].norm());
     }
@@ -190,8 +258,32 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
       out.converged = true;
       break;
     }
-    // Move each contact by eta f' in the tangent plane, expressed in grid coordinates.
+    if (!discrete && still >= o.stationary_iterations) {
+      out.converged = stationary = true;
+      break;
+    }
+    double largest_move = 0;
     for (size_t i = 0; i < n; ++i) {
+      st.trace[i].push_back(p[i]);
+      if (discrete) {
+        // The paper's rule: to the 8-ring node whose direction best matches f'.
+        if (fp[i].norm() <= o.sigma_f) continue;
+        const int u0 = static_cast<int>(st.contacts[i].u), v0 = static_cast<int>(st.contacts[i].v);
+        double best = -2;
+        FloatingContact next = st.contacts[i];
+        for (int dv = -1; dv <= 1; ++dv)
+          for (int du = -1; du <= 1; ++du) {
+            const int vv = v0 + dv;
+            if ((du == 0 && dv == 0) || vv < 0 || vv >= g.parallels) continue;
+            const int uu = static_cast<int>(Wrap(u0 + du, g.meridians));
+            const Vector3d d = s.positions[g.Index(vv, uu)] - p[i];
+            const double c = d.normalized().dot(fp[i].normalized());
+            if (c > best) best = c, next = {static_cast<double>(uu), static_cast<double>(vv)};
+          }
+        st.contacts[i] = next;
+        continue;
+      }
+      // Continuous: move by eta f' in the tangent plane, expressed in grid coordinates.
       if (fp[i].dot(st.last_force[i]) < 0) {
         st.step[i] *= 0.5;  // the force reversed: we overshot
       } else {
@@ -207,10 +299,11 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
                                 .solve(T.transpose() * dp);
       const double cap = 0.5;  // at most half a cell per iteration
       if (duv.cwiseAbs().maxCoeff() > cap) duv *= cap / duv.cwiseAbs().maxCoeff();
-      st.contacts[i].u = Wrap(st.contacts[i].u + duv.x(), s.grid.meridians);
-      st.contacts[i].v = std::clamp(st.contacts[i].v + duv.y(), 0.0, s.grid.parallels - 1.0);
-      st.trace[i].push_back(frames[i].position);
+      largest_move = std::max(largest_move, (T * duv).norm());
+      st.contacts[i].u = Wrap(st.contacts[i].u + duv.x(), g.meridians);
+      st.contacts[i].v = std::clamp(st.contacts[i].v + duv.y(), 0.0, g.parallels - 1.0);
     }
+    still = (!discrete && largest_move <= o.stationary_tolerance) ? still + 1 : 0;
     ++st.iterations;
   }
   out.positions.resize(n);
@@ -221,6 +314,20 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     out.normals[i] = f.normal;
   }
   out.metrics = MeasureGrasp(out.positions, com, st.plane_normal);
+  out.status = !out.converged ? PlanStatus::kStepCap
+               : stationary   ? PlanStatus::kStationary
+                              : PlanStatus::kConverged;
+  if (hand) {
+    bool all = true;
+    for (size_t i = 0; i < n; ++i)
+      all = all &&
+            hand->Evaluate(i, out.positions[i] + hand->options().delta_f * out.normals[i], true)
+                .ik_converged;
+    if (!all) {
+      out.status = st.initially_reachable.value_or(true) ? PlanStatus::kUnreachable
+                                                         : PlanStatus::kNoReachableStart;
+    }
+  }
   return out;
 }
 

@@ -201,10 +201,22 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
 
 double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J) {
   if (J.cols() == 0) return 0;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
-  const auto& s = svd.singularValues();
-  if (!(s[0] > 0)) return 0;
-  return s[s.size() - 1] / s[0];
+  // Singular values from the eigenvalues of the smaller Gram matrix (closed form for 3 x 3).
+  double lo = 0, hi = 0;
+  if (J.cols() >= 3) {
+    const Eigen::Matrix3d A = J * J.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(A, Eigen::EigenvaluesOnly);
+    lo = es.eigenvalues()[0];
+    hi = es.eigenvalues()[2];
+  } else {
+    const Eigen::MatrixXd A = J.transpose() * J;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A, Eigen::EigenvaluesOnly);
+    lo = es.eigenvalues()[0];
+    hi = es.eigenvalues()[es.eigenvalues().size() - 1];
+  }
+  if (!(hi > 0)) return 0;
+  return std::sqrt(std::max(lo, 0.0) / hi);
 }
 
 double JointLimitMargin(const Finger& f, const Eigen::VectorXd& q) {
@@ -271,14 +283,16 @@ double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger) {
   if (!model.palm.valid) return std::numeric_limits<double>::infinity();
   double best = std::numeric_limits<double>::infinity();
+  auto box_distance = [&](const Eigen::Vector3d& p) {
+    return ((p - model.palm.centre).cwiseAbs() - model.palm.half_extents).cwiseMax(0.0).norm();
+  };
   for (const auto& c : finger) {
-    if (c.link == 0) continue;  // the first link is attached to the palm
-    for (int k = 0; k <= 8; ++k) {
-      const Eigen::Vector3d p = c.a + (c.b - c.a) * (k / 8.0);
-      const Eigen::Vector3d d =
-          ((p - model.palm.centre).cwiseAbs() - model.palm.half_extents).cwiseMax(0.0);
-      best = std::min(best, d.norm() - c.radius);
-    }
+    // The first links sit on the palm (a knuckle, the proximal phalanx at its joint): a capsule
+    // of link 0 or 1 with an end touching the palm is attached, not colliding.
+    const double attach = c.radius + 0.002;
+    if (c.link <= 1 && std::min(box_distance(c.a), box_distance(c.b)) <= attach) continue;
+    for (int k = 0; k <= 8; ++k)
+      best = std::min(best, box_distance(c.a + (c.b - c.a) * (k / 8.0)) - c.radius);
   }
   return best;
 }

@@ -24,13 +24,20 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   grasp::PlannerOptions intermediate = o.planner;
   intermediate.max_iterations = std::max(1, o.iterations_per_snapshot);
   bool seeded = false;
+  std::optional<grasp::HandBarrier> barrier;
+  const int n_f = static_cast<int>(pre.grasp.contacts.size());
+  if (o.hand) barrier.emplace(*o.hand, n_f, o.barrier, support);
   auto plan_on = [&](const recon::Snapshot& s, bool final) {
     const auto a = std::chrono::steady_clock::now();
     if (!seeded) {
-      out.state = grasp::InitialState(s, pre.grasp.contacts, pre.grasp.plane_normal, o.planner);
+      // The palm goes on the side of the grasp plane away from the support plane.
+      Eigen::Vector3d normal = pre.grasp.plane_normal;
+      if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
+      out.state = grasp::InitialState(s, pre.grasp.contacts, normal, o.planner);
       seeded = true;
     }
-    out.final_plan = grasp::PlanOnSnapshot(s, out.state, final ? o.planner : intermediate, support);
+    out.final_plan = grasp::PlanOnSnapshot(s, out.state, final ? o.planner : intermediate, support,
+                                           barrier ? &*barrier : nullptr);
     out.iterations_per_snapshot.push_back(out.final_plan.iterations);
     out.planning_ms += Ms(a, std::chrono::steady_clock::now());
   };
@@ -63,6 +70,20 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
     done.store(true, std::memory_order_release);
     planner.join();
+  }
+  out.status = out.final_plan.status;
+  if (barrier && barrier->placed()) {
+    out.hand = barrier->Check(out.final_plan.positions, out.final_plan.normals);
+    out.ik_solves = barrier->ik_solves();
+    const bool unreachable = out.status == grasp::PlanStatus::kUnreachable ||
+                             out.status == grasp::PlanStatus::kNoReachableStart;
+    if (unreachable && out.hand->reachable) {  // the final check's restarts found a solution
+      out.status = !out.final_plan.converged                       ? grasp::PlanStatus::kStepCap
+                   : out.final_plan.max_force <= o.planner.sigma_f ? grasp::PlanStatus::kConverged
+                                                                   : grasp::PlanStatus::kStationary;
+    } else if (!unreachable && !out.hand->reachable) {
+      out.status = grasp::PlanStatus::kUnreachable;
+    }
   }
   out.wall_ms = Ms(t0, std::chrono::steady_clock::now());
   return out;

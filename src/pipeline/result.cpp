@@ -137,19 +137,38 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
               {"iterations_per_snapshot", pl.iterations_per_snapshot},
               {"snapshots_planned", pl.iterations_per_snapshot.size()},
               {"floating_points", trace}};
-    if (r.hand) {
-      const auto& h = *r.hand;
+    g["status"] = grasp::ToString(pl.status);
+    g["planner_mode"] = r.planner_mode;
+    if (pl.hand) {
+      const auto& h = *pl.hand;
       const Eigen::Quaterniond q(h.T_world_palm.linear());
       g["wrist_pose"] = {{"translation", Vec(h.T_world_palm.translation())},
                          {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+      json fingers = json::array();
+      for (size_t i = 0; i < h.margins.size(); ++i) {
+        const auto& m = h.margins[i];
+        fingers.push_back(
+            {{"finger", h.fingers[i]},
+             {"joint_positions", std::vector<double>(h.q[i].data(), h.q[i].data() + h.q[i].size())},
+             {"ik_converged", m.ik_converged},
+             {"ik_residual_m", m.ik_residual_m},
+             {"joint_limit_margin", m.joint},
+             {"inverse_condition", m.inverse_condition},
+             {"palm_distance_m", m.palm_distance_m},
+             {"finger_distance_m", m.finger_distance_m},
+             {"table_clearance_m", m.table_clearance_m},
+             {"margin", m.margin}});
+      }
       g["hand"] = {{"name", h.hand},
-                   {"finger_of_contact", h.fingers},
-                   {"ik_residual_m", h.ik_residual_m},
-                   {"joint_limit_margin", h.joint_margin},
-                   {"inverse_condition", h.inverse_condition},
+                   {"standoff_m", h.standoff_m},
+                   {"fingers", fingers},
                    {"min_finger_distance_m", h.min_finger_distance_m},
                    {"min_palm_distance_m", h.min_palm_distance_m},
-                   {"reachable", h.reachable}};
+                   {"min_table_clearance_m", h.min_table_clearance_m},
+                   {"reachable", h.reachable},
+                   {"within_limits", h.within_limits},
+                   {"collision_free", h.collision_free},
+                   {"ik_solves", pl.ik_solves}};
     }
     j["grasp"] = g;
     j["timing_ms"]["planning"] = pl.planning_ms;

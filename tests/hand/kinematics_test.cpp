@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
 #include <filesystem>
 #include <random>
 
@@ -101,7 +103,15 @@ TEST(Kinematics, MarginsAndSingularity) {
   // A straight finger (all flexions 0) is singular: it cannot extend.
   Eigen::VectorXd straight = Eigen::VectorXd::Zero(4);
   FingertipJacobian(h, d, 0, straight);
-  EXPECT_LT(InverseConditionNumber(d.J), 1e-9);
+  // From the eigenvalues of J J^T: the floor is sqrt(machine epsilon), 1.5e-8.
+  EXPECT_LT(InverseConditionNumber(d.J), 1e-7);
+  // Against the SVD on a generic configuration.
+  Eigen::VectorXd q(4);
+  q << 0.1, -0.3, 0.7, 0.4;
+  FingertipJacobian(h, d, 0, q);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(d.J);
+  EXPECT_NEAR(InverseConditionNumber(d.J), svd.singularValues()[2] / svd.singularValues()[0],
+              1e-12);
   FingertipJacobian(h, d, 0, f.MidRange());
   EXPECT_GT(InverseConditionNumber(d.J), 0.05);
 }

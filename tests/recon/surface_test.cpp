@@ -235,7 +235,10 @@ TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
   bool monotonic = true, sizes_ok = true;
   double first_volume = -1, last_volume = -1;
   std::thread reader([&] {
-    while (!done.load()) {
+    // Reads until the writer is done, then once more: under load the reader may first run
+    // after the reconstruction has finished, and must still see the final snapshot.
+    for (bool last = false; !last;) {
+      last = done.load();
       auto snap = buffer.Latest();
       if (snap) {
         if (snap->step < last_step) monotonic = false;

@@ -1,8 +1,8 @@
 // The local grasp planner (the paper's section V-A): floating contacts on the current
 // reconstruction surface, moved by the field of equation (5) (plane, centre of mass,
 // equilateral, area and barrier forces, projected on the tangent plane) towards a planar,
-// equilateral grasp. This first part works on one surface snapshot, without the hand's
-// kinematic barriers; the hand barriers and the two-thread pipeline build on it.
+// equilateral grasp, on one surface snapshot at a time. With a HandBarrier the hand's kinematic
+// barrier joins the field (hand_barrier.hpp); the two-thread pipeline is pipeline/plan.hpp.
 #pragma once
 
 #include <Eigen/Core>
@@ -13,6 +13,13 @@
 #include "visgrasp/recon/surface.hpp"
 
 namespace visgrasp::grasp {
+
+class HandBarrier;
+
+/// How contacts move: continuously inside the grid's quads with a controlled step (ours), or the
+/// paper's rule (to the 8-ring node best aligned with f', while |f'| > sigma_f).
+enum class PlannerMode { kContinuous, kDiscrete };
+const char* ToString(PlannerMode m);
 
 /// A contact floating on the grid: u along the meridian index (wraps at n_m), v along the
 /// parallel index in [0, n_p - 1] (the poles are not reached).
@@ -35,7 +42,7 @@ struct PlannerOptions {
   double k_cm = 1.0;       ///< k_cm
   double k_e = 1.0;        ///< k_e
   double k_a = 0.03;       ///< k_a (DESIGN.md "Planner, measured": k_a = 1 swamps the others)
-  double k_b = 1.0;        ///< barrier weight (the table)
+  double k_b = 1.0;        ///< barrier weight (the table; the hand's is HandBarrierOptions::k_b)
   double sigma_f = 0.002;  ///< convergence threshold on every |f'_i|
   double step = 0.05;      ///< initial step, fraction of the length scale per unit force
   double max_step = 0.5;
@@ -44,9 +51,27 @@ struct PlannerOptions {
   /// Lengths are divided by this (m) so that plane and centre-of-mass forces are comparable
   /// with the angle (rad) and unit area forces; 0: the surface's mean radius.
   double length_scale = 0;
+  PlannerMode mode = PlannerMode::kContinuous;
+  /// Continuous mode: a snapshot's planning also ends when no contact has moved more than
+  /// stationary_tolerance (m) per iteration for stationary_iterations iterations (the step
+  /// control shrinks the step at each reversal, so forces balanced across a barrier's ring end
+  /// here rather than below sigma_f). Reported as kStationary.
+  double stationary_tolerance = 1e-5;
+  int stationary_iterations = 10;
 
   void Validate() const;
+  /// The paper's values: every k = 1, sigma_f = 0.002, the discrete 8-ring rule.
+  static PlannerOptions Paper();
 };
+
+enum class PlanStatus {
+  kConverged,         ///< every |f'_i| <= sigma_f
+  kStationary,        ///< the contacts stopped moving with some |f'_i| > sigma_f (a balance)
+  kStepCap,           ///< the iteration cap came first
+  kUnreachable,       ///< converged or not, the hand cannot reach the final floating contacts
+  kNoReachableStart,  ///< no placement of the hand reached the initial contacts, nor the final
+};
+const char* ToString(PlanStatus s);
 
 struct GraspMetrics {
   double equilateral_error_deg = 0;  ///< mean |theta_i - 2 pi / n_f|
@@ -67,6 +92,8 @@ struct PlannerState {
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  ///< orientation kept between iterations
   std::vector<std::vector<Eigen::Vector3d>> trace;          ///< every contact position visited
   int iterations = 0;
+  /// With a hand: whether the first placement reached every initial floating contact.
+  std::optional<bool> initially_reachable;
 };
 
 /// Seeds the planner from world points (the preshape's initial grasp) on `surface`.
@@ -75,7 +102,8 @@ PlannerState InitialState(const recon::Snapshot& surface,
                           const Eigen::Vector3d& plane_normal, const PlannerOptions& options);
 
 struct SnapshotPlan {
-  bool converged = false;
+  PlanStatus status = PlanStatus::kStepCap;
+  bool converged = false;  ///< kConverged or kStationary
   int iterations = 0;
   double max_force = 0;  ///< largest |f'_i| at the end
   GraspMetrics metrics;
@@ -83,9 +111,12 @@ struct SnapshotPlan {
 };
 
 /// \brief Moves the contacts on one snapshot until every |f'_i| <= sigma_f or the iteration cap.
-/// `support_plane` (a, b, c, d; object where a x + b y + c z + d >= 0) repels contacts.
+/// `support_plane` (a, b, c, d; object where a x + b y + c z + d >= 0) repels contacts. With
+/// `hand`, the hand is (re)placed for the contacts at the start (a wide search on the first and
+/// the final snapshot) and its kinematic barrier acts on every contact.
 SnapshotPlan PlanOnSnapshot(const recon::Snapshot& surface, PlannerState& state,
                             const PlannerOptions& options,
-                            const std::optional<Eigen::Vector4d>& support_plane = std::nullopt);
+                            const std::optional<Eigen::Vector4d>& support_plane = std::nullopt,
+                            HandBarrier* hand = nullptr);
 
 }  // namespace visgrasp::grasp

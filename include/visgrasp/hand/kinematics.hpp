@@ -69,7 +69,8 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data,
 /// Smallest surface distance between two fingers' capsules (negative when they overlap), m.
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
                             const std::vector<PlacedCapsule>& b);
-/// Smallest distance between a finger's capsules (except those of its first link) and the palm.
+/// Smallest distance between a finger's capsules and the palm, except the capsules attached to it
+/// (of link 0 or 1, with an end within radius + 2 mm of the palm box).
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger);
 /// Distance between segments [p0, p1] and [q0, q1].
 double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,

@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "visgrasp/grasp/hand_barrier.hpp"
 #include "visgrasp/grasp/planner.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/recon/surface.hpp"
@@ -21,15 +22,22 @@ struct PlanningOptions {
   int iterations_per_snapshot =
       100;  ///< planner cap on an intermediate snapshot (the final one uses planner.max_iterations)
   bool keep_history = false;  ///< keep every snapshot in the result (always in serial mode)
+  /// The hand whose kinematic barrier joins the planner (nullptr: floating contacts only). It
+  /// must outlive the call.
+  const hand::HandModel* hand = nullptr;
+  grasp::HandBarrierOptions barrier;
 };
 
 struct PlanningResult {
   recon::ReconstructionResult reconstruction;
   grasp::PlannerState state;
   grasp::SnapshotPlan final_plan;
-  std::vector<int> iterations_per_snapshot;  ///< one entry per snapshot planned on
-  double reconstruction_ms = 0;              ///< the reconstruction thread's own time
-  double planning_ms = 0;                    ///< time spent planning (summed over snapshots)
+  std::vector<int> iterations_per_snapshot;                ///< one entry per snapshot planned on
+  grasp::PlanStatus status = grasp::PlanStatus::kStepCap;  ///< of the final snapshot's plan
+  std::optional<grasp::HandCheck> hand;  ///< the final grasp's kinematic check, with a hand
+  int ik_solves = 0;                     ///< IK calls made by the barrier
+  double reconstruction_ms = 0;          ///< the reconstruction thread's own time
+  double planning_ms = 0;                ///< time spent planning (summed over snapshots)
   double wall_ms = 0;
 };
 

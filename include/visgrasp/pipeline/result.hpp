@@ -30,16 +30,7 @@ struct RunRecord {
   std::optional<eval::ReconstructionAccuracy> reconstruction_accuracy;
   std::optional<PlanningResult>
       planning;  ///< when planning ran (its reconstruction is `reconstruction`)
-  /// Kinematic check of the final grasp with a hand (placement, IK), when a hand was given.
-  struct HandCheck {
-    std::string hand;
-    Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
-    std::vector<int> fingers;
-    std::vector<double> ik_residual_m, joint_margin, inverse_condition;
-    double min_finger_distance_m = 0, min_palm_distance_m = 0;
-    bool reachable = false;
-  };
-  std::optional<HandCheck> hand;
+  std::string planner_mode = "continuous";
   std::map<std::string, std::string> files;  ///< role -> file name relative to the run folder
   bool truth_known = false;
 };

@@ -1,0 +1,129 @@
+// The hand in the planner (the paper's kinematic barrier, DESIGN.md "Barrier forces"): the hand
+// placed for the current contacts, each finger's IK to its floating target (contact + delta_f *
+// normal), a margin in [0, 1] per configuration (joint limits, singularity, finger-finger and
+// finger-palm clearance, links above the table; IK failure is 0) and the barrier force of a
+// contact from the margins on a ring of 8 points around it. The same object checks the final
+// grasp (HandCheck) so that the planner and the result agree on what the hand can do.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "visgrasp/hand/hand_model.hpp"
+#include "visgrasp/hand/kinematics.hpp"
+
+namespace visgrasp::grasp {
+
+struct HandBarrierOptions {
+  double delta_f = 0.02;  ///< m, the floating safety distance along the surface normal
+  double k_b = 1.0;       ///< barrier weight: g(s) = k_b (1/s - 1) for s < 1, capped at g_max
+  double g_max = 10.0;
+  /// The margin of each criterion is its value over a reference, clamped to [0, 1]:
+  double joint_reference = 0.1;  ///< JointLimitMargin (2 min distance to a limit / range)
+  double singularity_reference = 0.05;  ///< inverse condition number of the tip Jacobian
+  double safety_distance = 0.005;       ///< m; finger-finger and finger-palm clearance at s = 0
+  double collision_reference = 0.01;    ///< m of clearance beyond safety_distance for s = 1
+  double table_reference = 0.005;       ///< m of link clearance above the table for s = 1
+  /// Ring radius, in grid cells (the 8-ring of the paper is one cell).
+  double ring_cells = 0.5;
+  /// The ring is skipped when the contact's own unclamped margin is at least this (its
+  /// neighbours' barrier is then zero to within the margin's variation over one ring radius).
+  double ring_skip_margin = 1.5;
+  hand::IkOptions ik{1e-4, 40, 0, 1e-3};  ///< a contact's own target: warm started, no restarts
+  /// Ring points start from the contact's solution 1-2 mm away: a few iterations suffice, and
+  /// an unreachable ring point should not cost 40.
+  int ring_ik_iterations = 25;
+
+  void Validate() const;
+};
+
+/// The margins of one finger configuration.
+struct FingerMargins {
+  bool ik_converged = false;
+  double ik_residual_m = 0;
+  double joint = 0;              ///< JointLimitMargin
+  double inverse_condition = 0;  ///< sigma_min / sigma_max
+  double palm_distance_m = 0;    ///< finger-palm capsule distance
+  double finger_distance_m = 0;  ///< smallest distance to the other fingers' capsules
+  double table_clearance_m = 0;  ///< lowest link surface above the table (inf without one)
+  double margin = 0;             ///< min over the normalised criteria, unclamped above 1
+};
+
+/// The kinematic check of a grasp: placement, configurations, margins.
+struct HandCheck {
+  std::string hand;
+  Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
+  double standoff_m = 0;
+  std::vector<int> fingers;  ///< finger index per contact
+  std::vector<Eigen::VectorXd> q;
+  std::vector<FingerMargins> margins;
+  double min_finger_distance_m = 0, min_palm_distance_m = 0, min_table_clearance_m = 0;
+  bool reachable = false;  ///< every IK converged
+  bool within_limits = false;
+  bool collision_free = false;  ///< clearances at least the safety distance, links above the table
+  bool ok() const { return reachable && within_limits && collision_free; }
+};
+
+class HandBarrier {
+ public:
+  /// `model` must outlive this object. Throws core::Error when the hand has fewer than n_f
+  /// fingers.
+  HandBarrier(const hand::HandModel& model, int n_f, const HandBarrierOptions& options = {},
+              const std::optional<Eigen::Vector4d>& support_plane = std::nullopt);
+
+  /// \brief Places the hand for contacts with outward normals: palm facing the plane from the
+  /// side of `plane_normal`, on the normal through `centre`. A search over the standoff and the
+  /// rotation about the normal keeps the placement with every IK converged and the largest
+  /// smallest margin (else the smallest worst residual). `wide`: the full search (first and
+  /// final snapshot); otherwise a local one around the current placement.
+  void Place(const std::vector<Eigen::Vector3d>& positions,
+             const std::vector<Eigen::Vector3d>& normals, const Eigen::Vector3d& plane_normal,
+             const Eigen::Vector3d& centre, bool wide);
+  bool placed() const { return placed_; }
+  /// Uses a given placement (a wrist fixed by the arm); its `fingers` must match n_f.
+  void SetPlacement(const hand::Placement& placement);
+
+  /// Margins of contact slot i with its floating target at `target_world`. `commit` keeps the
+  /// configuration as the slot's current one (the warm start and the other fingers' obstacle).
+  FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit);
+  FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit,
+                         const hand::IkOptions& ik);
+
+  /// \brief The barrier force on contact i (planner units): sum over 8 ring points p_k around
+  /// p in the tangent plane (t1, t2 orthonormal, ring radius r) of g(s_k) (p - p_k) / |p - p_k|.
+  Eigen::Vector3d Force(size_t i, const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
+                        const Eigen::Vector3d& t1, const Eigen::Vector3d& t2, double r);
+
+  /// g(s) of the options.
+  double Barrier(double margin) const;
+
+  /// The check of the final grasp at the current placement.
+  HandCheck Check(const std::vector<Eigen::Vector3d>& positions,
+                  const std::vector<Eigen::Vector3d>& normals);
+
+  const hand::HandModel& model() const { return *model_; }
+  const hand::Placement& placement() const { return placement_; }
+  const HandBarrierOptions& options() const { return options_; }
+  int ik_solves() const { return ik_solves_; }
+
+ private:
+  double PlacementScore(const hand::Placement& p, const std::vector<Eigen::Vector3d>& targets,
+                        const hand::IkOptions& ik);
+  double LinkTableClearance(const std::vector<hand::PlacedCapsule>& caps) const;
+  double PalmTableClearance() const;  ///< lowest palm box corner above the table
+
+  const hand::HandModel* model_;
+  HandBarrierOptions options_;
+  std::optional<Eigen::Vector4d> support_;  ///< normalised
+  hand::HandData data_;
+  hand::Placement placement_;
+  bool placed_ = false;
+  std::vector<Eigen::VectorXd> q_;                       ///< per contact slot
+  std::vector<std::vector<hand::PlacedCapsule>> caps_;  ///< per slot, palm frame
+  int ik_solves_ = 0;
+};
+
+}  // namespace visgrasp::grasp

@@ -1,0 +1,286 @@
+#include "visgrasp/grasp/hand_barrier.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::grasp {
+namespace {
+
+using Eigen::Vector3d;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+void HandBarrierOptions::Validate() const {
+  core::Validator v("HandBarrierOptions");
+  v.Require(delta_f >= 0, "delta_f", delta_f, "must be >= 0 m")
+      .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
+      .Require(g_max > 0, "g_max", g_max, "must be > 0")
+      .Require(joint_reference > 0 && joint_reference <= 1, "joint_reference", joint_reference,
+               "must be in (0, 1]")
+      .Require(singularity_reference > 0 && singularity_reference <= 1, "singularity_reference",
+               singularity_reference, "must be in (0, 1]")
+      .Require(safety_distance >= 0, "safety_distance", safety_distance, "must be >= 0 m")
+      .Require(collision_reference > 0, "collision_reference", collision_reference,
+               "must be > 0 m")
+      .Require(table_reference > 0, "table_reference", table_reference, "must be > 0 m")
+      .Require(ring_cells > 0 && ring_cells <= 2, "ring_cells", ring_cells, "must be in (0, 2]")
+      .Require(ring_skip_margin >= 1, "ring_skip_margin", ring_skip_margin, "must be >= 1");
+  v.Throw();
+  ik.Validate();
+}
+
+HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrierOptions& o,
+                         const std::optional<Eigen::Vector4d>& support)
+    : model_(&model), options_(o), data_(model) {
+  o.Validate();
+  placement_.fingers = hand::ChooseFingers(model, n_f);  // throws when the hand has too few
+  if (support) support_ = *support / support->head<3>().norm();
+  q_.resize(static_cast<size_t>(n_f));
+  caps_.resize(static_cast<size_t>(n_f));
+  for (int i = 0; i < n_f; ++i) {
+    q_[static_cast<size_t>(i)] =
+        model.fingers[static_cast<size_t>(placement_.fingers[static_cast<size_t>(i)])].MidRange();
+  }
+}
+
+double HandBarrier::Barrier(double s) const {
+  if (s >= 1) return 0;
+  if (s <= 0) return options_.g_max;
+  return std::min(options_.k_b * (1 / s - 1), options_.g_max);
+}
+
+double HandBarrier::LinkTableClearance(const std::vector<hand::PlacedCapsule>& caps) const {
+  if (!support_) return kInf;
+  double h = kInf;
+  const Eigen::Isometry3d& T = placement_.T_world_palm;
+  for (const auto& c : caps) {
+    for (const Vector3d& x : {c.a, c.b}) {
+      h = std::min(h, support_->head<3>().dot(T * x) + (*support_)[3] - c.radius);
+    }
+  }
+  return h;
+}
+
+double HandBarrier::PalmTableClearance() const {
+  if (!support_ || !model_->palm.valid) return kInf;
+  double h = kInf;
+  const auto& b = model_->palm;
+  for (int k = 0; k < 8; ++k) {
+    const Vector3d corner = b.centre + Vector3d((k & 1 ? 1 : -1) * b.half_extents.x(),
+                                                (k & 2 ? 1 : -1) * b.half_extents.y(),
+                                                (k & 4 ? 1 : -1) * b.half_extents.z());
+    h = std::min(h, support_->head<3>().dot(placement_.T_world_palm * corner) + (*support_)[3]);
+  }
+  return h;
+}
+
+FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool commit) {
+  return Evaluate(i, target_world, commit, options_.ik);
+}
+
+FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool commit,
+                                    const hand::IkOptions& ik_options) {
+  const int f = placement_.fingers[i];
+  const hand::Finger& finger = model_->fingers[static_cast<size_t>(f)];
+  const HandBarrierOptions& o = options_;
+  FingerMargins m;
+  const Vector3d target = placement_.T_world_palm.inverse() * target_world;
+  const hand::IkResult ik = hand::SolveIk(*model_, data_, f, target, q_[i], ik_options);
+  ++ik_solves_;
+  m.ik_converged = ik.status == hand::IkStatus::kConverged;
+  m.ik_residual_m = ik.residual;
+  if (!m.ik_converged && !commit) return m;  // margin 0: the rest does not matter
+  m.joint = hand::JointLimitMargin(finger, ik.q);
+  hand::FingertipJacobian(*model_, data_, f, ik.q);
+  m.inverse_condition = hand::InverseConditionNumber(data_.J);
+  std::vector<hand::PlacedCapsule> caps = hand::PlaceCapsules(*model_, data_, f, ik.q);
+  m.palm_distance_m = hand::FingerPalmDistance(*model_, caps);
+  m.finger_distance_m = kInf;
+  for (size_t j = 0; j < caps_.size(); ++j) {
+    if (j != i && !caps_[j].empty())
+      m.finger_distance_m = std::min(m.finger_distance_m, hand::FingerFingerDistance(caps, caps_[j]));
+  }
+  m.table_clearance_m = LinkTableClearance(caps);
+  const double clearance = std::min(m.palm_distance_m, m.finger_distance_m);
+  m.margin = std::min({m.joint / o.joint_reference, m.inverse_condition / o.singularity_reference,
+                       (clearance - o.safety_distance) / o.collision_reference,
+                       m.table_clearance_m / o.table_reference});
+  if (!m.ik_converged) m.margin = 0;
+  if (commit) {
+    q_[i] = ik.q;
+    caps_[i] = std::move(caps);
+  }
+  return m;
+}
+
+Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
+                            const Vector3d& t1, const Vector3d& t2, double r) {
+  const double d = options_.delta_f;
+  const FingerMargins centre = Evaluate(i, p + d * normal, true);
+  if (centre.margin >= options_.ring_skip_margin) return Vector3d::Zero();
+  Vector3d force = Vector3d::Zero();
+  hand::IkOptions ring = options_.ik;
+  ring.max_iterations = options_.ring_ik_iterations;
+  ring.restarts = 0;
+  for (int k = 0; k < 8; ++k) {
+    const double phi = k * M_PI / 4;
+    const Vector3d dir = std::cos(phi) * t1 + std::sin(phi) * t2;
+    const FingerMargins m = Evaluate(i, p + r * dir + d * normal, false, ring);
+    force -= Barrier(m.margin) * dir;  // (p - p_k) / |p - p_k| = -dir
+  }
+  return force;
+}
+
+double HandBarrier::PlacementScore(const hand::Placement& p, const std::vector<Vector3d>& targets,
+                                   const hand::IkOptions& search) {
+  const hand::Placement saved = placement_;
+  placement_ = p;
+  const auto saved_q = q_;
+  const auto saved_caps = caps_;
+  for (auto& c : caps_) c.clear();
+  double worst_residual = 0, smallest = kInf;
+  bool all = true;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    q_[i] = model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
+    const FingerMargins m = Evaluate(i, targets[i], true, search);
+    all = all && m.ik_converged;
+    worst_residual = std::max(worst_residual, m.ik_residual_m);
+    smallest = std::min(smallest, m.margin);
+  }
+  // The collision margins of the first fingers did not see the later ones: one more pass.
+  for (size_t i = 0; i < targets.size() && all; ++i)
+    smallest = std::min(smallest, Evaluate(i, targets[i], false, search).margin);
+  q_ = saved_q;
+  caps_ = saved_caps;
+  const double palm = PalmTableClearance();
+  placement_ = saved;
+  if (palm < 0) return -2 + palm;  // the palm under the table: worse than any reachable grasp
+  return all ? std::min(smallest, 2.0) : -1 - worst_residual;
+}
+
+void HandBarrier::Place(const std::vector<Vector3d>& positions, const std::vector<Vector3d>& normals,
+                        const Vector3d& plane_normal, const Vector3d& centre, bool wide) {
+  VISGRASP_ASSERT(positions.size() == q_.size() && normals.size() == q_.size());
+  const Vector3d n = plane_normal.normalized();
+  std::vector<Vector3d> targets(positions.size());
+  for (size_t i = 0; i < positions.size(); ++i)
+    targets[i] = positions[i] + options_.delta_f * normals[i];
+  // The base of the search: for the wide one the placement of hand::PlaceHand (finger bases
+  // aligned with the contacts); for the local one the current placement, turned with the plane
+  // and moved to the new centre (keeping its finger assignment: PlaceHand may assign anew).
+  hand::Placement base;
+  if (placed_ && !wide) {
+    base = placement_;
+    const Eigen::Vector3d old_n = -(placement_.T_world_palm.linear() * model_->palm_normal);
+    base.T_world_palm.linear() =
+        Eigen::Quaterniond::FromTwoVectors(old_n.normalized(), n).toRotationMatrix() *
+        placement_.T_world_palm.linear();
+  } else {
+    base = hand::PlaceHand(*model_, positions, n, centre);
+  }
+  // Candidates relative to the base: a rotation psi about n and a standoff.
+  auto make = [&](double psi, double standoff) {
+    hand::Placement c = base;
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(psi, n).toRotationMatrix() * base.T_world_palm.linear();
+    c.T_world_palm.linear() = R;
+    c.standoff = standoff;
+    c.T_world_palm.translation() = centre + n * standoff - R * model_->palm.centre;
+    return c;
+  };
+  double best_psi = 0, best_standoff = base.standoff;
+  // The coarse search with a cheap IK (from mid-range, no restarts), the refinement with two.
+  hand::IkOptions coarse = options_.ik, fine = options_.ik;
+  coarse.max_iterations = 20;
+  coarse.restarts = 0;
+  fine.restarts = 2;
+  const hand::IkOptions* search = wide ? &coarse : &fine;
+  double best = PlacementScore(make(best_psi, best_standoff), targets, *search);
+  auto consider = [&](double psi, double standoff) {
+    if (standoff < 0) return;
+    const double s = PlacementScore(make(psi, standoff), targets, *search);
+    if (s > best + 1e-12) best = s, best_psi = psi, best_standoff = standoff;
+  };
+  double dpsi = 2.5 * M_PI / 180, dh = 0.0025;
+  if (wide) {
+    for (int a = -3; a <= 3; ++a)
+      for (int h = 0; h <= 12; ++h) consider(a * 10 * M_PI / 180, 0.01 * h);
+    dpsi = 5 * M_PI / 180;
+    dh = 0.005;
+    search = &fine;
+    best = PlacementScore(make(best_psi, best_standoff), targets, fine);
+  }
+  for (int round = 0; round < (wide ? 3 : 1); ++round) {
+    const double p0 = best_psi, h0 = best_standoff;
+    for (int a = -1; a <= 1; ++a)
+      for (int h = -1; h <= 1; ++h)
+        if (a != 0 || h != 0) consider(p0 + a * dpsi, h0 + h * dh);
+    dpsi *= 0.5;
+    dh *= 0.5;
+  }
+  placement_ = make(best_psi, best_standoff);
+  placed_ = true;
+  for (auto& c : caps_) c.clear();
+  for (size_t i = 0; i < targets.size(); ++i) {
+    q_[i] = model_->fingers[static_cast<size_t>(placement_.fingers[i])].MidRange();
+    Evaluate(i, targets[i], true, fine);
+  }
+}
+
+void HandBarrier::SetPlacement(const hand::Placement& p) {
+  core::Validator v("Placement");
+  v.Require(p.fingers.size() == q_.size(), "fingers", static_cast<int>(p.fingers.size()),
+            "must name one finger per contact");
+  for (int f : p.fingers)
+    v.Require(f >= 0 && f < static_cast<int>(model_->size()), "finger", f, "no such finger");
+  v.Throw();
+  placement_ = p;
+  placed_ = true;
+  for (size_t i = 0; i < q_.size(); ++i) {
+    q_[i] = model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
+    caps_[i].clear();
+  }
+}
+
+HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
+                             const std::vector<Vector3d>& normals) {
+  VISGRASP_ASSERT(placed_);
+  HandCheck c;
+  c.hand = model_->name;
+  c.T_world_palm = placement_.T_world_palm;
+  c.standoff_m = placement_.standoff;
+  c.fingers = placement_.fingers;
+  std::vector<Vector3d> targets(positions.size());
+  for (size_t i = 0; i < positions.size(); ++i)
+    targets[i] = positions[i] + options_.delta_f * normals[i];
+  // Converge every configuration with restarts, then measure with the others in place.
+  hand::IkOptions full = options_.ik;
+  full.restarts = 8;
+  full.max_iterations = 60;
+  for (size_t i = 0; i < targets.size(); ++i) Evaluate(i, targets[i], true, full);
+  c.reachable = c.within_limits = true;
+  c.min_finger_distance_m = c.min_palm_distance_m = c.min_table_clearance_m = kInf;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const FingerMargins m = Evaluate(i, targets[i], true);
+    c.q.push_back(q_[i]);
+    c.margins.push_back(m);
+    c.reachable = c.reachable && m.ik_converged;
+    const hand::Finger& fi = model_->fingers[static_cast<size_t>(placement_.fingers[i])];
+    for (int k = 0; k < fi.dofs(); ++k)
+      c.within_limits = c.within_limits && q_[i][k] >= fi.Lower()[k] && q_[i][k] <= fi.Upper()[k];
+    c.min_finger_distance_m = std::min(c.min_finger_distance_m, m.finger_distance_m);
+    c.min_palm_distance_m = std::min(c.min_palm_distance_m, m.palm_distance_m);
+    c.min_table_clearance_m = std::min(c.min_table_clearance_m, m.table_clearance_m);
+  }
+  c.min_table_clearance_m = std::min(c.min_table_clearance_m, PalmTableClearance());
+  c.collision_free = c.min_finger_distance_m >= options_.safety_distance &&
+                     c.min_palm_distance_m >= options_.safety_distance &&
+                     c.min_table_clearance_m >= 0;
+  return c;
+}
+
+}  // namespace visgrasp::grasp

@@ -1,0 +1,94 @@
+#include "visgrasp/grasp/hand_barrier.hpp"
+
+#include <gtest/gtest.h>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+hand::Placement Identity(int n_f) {
+  hand::Placement p;
+  for (int i = 0; i < n_f; ++i) p.fingers.push_back(i);
+  return p;  // palm frame = world frame
+}
+
+TEST(HandBarrier, BarrierFunction) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  HandBarrierOptions o;
+  o.k_b = 2;
+  o.g_max = 10;
+  HandBarrier b(h, 3, o);
+  EXPECT_EQ(b.Barrier(1.0), 0.0);
+  EXPECT_EQ(b.Barrier(3.0), 0.0);
+  EXPECT_DOUBLE_EQ(b.Barrier(0.5), 2.0);       // k_b (1/s - 1)
+  EXPECT_DOUBLE_EQ(b.Barrier(0.1), 10.0);      // 18, capped
+  EXPECT_DOUBLE_EQ(b.Barrier(0.0), 10.0);      // IK failure
+  EXPECT_DOUBLE_EQ(b.Barrier(-0.3), 10.0);     // a collision
+}
+
+TEST(HandBarrier, MarginsOfReachableAndUnreachableTargets) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  HandBarrier b(h, 3);
+  b.SetPlacement(Identity(3));
+  hand::HandData d(h);
+  // Finger 0's tip at mid-range is reachable with margins from the model's own functions.
+  const Vector3d mid = hand::FingertipPosition(h, d, 0, h.fingers[0].MidRange());
+  const FingerMargins m = b.Evaluate(0, mid, true);
+  EXPECT_TRUE(m.ik_converged);
+  EXPECT_LE(m.ik_residual_m, 1e-4);
+  EXPECT_GT(m.margin, 0.5);
+  EXPECT_GT(m.palm_distance_m, 0.0);
+  // 30 cm out is beyond the 13 cm reach: margin 0.
+  const FingerMargins far = b.Evaluate(0, Vector3d(0.35, 0, 0.05), false);
+  EXPECT_FALSE(far.ik_converged);
+  EXPECT_EQ(far.margin, 0.0);
+}
+
+// Near the edge of the workspace the barrier pushes the contact back inside: its force along the
+// outward radial direction is negative, and far inside it is zero.
+TEST(HandBarrier, ForcePointsBackIntoTheWorkspace) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  HandBarrierOptions o;
+  o.delta_f = 0;  // the target is the contact itself
+  HandBarrier b(h, 3, o);
+  b.SetPlacement(Identity(3));
+  // From finger 0's tip at mid-range, scan outward along +x for the edge of its workspace.
+  hand::HandData d(h);
+  const Vector3d mid = hand::FingertipPosition(h, d, 0, h.fingers[0].MidRange());
+  const Vector3d normal = Vector3d::UnitZ(), t1 = Vector3d::UnitX(), t2 = Vector3d::UnitY();
+  double edge = 0;
+  for (double x = mid.x(); x < mid.x() + 0.1; x += 0.001) {
+    if (!b.Evaluate(0, Vector3d(x, 0, mid.z()), true).ik_converged) break;
+    edge = x;
+  }
+  ASSERT_GT(edge, mid.x() + 0.01);
+  const Vector3d near_edge = b.Force(0, Vector3d(edge - 0.001, 0, mid.z()), normal, t1, t2, 0.003);
+  EXPECT_LT(near_edge.x(), -1.0) << near_edge.transpose();
+  EXPECT_NEAR(near_edge.y(), 0.0, 0.5);  // the finger's plane is y = 0: symmetric
+  b.SetPlacement(Identity(3));  // back to the mid-range warm start
+  EXPECT_GE(b.Evaluate(0, mid, true).margin, 1.5);
+  EXPECT_EQ(b.Force(0, mid, normal, t1, t2, 0.003), Vector3d::Zero());
+}
+
+TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  HandBarrierOptions o;
+  o.ring_cells = 0;
+  try {
+    HandBarrier b(h, 3, o);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ring_cells = 0"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(HandBarrier(h, 5), core::Error);  // radial3 has 3 fingers
+  HandBarrier b(h, 3);
+  hand::Placement p = Identity(3);
+  p.fingers[1] = 7;
+  EXPECT_THROW(b.SetPlacement(p), core::Error);
+}
+
+}  // namespace
+}  // namespace visgrasp::grasp
