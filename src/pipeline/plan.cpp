@@ -50,12 +50,16 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     recon::SnapshotBuffer buffer;
     std::atomic<bool> done{false};
     std::thread planner([&] {
+      // A snapshot is new when its step or its finality differs: the final snapshot can carry
+      // the same step as the periodic one published just before it.
       int last_step = -1;
+      bool last_final = false;
       for (;;) {
         const bool finished = done.load(std::memory_order_acquire);
         const auto s = buffer.Latest();
-        if (s && s->step != last_step) {
+        if (s && (s->step != last_step || s->final != last_final)) {
           last_step = s->step;
+          last_final = s->final;
           plan_on(*s, s->final);
           if (s->final) break;
         } else if (finished) {
