@@ -17,6 +17,7 @@ add_library(visgrasp
   hand/kinematics.cpp
   grasp/planner.cpp
   grasp/hand_barrier.cpp
+  traj/trajectory.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
   pipeline/plan.cpp

@@ -14,6 +14,7 @@
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/pipeline/result.hpp"
@@ -435,6 +436,75 @@ void PrintPlan(const PreshapeOutput& p) {
       pl.planning_ms);
 }
 
+struct TrajFlags {
+  traj::TrajectoryOptions options;
+};
+
+void AddTrajOptions(CLI::App* cmd, TrajFlags& f) {
+  cmd->add_option("--max-speed", f.options.max_speed, "fingertip speed limit, m/s")
+      ->capture_default_str();
+  cmd->add_option("--max-accel", f.options.max_acceleration, "fingertip acceleration limit, m/s^2")
+      ->capture_default_str();
+  cmd->add_option("--control-rate", f.options.control_rate, "CLIK rate, Hz")
+      ->capture_default_str();
+  cmd->add_option("--gain", f.options.gain, "CLIK gain K, 1/s (K / rate < 2)")
+      ->capture_default_str();
+  cmd->add_option("--output-rate", f.options.output_rate, "rate of the written points, Hz")
+      ->capture_default_str();
+  cmd->add_option("--default-joint-velocity", f.options.default_joint_velocity,
+                  "rad/s (m/s) for joints whose URDF gives no velocity limit (0: an error)")
+      ->capture_default_str();
+}
+
+// The finger trajectories and their tracking, after RunPlan. Returns the exit code.
+int RunTrajectory(PreshapeOutput& p, const PlanFlags& pf, const TrajFlags& tf) {
+  tf.options.Validate();
+  const hand::HandModel hand_model = hand::LoadHandByName(pf.hand);
+  const auto t0 = std::chrono::steady_clock::now();
+  p.record.trajectory = traj::PlanTrajectory(
+      hand_model, pipeline::MotionFromPlan(*p.record.planning, pf.delta_f), tf.options);
+  p.record.timing_ms["trajectory"] = MsSince(t0);
+  p.record.timing_ms["total"] += p.record.timing_ms["trajectory"];
+  p.record.stage = "run";
+  const auto& t = *p.record.trajectory;
+  if (t.status != traj::TrajectoryStatus::kOk) {
+    p.record.status = std::string("no trajectory: ") + traj::ToString(t.status) + ": " + t.message;
+    return 1;
+  }
+  return 0;
+}
+
+void WriteTrajectory(const std::string& dir, PreshapeOutput& p) {
+  if (!p.record.trajectory || p.record.trajectory->points.empty()) return;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  traj::WriteTrajectoryJson((fs::path(dir) / "trajectory.json").string(), *p.record.trajectory);
+  traj::WriteTrajectoryCsv((fs::path(dir) / "trajectory.csv").string(), *p.record.trajectory);
+  p.record.files["trajectory"] = "trajectory.json";
+  p.record.files["trajectory_csv"] = "trajectory.csv";
+}
+
+void PrintTrajectory(const PreshapeOutput& p) {
+  if (!p.record.trajectory) return;
+  const auto& t = *p.record.trajectory;
+  if (t.status != traj::TrajectoryStatus::kOk) {
+    std::printf("trajectory: %s: %s\n", traj::ToString(t.status), t.message.c_str());
+    return;
+  }
+  double rms = 0, fin = 0, angle = 0;
+  for (const auto& tr : t.tracking) {
+    rms = std::max(rms, tr.rms_error_m);
+    fin = std::max(fin, tr.final_to_contact_m);
+    angle = std::max(angle, tr.approach_angle_deg);
+  }
+  std::printf(
+      "trajectory: %.2f s (approach from %.2f s), %d via points, %zu points; CLIK tracking RMS "
+      "%.3f mm, max %.3f mm; fingertips %.3f mm from the contacts, approach %.2f deg off the "
+      "normal; %.2f ms\n",
+      t.duration_s, t.approach_start_s, t.via_points, t.points.size(), 1e3 * rms,
+      1e3 * t.max_tracking_error_m, 1e3 * fin, angle, p.record.timing_ms.at("trajectory"));
+}
+
 struct HandFlags {
   std::string hand = "radial4";
   std::string palm_link;
@@ -603,6 +673,15 @@ int main(int argc, char** argv) {
       "files and result.json with the grasp (contacts, metrics, wrist pose, floating points)",
       pl, true, true);
 
+  StageFlags rn;
+  TrajFlags run_traj;
+  auto* run = AddStageCommand(
+      app, "run",
+      "end to end: preshape, reconstruction and planning in parallel, finger trajectories "
+      "tracked by CLIK: writes the files of plan, trajectory.json, trajectory.csv and result.json",
+      rn, true, true);
+  AddTrajOptions(run, run_traj);
+
   HandFlags hand_flags;
   auto* hand_cmd = app.add_subcommand(
       "hand",
@@ -629,7 +708,8 @@ int main(int argc, char** argv) {
   demo_flags.source.object = "teddy";
   std::string demo_out = "out/demo";
   auto* demo = app.add_subcommand(
-      "demo", "the default scene (procedural teddy bear, 13 views): renders it and preshapes");
+      "demo", "the default scene (procedural teddy bear, 13 views, radial3) end to end: render, "
+      "preshape, reconstruction and planning, trajectories");
   demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
   try {
@@ -674,6 +754,24 @@ int main(int argc, char** argv) {
       }
       if (code != 0) std::fprintf(stderr, "visgrasp: %s\n", p.record.status.c_str());
       return code;
+    } else if (*run) {
+      FinishSceneFlags(rn.scene);
+      ReconOptions(rn.rec);
+      run_traj.options.Validate();
+      hand::LoadHandByName(rn.plan.hand);
+      PreshapeOutput p = RunPreshape(rn.scene, rn.sil, rn.pre);
+      int code = RunPlan(p, rn.rec, rn.plan);
+      if (code == 0) code = RunTrajectory(p, rn.plan, run_traj);
+      WriteTrajectory(rn.out, p);
+      WriteReconstruct(rn.out, p);
+      if (!quiet) {
+        PrintPreshape(rn.out, p);
+        PrintReconstruct(p);
+        PrintPlan(p);
+        PrintTrajectory(p);
+      }
+      if (code != 0) std::fprintf(stderr, "visgrasp: %s\n", p.record.status.c_str());
+      return code;
     } else if (*hand_cmd) {
       RunHand(hand_flags);
     } else if (*reconstruct) {
@@ -694,18 +792,21 @@ int main(int argc, char** argv) {
       rf.snapshots_every = 20;
       PlanFlags pf;
       pf.hand = "radial3";
-      const int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
+      int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
+      if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
       WriteRenderedScene(demo_out, p.scene);
+      WriteTrajectory(demo_out, p);
       WriteReconstruct(demo_out, p);
       if (!quiet) {
         PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
         PrintPreshape(demo_out, p);
         PrintReconstruct(p);
         PrintPlan(p);
+        PrintTrajectory(p);
         if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
         std::printf(
-            "note: finger trajectories, control, the evaluation on the true object and the "
-            "figures are not implemented yet; the demo stops after planning\n");
+            "note: the evaluation on the true object (force closure) and the figures are not "
+            "implemented yet\n");
       }
     }
   } catch (const core::Error& e) {

@@ -169,11 +169,11 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions, const std::vecto
   std::vector<Vector3d> targets(positions.size());
   for (size_t i = 0; i < positions.size(); ++i)
     targets[i] = positions[i] + options_.delta_f * normals[i];
-  // The base of the search: for the wide one the placement of hand::PlaceHand (finger bases
-  // aligned with the contacts); for the local one the current placement, turned with the plane
-  // and moved to the new centre (keeping its finger assignment: PlaceHand may assign anew).
+  // The base of the search: the first time the placement of hand::PlaceHand (finger bases
+  // aligned with the contacts); afterwards the current placement, turned with the plane and
+  // moved to the new centre, so that the finger assignment stays (the trajectories follow it).
   hand::Placement base;
-  if (placed_ && !wide) {
+  if (placed_) {
     base = placement_;
     const Eigen::Vector3d old_n = -(placement_.T_world_palm.linear() * model_->palm_normal);
     base.T_world_palm.linear() =

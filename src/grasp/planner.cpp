@@ -149,6 +149,7 @@ PlannerState InitialState(const recon::Snapshot& s, const std::vector<Vector3d>&
   st.last_force.assign(points.size(), Vector3d::Zero());
   st.plane_normal = normal.normalized();
   st.trace.resize(points.size());
+  st.trace_normals.resize(points.size());
   return st;
 }
 
@@ -263,8 +264,10 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
       break;
     }
     double largest_move = 0;
+    if (hand) st.trace_wrist.push_back(hand->placement().T_world_palm);
     for (size_t i = 0; i < n; ++i) {
       st.trace[i].push_back(p[i]);
+      st.trace_normals[i].push_back(normals[i]);
       if (discrete) {
         // The paper's rule: to the 8-ring node whose direction best matches f'.
         if (fp[i].norm() <= o.sigma_f) continue;

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <thread>
 
+#include "visgrasp/core/error.hpp"
+
 namespace visgrasp::pipeline {
 namespace {
 
@@ -91,6 +93,23 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   }
   out.wall_ms = Ms(t0, std::chrono::steady_clock::now());
   return out;
+}
+
+traj::GraspMotion MotionFromPlan(const PlanningResult& r, double delta_f) {
+  if (!r.hand) {
+    throw core::Error(core::ErrorKind::kInvalidInput, "", "hand", "none",
+                      "a trajectory needs a plan made with a hand");
+  }
+  traj::GraspMotion m;
+  m.fingers = r.hand->fingers;
+  m.positions = r.state.trace;
+  m.normals = r.state.trace_normals;
+  m.wrist.assign(r.state.trace_wrist.begin(), r.state.trace_wrist.end());
+  m.final_positions = r.final_plan.positions;
+  m.final_normals = r.final_plan.normals;
+  m.final_wrist = r.hand->T_world_palm;
+  m.delta_f = delta_f;
+  return m;
 }
 
 }  // namespace visgrasp::pipeline

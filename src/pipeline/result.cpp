@@ -173,6 +173,29 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     j["grasp"] = g;
     j["timing_ms"]["planning"] = pl.planning_ms;
   }
+  if (r.trajectory) {
+    const auto& t = *r.trajectory;
+    json tracking = json::array();
+    for (const auto& tr : t.tracking)
+      tracking.push_back({{"rms_error_m", tr.rms_error_m},
+                          {"max_error_m", tr.max_error_m},
+                          {"final_error_m", tr.final_error_m},
+                          {"final_to_contact_m", tr.final_to_contact_m},
+                          {"approach_angle_deg", tr.approach_angle_deg}});
+    json tj = {{"status", traj::ToString(t.status)},
+               {"message", t.message},
+               {"max_tracking_error_m", t.max_tracking_error_m},
+               {"duration_s", t.duration_s},
+               {"approach_start_s", t.approach_start_s},
+               {"via_points", t.via_points},
+               {"skipped_via_points", t.skipped_via_points},
+               {"points", t.points.size()},
+               {"joint_names", t.joint_names},
+               {"fingers", tracking}};
+    if (r.files.count("trajectory")) tj["file"] = r.files.at("trajectory");
+    if (r.files.count("trajectory_csv")) tj["csv"] = r.files.at("trajectory_csv");
+    j["trajectory"] = tj;
+  }
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");
   f << j.dump(2) << "\n";

@@ -6,6 +6,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/StdVector>
 #include <optional>
 #include <string>
 #include <vector>
@@ -91,6 +93,9 @@ struct PlannerState {
   std::vector<Eigen::Vector3d> last_force;
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  ///< orientation kept between iterations
   std::vector<std::vector<Eigen::Vector3d>> trace;          ///< every contact position visited
+  std::vector<std::vector<Eigen::Vector3d>> trace_normals;  ///< the surface normal there
+  /// With a hand: the wrist (palm) pose at each traced iteration (the same for every finger).
+  std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> trace_wrist;
   int iterations = 0;
   /// With a hand: whether the first placement reached every initial floating contact.
   std::optional<bool> initially_reachable;

@@ -11,6 +11,7 @@
 #include "visgrasp/grasp/planner.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/recon/surface.hpp"
+#include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/vision/silhouette.hpp"
 
 namespace visgrasp::pipeline {
@@ -48,5 +49,9 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
                                   const vision::SilhouetteLookup& hull,
                                   const std::optional<Eigen::Vector4d>& support_plane,
                                   const PlanningOptions& options);
+
+/// The planner's record of a run with a hand as the trajectory module's input. Throws
+/// core::Error when the run had no hand (no wrist poses).
+traj::GraspMotion MotionFromPlan(const PlanningResult& result, double delta_f);
 
 }  // namespace visgrasp::pipeline

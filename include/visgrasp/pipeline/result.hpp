@@ -11,6 +11,7 @@
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/recon/surface.hpp"
+#include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/vision/silhouette.hpp"
 
 namespace visgrasp::pipeline {
@@ -31,6 +32,7 @@ struct RunRecord {
   std::optional<PlanningResult>
       planning;  ///< when planning ran (its reconstruction is `reconstruction`)
   std::string planner_mode = "continuous";
+  std::optional<traj::Trajectory> trajectory;  ///< when `run` made one
   std::map<std::string, std::string> files;  ///< role -> file name relative to the run folder
   bool truth_known = false;
 };

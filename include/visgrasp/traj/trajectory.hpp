@@ -1,0 +1,95 @@
+// Finger trajectories and kinematic control (the paper's section V-C): the planner's sequence of
+// floating configurations become via points, smoothed by a spatial low-pass filter (one-step
+// delay), joined by a C1 path at the safety distance delta_f along the surface normal that ends
+// exactly at the final floating configuration, then an approach along the inward normal with
+// delta_f ramped to zero. A time law bounds fingertip speed and acceleration; one closed-loop
+// IK controller per finger at 1 kHz (q' = J+ (p'_d + K e), damped near singularities, joint
+// position and velocity limits) tracks the paths while the wrist follows its planned pose.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/StdVector>
+#include <string>
+#include <vector>
+
+#include "visgrasp/hand/hand_model.hpp"
+
+namespace visgrasp::traj {
+
+using Isometries = std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>;
+
+/// What the planner produced, in the world frame.
+struct GraspMotion {
+  std::vector<int> fingers;  ///< hand finger index per contact
+  /// Per contact: the contact position and outward normal at each planner iteration.
+  std::vector<std::vector<Eigen::Vector3d>> positions, normals;
+  Isometries wrist;  ///< the wrist (palm) pose at each iteration (size = positions[i].size())
+  std::vector<Eigen::Vector3d> final_positions, final_normals;
+  Eigen::Isometry3d final_wrist = Eigen::Isometry3d::Identity();
+  double delta_f = 0.02;  ///< m
+};
+
+struct TrajectoryOptions {
+  double via_spacing = 0.01;   ///< m; via points at least this far apart (the largest finger move)
+  double filter_alpha = 0.3;   ///< low-pass y_k = a x_k + (1 - a) y_{k-1}
+  double max_speed = 0.1;      ///< m/s, fingertip
+  double max_acceleration = 0.5;  ///< m/s^2, fingertip
+  double control_rate = 1000;     ///< Hz
+  double gain = 50;               ///< K (1/s); K / rate must be < 2
+  double damping = 0.01;          ///< lambda_max of the damped pseudo-inverse (m)
+  double singular_threshold = 0.02;  ///< inverse condition number below which damping starts
+  double output_rate = 100;          ///< Hz of the written points (the last point always)
+  /// Joint speed for joints whose URDF gives none (0: such a joint is an error).
+  double default_joint_velocity = 0;
+
+  void Validate() const;
+};
+
+enum class TrajectoryStatus {
+  kOk,
+  kUnreachableStart,    ///< IK fails at the path's first point
+  kLeavesWorkspace,     ///< the tracking error exceeded its bound (the path left the workspace)
+  kNoVelocityLimit,     ///< a joint has no velocity limit and no default was given
+};
+const char* ToString(TrajectoryStatus s);
+
+struct JointPoint {
+  std::vector<double> positions, velocities;
+  double time_from_start = 0;  ///< s
+};
+
+struct FingerTracking {
+  double rms_error_m = 0, max_error_m = 0, final_error_m = 0;
+  double final_to_contact_m = 0;  ///< actual fingertip at the end to the final contact
+  double approach_angle_deg = 0;  ///< last 5 mm of the actual approach to the inward normal
+};
+
+struct Trajectory {
+  TrajectoryStatus status = TrajectoryStatus::kOk;
+  std::string message;
+  std::vector<std::string> joint_names;  ///< independent joints of the used fingers, in order
+  std::vector<JointPoint> points;        ///< at output_rate, as ROS JointTrajectory points
+  Isometries wrist;                      ///< wrist pose at each output point (world)
+  /// Per finger, desired and actual fingertip paths at each output point (world).
+  std::vector<std::vector<Eigen::Vector3d>> desired, actual;
+  std::vector<FingerTracking> tracking;
+  double duration_s = 0;
+  double approach_start_s = 0;  ///< time at which the approach along the normal starts
+  int via_points = 0;
+  int skipped_via_points = 0;  ///< leading ones out of the hand's reach at their wrist pose
+  double max_tracking_error_m = 0;
+  double max_velocity_jump = 0;  ///< m/s: largest change of desired fingertip speed per step
+};
+
+/// \brief Builds the fingertip paths from `motion` and tracks them with CLIK on `hand`. Bad
+/// options throw core::Error; an untrackable path is a status with a message.
+Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& motion,
+                          const TrajectoryOptions& options = {});
+
+/// Writes trajectory JSON (format "visgrasp.trajectory/1") and CSV (time, positions,
+/// velocities). Throws core::Error on I/O failure.
+void WriteTrajectoryJson(const std::string& path, const Trajectory& t);
+void WriteTrajectoryCsv(const std::string& path, const Trajectory& t);
+
+}  // namespace visgrasp::traj

@@ -1,0 +1,183 @@
+#include "visgrasp/traj/trajectory.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iterator>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/kinematics.hpp"
+
+namespace visgrasp::traj {
+namespace {
+
+using Eigen::Vector3d;
+
+// A planner-like record for `hand` with the wrist at the identity: each finger's floating point
+// follows FK of a joint path from mid-range towards a second in-limit configuration (so it is
+// reachable by construction, and curved), the contact delta_f inside along the outward
+// direction from the palm centre.
+GraspMotion SyntheticMotion(const hand::HandModel& h, int n_f, double delta_f, int iterations) {
+  GraspMotion m;
+  m.delta_f = delta_f;
+  hand::HandData d(h);
+  for (int i = 0; i < n_f; ++i) m.fingers.push_back(i);
+  m.positions.resize(static_cast<size_t>(n_f));
+  m.normals.resize(static_cast<size_t>(n_f));
+  for (int k = 0; k < iterations; ++k) m.wrist.push_back(Eigen::Isometry3d::Identity());
+  for (int i = 0; i < n_f; ++i) {
+    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
+    const Eigen::VectorXd a = f.MidRange();
+    const Eigen::VectorXd b = f.Lower() + 0.3 * (f.Upper() - f.Lower());
+    for (int k = 0; k <= iterations; ++k) {
+      const double u = static_cast<double>(k) / iterations;
+      const Eigen::VectorXd q = a + (0.5 - 0.5 * std::cos(M_PI * u)) * (b - a);
+      const Vector3d tip = hand::FingertipPosition(h, d, i, q);
+      const Vector3d n = (tip - h.palm.centre).normalized();
+      if (k < iterations) {
+        m.positions[static_cast<size_t>(i)].push_back(tip - delta_f * n);
+        m.normals[static_cast<size_t>(i)].push_back(n);
+      } else {
+        m.final_positions.push_back(tip - delta_f * n);
+        m.final_normals.push_back(n);
+      }
+    }
+  }
+  return m;
+}
+
+// The acceptance on one hand: ends at the contacts, perpendicular approach, continuous
+// velocity, tracking, joint limits, and bit-identical repetition.
+void ExpectGoodTrajectory(const hand::HandModel& h, int n_f, double delta_f) {
+  const GraspMotion m = SyntheticMotion(h, n_f, delta_f, 200);
+  TrajectoryOptions o;
+  o.default_joint_velocity = 2.0;  // for URDFs without velocity limits
+  const Trajectory t = PlanTrajectory(h, m, o);
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk) << h.name << ": " << t.message;
+  ASSERT_EQ(t.tracking.size(), static_cast<size_t>(n_f));
+  for (const auto& tr : t.tracking) {
+    EXPECT_LE(tr.final_to_contact_m, 0.5e-3) << h.name;
+    EXPECT_LE(tr.final_error_m, 0.5e-3) << h.name;
+    EXPECT_LE(tr.rms_error_m, 1e-3) << h.name;
+    EXPECT_LE(tr.approach_angle_deg, 2.0) << h.name;
+  }
+  // Continuous velocity: no change of the desired fingertip velocity larger than one control
+  // step at the acceleration limit (the time law keeps |p''| s'^2 + |p'| s'' <= a_max).
+  EXPECT_LE(t.max_velocity_jump, o.max_acceleration / o.control_rate * 1.01) << h.name;
+  // Joint limits at every point; the last point at rest.
+  size_t col = 0;
+  for (int i = 0; i < n_f; ++i) {
+    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
+    for (int k = 0; k < f.dofs(); ++k, ++col) {
+      for (const auto& p : t.points) {
+        EXPECT_GE(p.positions[col], f.Lower()[k] - 1e-12) << h.name;
+        EXPECT_LE(p.positions[col], f.Upper()[k] + 1e-12) << h.name;
+      }
+      EXPECT_EQ(t.points.back().velocities[col], 0.0);
+    }
+  }
+  EXPECT_EQ(col, t.joint_names.size());
+  EXPECT_NEAR(t.points.back().time_from_start, t.duration_s, 1e-9);
+  EXPECT_NEAR(t.duration_s - t.approach_start_s, 0.0, 10.0);
+  // Bit-identical repetition.
+  const Trajectory again = PlanTrajectory(h, m, o);
+  ASSERT_EQ(again.points.size(), t.points.size());
+  for (size_t k = 0; k < t.points.size(); ++k) {
+    EXPECT_EQ(again.points[k].positions, t.points[k].positions);
+    EXPECT_EQ(again.points[k].velocities, t.points[k].velocities);
+    EXPECT_EQ(again.points[k].time_from_start, t.points[k].time_from_start);
+  }
+  std::printf("%s: %.2f s, %d via points, RMS %.4f mm, final %.4f mm, approach %.3f deg\n",
+              h.name.c_str(), t.duration_s, t.via_points, 1e3 * t.tracking[0].rms_error_m,
+              1e3 * t.tracking[0].final_to_contact_m, t.tracking[0].approach_angle_deg);
+}
+
+TEST(Trajectory, ShippedHandsTrackTheirPaths) {
+  ExpectGoodTrajectory(hand::LoadHandByName("radial3"), 3, 0.02);
+  ExpectGoodTrajectory(hand::LoadHandByName("radial4"), 4, 0.02);
+}
+
+TEST(Trajectory, AllegroTracksItsPaths) {
+  VISGRASP_REQUIRE_SHARED("hands/allegro_hand/allegro_hand_right.urdf");
+  const hand::HandModel h =
+      hand::LoadHand(testing::SharedData("hands/allegro_hand/allegro_hand_right.urdf"));
+  ExpectGoodTrajectory(h, 4, 0.01);
+}
+
+TEST(Trajectory, TheTimeLawRespectsSpeedAndAcceleration) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const GraspMotion m = SyntheticMotion(h, 3, 0.02, 100);
+  TrajectoryOptions o;
+  o.max_speed = 0.05;
+  o.output_rate = o.control_rate;  // every controller step
+  const Trajectory t = PlanTrajectory(h, m, o);
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk);
+  const double dt = 1.0 / o.control_rate;
+  for (size_t i = 0; i < 3; ++i) {
+    double vmax = 0;
+    for (size_t k = 1; k < t.desired[i].size(); ++k)
+      vmax = std::max(vmax, (t.desired[i][k] - t.desired[i][k - 1]).norm() / dt);
+    EXPECT_LE(vmax, o.max_speed * 1.02);  // finite differences of the sampled path
+    EXPECT_GT(vmax, o.max_speed * 0.5);   // and the law does use the speed it is given
+  }
+}
+
+TEST(Trajectory, BadInputIsAStatusOrANamedError) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  // A final contact a metre away: the path leaves the workspace.
+  GraspMotion far = SyntheticMotion(h, 3, 0.02, 50);
+  far.final_positions[0] += Vector3d(1.0, 0, 0);
+  const Trajectory t = PlanTrajectory(h, far, {});
+  EXPECT_EQ(t.status, TrajectoryStatus::kLeavesWorkspace) << t.message;
+  EXPECT_NE(t.message.find("f0_tip"), std::string::npos) << t.message;
+  // Every point out of reach: no start.
+  GraspMotion nowhere = SyntheticMotion(h, 3, 0.02, 5);
+  for (auto& p : nowhere.final_positions) p += Vector3d(0, 0, 1.0);
+  for (auto& tr : nowhere.positions)
+    for (auto& p : tr) p += Vector3d(0, 0, 1.0);
+  EXPECT_EQ(PlanTrajectory(h, nowhere, {}).status, TrajectoryStatus::kUnreachableStart);
+  // A joint without a velocity limit, and no default.
+  hand::HandModel slow = h;
+  slow.fingers[1].joints[2].velocity = 0;
+  const Trajectory nv = PlanTrajectory(slow, SyntheticMotion(h, 3, 0.02, 20), {});
+  EXPECT_EQ(nv.status, TrajectoryStatus::kNoVelocityLimit);
+  EXPECT_NE(nv.message.find("f1_flexion2"), std::string::npos) << nv.message;
+  TrajectoryOptions with_default;
+  with_default.default_joint_velocity = 1.0;
+  EXPECT_EQ(PlanTrajectory(slow, SyntheticMotion(h, 3, 0.02, 20), with_default).status,
+            TrajectoryStatus::kOk);
+  // Options: K T_s >= 2 is unstable.
+  TrajectoryOptions unstable;
+  unstable.gain = 2500;
+  try {
+    PlanTrajectory(h, SyntheticMotion(h, 3, 0.02, 20), unstable);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("gain = 2500"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trajectory, FilesFollowTheRosTrajectoryLayout) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const Trajectory t = PlanTrajectory(h, SyntheticMotion(h, 3, 0.02, 50), {});
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk);
+  const std::string dir = testing::TempDir("traj_files");
+  WriteTrajectoryJson(dir + "/t.json", t);
+  WriteTrajectoryCsv(dir + "/t.csv", t);
+  std::ifstream csv(dir + "/t.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("time_from_start,f0_abduction,f0_flexion1", 0), 0u) << header;
+  size_t rows = 0;
+  for (std::string line; std::getline(csv, line);) ++rows;
+  EXPECT_EQ(rows, t.points.size());
+  std::ifstream js(dir + "/t.json");
+  const std::string text((std::istreambuf_iterator<char>(js)), {});
+  EXPECT_NE(text.find("\"format\": \"visgrasp.trajectory/1\""), std::string::npos);
+  EXPECT_NE(text.find("\"time_from_start\""), std::string::npos);
+  EXPECT_THROW(WriteTrajectoryJson("/nonexistent/dir/t.json", t), core::Error);
+}
+
+}  // namespace
+}  // namespace visgrasp::traj
