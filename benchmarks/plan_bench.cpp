@@ -3,6 +3,7 @@
 // threads (target 40 ms wall).
 #include <benchmark/benchmark.h>
 
+#include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
@@ -51,16 +52,73 @@ static void BM_PlanFinalSnapshot(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanFinalSnapshot)->Unit(benchmark::kMicrosecond);
 
+static void BM_PlanFinalSnapshotWithHand(benchmark::State& state) {
+  const Prepared& p = DefaultScene();
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  grasp::PlannerOptions o;
+  int iterations = 0, solves = 0;
+  for (auto _ : state) {
+    grasp::HandBarrier barrier(radial3, 3, {}, p.views.support_plane);
+    Eigen::Vector3d n = p.pre.grasp.plane_normal;
+    if (n.z() < 0) n = -n;
+    grasp::PlannerState st = grasp::InitialState(p.rec.surface, p.pre.grasp.contacts, n, o);
+    const grasp::SnapshotPlan plan =
+        grasp::PlanOnSnapshot(p.rec.surface, st, o, p.views.support_plane, &barrier);
+    iterations = plan.iterations;
+    solves = barrier.ik_solves();
+    benchmark::DoNotOptimize(plan.positions.data());
+  }
+  state.counters["iterations"] = iterations;
+  state.counters["ik_solves"] = solves;
+  state.counters["us_per_move"] = benchmark::Counter(
+      iterations, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.SetLabel(
+      "teddy, radial3 barrier: wide placement, then to convergence on the final surface");
+}
+BENCHMARK(BM_PlanFinalSnapshotWithHand)->Unit(benchmark::kMillisecond);
+
 static void BM_ReconstructAndPlan(benchmark::State& state) {
   const Prepared& p = DefaultScene();
   const vision::SilhouetteLookup hull(p.views, p.sil);
+  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   pipeline::PlanningOptions o;
   o.parallel = state.range(0) != 0;
+  o.hand = state.range(1) != 0 ? &radial3 : nullptr;
+  o.reconstruction.snapshot_every = 10;
   for (auto _ : state) {
     const pipeline::PlanningResult r =
         pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
     benchmark::DoNotOptimize(r.final_plan.positions.data());
   }
-  state.SetLabel(o.parallel ? "default scene, two threads" : "default scene, serial");
+  state.SetLabel(std::string(o.parallel ? "default scene, two threads" : "default scene, serial") +
+                 (o.hand ? ", radial3 barrier" : ", floating contacts only"));
 }
-BENCHMARK(BM_ReconstructAndPlan)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReconstructAndPlan)
+    ->Args({1, 1})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+static void BM_Trajectory(benchmark::State& state) {
+  const Prepared& p = DefaultScene();
+  const vision::SilhouetteLookup hull(p.views, p.sil);
+  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  pipeline::PlanningOptions o;
+  o.parallel = false;  // one fixed planner record for every repetition
+  o.hand = &radial3;
+  o.reconstruction.snapshot_every = 10;
+  const pipeline::PlanningResult r =
+      pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  const traj::GraspMotion motion = pipeline::MotionFromPlan(r, o.barrier.delta_f);
+  traj::Trajectory t;
+  for (auto _ : state) {
+    t = traj::PlanTrajectory(radial3, motion);
+    benchmark::DoNotOptimize(t.points.data());
+  }
+  state.counters["via_points"] = t.via_points;
+  state.counters["duration_s"] = t.duration_s;
+  state.counters["control_steps"] = t.duration_s * 1000;
+  state.SetLabel(std::string("default scene, radial3, 1 kHz CLIK: ") + traj::ToString(t.status));
+}
+BENCHMARK(BM_Trajectory)->Unit(benchmark::kMillisecond);

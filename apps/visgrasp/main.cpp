@@ -14,7 +14,6 @@
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
-#include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/pipeline/result.hpp"
@@ -24,6 +23,7 @@
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
+#include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/vision/silhouette.hpp"
 
 namespace fs = std::filesystem;
@@ -445,8 +445,7 @@ void AddTrajOptions(CLI::App* cmd, TrajFlags& f) {
       ->capture_default_str();
   cmd->add_option("--max-accel", f.options.max_acceleration, "fingertip acceleration limit, m/s^2")
       ->capture_default_str();
-  cmd->add_option("--control-rate", f.options.control_rate, "CLIK rate, Hz")
-      ->capture_default_str();
+  cmd->add_option("--control-rate", f.options.control_rate, "CLIK rate, Hz")->capture_default_str();
   cmd->add_option("--gain", f.options.gain, "CLIK gain K, 1/s (K / rate < 2)")
       ->capture_default_str();
   cmd->add_option("--output-rate", f.options.output_rate, "rate of the written points, Hz")
@@ -708,7 +707,8 @@ int main(int argc, char** argv) {
   demo_flags.source.object = "teddy";
   std::string demo_out = "out/demo";
   auto* demo = app.add_subcommand(
-      "demo", "the default scene (procedural teddy bear, 13 views, radial3) end to end: render, "
+      "demo",
+      "the default scene (procedural teddy bear, 13 views, radial3) end to end: render, "
       "preshape, reconstruction and planning, trajectories");
   demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 

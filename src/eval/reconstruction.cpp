@@ -194,8 +194,11 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
                      const AccuracyOptions& o, ReconstructionAccuracy& a) {
   // The dense visual hull by voxel carving over the surface's box (plus a margin).
   const vision::SilhouetteLookup hull(views, sil);
-  const double h = o.voxel_m;
   mesh::Box box = mesh::BoundingBox(surface);
+  // voxel_m, coarsened for large objects so that the grid stays below ~300 voxels a side (a
+  // 60 cm box at 1 mm would take 2e8 hull tests; the pixel-equivalent distances stay meaningful
+  // as long as a voxel is not much larger than a pixel's footprint).
+  const double h = std::max(o.voxel_m, (box.max - box.min).maxCoeff() / 300.0);
   box.min.array() -= 3 * h;
   box.max.array() += 3 * h;
   const Eigen::Vector3i n = ((box.max - box.min) / h).array().ceil().cast<int>().matrix();

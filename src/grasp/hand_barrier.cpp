@@ -24,8 +24,7 @@ void HandBarrierOptions::Validate() const {
       .Require(singularity_reference > 0 && singularity_reference <= 1, "singularity_reference",
                singularity_reference, "must be in (0, 1]")
       .Require(safety_distance >= 0, "safety_distance", safety_distance, "must be >= 0 m")
-      .Require(collision_reference > 0, "collision_reference", collision_reference,
-               "must be > 0 m")
+      .Require(collision_reference > 0, "collision_reference", collision_reference, "must be > 0 m")
       .Require(table_reference > 0, "table_reference", table_reference, "must be > 0 m")
       .Require(ring_cells > 0 && ring_cells <= 2, "ring_cells", ring_cells, "must be in (0, 2]")
       .Require(ring_skip_margin >= 1, "ring_skip_margin", ring_skip_margin, "must be >= 1");
@@ -102,7 +101,8 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   m.finger_distance_m = kInf;
   for (size_t j = 0; j < caps_.size(); ++j) {
     if (j != i && !caps_[j].empty())
-      m.finger_distance_m = std::min(m.finger_distance_m, hand::FingerFingerDistance(caps, caps_[j]));
+      m.finger_distance_m =
+          std::min(m.finger_distance_m, hand::FingerFingerDistance(caps, caps_[j]));
   }
   m.table_clearance_m = LinkTableClearance(caps);
   const double clearance = std::min(m.palm_distance_m, m.finger_distance_m);
@@ -117,11 +117,16 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   return m;
 }
 
-Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
-                            const Vector3d& t1, const Vector3d& t2, double r) {
+Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal, const Vector3d& t1,
+                            const Vector3d& t2, double r) {
   const double d = options_.delta_f;
   const FingerMargins centre = Evaluate(i, p + d * normal, true);
   if (centre.margin >= options_.ring_skip_margin) return Vector3d::Zero();
+  // A target farther out of reach than the ring radius: every ring point is out of reach too
+  // (the IK residual is the distance to the reachable set, up to the solver's tolerance), every
+  // g is g_max and the symmetric ring sums to zero.
+  if (!centre.ik_converged && centre.ik_residual_m > r + options_.ik.tolerance)
+    return Vector3d::Zero();
   Vector3d force = Vector3d::Zero();
   hand::IkOptions ring = options_.ik;
   ring.max_iterations = options_.ring_ik_iterations;
@@ -162,8 +167,9 @@ double HandBarrier::PlacementScore(const hand::Placement& p, const std::vector<V
   return all ? std::min(smallest, 2.0) : -1 - worst_residual;
 }
 
-void HandBarrier::Place(const std::vector<Vector3d>& positions, const std::vector<Vector3d>& normals,
-                        const Vector3d& plane_normal, const Vector3d& centre, bool wide) {
+void HandBarrier::Place(const std::vector<Vector3d>& positions,
+                        const std::vector<Vector3d>& normals, const Vector3d& plane_normal,
+                        const Vector3d& centre, bool wide) {
   VISGRASP_ASSERT(positions.size() == q_.size() && normals.size() == q_.size());
   const Vector3d n = plane_normal.normalized();
   std::vector<Vector3d> targets(positions.size());

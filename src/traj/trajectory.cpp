@@ -102,7 +102,8 @@ struct TimeLaw {
   std::pair<double, double> At(double time) const {
     if (time <= 0) return {0.0, 0.0};
     if (time >= t.back()) return {1.0, 0.0};
-    const size_t k = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), time) - t.begin()) - 1;
+    const size_t k =
+        static_cast<size_t>(std::upper_bound(t.begin(), t.end(), time) - t.begin()) - 1;
     const double ds = s[k + 1] - s[k];
     const double c = (sd[k + 1] * sd[k + 1] - sd[k] * sd[k]) / (2 * ds);
     const double tau = time - t[k];
@@ -154,15 +155,13 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
   const size_t nf = mo.fingers.size();
   core::Validator mv("GraspMotion");
   mv.Require(nf >= 1, "fingers", static_cast<int>(nf), "must be >= 1")
-      .Require(mo.final_positions.size() == nf && mo.final_normals.size() == nf,
-               "final_positions", static_cast<int>(mo.final_positions.size()),
-               "must have one entry per finger")
+      .Require(mo.final_positions.size() == nf && mo.final_normals.size() == nf, "final_positions",
+               static_cast<int>(mo.final_positions.size()), "must have one entry per finger")
       .Require(mo.positions.size() == nf && mo.normals.size() == nf, "positions",
                static_cast<int>(mo.positions.size()), "must have one trace per finger")
       .Require(mo.delta_f >= 0, "delta_f", mo.delta_f, "must be >= 0 m");
   for (size_t i = 0; i < nf && i < mo.positions.size(); ++i) {
-    mv.Require(mo.positions[i].size() == mo.wrist.size() &&
-                   mo.normals[i].size() == mo.wrist.size(),
+    mv.Require(mo.positions[i].size() == mo.wrist.size() && mo.normals[i].size() == mo.wrist.size(),
                "positions", static_cast<int>(mo.positions[i].size()),
                "every trace needs one normal and one wrist pose per point");
     mv.Require(mo.fingers[i] >= 0 && mo.fingers[i] < static_cast<int>(hand.size()), "finger",
@@ -216,8 +215,9 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       bool all = true;
       for (size_t i = 0; i < nf && all; ++i) {
         const int f = mo.fingers[i];
-        const Vector3d target = Tinv * Vector3d(mo.positions[i][picks[first]] +
-                                                mo.delta_f * mo.normals[i][picks[first]].normalized());
+        const Vector3d target =
+            Tinv * Vector3d(mo.positions[i][picks[first]] +
+                            mo.delta_f * mo.normals[i][picks[first]].normalized());
         all = hand::SolveIk(hand, dd, f, target, hand.fingers[static_cast<size_t>(f)].MidRange(),
                             check)
                   .status == hand::IkStatus::kConverged;
@@ -334,8 +334,8 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     hand::IkOptions start;
     start.restarts = 16;
     start.max_iterations = 100;
-    const hand::IkResult ik = hand::SolveIk(
-        hand, d, f, p0, hand.fingers[static_cast<size_t>(f)].MidRange(), start);
+    const hand::IkResult ik =
+        hand::SolveIk(hand, d, f, p0, hand.fingers[static_cast<size_t>(f)].MidRange(), start);
     if (ik.status != hand::IkStatus::kConverged) {
       out.status = TrajectoryStatus::kUnreachableStart;
       out.message = "finger " + hand.fingers[static_cast<size_t>(f)].name +
@@ -377,7 +377,8 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       const hand::Finger& finger = hand.fingers[static_cast<size_t>(f)];
       Vector3d pd, vd;
       desired(i, t, &pd, &vd);
-      if (step > 0) out.max_velocity_jump = std::max(out.max_velocity_jump, (vd - last_v[i]).norm());
+      if (step > 0)
+        out.max_velocity_jump = std::max(out.max_velocity_jump, (vd - last_v[i]).norm());
       last_v[i] = vd;
       const Vector3d p = hand::FingertipJacobian(hand, d, f, q[i]);
       const Vector3d e = pd - p;
@@ -425,7 +426,8 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       }
       double scale = 1;
       for (int k = 0; k < dq.size(); ++k)
-        if (std::abs(dq[k]) > vel_limit[i][k]) scale = std::min(scale, vel_limit[i][k] / std::abs(dq[k]));
+        if (std::abs(dq[k]) > vel_limit[i][k])
+          scale = std::min(scale, vel_limit[i][k] / std::abs(dq[k]));
       dq *= scale;
       const Eigen::VectorXd qn = (q[i] + Ts * dq).cwiseMax(lo).cwiseMin(hi);
       qd[i] = (qn - q[i]) / Ts;
@@ -463,8 +465,8 @@ void WriteTrajectoryJson(const std::string& path, const Trajectory& t) {
   json wrist = json::array();
   for (const auto& T : t.wrist) {
     const Eigen::Quaterniond q(T.linear());
-    wrist.push_back({{"translation", vec(T.translation())},
-                     {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}});
+    wrist.push_back(
+        {{"translation", vec(T.translation())}, {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}});
   }
   json fingers = json::array();
   for (size_t i = 0; i < t.tracking.size(); ++i) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "test_support.hpp"
@@ -339,6 +340,58 @@ TEST(Cli, PreshapeOnTheMiddleburyDino) {
   EXPECT_TRUE(fs::exists(dir + "/silhouettes/dinoSR0001.png"));
   EXPECT_TRUE(fs::exists(dir + "/ellipsoid.ply"));
   EXPECT_FALSE(fs::exists(dir + "/object.ply"));  // the truth is unknown for real images
+}
+
+}  // namespace
+}  // namespace visgrasp
+
+namespace visgrasp {
+namespace {
+
+TEST(Cli, RunGoesFromViewsToTrackedTrajectories) {
+  const std::string dir = testing::TempDir("cli_run");
+  const Outcome o = RunCli("run --object teddy --hand radial3 --fingers 3 --out " + dir + "/r");
+  ASSERT_EQ(o.code, 0) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/r/result.json"));
+  EXPECT_EQ(r["stage"], "run");
+  EXPECT_EQ(r["grasp"]["hand"]["reachable"], true);
+  EXPECT_EQ(r["grasp"]["hand"]["within_limits"], true);
+  EXPECT_EQ(r["grasp"]["hand"]["collision_free"], true);
+  EXPECT_LE(r["grasp"]["equilateral_error_deg"].get<double>(), 3.0);
+  EXPECT_LE(r["grasp"]["com_plane_distance_m"].get<double>(), 0.003);
+  const auto& t = r["trajectory"];
+  EXPECT_EQ(t["status"], "ok");
+  EXPECT_EQ(t["file"], "trajectory.json");
+  for (const auto& f : t["fingers"]) {
+    EXPECT_LE(f["rms_error_m"].get<double>(), 1e-3);
+    EXPECT_LE(f["final_error_m"].get<double>(), 0.5e-3);
+    EXPECT_LE(f["final_to_contact_m"].get<double>(), 0.5e-3);
+    EXPECT_LE(f["approach_angle_deg"].get<double>(), 2.0);
+  }
+  const nlohmann::json tj = nlohmann::json::parse(Slurp(dir + "/r/trajectory.json"));
+  EXPECT_EQ(tj["format"], "visgrasp.trajectory/1");
+  EXPECT_EQ(tj["joint_names"].size(), 12u);  // 3 fingers x 4 joints
+  EXPECT_EQ(tj["points"][0]["positions"].size(), 12u);
+  EXPECT_TRUE(fs::exists(dir + "/r/trajectory.csv"));
+}
+
+TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
+  const std::string dir = testing::TempDir("cli_unreachable");
+  const Outcome o =
+      RunCli("plan --object box --size 0.4 --hand radial3 --fingers 3 --out " + dir + "/p");
+  EXPECT_EQ(o.code, 1) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
+  EXPECT_NE(r["status"].get<std::string>().find("no grasp found"), std::string::npos)
+      << r["status"];
+  EXPECT_EQ(r["grasp"]["status"], "no reachable initial configuration");
+}
+
+TEST(Cli, RunBadOptionsExitTwo) {
+  const std::string dir = testing::TempDir("cli_run_bad");
+  const Outcome o = RunCli("run --object sphere --max-speed -1 --out " + dir + "/r");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find("max_speed = -1: must be > 0 m/s"), std::string::npos) << o.out;
+  EXPECT_FALSE(fs::exists(dir + "/r/result.json"));
 }
 
 }  // namespace

@@ -23,10 +23,10 @@ TEST(HandBarrier, BarrierFunction) {
   HandBarrier b(h, 3, o);
   EXPECT_EQ(b.Barrier(1.0), 0.0);
   EXPECT_EQ(b.Barrier(3.0), 0.0);
-  EXPECT_DOUBLE_EQ(b.Barrier(0.5), 2.0);       // k_b (1/s - 1)
-  EXPECT_DOUBLE_EQ(b.Barrier(0.1), 10.0);      // 18, capped
-  EXPECT_DOUBLE_EQ(b.Barrier(0.0), 10.0);      // IK failure
-  EXPECT_DOUBLE_EQ(b.Barrier(-0.3), 10.0);     // a collision
+  EXPECT_DOUBLE_EQ(b.Barrier(0.5), 2.0);    // k_b (1/s - 1)
+  EXPECT_DOUBLE_EQ(b.Barrier(0.1), 10.0);   // 18, capped
+  EXPECT_DOUBLE_EQ(b.Barrier(0.0), 10.0);   // IK failure
+  EXPECT_DOUBLE_EQ(b.Barrier(-0.3), 10.0);  // a collision
 }
 
 TEST(HandBarrier, MarginsOfReachableAndUnreachableTargets) {
@@ -68,7 +68,7 @@ TEST(HandBarrier, ForcePointsBackIntoTheWorkspace) {
   const Vector3d near_edge = b.Force(0, Vector3d(edge - 0.001, 0, mid.z()), normal, t1, t2, 0.003);
   EXPECT_LT(near_edge.x(), -1.0) << near_edge.transpose();
   EXPECT_NEAR(near_edge.y(), 0.0, 0.5);  // the finger's plane is y = 0: symmetric
-  b.SetPlacement(Identity(3));  // back to the mid-range warm start
+  b.SetPlacement(Identity(3));           // back to the mid-range warm start
   EXPECT_GE(b.Evaluate(0, mid, true).margin, 1.5);
   EXPECT_EQ(b.Force(0, mid, normal, t1, t2, 0.003), Vector3d::Zero());
 }

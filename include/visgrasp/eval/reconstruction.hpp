@@ -16,7 +16,8 @@ namespace visgrasp::eval {
 struct AccuracyOptions {
   double inside_tolerance_px = 1.0;  ///< inside every silhouette within this
   double border_tolerance_px = 1.5;  ///< on the border of at least one within this
-  double voxel_m = 0.001;            ///< dense visual hull resolution (1 mm or finer)
+  double voxel_m = 0.001;  ///< dense visual hull resolution (1 mm or finer; coarsened to keep
+                           ///< at most ~300 voxels along the longest side, reported)
   double coverage_tolerance_px = 3;  ///< true surface within this (pixel-equivalents) is covered
   bool carve_hull = true;            ///< (the dense hull uses the view set's support plane, as the
                                      ///< reconstruction's hull test does)

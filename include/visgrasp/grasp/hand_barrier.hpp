@@ -22,7 +22,7 @@ struct HandBarrierOptions {
   double k_b = 1.0;       ///< barrier weight: g(s) = k_b (1/s - 1) for s < 1, capped at g_max
   double g_max = 10.0;
   /// The margin of each criterion is its value over a reference, clamped to [0, 1]:
-  double joint_reference = 0.1;  ///< JointLimitMargin (2 min distance to a limit / range)
+  double joint_reference = 0.1;         ///< JointLimitMargin (2 min distance to a limit / range)
   double singularity_reference = 0.05;  ///< inverse condition number of the tip Jacobian
   double safety_distance = 0.005;       ///< m; finger-finger and finger-palm clearance at s = 0
   double collision_reference = 0.01;    ///< m of clearance beyond safety_distance for s = 1
@@ -121,7 +121,7 @@ class HandBarrier {
   hand::HandData data_;
   hand::Placement placement_;
   bool placed_ = false;
-  std::vector<Eigen::VectorXd> q_;                       ///< per contact slot
+  std::vector<Eigen::VectorXd> q_;                      ///< per contact slot
   std::vector<std::vector<hand::PlacedCapsule>> caps_;  ///< per slot, palm frame
   int ik_solves_ = 0;
 };

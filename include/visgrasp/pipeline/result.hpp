@@ -33,7 +33,7 @@ struct RunRecord {
       planning;  ///< when planning ran (its reconstruction is `reconstruction`)
   std::string planner_mode = "continuous";
   std::optional<traj::Trajectory> trajectory;  ///< when `run` made one
-  std::map<std::string, std::string> files;  ///< role -> file name relative to the run folder
+  std::map<std::string, std::string> files;    ///< role -> file name relative to the run folder
   bool truth_known = false;
 };
 

@@ -31,13 +31,13 @@ struct GraspMotion {
 };
 
 struct TrajectoryOptions {
-  double via_spacing = 0.01;   ///< m; via points at least this far apart (the largest finger move)
-  double filter_alpha = 0.3;   ///< low-pass y_k = a x_k + (1 - a) y_{k-1}
-  double max_speed = 0.1;      ///< m/s, fingertip
-  double max_acceleration = 0.5;  ///< m/s^2, fingertip
-  double control_rate = 1000;     ///< Hz
-  double gain = 50;               ///< K (1/s); K / rate must be < 2
-  double damping = 0.01;          ///< lambda_max of the damped pseudo-inverse (m)
+  double via_spacing = 0.01;  ///< m; via points at least this far apart (the largest finger move)
+  double filter_alpha = 0.3;  ///< low-pass y_k = a x_k + (1 - a) y_{k-1}
+  double max_speed = 0.1;     ///< m/s, fingertip
+  double max_acceleration = 0.5;     ///< m/s^2, fingertip
+  double control_rate = 1000;        ///< Hz
+  double gain = 50;                  ///< K (1/s); K / rate must be < 2
+  double damping = 0.01;             ///< lambda_max of the damped pseudo-inverse (m)
   double singular_threshold = 0.02;  ///< inverse condition number below which damping starts
   double output_rate = 100;          ///< Hz of the written points (the last point always)
   /// Joint speed for joints whose URDF gives none (0: such a joint is an error).
@@ -48,9 +48,9 @@ struct TrajectoryOptions {
 
 enum class TrajectoryStatus {
   kOk,
-  kUnreachableStart,    ///< IK fails at the path's first point
-  kLeavesWorkspace,     ///< the tracking error exceeded its bound (the path left the workspace)
-  kNoVelocityLimit,     ///< a joint has no velocity limit and no default was given
+  kUnreachableStart,  ///< IK fails at the path's first point
+  kLeavesWorkspace,   ///< the tracking error exceeded its bound (the path left the workspace)
+  kNoVelocityLimit,   ///< a joint has no velocity limit and no default was given
 };
 const char* ToString(TrajectoryStatus s);
 
