@@ -22,6 +22,7 @@ add_library(visgrasp
   pipeline/result.cpp
   pipeline/plan.cpp
   eval/reconstruction.cpp
+  eval/grasp_quality.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC

@@ -16,6 +16,7 @@ set(VISGRASP_TESTS
   grasp/planner_test.cpp
   grasp/hand_barrier_test.cpp
   traj/trajectory_test.cpp
+  eval/grasp_quality_test.cpp
   pipeline_plan_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)

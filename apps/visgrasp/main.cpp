@@ -11,6 +11,7 @@
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/core/log.hpp"
 #include "visgrasp/core/version.hpp"
+#include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
@@ -383,6 +384,16 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   p.record.stage = "plan";
   const auto& pr = *p.record.planning;
   const auto& hc = *pr.hand;
+  // The grasp on the true object, when it is known: each fingertip closes from its floating
+  // target along the inward reconstructed normal.
+  if (p.scene.truth) {
+    std::vector<Eigen::Vector3d> start, dir;
+    for (size_t i = 0; i < pr.final_plan.positions.size(); ++i) {
+      start.push_back(pr.final_plan.positions[i] + pf.delta_f * pr.final_plan.normals[i]);
+      dir.push_back(-pr.final_plan.normals[i]);
+    }
+    p.record.true_grasp = eval::EvaluateOnTruth(p.scene.truth->mesh, start, dir, pf.delta_f + 0.03);
+  }
   if (rec.status != recon::ReconstructionStatus::kConverged) {
     p.record.status =
         std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
@@ -434,6 +445,15 @@ void PrintPlan(const PreshapeOutput& p) {
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
       p.record.timing_ms.at("reconstruction_and_planning_wall"), pl.reconstruction_ms,
       pl.planning_ms);
+  if (p.record.true_grasp) {
+    const auto& g = *p.record.true_grasp;
+    std::printf(
+        "true object: %s, %s (epsilon %.4f; mu %.2f, %d-edge cones, torque scale 1/rho, rho "
+        "%.1f mm, L1 wrench space)\n",
+        g.all_hit ? "every fingertip meets the surface" : "a fingertip MISSES the surface",
+        g.quality.force_closure ? "force closure" : "NO force closure", g.quality.epsilon,
+        g.options.mu, g.options.cone_edges, 1e3 * g.rho_m);
+  }
 }
 
 struct TrajFlags {
@@ -804,9 +824,7 @@ int main(int argc, char** argv) {
         PrintPlan(p);
         PrintTrajectory(p);
         if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
-        std::printf(
-            "note: the evaluation on the true object (force closure) and the figures are not "
-            "implemented yet\n");
+        std::printf("note: the figures are not implemented yet\n");
       }
     }
   } catch (const core::Error& e) {

@@ -173,6 +173,22 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     j["grasp"] = g;
     j["timing_ms"]["planning"] = pl.planning_ms;
   }
+  if (r.true_grasp) {
+    const auto& g = *r.true_grasp;
+    json contacts = json::array();
+    for (size_t i = 0; i < g.positions.size(); ++i)
+      contacts.push_back(
+          {{"position", Vec(g.positions[i])}, {"normal", Vec(g.normals[i])}, {"hit", g.hit[i]}});
+    j["evaluation"]["true_object"] = {{"force_closure", g.quality.force_closure},
+                                      {"epsilon", g.quality.epsilon},
+                                      {"mu", g.options.mu},
+                                      {"cone_edges", g.options.cone_edges},
+                                      {"rho_m", g.rho_m},
+                                      {"wrench_space", "L1 (convex hull of the edge wrenches)"},
+                                      {"centre_of_mass", Vec(g.centre_of_mass)},
+                                      {"all_fingers_hit", g.all_hit},
+                                      {"contacts", contacts}};
+  }
   if (r.trajectory) {
     const auto& t = *r.trajectory;
     json tracking = json::array();

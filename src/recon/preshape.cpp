@@ -11,10 +11,9 @@ extern "C" {
 #include <cdd/setoper.h>
 
 #include <cdd/cdd.h>
-
-#include <libqhull_r/qhull_ra.h>
 }
 
+#include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::recon {
@@ -43,35 +42,6 @@ void Dedupe(std::vector<Vector3d>& pts, double tol) {
   pts = std::move(out);
 }
 
-// One qhull run over 3-D points: qhull's state, set up and freed in one place, with its
-// messages sent to /dev/null (errors surface as the exit code).
-class Qhull3 {
- public:
-  Qhull3(std::vector<coordT>& coords, const char* options) : qh_(&qh_qh_) {
-    qh_zero(qh_, nullptr);
-    devnull_ = std::fopen("/dev/null", "w");
-    std::string cmd = std::string("qhull ") + options;
-    exitcode_ = qh_new_qhull(qh_, 3, static_cast<int>(coords.size() / 3), coords.data(), False,
-                             cmd.data(), nullptr, devnull_);
-  }
-  ~Qhull3() {
-    qh_freeqhull(qh_, !qh_ALL);
-    int curlong = 0, totlong = 0;
-    qh_memfreeshort(qh_, &curlong, &totlong);
-    if (devnull_ != nullptr) std::fclose(devnull_);
-  }
-  Qhull3(const Qhull3&) = delete;
-  Qhull3& operator=(const Qhull3&) = delete;
-  bool ok() const { return exitcode_ == 0; }
-  qhT* qh() { return qh_; }
-
- private:
-  qhT qh_qh_;
-  qhT* qh_;
-  FILE* devnull_ = nullptr;
-  int exitcode_ = 1;
-};
-
 // {x : A x <= 0} = {0} (the polyhedron is bounded) iff the rows' normals positively span R^3,
 // i.e. the origin lies strictly inside their convex hull: checked with qhull, robustly, before
 // and independently of the vertex enumeration.
@@ -82,7 +52,7 @@ bool NormalsPositivelySpan(const Eigen::Matrix<double, Eigen::Dynamic, 3>& A) {
     const Vector3d n = A.row(i).transpose().normalized();
     coords.insert(coords.end(), {n.x(), n.y(), n.z()});
   }
-  Qhull3 hull(coords, "");
+  internal::Qhull hull(3, coords, "");
   bool inside = hull.ok();
   if (inside) {
     qhT* qh = hull.qh();  // FORALLfacets reads `qh`
@@ -238,7 +208,7 @@ mesh::TriangleMesh ConvexHullMesh(const std::vector<Vector3d>& points) {
   coords.reserve(points.size() * 3);
   for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
   QHULL_LIB_CHECK
-  Qhull3 hull(coords, "Qt");
+  internal::Qhull hull(3, coords, "Qt");
   if (hull.ok()) {
     qhT* qh = hull.qh();  // FORALLfacets reads `qh`
     out.vertices = points;

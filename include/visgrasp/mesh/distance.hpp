@@ -21,6 +21,16 @@ class MeshDistance {
   /// The surface point nearest to `p`.
   Eigen::Vector3d Closest(const Eigen::Vector3d& p) const;
 
+  /// The first surface point on the ray from `origin` along `direction` within `max_distance`,
+  /// with the hit triangle's unit normal (its winding's, i.e. outward on a closed mesh).
+  struct Hit {
+    bool hit = false;
+    double distance = 0;
+    Eigen::Vector3d point = Eigen::Vector3d::Zero(), normal = Eigen::Vector3d::Zero();
+  };
+  Hit FirstHit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+               double max_distance) const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -33,6 +34,7 @@ struct RunRecord {
       planning;  ///< when planning ran (its reconstruction is `reconstruction`)
   std::string planner_mode = "continuous";
   std::optional<traj::Trajectory> trajectory;  ///< when `run` made one
+  std::optional<eval::TrueGrasp> true_grasp;   ///< the grasp closed onto the true object
   std::map<std::string, std::string> files;    ///< role -> file name relative to the run folder
   bool truth_known = false;
 };

@@ -1,0 +1,97 @@
+#include "visgrasp/eval/grasp_quality.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "internal/qhull.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/mesh/distance.hpp"
+
+namespace visgrasp::eval {
+
+void QualityOptions::Validate() const {
+  core::Validator v("QualityOptions");
+  v.Require(mu >= 0, "mu", mu, "must be >= 0")
+      .Require(cone_edges >= 3, "cone_edges", cone_edges, "must be >= 3");
+  v.Throw();
+}
+
+WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
+  WrenchQuality q;
+  q.wrenches = static_cast<int>(w.size());
+  if (w.size() < 7) return q;
+  // Not spanning 6-D (e.g. frictionless contacts through one point): no interior at all.
+  Eigen::Matrix<double, 6, Eigen::Dynamic> M(6, static_cast<Eigen::Index>(w.size()));
+  for (size_t i = 0; i < w.size(); ++i) M.col(static_cast<Eigen::Index>(i)) = w[i];
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
+  if (svd.singularValues()[5] < 1e-9 * std::max(svd.singularValues()[0], 1e-300)) return q;
+  std::vector<coordT> coords;
+  coords.reserve(6 * w.size());
+  for (const auto& x : w) coords.insert(coords.end(), x.data(), x.data() + 6);
+  internal::Qhull hull(6, coords, "Qt");
+  if (!hull.ok()) return q;  // degenerate (flat) hull
+  qhT* qh = hull.qh();       // FORALLfacets reads `qh`
+  facetT* facet;
+  double eps = std::numeric_limits<double>::infinity();
+  FORALLfacets {
+    ++q.facets;
+    eps = std::min(eps, -facet->offset);  // outward unit normals: offset = -distance to 0
+  }
+  q.force_closure = eps > 1e-12;
+  q.epsilon = q.force_closure ? eps : 0;
+  return q;
+}
+
+std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
+                                    const std::vector<Eigen::Vector3d>& n,
+                                    const Eigen::Vector3d& c, double rho,
+                                    const QualityOptions& o) {
+  o.Validate();
+  VISGRASP_ASSERT(p.size() == n.size() && rho > 0);
+  std::vector<Wrench> out;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const Eigen::Vector3d ni = n[i].normalized();
+    const Eigen::Vector3d t1 = ni.unitOrthogonal(), t2 = ni.cross(t1);
+    for (int k = 0; k < o.cone_edges; ++k) {
+      const double phi = 2 * M_PI * k / o.cone_edges;
+      const Eigen::Vector3d f = ni + o.mu * (std::cos(phi) * t1 + std::sin(phi) * t2);
+      Wrench w;
+      w.head<3>() = f;
+      w.tail<3>() = (p[i] - c).cross(f) / rho;
+      out.push_back(w);
+    }
+  }
+  return out;
+}
+
+TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth, const std::vector<Eigen::Vector3d>& start,
+                          const std::vector<Eigen::Vector3d>& dir, double max_travel,
+                          const QualityOptions& o) {
+  o.Validate();
+  VISGRASP_ASSERT(start.size() == dir.size());
+  TrueGrasp g;
+  g.options = o;
+  g.centre_of_mass = mesh::SolidCentreOfMass(truth);
+  for (const auto& v : truth.vertices) g.rho_m = std::max(g.rho_m, (v - g.centre_of_mass).norm());
+  const mesh::MeshDistance d(truth);
+  g.all_hit = true;
+  std::vector<Eigen::Vector3d> inward;
+  for (size_t i = 0; i < start.size(); ++i) {
+    const mesh::MeshDistance::Hit h = d.FirstHit(start[i], dir[i], max_travel);
+    g.hit.push_back(h.hit);
+    g.all_hit = g.all_hit && h.hit;
+    g.positions.push_back(h.hit ? h.point : start[i]);
+    Eigen::Vector3d n = h.normal;
+    if (h.hit && n.dot(dir[i]) > 0) n = -n;  // the outward normal faces the approaching finger
+    g.normals.push_back(n);
+    inward.push_back(-n);
+  }
+  if (g.all_hit && g.rho_m > 0) {
+    g.quality = QualityOfWrenches(ContactWrenches(g.positions, inward, g.centre_of_mass, g.rho_m, o));
+  }
+  return g;
+}
+
+}  // namespace visgrasp::eval
