@@ -3,6 +3,8 @@
 // threads (target 40 ms wall).
 #include <benchmark/benchmark.h>
 
+#include "visgrasp/eval/grasp_quality.hpp"
+#include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/scene/cameras.hpp"
@@ -122,3 +124,47 @@ static void BM_Trajectory(benchmark::State& state) {
   state.SetLabel(std::string("default scene, radial3, 1 kHz CLIK: ") + traj::ToString(t.status));
 }
 BENCHMARK(BM_Trajectory)->Unit(benchmark::kMillisecond);
+
+// `visgrasp run` on the default scene without file writing and figures: silhouettes from the
+// 13 images, preshape, reconstruction and planning (two threads, radial3 barrier), the
+// trajectories with CLIK, and the grasp closed onto the true object (force closure). The
+// reconstruction's accuracy evaluation (a dense voxel hull) is a separate benchmark.
+static void BM_RunDefaultScene(benchmark::State& state) {
+  const Prepared& p = DefaultScene();
+  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  for (auto _ : state) {
+    const auto sil = vision::ExtractSilhouettes(p.views);
+    const recon::PreshapeResult pre = recon::Preshape(p.views, sil);
+    const vision::SilhouetteLookup hull(p.views, sil);
+    pipeline::PlanningOptions o;
+    o.hand = &radial3;
+    o.reconstruction.snapshot_every = 10;
+    const pipeline::PlanningResult r =
+        pipeline::ReconstructAndPlan(pre, hull, p.views.support_plane, o);
+    const traj::Trajectory t =
+        traj::PlanTrajectory(radial3, pipeline::MotionFromPlan(r, o.barrier.delta_f));
+    std::vector<Eigen::Vector3d> start, dir;
+    for (size_t i = 0; i < r.final_plan.positions.size(); ++i) {
+      start.push_back(r.final_plan.positions[i] + o.barrier.delta_f * r.final_plan.normals[i]);
+      dir.push_back(-r.final_plan.normals[i]);
+    }
+    const eval::TrueGrasp g = eval::EvaluateOnTruth(teddy.mesh, start, dir, 0.05);
+    benchmark::DoNotOptimize(g.quality.epsilon);
+    benchmark::DoNotOptimize(t.points.data());
+  }
+  state.SetLabel("default scene end to end, no files, no figures");
+}
+BENCHMARK(BM_RunDefaultScene)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+static void BM_EvaluateReconstruction(benchmark::State& state) {
+  const Prepared& p = DefaultScene();
+  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  for (auto _ : state) {
+    const auto a = eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
+                                                p.rec.Mesh(), &teddy.mesh);
+    benchmark::DoNotOptimize(a.to_hull_mean_mm);
+  }
+  state.SetLabel("consistency, dense 1 mm hull, true-surface distance");
+}
+BENCHMARK(BM_EvaluateReconstruction)->Unit(benchmark::kMillisecond);

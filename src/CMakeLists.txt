@@ -18,6 +18,7 @@ add_library(visgrasp
   grasp/planner.cpp
   grasp/hand_barrier.cpp
   traj/trajectory.cpp
+  viz/figures.cpp
   pipeline/scene_input.cpp
   pipeline/result.cpp
   pipeline/plan.cpp

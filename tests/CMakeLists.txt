@@ -17,6 +17,7 @@ set(VISGRASP_TESTS
   grasp/hand_barrier_test.cpp
   traj/trajectory_test.cpp
   eval/grasp_quality_test.cpp
+  viz/figures_test.cpp
   pipeline_plan_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)

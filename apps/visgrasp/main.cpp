@@ -26,6 +26,7 @@
 #include "visgrasp/scene/render.hpp"
 #include "visgrasp/traj/trajectory.hpp"
 #include "visgrasp/vision/silhouette.hpp"
+#include "visgrasp/viz/figures.hpp"
 
 namespace fs = std::filesystem;
 using namespace visgrasp;
@@ -323,6 +324,7 @@ struct PlanFlags {
   bool serial = false;
   bool discrete = false;
   bool paper = false;
+  bool figures = false;  ///< keep the snapshots for the evolution figure (run, demo)
 };
 
 void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
@@ -357,7 +359,7 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   // The planner follows the surface through its snapshots: publish every 10 steps unless the
   // user asked for another interval; keep them when the user wants the files.
   if (o.reconstruction.snapshot_every == 0) o.reconstruction.snapshot_every = 10;
-  o.keep_history = rf.snapshots_every > 0;
+  o.keep_history = rf.snapshots_every > 0 || pf.figures;
   if (pf.paper) o.planner = grasp::PlannerOptions::Paper();
   if (pf.discrete) o.planner.mode = grasp::PlannerMode::kDiscrete;
   o.planner.k_cm = pf.k_cm;
@@ -522,6 +524,69 @@ void PrintTrajectory(const PreshapeOutput& p) {
       "normal; %.2f ms\n",
       t.duration_s, t.approach_start_s, t.via_points, t.points.size(), 1e3 * rms,
       1e3 * t.max_tracking_error_m, 1e3 * fin, angle, p.record.timing_ms.at("trajectory"));
+}
+
+// The figures of a run: the surface's evolution (Fig. 6), the grasp (Fig. 7), the silhouettes.
+void WriteFigures(const std::string& dir, PreshapeOutput& p, const PlanFlags& pf) {
+  if (!p.record.planning || !p.record.reconstruction) return;
+  const auto& rec = *p.record.reconstruction;
+  const auto& pl = *p.record.planning;
+  const mesh::TriangleMesh* truth = p.scene.truth ? &p.scene.truth->mesh : nullptr;
+  const Eigen::Vector3d com = rec.surface.centre_of_mass;
+  double radius = 0;
+  for (const auto& x : rec.surface.positions) radius = std::max(radius, (x - com).norm());
+  Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
+  if (pl.hand) n = -(pl.hand->T_world_palm.linear() * hand::LoadHandByName(pf.hand).palm_normal);
+  const camera::Camera cam =
+      viz::FigureCamera(com, n.normalized() + 0.8 * Eigen::Vector3d::UnitZ(), radius);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!rec.history.empty()) {
+    // The evolution seen from a generic side, so that the shrinking is visible.
+    double first = 0;  // frame the first (largest) surface
+    for (const auto& x : rec.history.front()->positions) first = std::max(first, (x - com).norm());
+    const camera::Camera side = viz::FigureCamera(com, Eigen::Vector3d(1, -1.2, 0.6), first);
+    core::WriteImage((fs::path(dir) / "fig_evolution.png").string(),
+                     viz::EvolutionFigure(side, rec.history, truth));
+    p.record.files["figure_evolution"] = "fig_evolution.png";
+  }
+  viz::GraspDrawing g;
+  g.floating_paths = pl.state.trace;
+  g.contacts = pl.final_plan.positions;
+  g.normals = pl.final_plan.normals;
+  g.centre_of_mass = com;
+  if (p.record.trajectory && !p.record.trajectory->desired.empty()) {
+    const auto& t = *p.record.trajectory;
+    for (const auto& path : t.desired) {
+      std::vector<Eigen::Vector3d> a;
+      for (size_t k = 0; k < path.size(); ++k)
+        if (t.points[k].time_from_start >= t.approach_start_s) a.push_back(path[k]);
+      g.approach_paths.push_back(a);
+    }
+  } else {
+    for (size_t i = 0; i < g.contacts.size(); ++i)
+      g.approach_paths.push_back({g.contacts[i] + pf.delta_f * g.normals[i], g.contacts[i]});
+  }
+  if (p.record.true_grasp) g.true_contacts = p.record.true_grasp->positions;
+  const auto& m = pl.final_plan.metrics;
+  char caption[256];
+  std::snprintf(caption, sizeof caption,
+                "planner %s: equilateral error %.2f deg, centre of mass %.2f mm from the plane%s",
+                grasp::ToString(pl.status), m.equilateral_error_deg, 1e3 * m.com_plane_distance_m,
+                p.record.true_grasp
+                    ? (p.record.true_grasp->quality.force_closure
+                           ? "; force closure on the true object (mu 0.5, 8-edge cones)"
+                           : "; NO force closure on the true object (mu 0.5, 8-edge cones)")
+                    : "");
+  g.caption = caption;
+  core::WriteImage((fs::path(dir) / "fig_grasp.png").string(),
+                   viz::GraspFigure(cam, rec.Mesh(), truth, g));
+  p.record.files["figure_grasp"] = "fig_grasp.png";
+  if (!p.overlays.empty()) {
+    core::WriteImage((fs::path(dir) / "fig_silhouettes.png").string(),
+                     viz::ContactSheet(p.overlays));
+    p.record.files["figure_silhouettes"] = "fig_silhouettes.png";
+  }
 }
 
 struct HandFlags {
@@ -700,6 +765,9 @@ int main(int argc, char** argv) {
       "tracked by CLIK: writes the files of plan, trajectory.json, trajectory.csv and result.json",
       rn, true, true);
   AddTrajOptions(run, run_traj);
+  bool no_figures = false;
+  run->add_flag("--no-figures", no_figures,
+                "skip fig_evolution.png, fig_grasp.png and fig_silhouettes.png");
 
   HandFlags hand_flags;
   auto* hand_cmd = app.add_subcommand(
@@ -780,9 +848,11 @@ int main(int argc, char** argv) {
       run_traj.options.Validate();
       hand::LoadHandByName(rn.plan.hand);
       PreshapeOutput p = RunPreshape(rn.scene, rn.sil, rn.pre);
+      rn.plan.figures = !no_figures;
       int code = RunPlan(p, rn.rec, rn.plan);
       if (code == 0) code = RunTrajectory(p, rn.plan, run_traj);
       WriteTrajectory(rn.out, p);
+      if (!no_figures) WriteFigures(rn.out, p, rn.plan);
       WriteReconstruct(rn.out, p);
       if (!quiet) {
         PrintPreshape(rn.out, p);
@@ -812,10 +882,12 @@ int main(int argc, char** argv) {
       rf.snapshots_every = 20;
       PlanFlags pf;
       pf.hand = "radial3";
+      pf.figures = true;
       int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
       if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
       WriteRenderedScene(demo_out, p.scene);
       WriteTrajectory(demo_out, p);
+      WriteFigures(demo_out, p, pf);
       WriteReconstruct(demo_out, p);
       if (!quiet) {
         PrintSceneSummary(demo_out, *p.scene.truth, p.scene.views.size());
@@ -824,7 +896,8 @@ int main(int argc, char** argv) {
         PrintPlan(p);
         PrintTrajectory(p);
         if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
-        std::printf("note: the figures are not implemented yet\n");
+        std::printf("figures: %s/fig_evolution.png, fig_grasp.png, fig_silhouettes.png\n",
+                    demo_out.c_str());
       }
     }
   } catch (const core::Error& e) {

@@ -45,9 +45,8 @@ WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
 }
 
 std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
-                                    const std::vector<Eigen::Vector3d>& n,
-                                    const Eigen::Vector3d& c, double rho,
-                                    const QualityOptions& o) {
+                                    const std::vector<Eigen::Vector3d>& n, const Eigen::Vector3d& c,
+                                    double rho, const QualityOptions& o) {
   o.Validate();
   VISGRASP_ASSERT(p.size() == n.size() && rho > 0);
   std::vector<Wrench> out;
@@ -66,7 +65,8 @@ std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
   return out;
 }
 
-TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth, const std::vector<Eigen::Vector3d>& start,
+TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
+                          const std::vector<Eigen::Vector3d>& start,
                           const std::vector<Eigen::Vector3d>& dir, double max_travel,
                           const QualityOptions& o) {
   o.Validate();
@@ -75,7 +75,7 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth, const std::vector<Eig
   g.options = o;
   g.centre_of_mass = mesh::SolidCentreOfMass(truth);
   for (const auto& v : truth.vertices) g.rho_m = std::max(g.rho_m, (v - g.centre_of_mass).norm());
-  const mesh::MeshDistance d(truth);
+  const mesh::MeshDistance d(truth, false);  // rays only
   g.all_hit = true;
   std::vector<Eigen::Vector3d> inward;
   for (size_t i = 0; i < start.size(); ++i) {
@@ -89,7 +89,8 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth, const std::vector<Eig
     inward.push_back(-n);
   }
   if (g.all_hit && g.rho_m > 0) {
-    g.quality = QualityOfWrenches(ContactWrenches(g.positions, inward, g.centre_of_mass, g.rho_m, o));
+    g.quality =
+        QualityOfWrenches(ContactWrenches(g.positions, inward, g.centre_of_mass, g.rho_m, o));
   }
   return g;
 }

@@ -25,7 +25,8 @@ struct MeshDistance::Impl {
   Tree tree;
 };
 
-MeshDistance::MeshDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
+MeshDistance::MeshDistance(const TriangleMesh& mesh, bool distance_queries)
+    : impl_(std::make_unique<Impl>()) {
   if (mesh.empty()) core::ThrowInvalid("", "mesh", "empty", "distance queries need triangles");
   auto P = [&](int i) {
     const auto& v = mesh.vertices[static_cast<size_t>(i)];
@@ -39,7 +40,7 @@ MeshDistance::MeshDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Im
     core::ThrowInvalid("", "mesh", "degenerate", "every triangle is degenerate");
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
   impl_->tree.build();
-  impl_->tree.accelerate_distance_queries();
+  if (distance_queries) impl_->tree.accelerate_distance_queries();
 }
 
 MeshDistance::~MeshDistance() = default;

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "internal/opencv_image.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::vision {
@@ -13,19 +14,8 @@ namespace {
 
 using core::ToText;
 
-cv::Mat Wrap(const core::Image& img) {
-  return cv::Mat(img.height, img.width, img.channels == 1 ? CV_8UC1 : CV_8UC3,
-                 const_cast<std::uint8_t*>(img.pixels.data()));
-}
-
-core::Image FromMat(const cv::Mat& m) {
-  core::Image img(m.cols, m.rows, m.channels());
-  for (int v = 0; v < m.rows; ++v) {
-    std::memcpy(&img.pixels[static_cast<size_t>(v) * m.cols * m.channels()], m.ptr(v),
-                static_cast<size_t>(m.cols) * m.channels());
-  }
-  return img;
-}
+using internal::FromMat;
+using internal::Wrap;
 
 cv::Mat Disk(int r) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));

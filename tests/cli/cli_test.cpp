@@ -373,6 +373,20 @@ TEST(Cli, RunGoesFromViewsToTrackedTrajectories) {
   EXPECT_EQ(tj["joint_names"].size(), 12u);  // 3 fingers x 4 joints
   EXPECT_EQ(tj["points"][0]["positions"].size(), 12u);
   EXPECT_TRUE(fs::exists(dir + "/r/trajectory.csv"));
+  // The truth is known: the grasp closed onto it, with the measure's parameters.
+  const auto& truth = r["evaluation"]["true_object"];
+  EXPECT_EQ(truth["mu"], 0.5);
+  EXPECT_EQ(truth["cone_edges"], 8);
+  EXPECT_GT(truth["rho_m"].get<double>(), 0.05);
+  EXPECT_EQ(truth["contacts"].size(), 3u);
+  EXPECT_EQ(truth["all_fingers_hit"], true);
+  // Figures, named in result.json.
+  for (const char* f : {"fig_evolution.png", "fig_grasp.png", "fig_silhouettes.png"}) {
+    EXPECT_TRUE(fs::exists(dir + "/r/" + f)) << f;
+  }
+  EXPECT_EQ(r["files"]["figure_grasp"], "fig_grasp.png");
+  const core::Image grasp = core::ReadImage(dir + "/r/fig_grasp.png");
+  EXPECT_EQ(grasp.width, 800);
 }
 
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {

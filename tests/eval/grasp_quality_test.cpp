@@ -96,9 +96,9 @@ TEST(GraspQuality, SphereGraspsAndAnIndependentEpsilon) {
   // Frictionless: no force closure with 3 contacts.
   QualityOptions frictionless = o;
   frictionless.mu = 0;
-  EXPECT_FALSE(QualityOfWrenches(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r,
-                                                 frictionless))
-                   .force_closure);
+  EXPECT_FALSE(
+      QualityOfWrenches(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, frictionless))
+          .force_closure);
   // Two antipodal contacts cannot resist a torque about their axis.
   const auto two = Equatorial(2, r);
   EXPECT_FALSE(
@@ -106,9 +106,9 @@ TEST(GraspQuality, SphereGraspsAndAnIndependentEpsilon) {
   // More friction, better grasp.
   QualityOptions grippy = o;
   grippy.mu = 1.0;
-  EXPECT_GT(QualityOfWrenches(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, grippy))
-                .epsilon,
-            q.epsilon);
+  EXPECT_GT(
+      QualityOfWrenches(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, grippy)).epsilon,
+      q.epsilon);
   o.cone_edges = 2;
   EXPECT_THROW(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, o), core::Error);
 }

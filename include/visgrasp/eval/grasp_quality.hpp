@@ -51,7 +51,8 @@ struct TrueGrasp {
 /// \brief Closes each fingertip from `start[i]` along `direction[i]` onto `truth` (a closed
 /// mesh), up to `max_travel` m, and evaluates the grasp there. A finger that misses leaves the
 /// grasp without force closure.
-TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth, const std::vector<Eigen::Vector3d>& start,
+TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
+                          const std::vector<Eigen::Vector3d>& start,
                           const std::vector<Eigen::Vector3d>& direction, double max_travel,
                           const QualityOptions& options = {});
 

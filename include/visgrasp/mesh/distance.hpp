@@ -11,7 +11,8 @@ namespace visgrasp::mesh {
 /// \brief Distance queries to a fixed mesh; build once, query from any number of threads.
 class MeshDistance {
  public:
-  explicit MeshDistance(const TriangleMesh& mesh);
+  /// `distance_queries = false` skips the distance acceleration (enough for FirstHit).
+  explicit MeshDistance(const TriangleMesh& mesh, bool distance_queries = true);
   ~MeshDistance();
   MeshDistance(const MeshDistance&) = delete;
   MeshDistance& operator=(const MeshDistance&) = delete;
