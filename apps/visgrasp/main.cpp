@@ -1,5 +1,6 @@
 // The visgrasp command-line tool: wires options to library calls. Data goes to files and stdout,
 // messages to stderr. Exit codes: 0 success, 1 valid input but no grasp, 2 bad input or usage.
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
@@ -589,6 +590,129 @@ void WriteFigures(const std::string& dir, PreshapeOutput& p, const PlanFlags& pf
   }
 }
 
+// visgrasp eval: a batch over objects x hands x finger counts, each case run end to end (no
+// figures), into DIR/eval.csv and DIR/eval.md, with a progress line on stderr.
+struct EvalFlags {
+  std::vector<std::string> objects{"sphere", "ellipsoid", "box", "cylinder", "bottle", "teddy"};
+  std::vector<std::string> hands{"radial3", "radial4"};
+  std::vector<int> fingers;  ///< empty: each hand's own finger count
+  std::string out;
+};
+
+int RunEval(const EvalFlags& ef, bool quiet) {
+  // Bad input fails before any work: every hand loads, every object name or file exists.
+  std::vector<hand::HandModel> hands;
+  for (const auto& h : ef.hands) hands.push_back(hand::LoadHandByName(h));
+  for (const auto& o : ef.objects) {
+    const auto names = scene::ProceduralObjectNames();
+    if (std::find(names.begin(), names.end(), o) == names.end() && !fs::exists(o))
+      core::ThrowIo(o, "no such procedural object or mesh file");
+  }
+  for (int n : ef.fingers)
+    if (n < 2) core::ThrowInvalid("", "--fingers", std::to_string(n), "must be >= 2");
+  struct Case {
+    std::string object, hand;
+    int fingers;
+  };
+  std::vector<Case> cases;
+  for (const auto& o : ef.objects)
+    for (size_t h = 0; h < hands.size(); ++h) {
+      std::vector<int> counts = ef.fingers;
+      if (counts.empty()) counts.push_back(static_cast<int>(hands[h].size()));
+      for (int n : counts)
+        if (n <= static_cast<int>(hands[h].size())) cases.push_back({o, ef.hands[h], n});
+    }
+  std::error_code ec;
+  fs::create_directories(ef.out, ec);
+  if (ec) core::ThrowIo(ef.out, "cannot create folder: " + ec.message());
+  std::ofstream csv((fs::path(ef.out) / "eval.csv").string());
+  if (!csv) core::ThrowIo(ef.out + "/eval.csv", "cannot open for writing");
+  csv << "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
+         "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
+         "epsilon,hull_mean_px,true_surface_mean_mm\n";
+  std::string md =
+      "| object | hand | n_f | status | steps | reconstruction (ms) | plan wall (ms) | "
+      "trajectory (ms) | equilateral (deg) | com to plane (mm) | force closure | epsilon | hull "
+      "(px) | true surface (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  const bool tty = isatty(fileno(stderr)) != 0;
+  int closures = 0, done = 0;
+  for (size_t k = 0; k < cases.size(); ++k) {
+    const Case& c = cases[k];
+    if (!quiet) {
+      std::fprintf(stderr, "%s[%zu/%zu] %s, %s, %d fingers%s", tty ? "\r\033[K" : "", k + 1,
+                   cases.size(), c.object.c_str(), c.hand.c_str(), c.fingers, tty ? "" : "\n");
+      std::fflush(stderr);
+    }
+    SceneFlags sf;
+    sf.source.object = c.object;
+    FinishSceneFlags(sf);
+    recon::PreshapeOptions po;
+    po.fingers = c.fingers;
+    std::string status;
+    char row[1024];
+    try {
+      PreshapeOutput p = RunPreshape(sf, vision::SilhouetteOptions{}, po);
+      ReconFlags rf;
+      PlanFlags pf;
+      pf.hand = c.hand;
+      int code = RunPlan(p, rf, pf);
+      if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
+      const std::string dir =
+          (fs::path(ef.out) / (fs::path(c.object).stem().string() + "-" +
+                               fs::path(c.hand).stem().string() + "-" + std::to_string(c.fingers)))
+              .string();
+      WriteTrajectory(dir, p);
+      WriteReconstruct(dir, p);
+      const auto& r = p.record;
+      const auto& m = r.planning->final_plan.metrics;
+      const bool fc = r.true_grasp && r.true_grasp->quality.force_closure;
+      closures += fc;
+      ++done;
+      status = r.status;
+      auto t = [&](const char* key) { return r.timing_ms.count(key) ? r.timing_ms.at(key) : 0.0; };
+      const auto& acc = *r.reconstruction_accuracy;
+      std::snprintf(
+          row, sizeof row, "%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f\n",
+          c.object.c_str(), c.hand.c_str(), c.fingers, status.c_str(),
+          r.reconstruction->stats.steps, t("reconstruction"), t("reconstruction_and_planning_wall"),
+          t("trajectory"), m.equilateral_error_deg, 1e3 * m.com_plane_distance_m,
+          1e4 * m.polygon_area_m2, fc ? 1 : 0, r.true_grasp ? r.true_grasp->quality.epsilon : 0.0,
+          acc.to_hull_mean_px, acc.to_truth_mean_mm);
+      csv << row;
+      std::snprintf(
+          row, sizeof row,
+          "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | "
+          "%.2f |\n",
+          fs::path(c.object).stem().string().c_str(), c.hand.c_str(), c.fingers, status.c_str(),
+          r.reconstruction->stats.steps, t("reconstruction"), t("reconstruction_and_planning_wall"),
+          t("trajectory"), m.equilateral_error_deg, 1e3 * m.com_plane_distance_m, fc ? "yes" : "no",
+          r.true_grasp ? r.true_grasp->quality.epsilon : 0.0, acc.to_hull_mean_px,
+          acc.to_truth_mean_mm);
+      md += row;
+    } catch (const core::Error& e) {
+      // One case's bad input (e.g. views that do not surround a flat object) does not stop the
+      // batch: it is a row with its reason.
+      ++done;
+      csv << c.object << "," << c.hand << "," << c.fingers << ",\"error: " << e.what()
+          << "\",,,,,,,,0,,,\n";
+      md += "| " + fs::path(c.object).stem().string() + " | " + c.hand + " | " +
+            std::to_string(c.fingers) + " | error: " + e.what() + " | | | | | | | no | | | |\n";
+    }
+  }
+  if (!quiet && tty) std::fprintf(stderr, "\n");
+  char summary[256];
+  std::snprintf(summary, sizeof summary,
+                "\nForce closure on the true object (mu 0.5, 8-edge cones, L1): %d of %zu cases "
+                "(%.0f %%).\n",
+                closures, cases.size(), cases.empty() ? 0.0 : 100.0 * closures / cases.size());
+  md += summary;
+  std::ofstream mdf((fs::path(ef.out) / "eval.md").string());
+  if (!mdf) core::ThrowIo(ef.out + "/eval.md", "cannot open for writing");
+  mdf << md;
+  if (!quiet) std::printf("%s", md.c_str());
+  return 0;
+}
+
 struct HandFlags {
   std::string hand = "radial4";
   std::string palm_link;
@@ -791,6 +915,23 @@ int main(int argc, char** argv) {
   hand_cmd->add_option("--ik", hand_flags.ik, "fingertip target x y z in the palm frame (m)")
       ->expected(3);
 
+  EvalFlags eval_flags;
+  auto* eval_cmd = app.add_subcommand(
+      "eval",
+      "a batch over objects x hands x finger counts, each run end to end (no figures): writes "
+      "eval.csv, eval.md and one folder per case");
+  eval_cmd->add_option("--objects", eval_flags.objects, "procedural objects or mesh files")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval_cmd->add_option("--hands", eval_flags.hands, "shipped hands or URDF files")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval_cmd
+      ->add_option("--fingers", eval_flags.fingers,
+                   "finger counts (default: each hand's own count)")
+      ->delimiter(',');
+  eval_cmd->add_option("--out", eval_flags.out, "output folder")->required();
+
   SceneFlags demo_flags;
   demo_flags.source.object = "teddy";
   std::string demo_out = "out/demo";
@@ -862,6 +1003,8 @@ int main(int argc, char** argv) {
       }
       if (code != 0) std::fprintf(stderr, "visgrasp: %s\n", p.record.status.c_str());
       return code;
+    } else if (*eval_cmd) {
+      return RunEval(eval_flags, quiet);
     } else if (*hand_cmd) {
       RunHand(hand_flags);
     } else if (*reconstruct) {

@@ -103,8 +103,7 @@ core::Image EvolutionFigure(const camera::Camera& cam,
           (s.final ? "final surface, step " : "step ") + std::to_string(s.step) +
               (truth != nullptr ? " (grey: the true object)" : ""),
           {12, 28});
-    panel.copyTo(sheet(cv::Rect((k % 2) * cam.width, (k / 2) * cam.height, cam.width,
-                                cam.height)));
+    panel.copyTo(sheet(cv::Rect((k % 2) * cam.width, (k / 2) * cam.height, cam.width, cam.height)));
   }
   return FromMat(sheet);
 }
@@ -150,8 +149,10 @@ core::Image GraspFigure(const camera::Camera& cam, const mesh::TriangleMesh& sur
     y += 24;
     start = end + 2;
   }
-  Label(img, "yellow: floating grasp points   cyan: approach   red: contacts and normals", {12, cam.height - 34}, 0.45);
-  Label(img, "magenta: grasp polygon   green: centre of mass   orange: contacts on the true object", {12, cam.height - 12}, 0.45);
+  Label(img, "yellow: floating grasp points   cyan: approach   red: contacts and normals",
+        {12, cam.height - 34}, 0.45);
+  Label(img, "magenta: grasp polygon   green: centre of mass   orange: contacts on the true object",
+        {12, cam.height - 12}, 0.45);
   return FromMat(img);
 }
 

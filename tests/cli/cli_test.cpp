@@ -410,3 +410,34 @@ TEST(Cli, RunBadOptionsExitTwo) {
 
 }  // namespace
 }  // namespace visgrasp
+
+namespace visgrasp {
+namespace {
+
+TEST(Cli, EvalWritesATableAndASummary) {
+  const std::string dir = testing::TempDir("cli_eval");
+  const Outcome o = RunCli("eval --objects sphere --hands radial3 --out " + dir + "/e");
+  ASSERT_EQ(o.code, 0) << o.out;
+  const std::string csv = Slurp(dir + "/e/eval.csv");
+  EXPECT_EQ(csv.rfind("object,hand,fingers,status", 0), 0u);
+  EXPECT_NE(csv.find("\nsphere,radial3,3,\"ok\","), std::string::npos) << csv;
+  const std::string md = Slurp(dir + "/e/eval.md");
+  EXPECT_NE(md.find("| sphere | radial3 | 3 | ok |"), std::string::npos) << md;
+  EXPECT_NE(md.find("1 of 1 cases (100 %)"), std::string::npos) << md;  // the sphere closes
+  EXPECT_TRUE(fs::exists(dir + "/e/sphere-radial3-3/result.json"));
+  EXPECT_NE(o.out.find("[1/1] sphere, radial3, 3 fingers"), std::string::npos) << o.out;
+}
+
+TEST(Cli, EvalBadInputExitsTwoBeforeAnyWork) {
+  const std::string dir = testing::TempDir("cli_eval_bad");
+  const Outcome a = RunCli("eval --objects sphere,nothing --hands radial3 --out " + dir + "/e");
+  EXPECT_EQ(a.code, 2);
+  EXPECT_NE(a.out.find("nothing: no such procedural object or mesh file"), std::string::npos)
+      << a.out;
+  const Outcome b = RunCli("eval --objects sphere --hands nohand --out " + dir + "/e");
+  EXPECT_EQ(b.code, 2);
+  EXPECT_FALSE(fs::exists(dir + "/e/eval.csv"));
+}
+
+}  // namespace
+}  // namespace visgrasp

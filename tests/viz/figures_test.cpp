@@ -50,8 +50,8 @@ TEST(Figures, SheetsAndBadInput) {
   const core::Image sheet = ContactSheet(tiles, 4, 32);
   EXPECT_EQ(sheet.width, 4 * 32);
   EXPECT_EQ(sheet.height, 2 * 24);
-  EXPECT_EQ(sheet.at(0, 0, 0), 200);     // a tile
-  EXPECT_EQ(sheet.at(40, 30, 0), 255);   // the empty sixth place
+  EXPECT_EQ(sheet.at(0, 0, 0), 200);    // a tile
+  EXPECT_EQ(sheet.at(40, 30, 0), 255);  // the empty sixth place
   EXPECT_THROW(ContactSheet({}), core::Error);
   const camera::Camera cam = FigureCamera(Vector3d::Zero(), Vector3d::UnitX(), 0.1);
   EXPECT_THROW(EvolutionFigure(cam, {}, nullptr), core::Error);
