@@ -20,6 +20,7 @@ add_library(visgrasp
   traj/trajectory.cpp
   viz/figures.cpp
   pipeline/scene_input.cpp
+  pipeline/config.cpp
   pipeline/result.cpp
   pipeline/plan.cpp
   eval/reconstruction.cpp

@@ -17,6 +17,7 @@
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/config.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/pipeline/result.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
@@ -941,8 +942,44 @@ int main(int argc, char** argv) {
       "preshape, reconstruction and planning, trajectories");
   demo->add_option("--out", demo_out, "output folder")->capture_default_str();
 
+  // Single-valued options take the last value given, so that flags override a config file.
+  for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
+    for (CLI::Option* opt : sub->get_options())
+      if (opt->get_items_expected_max() == 1)
+        opt->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  for (auto* cmd : {preshape, reconstruct, plan, run, eval_cmd}) {
+    cmd->add_option("--config", "YAML file of options (names without dashes); flags override it");
+  }
+  // --config FILE: its options go right after the subcommand, before the command line's own.
+  std::vector<std::string> args(argv, argv + argc);
   try {
-    app.parse(argc, argv);
+    for (size_t i = 1; i < args.size(); ++i) {
+      std::string file;
+      size_t erase = 0;
+      if (args[i] == "--config" && i + 1 < args.size()) {
+        file = args[i + 1];
+        erase = 2;
+      } else if (args[i].rfind("--config=", 0) == 0) {
+        file = args[i].substr(9);
+        erase = 1;
+      }
+      if (erase == 0) continue;
+      args.erase(args.begin() + static_cast<long>(i), args.begin() + static_cast<long>(i + erase));
+      size_t sub = 1;  // the first argument that is not a global flag: the subcommand
+      while (sub < args.size() && !args[sub].empty() && args[sub][0] == '-') ++sub;
+      const std::vector<std::string> extra = pipeline::ConfigArguments(file);
+      args.insert(args.begin() + static_cast<long>(std::min(sub + 1, args.size())), extra.begin(),
+                  extra.end());
+      break;
+    }
+  } catch (const core::Error& e) {
+    std::fprintf(stderr, "visgrasp: error: %s\n", e.what());
+    return kExitBadInput;
+  }
+  std::vector<char*> cargs;
+  for (auto& a : args) cargs.push_back(a.data());
+  try {
+    app.parse(static_cast<int>(cargs.size()), cargs.data());
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {

@@ -441,3 +441,51 @@ TEST(Cli, EvalBadInputExitsTwoBeforeAnyWork) {
 
 }  // namespace
 }  // namespace visgrasp
+
+namespace visgrasp {
+namespace {
+
+TEST(Cli, ConfigFileGivesOptionsThatFlagsOverride) {
+  const std::string dir = testing::TempDir("cli_config");
+  {
+    std::ofstream c(dir + "/run.yaml");
+    c << "# a run's options\nobject: sphere\nhand: radial3\nfingers: 3\nserial: true\n"
+         "max-speed: 0.05\nno-figures: true\n";
+  }
+  const Outcome a = RunCli("run --config " + dir + "/run.yaml --out " + dir + "/a");
+  ASSERT_EQ(a.code, 0) << a.out;
+  const nlohmann::json ra = nlohmann::json::parse(Slurp(dir + "/a/result.json"));
+  EXPECT_EQ(ra["grasp"]["hand"]["name"], "radial3");
+  EXPECT_EQ(ra["grasp"]["fingers"], 3);
+  EXPECT_FALSE(fs::exists(dir + "/a/fig_grasp.png"));  // no-figures: true
+  // The command line's --max-speed wins over the file's: a faster trajectory.
+  const Outcome b = RunCli("run --config " + dir + "/run.yaml --max-speed 0.2 --out " + dir + "/b");
+  ASSERT_EQ(b.code, 0) << b.out;
+  const nlohmann::json rb = nlohmann::json::parse(Slurp(dir + "/b/result.json"));
+  EXPECT_LT(rb["trajectory"]["duration_s"].get<double>(),
+            ra["trajectory"]["duration_s"].get<double>());
+}
+
+TEST(Cli, BadConfigFilesExitTwoNamingTheFile) {
+  const std::string dir = testing::TempDir("cli_config_bad");
+  {
+    std::ofstream(dir + "/broken.yaml") << "object: [1\n";
+    std::ofstream(dir + "/nested.yaml") << "hand:\n  a: 1\n";
+  }
+  const struct {
+    std::string file, message;
+  } cases[] = {
+      {dir + "/broken.yaml", dir + "/broken.yaml: yaml = line 2"},
+      {dir + "/nested.yaml", dir + "/nested.yaml: hand = a map"},
+      {dir + "/missing.yaml", dir + "/missing.yaml: no such config file"},
+  };
+  for (const auto& c : cases) {
+    const Outcome o = RunCli("run --config " + c.file + " --out " + dir + "/o");
+    EXPECT_EQ(o.code, 2) << c.file;
+    EXPECT_NE(o.out.find(c.message), std::string::npos) << o.out;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/o/result.json"));
+}
+
+}  // namespace
+}  // namespace visgrasp
