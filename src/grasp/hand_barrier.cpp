@@ -88,7 +88,11 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   const HandBarrierOptions& o = options_;
   FingerMargins m;
   const Vector3d target = placement_.T_world_palm.inverse() * target_world;
-  const hand::IkResult ik = hand::SolveIk(*model_, data_, f, target, q_[i], ik_options);
+  // A finger with fewer than 3 joints reaches a surface, not a volume: its floating target
+  // counts as reached within underactuated_tolerance (the acceptance's 1 mm), else never.
+  hand::IkOptions io = ik_options;
+  if (finger.dofs() < 3) io.tolerance = std::max(io.tolerance, o.underactuated_tolerance);
+  const hand::IkResult ik = hand::SolveIk(*model_, data_, f, target, q_[i], io);
   ++ik_solves_;
   m.ik_converged = ik.status == hand::IkStatus::kConverged;
   m.ik_residual_m = ik.residual;

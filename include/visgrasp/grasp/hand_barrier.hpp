@@ -36,6 +36,9 @@ struct HandBarrierOptions {
   /// Ring points start from the contact's solution 1-2 mm away: a few iterations suffice, and
   /// an unreachable ring point should not cost 40.
   int ring_ik_iterations = 25;
+  /// IK tolerance for fingers with fewer than 3 joints (their fingertips reach a surface: an
+  /// exact 0.1 mm would almost never hold); m.
+  double underactuated_tolerance = 1e-3;
 
   void Validate() const;
 };
