@@ -168,3 +168,19 @@ static void BM_EvaluateReconstruction(benchmark::State& state) {
   state.SetLabel("consistency, dense 1 mm hull, true-surface distance");
 }
 BENCHMARK(BM_EvaluateReconstruction)->Unit(benchmark::kMillisecond);
+
+static void BM_EvaluateOnTruth(benchmark::State& state) {
+  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  const Prepared& p = DefaultScene();
+  std::vector<Eigen::Vector3d> start, dir;
+  for (size_t i = 0; i < p.pre.grasp.contacts.size(); ++i) {
+    start.push_back(p.pre.grasp.contacts[i] + 0.02 * p.pre.grasp.normals[i]);
+    dir.push_back(-p.pre.grasp.normals[i]);
+  }
+  for (auto _ : state) {
+    const eval::TrueGrasp g = eval::EvaluateOnTruth(teddy.mesh, start, dir, 0.2);
+    benchmark::DoNotOptimize(g.quality.epsilon);
+  }
+  state.SetLabel("20k-triangle teddy: 3 brute-force rays, centre of mass, rho, 6-D hull");
+}
+BENCHMARK(BM_EvaluateOnTruth)->Unit(benchmark::kMillisecond);

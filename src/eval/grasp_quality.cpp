@@ -7,7 +7,6 @@
 
 #include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
-#include "visgrasp/mesh/distance.hpp"
 
 namespace visgrasp::eval {
 
@@ -75,11 +74,10 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
   g.options = o;
   g.centre_of_mass = mesh::SolidCentreOfMass(truth);
   for (const auto& v : truth.vertices) g.rho_m = std::max(g.rho_m, (v - g.centre_of_mass).norm());
-  const mesh::MeshDistance d(truth, false);  // rays only
   g.all_hit = true;
   std::vector<Eigen::Vector3d> inward;
   for (size_t i = 0; i < start.size(); ++i) {
-    const mesh::MeshDistance::Hit h = d.FirstHit(start[i], dir[i], max_travel);
+    const mesh::RayHit h = mesh::FirstHit(truth, start[i], dir[i], max_travel);
     g.hit.push_back(h.hit);
     g.all_hit = g.all_hit && h.hit;
     g.positions.push_back(h.hit ? h.point : start[i]);

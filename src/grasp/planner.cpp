@@ -63,7 +63,8 @@ void PlannerOptions::Validate() const {
       .Require(stationary_tolerance >= 0, "stationary_tolerance", stationary_tolerance,
                "must be >= 0 m")
       .Require(stationary_iterations >= 1, "stationary_iterations", stationary_iterations,
-               "must be >= 1");
+               "must be >= 1")
+      .Require(metric_window >= 0, "metric_window", metric_window, "must be >= 0 (0: off)");
   v.Throw();
 }
 
@@ -174,6 +175,7 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
   SnapshotPlan out;
   bool stationary = false;
   int still = 0;  // consecutive iterations without a move above stationary_tolerance
+  GraspMetrics window_start;
   std::vector<ContactFrame> frames(n);
   std::vector<Vector3d> p(n), normals(n), fp(n);
   auto evaluate_all = [&] {
@@ -237,7 +239,13 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
         f += o.k_a * r[i] / rn;
       }
       if (support && o.table_clearance > 0) {
-        const double h = plane.head<3>().dot(p[i]) + plane[3];
+        // With a hand, the floating target p + delta_f n must clear the table too (at the
+        // bottom of a lying object the target is below the contact).
+        double h = plane.head<3>().dot(p[i]) + plane[3];
+        if (hand) {
+          const Vector3d target = p[i] + hand->options().delta_f * normals[i];
+          h = std::min(h, plane.head<3>().dot(target) + plane[3]);
+        }
         if (h < o.table_clearance) {
           const double s_b = std::max(h / o.table_clearance, 1e-3);
           f += std::min(o.k_b * (1.0 / s_b - 1.0), 10.0) * plane.head<3>();
@@ -262,6 +270,25 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     if (!discrete && still >= o.stationary_iterations) {
       out.converged = stationary = true;
       break;
+    }
+    // Stationary in its metrics: over the last metric_window iterations the grasp's
+    // equilateral error, centre-of-mass distance and polygon area have settled (contacts that
+    // creep along a barrier without improving the grasp).
+    if (!discrete && o.metric_window > 0) {
+      const GraspMetrics gm = MeasureGrasp(p, com, nrm);
+      if (it % o.metric_window == 0) {
+        if (it > 0 &&
+            std::abs(gm.equilateral_error_deg - window_start.equilateral_error_deg) <
+                o.metric_tolerance_deg &&
+            std::abs(gm.com_plane_distance_m - window_start.com_plane_distance_m) <
+                o.metric_tolerance_m &&
+            std::abs(gm.polygon_area_m2 - window_start.polygon_area_m2) <
+                1e-3 * window_start.polygon_area_m2) {
+          out.converged = stationary = true;
+          break;
+        }
+        window_start = gm;
+      }
     }
     double largest_move = 0;
     if (hand) st.trace_wrist.push_back(hand->placement().T_world_palm);

@@ -5,8 +5,6 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
 
-#include <boost/variant/get.hpp>
-
 #include <vector>
 
 #include "visgrasp/core/error.hpp"
@@ -25,8 +23,7 @@ struct MeshDistance::Impl {
   Tree tree;
 };
 
-MeshDistance::MeshDistance(const TriangleMesh& mesh, bool distance_queries)
-    : impl_(std::make_unique<Impl>()) {
+MeshDistance::MeshDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
   if (mesh.empty()) core::ThrowInvalid("", "mesh", "empty", "distance queries need triangles");
   auto P = [&](int i) {
     const auto& v = mesh.vertices[static_cast<size_t>(i)];
@@ -40,7 +37,7 @@ MeshDistance::MeshDistance(const TriangleMesh& mesh, bool distance_queries)
     core::ThrowInvalid("", "mesh", "degenerate", "every triangle is degenerate");
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
   impl_->tree.build();
-  if (distance_queries) impl_->tree.accelerate_distance_queries();
+  impl_->tree.accelerate_distance_queries();
 }
 
 MeshDistance::~MeshDistance() = default;
@@ -52,26 +49,6 @@ double MeshDistance::Distance(const Eigen::Vector3d& p) const {
 Eigen::Vector3d MeshDistance::Closest(const Eigen::Vector3d& p) const {
   const K::Point_3 q = impl_->tree.closest_point(K::Point_3(p.x(), p.y(), p.z()));
   return {q.x(), q.y(), q.z()};
-}
-
-MeshDistance::Hit MeshDistance::FirstHit(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                                         double max_distance) const {
-  Hit h;
-  const Eigen::Vector3d u = d.normalized();
-  const K::Ray_3 ray(K::Point_3(o.x(), o.y(), o.z()), K::Vector_3(u.x(), u.y(), u.z()));
-  const auto hit = impl_->tree.first_intersection(ray);
-  if (!hit) return h;
-  const K::Point_3* p = boost::get<K::Point_3>(&hit->first);
-  if (p == nullptr) return h;  // the ray runs inside a triangle's plane: no single point
-  const Eigen::Vector3d x(p->x(), p->y(), p->z());
-  h.distance = (x - o).norm();
-  if (h.distance > max_distance) return h;
-  const K::Triangle_3& t = *hit->second;
-  const K::Vector_3 n = CGAL::cross_product(t[1] - t[0], t[2] - t[0]);
-  h.normal = Eigen::Vector3d(n.x(), n.y(), n.z()).normalized();
-  h.point = x;
-  h.hit = true;
-  return h;
 }
 
 }  // namespace visgrasp::mesh

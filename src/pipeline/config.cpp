@@ -14,8 +14,8 @@ std::vector<std::string> ConfigArguments(const std::string& path) {
   try {
     root = YAML::LoadFile(path);
   } catch (const YAML::Exception& e) {
-    throw core::Error(core::ErrorKind::kParse, path, "yaml", "line " + std::to_string(e.mark.line + 1),
-                      e.msg);
+    throw core::Error(core::ErrorKind::kParse, path, "yaml",
+                      "line " + std::to_string(e.mark.line + 1), e.msg);
   }
   std::vector<std::string> args;
   if (root.IsNull()) return args;  // an empty file

@@ -60,6 +60,12 @@ struct PlannerOptions {
   /// here rather than below sigma_f). Reported as kStationary.
   double stationary_tolerance = 1e-5;
   int stationary_iterations = 10;
+  /// Also kStationary: over each window of metric_window iterations the equilateral error
+  /// changed by less than metric_tolerance_deg, the centre-of-mass distance by less than
+  /// metric_tolerance_m and the polygon area by less than 0.1 % (0: off).
+  int metric_window = 100;
+  double metric_tolerance_deg = 0.05;
+  double metric_tolerance_m = 5e-5;
 
   void Validate() const;
   /// The paper's values: every k = 1, sigma_f = 0.002, the discrete 8-ring rule.

@@ -11,8 +11,7 @@ namespace visgrasp::mesh {
 /// \brief Distance queries to a fixed mesh; build once, query from any number of threads.
 class MeshDistance {
  public:
-  /// `distance_queries = false` skips the distance acceleration (enough for FirstHit).
-  explicit MeshDistance(const TriangleMesh& mesh, bool distance_queries = true);
+  explicit MeshDistance(const TriangleMesh& mesh);
   ~MeshDistance();
   MeshDistance(const MeshDistance&) = delete;
   MeshDistance& operator=(const MeshDistance&) = delete;
@@ -21,16 +20,6 @@ class MeshDistance {
   double Distance(const Eigen::Vector3d& p) const;
   /// The surface point nearest to `p`.
   Eigen::Vector3d Closest(const Eigen::Vector3d& p) const;
-
-  /// The first surface point on the ray from `origin` along `direction` within `max_distance`,
-  /// with the hit triangle's unit normal (its winding's, i.e. outward on a closed mesh).
-  struct Hit {
-    bool hit = false;
-    double distance = 0;
-    Eigen::Vector3d point = Eigen::Vector3d::Zero(), normal = Eigen::Vector3d::Zero();
-  };
-  Hit FirstHit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-               double max_distance) const;
 
  private:
   struct Impl;

@@ -54,6 +54,17 @@ double SurfaceArea(const TriangleMesh& mesh);
 double Volume(const TriangleMesh& mesh);
 /// Centre of mass of the enclosed solid of uniform density (closed surfaces only).
 Eigen::Vector3d SolidCentreOfMass(const TriangleMesh& mesh);
+
+/// The first point of `mesh` on the ray from `origin` along `direction` within `max_distance`
+/// (Moller-Trumbore over every triangle: for a few rays, cheaper than building a tree), with the
+/// hit triangle's unit normal by its winding (outward on a closed, outward-oriented mesh).
+struct RayHit {
+  bool hit = false;
+  double distance = 0;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero(), normal = Eigen::Vector3d::Zero();
+};
+RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& origin,
+                const Eigen::Vector3d& direction, double max_distance);
 /// Flips every triangle (turns an inward-oriented surface outward).
 void FlipOrientation(TriangleMesh& mesh);
 /// Number of edges used by other than exactly two triangles (0 for a closed manifold surface).
