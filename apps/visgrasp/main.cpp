@@ -317,10 +317,13 @@ void PrintReconstruct(const PreshapeOutput& p) {
   }
 }
 
+constexpr double kDemoNormalAlignment = 0.075;  ///< the demo's k_n
+
 struct PlanFlags {
   std::string hand = "radial4";
   double k_cm = 1.0;
   double k_a = grasp::PlannerOptions{}.k_a;
+  double k_n = grasp::PlannerOptions{}.k_n;
   double delta_f = 0.02;
   double safety = grasp::HandBarrierOptions{}.safety_distance;
   bool serial = false;
@@ -336,6 +339,9 @@ void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
                   "centre-of-mass weight k_cm (1: grasp plane through the centre of mass)")
       ->capture_default_str();
   cmd->add_option("--ka", f.k_a, "area weight k_a")->capture_default_str();
+  cmd->add_option("--kn", f.k_n,
+                  "normal-alignment weight k_n (ours: inward normals towards the grasp centre)")
+      ->capture_default_str();
   cmd->add_option("--delta-f", f.delta_f, "floating safety distance delta_f, m")
       ->capture_default_str();
   cmd->add_option("--safety", f.safety,
@@ -366,6 +372,7 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   if (pf.discrete) o.planner.mode = grasp::PlannerMode::kDiscrete;
   o.planner.k_cm = pf.k_cm;
   if (!pf.paper) o.planner.k_a = pf.k_a;
+  if (!pf.paper) o.planner.k_n = pf.k_n;
   o.parallel = !pf.serial;
   o.hand = &hand_model;
   o.barrier.delta_f = pf.delta_f;
@@ -597,6 +604,7 @@ struct EvalFlags {
   std::vector<std::string> objects{"sphere", "ellipsoid", "box", "cylinder", "bottle", "teddy"};
   std::vector<std::string> hands{"radial3", "radial4"};
   std::vector<int> fingers;  ///< empty: each hand's own finger count
+  double k_n = grasp::PlannerOptions{}.k_n;
   std::string out;
 };
 
@@ -656,6 +664,7 @@ int RunEval(const EvalFlags& ef, bool quiet) {
       ReconFlags rf;
       PlanFlags pf;
       pf.hand = c.hand;
+      pf.k_n = ef.k_n;
       int code = RunPlan(p, rf, pf);
       if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
       const std::string dir =
@@ -931,6 +940,8 @@ int main(int argc, char** argv) {
       ->add_option("--fingers", eval_flags.fingers,
                    "finger counts (default: each hand's own count)")
       ->delimiter(',');
+  eval_cmd->add_option("--kn", eval_flags.k_n, "normal-alignment weight k_n (as plan --kn)")
+      ->capture_default_str();
   eval_cmd->add_option("--out", eval_flags.out, "output folder")->required();
 
   SceneFlags demo_flags;
@@ -1063,6 +1074,9 @@ int main(int argc, char** argv) {
       PlanFlags pf;
       pf.hand = "radial3";
       pf.figures = true;
+      // Our normal-alignment term (docs/evaluation.md): without it the paper's planner leaves
+      // this bear's grasp 26-31 degrees off at two contacts, not force closure with mu 0.5.
+      pf.k_n = kDemoNormalAlignment;
       int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
       if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
       WriteRenderedScene(demo_out, p.scene);
@@ -1078,6 +1092,10 @@ int main(int argc, char** argv) {
         if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
         std::printf("figures: %s/fig_evolution.png, fig_grasp.png, fig_silhouettes.png\n",
                     demo_out.c_str());
+        std::printf(
+            "note: the demo plans with k_n = %.3f, our normal-alignment term (plan and run "
+            "default to 0, the paper's planner; docs/evaluation.md)\n",
+            kDemoNormalAlignment);
       }
     }
   } catch (const core::Error& e) {

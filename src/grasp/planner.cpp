@@ -55,6 +55,7 @@ void PlannerOptions::Validate() const {
       .Require(k_e >= 0, "k_e", k_e, "must be >= 0")
       .Require(k_a >= 0, "k_a", k_a, "must be >= 0")
       .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
+      .Require(k_n >= 0, "k_n", k_n, "must be >= 0")
       .Require(sigma_f > 0, "sigma_f", sigma_f, "must be > 0")
       .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
       .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
@@ -252,6 +253,26 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
         }
       }
       const Vector3d& v = normals[i];
+      if (o.k_n > 0) {
+        // Normal alignment: ascend a = -n . (c - x)/|c - x| (the inward normal towards the
+        // contacts' centre c), its gradient by central differences in grid coordinates.
+        auto align = [&](double du, double dv) {
+          FloatingContact c = st.contacts[i];
+          c.u += du;
+          c.v = std::clamp(c.v + dv, 0.0, g.parallels - 1.0);
+          const ContactFrame fr = EvaluateContact(s, c);
+          const Vector3d d = mean - fr.position;
+          return d.norm() > 1e-12 ? -fr.normal.dot(d.normalized()) : 0.0;
+        };
+        const double hh = 0.25;
+        const Eigen::Vector2d da((align(hh, 0) - align(-hh, 0)) / (2 * hh),
+                                 (align(0, hh) - align(0, -hh)) / (2 * hh));
+        Eigen::Matrix<double, 3, 2> T;
+        T.col(0) = frames[i].t_u;
+        T.col(1) = frames[i].t_v;
+        const Eigen::Matrix2d G = T.transpose() * T + 1e-12 * Eigen::Matrix2d::Identity();
+        f += o.k_n * L * (T * G.ldlt().solve(da));
+      }
       if (hand) {
         const Vector3d t1 = (frames[i].t_u - frames[i].t_u.dot(v) * v).normalized();
         const Vector3d t2 = v.cross(t1);

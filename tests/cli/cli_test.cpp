@@ -107,6 +107,8 @@ TEST(Cli, BadInputExitsTwoWithOneLineNamingTheFile) {
   EXPECT_FALSE(fs::exists(dir + "/o3"));
 }
 
+std::string Slurp(const std::string& path);
+
 TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   const std::string dir = testing::TempDir("cli_demo");
   Outcome o = RunCli("demo --out " + dir + "/demo");
@@ -120,6 +122,16 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   EXPECT_EQ(masks, 13);
   EXPECT_TRUE(fs::exists(dir + "/demo/views.yaml"));
   EXPECT_TRUE(fs::exists(dir + "/demo/object.ply"));
+  // End to end: trajectories, figures, and the grasp on the true bear with its parameters.
+  for (const char* f : {"trajectory.json", "fig_grasp.png", "fig_evolution.png"})
+    EXPECT_TRUE(fs::exists(dir + "/demo/" + f)) << f;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/demo/result.json"));
+  ASSERT_TRUE(r["evaluation"].contains("true_object"));
+  EXPECT_TRUE(r["evaluation"]["true_object"]["force_closure"].is_boolean());
+  EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
+  std::printf("demo: force closure %s, epsilon %.4f\n",
+              r["evaluation"]["true_object"]["force_closure"].get<bool>() ? "yes" : "no",
+              r["evaluation"]["true_object"]["epsilon"].get<double>());
 }
 
 // A rendered view set on disk whose masks or cameras a test then spoils.

@@ -40,11 +40,14 @@ ContactFrame EvaluateContact(const recon::Snapshot& surface, const FloatingConta
 FloatingContact NearestContact(const recon::Snapshot& surface, const Eigen::Vector3d& p);
 
 struct PlannerOptions {
-  double k_plane = 1.0;    ///< k_Pi
-  double k_cm = 1.0;       ///< k_cm
-  double k_e = 1.0;        ///< k_e
-  double k_a = 0.03;       ///< k_a (DESIGN.md "Planner, measured": k_a = 1 swamps the others)
-  double k_b = 1.0;        ///< barrier weight (the table; the hand's is HandBarrierOptions::k_b)
+  double k_plane = 1.0;  ///< k_Pi
+  double k_cm = 1.0;     ///< k_cm
+  double k_e = 1.0;      ///< k_e
+  double k_a = 0.03;     ///< k_a (DESIGN.md "Planner, measured": k_a = 1 swamps the others)
+  double k_b = 1.0;      ///< barrier weight (the table; the hand's is HandBarrierOptions::k_b)
+  /// Normal alignment (ours, not the paper's): ascends the cosine between each inward normal
+  /// and the direction to the contacts' centre, for grasps whose friction cones can balance.
+  double k_n = 0.0;
   double sigma_f = 0.002;  ///< convergence threshold on every |f'_i|
   double step = 0.05;      ///< initial step, fraction of the length scale per unit force
   double max_step = 0.5;
