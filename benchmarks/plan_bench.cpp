@@ -144,12 +144,7 @@ static void BM_RunDefaultScene(benchmark::State& state) {
         pipeline::ReconstructAndPlan(pre, hull, p.views.support_plane, o);
     const traj::Trajectory t =
         traj::PlanTrajectory(radial3, pipeline::MotionFromPlan(r, o.barrier.delta_f));
-    std::vector<Eigen::Vector3d> start, dir;
-    for (size_t i = 0; i < r.final_plan.positions.size(); ++i) {
-      start.push_back(r.final_plan.positions[i] + o.barrier.delta_f * r.final_plan.normals[i]);
-      dir.push_back(-r.final_plan.normals[i]);
-    }
-    const eval::TrueGrasp g = eval::EvaluateOnTruth(teddy.mesh, start, dir, 0.05);
+    const eval::TrueGrasp g = pipeline::EvaluatePlanOnTruth(r, teddy.mesh, o.barrier.delta_f);
     benchmark::DoNotOptimize(g.quality.epsilon);
     benchmark::DoNotOptimize(t.points.data());
   }

@@ -161,6 +161,7 @@ struct PreshapeOutput {
   pipeline::SceneInput scene;
   pipeline::RunRecord record;
   std::vector<core::Image> overlays;
+  std::optional<hand::HandModel> hand;  ///< loaded by RunPlan, used by the later stages
 };
 
 PreshapeOutput RunPreshape(const SceneFlags& flags, const vision::SilhouetteOptions& so,
@@ -359,7 +360,8 @@ void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
 
 // Plans on top of a preshape, checks the hand, fills the record. Returns the exit code.
 int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
-  const hand::HandModel hand_model = hand::LoadHandByName(pf.hand);
+  p.hand = hand::LoadHandByName(pf.hand);
+  const hand::HandModel& hand_model = *p.hand;
   const int n_f = static_cast<int>(p.record.preshape->grasp.contacts.size());
   hand::ChooseFingers(hand_model, n_f);  // a hand with too few fingers is bad input
   pipeline::PlanningOptions o;
@@ -395,15 +397,8 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   p.record.stage = "plan";
   const auto& pr = *p.record.planning;
   const auto& hc = *pr.hand;
-  // The grasp on the true object, when it is known: each fingertip closes from its floating
-  // target along the inward reconstructed normal.
   if (p.scene.truth) {
-    std::vector<Eigen::Vector3d> start, dir;
-    for (size_t i = 0; i < pr.final_plan.positions.size(); ++i) {
-      start.push_back(pr.final_plan.positions[i] + pf.delta_f * pr.final_plan.normals[i]);
-      dir.push_back(-pr.final_plan.normals[i]);
-    }
-    p.record.true_grasp = eval::EvaluateOnTruth(p.scene.truth->mesh, start, dir, pf.delta_f + 0.03);
+    p.record.true_grasp = pipeline::EvaluatePlanOnTruth(pr, p.scene.truth->mesh, pf.delta_f);
   }
   if (rec.status != recon::ReconstructionStatus::kConverged) {
     p.record.status =
@@ -489,10 +484,9 @@ void AddTrajOptions(CLI::App* cmd, TrajFlags& f) {
 // The finger trajectories and their tracking, after RunPlan. Returns the exit code.
 int RunTrajectory(PreshapeOutput& p, const PlanFlags& pf, const TrajFlags& tf) {
   tf.options.Validate();
-  const hand::HandModel hand_model = hand::LoadHandByName(pf.hand);
   const auto t0 = std::chrono::steady_clock::now();
   p.record.trajectory = traj::PlanTrajectory(
-      hand_model, pipeline::MotionFromPlan(*p.record.planning, pf.delta_f), tf.options);
+      *p.hand, pipeline::MotionFromPlan(*p.record.planning, pf.delta_f), tf.options);
   p.record.timing_ms["trajectory"] = MsSince(t0);
   p.record.timing_ms["total"] += p.record.timing_ms["trajectory"];
   p.record.stage = "run";
@@ -545,7 +539,7 @@ void WriteFigures(const std::string& dir, PreshapeOutput& p, const PlanFlags& pf
   double radius = 0;
   for (const auto& x : rec.surface.positions) radius = std::max(radius, (x - com).norm());
   Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
-  if (pl.hand) n = -(pl.hand->T_world_palm.linear() * hand::LoadHandByName(pf.hand).palm_normal);
+  if (pl.hand && p.hand) n = -(pl.hand->T_world_palm.linear() * p.hand->palm_normal);
   const camera::Camera cam =
       viz::FigureCamera(com, n.normalized() + 0.8 * Eigen::Vector3d::UnitZ(), radius);
   std::error_code ec;

@@ -295,21 +295,19 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     // Stationary in its metrics: over the last metric_window iterations the grasp's
     // equilateral error, centre-of-mass distance and polygon area have settled (contacts that
     // creep along a barrier without improving the grasp).
-    if (!discrete && o.metric_window > 0) {
+    if (!discrete && o.metric_window > 0 && it % o.metric_window == 0) {
       const GraspMetrics gm = MeasureGrasp(p, com, nrm);
-      if (it % o.metric_window == 0) {
-        if (it > 0 &&
-            std::abs(gm.equilateral_error_deg - window_start.equilateral_error_deg) <
-                o.metric_tolerance_deg &&
-            std::abs(gm.com_plane_distance_m - window_start.com_plane_distance_m) <
-                o.metric_tolerance_m &&
-            std::abs(gm.polygon_area_m2 - window_start.polygon_area_m2) <
-                1e-3 * window_start.polygon_area_m2) {
-          out.converged = stationary = true;
-          break;
-        }
-        window_start = gm;
+      if (it > 0 &&
+          std::abs(gm.equilateral_error_deg - window_start.equilateral_error_deg) <
+              o.metric_tolerance_deg &&
+          std::abs(gm.com_plane_distance_m - window_start.com_plane_distance_m) <
+              o.metric_tolerance_m &&
+          std::abs(gm.polygon_area_m2 - window_start.polygon_area_m2) <
+              1e-3 * window_start.polygon_area_m2) {
+        out.converged = stationary = true;
+        break;
       }
+      window_start = gm;
     }
     double largest_move = 0;
     if (hand) st.trace_wrist.push_back(hand->placement().T_world_palm);

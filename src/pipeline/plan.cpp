@@ -112,4 +112,14 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r, double delta_f) {
   return m;
 }
 
+eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& r, const mesh::TriangleMesh& truth,
+                                    double delta_f, const eval::QualityOptions& quality) {
+  std::vector<Eigen::Vector3d> start, dir;
+  for (size_t i = 0; i < r.final_plan.positions.size(); ++i) {
+    start.push_back(r.final_plan.positions[i] + delta_f * r.final_plan.normals[i]);
+    dir.push_back(-r.final_plan.normals[i]);
+  }
+  return eval::EvaluateOnTruth(truth, start, dir, delta_f + 0.03, quality);
+}
+
 }  // namespace visgrasp::pipeline

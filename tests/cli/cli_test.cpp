@@ -354,12 +354,6 @@ TEST(Cli, PreshapeOnTheMiddleburyDino) {
   EXPECT_FALSE(fs::exists(dir + "/object.ply"));  // the truth is unknown for real images
 }
 
-}  // namespace
-}  // namespace visgrasp
-
-namespace visgrasp {
-namespace {
-
 TEST(Cli, RunGoesFromViewsToTrackedTrajectories) {
   const std::string dir = testing::TempDir("cli_run");
   const Outcome o = RunCli("run --object teddy --hand radial3 --fingers 3 --out " + dir + "/r");
@@ -420,12 +414,6 @@ TEST(Cli, RunBadOptionsExitTwo) {
   EXPECT_FALSE(fs::exists(dir + "/r/result.json"));
 }
 
-}  // namespace
-}  // namespace visgrasp
-
-namespace visgrasp {
-namespace {
-
 TEST(Cli, EvalWritesATableAndASummary) {
   const std::string dir = testing::TempDir("cli_eval");
   const Outcome o = RunCli("eval --objects sphere --hands radial3 --out " + dir + "/e");
@@ -450,12 +438,6 @@ TEST(Cli, EvalBadInputExitsTwoBeforeAnyWork) {
   EXPECT_EQ(b.code, 2);
   EXPECT_FALSE(fs::exists(dir + "/e/eval.csv"));
 }
-
-}  // namespace
-}  // namespace visgrasp
-
-namespace visgrasp {
-namespace {
 
 TEST(Cli, ConfigFileGivesOptionsThatFlagsOverride) {
   const std::string dir = testing::TempDir("cli_config");

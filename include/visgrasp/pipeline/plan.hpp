@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/grasp/hand_barrier.hpp"
 #include "visgrasp/grasp/planner.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -53,5 +54,11 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
 /// The planner's record of a run with a hand as the trajectory module's input. Throws
 /// core::Error when the run had no hand (no wrist poses).
 traj::GraspMotion MotionFromPlan(const PlanningResult& result, double delta_f);
+
+/// \brief The planned grasp closed onto the true object: each fingertip from its floating
+/// target (contact + delta_f normal) along the inward reconstructed normal, at most
+/// delta_f + 3 cm, then force closure and epsilon (eval::EvaluateOnTruth).
+eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& result, const mesh::TriangleMesh& truth,
+                                    double delta_f, const eval::QualityOptions& quality = {});
 
 }  // namespace visgrasp::pipeline
