@@ -84,19 +84,33 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
   const vision::SilhouetteLookup hull(p.views, p.sil);
   static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   pipeline::PlanningOptions o;
+  // range(0): 0 serial, 1 two threads taking every snapshot (the default), 2 two threads
+  // skipping to the newest snapshot.
   o.parallel = state.range(0) != 0;
+  o.every_snapshot = state.range(0) != 2;
   o.hand = state.range(1) != 0 ? &radial3 : nullptr;
   o.reconstruction.snapshot_every = 10;
+  double recon = 0, planning = 0, wait = 0;
   for (auto _ : state) {
     const pipeline::PlanningResult r =
         pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
     benchmark::DoNotOptimize(r.final_plan.positions.data());
+    recon += r.reconstruction_ms;
+    planning += r.planning_ms;
+    wait += r.reconstruction_wait_ms;
   }
-  state.SetLabel(std::string(o.parallel ? "default scene, two threads" : "default scene, serial") +
+  const double n = static_cast<double>(state.iterations());
+  state.counters["recon_ms"] = recon / n;
+  state.counters["planning_ms"] = planning / n;
+  state.counters["recon_wait_ms"] = wait / n;
+  state.SetLabel(std::string(!o.parallel        ? "default scene, serial"
+                             : o.every_snapshot ? "default scene, two threads, every snapshot"
+                                                : "default scene, two threads, newest snapshot") +
                  (o.hand ? ", radial3 barrier" : ", floating contacts only"));
 }
 BENCHMARK(BM_ReconstructAndPlan)
     ->Args({1, 1})
+    ->Args({2, 1})
     ->Args({0, 1})
     ->Args({1, 0})
     ->Unit(benchmark::kMillisecond)

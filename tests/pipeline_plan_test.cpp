@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
@@ -52,53 +54,99 @@ void ExpectExecutable(const PlanningResult& r, const std::string& what) {
   for (const auto& c : r.final_plan.positions) EXPECT_GE(c.z(), 0.0) << what;
 }
 
-// The paper's experiments: the teddy with 3 fingers, the bottle with 4, k_cm = 1 and 0. Serial
-// mode, so that the planner sees every snapshot: the result is repeatable (in parallel mode the
-// snapshots it sees depend on timing, and a local planner with k_cm = 0 may settle elsewhere).
+// The paper's experiments: the teddy with 3 fingers (radial3), the bottle with 4 (radial4),
+// k_cm = 1 and 0, with the hands' kinematic barrier and our default k_n.
 TEST(Planning, TeddyAndBottleForBothCentreOfMassWeights) {
-  for (const auto& [name, fingers] : {std::pair<std::string, int>{"teddy", 3}, {"bottle", 4}}) {
+  for (const auto& [name, hand_name, fingers] :
+       {std::tuple<std::string, std::string, int>{"teddy", "radial3", 3},
+        {"bottle", "radial4", 4}}) {
     const Prepared p = Prepare(name, fingers);
-    const PlanningResult with = RunPlanning(p, 1.0, false);
-    const PlanningResult without = RunPlanning(p, 0.0, false);
+    const hand::HandModel h = hand::LoadHandByName(hand_name);
+    const PlanningResult with = RunPlanning(p, 1.0, false, &h);
+    const PlanningResult without = RunPlanning(p, 0.0, false, &h);
     for (const auto* r : {&with, &without}) {
-      EXPECT_EQ(r->reconstruction.status, recon::ReconstructionStatus::kConverged) << name;
-      EXPECT_TRUE(r->final_plan.converged) << name << " max force " << r->final_plan.max_force;
-      EXPECT_LE(r->final_plan.metrics.equilateral_error_deg, 3.0) << name;
-      for (const auto& c : r->final_plan.positions) EXPECT_GE(c.z(), 0.0) << name;
+      const std::string what = name + " k_cm " + (r == &with ? "1" : "0");
+      EXPECT_EQ(r->reconstruction.status, recon::ReconstructionStatus::kConverged) << what;
+      EXPECT_TRUE(r->final_plan.converged) << what << " max force " << r->final_plan.max_force;
+      EXPECT_LE(r->final_plan.metrics.equilateral_error_deg, 3.0) << what;
+      ExpectExecutable(*r, what);
     }
     EXPECT_LE(with.final_plan.metrics.com_plane_distance_m, 0.003) << name;
-    // "At least that of k_cm = 1", to the planner's convergence (sigma_f leaves the polygon a
-    // fraction of a percent short of its extremum). The bottle with k_cm = 0 is not asserted:
-    // depending on the reconstruction the free plane sometimes drifts up to the neck (a smaller
-    // section), a local optimum that the hand's barrier forces and a better area term must rule
-    // out (issue 6 stays open for it).
-    if (name == "teddy") {
-      EXPECT_GE(without.final_plan.metrics.polygon_area_m2,
-                with.final_plan.metrics.polygon_area_m2 * 0.99);
-    }
+    // k_cm = 0 frees the plane from the centre of mass: it moves away from it and its polygon is
+    // at least that of k_cm = 1, to the planner's convergence (sigma_f leaves the polygon a
+    // fraction of a percent short of its extremum).
+    EXPECT_GT(without.final_plan.metrics.com_plane_distance_m, 0.002) << name;
+    EXPECT_GE(without.final_plan.metrics.polygon_area_m2,
+              with.final_plan.metrics.polygon_area_m2 * 0.99)
+        << name;
     std::printf(
-        "%s (%d fingers): k_cm 1: %.2f deg, com %.2f mm, area %.1f cm2, %zu snapshots; "
-        "k_cm 0: %.2f deg, com %.2f mm, area %.1f cm2; wall %.1f ms (recon %.1f, planning %.1f)\n",
-        name.c_str(), fingers, with.final_plan.metrics.equilateral_error_deg,
+        "%s (%d fingers, %s): k_cm 1: %.2f deg, com %.2f mm, area %.1f cm2, %zu snapshots; "
+        "k_cm 0: %.2f deg, com %.2f mm, area %.1f cm2\n",
+        name.c_str(), fingers, hand_name.c_str(), with.final_plan.metrics.equilateral_error_deg,
         1e3 * with.final_plan.metrics.com_plane_distance_m,
         1e4 * with.final_plan.metrics.polygon_area_m2, with.iterations_per_snapshot.size(),
         without.final_plan.metrics.equilateral_error_deg,
         1e3 * without.final_plan.metrics.com_plane_distance_m,
-        1e4 * without.final_plan.metrics.polygon_area_m2, with.wall_ms, with.reconstruction_ms,
-        with.planning_ms);
+        1e4 * without.final_plan.metrics.polygon_area_m2);
   }
 }
 
-TEST(PlanningThreads, ThePlannerFollowsTheShrinkingSurfaceInItsOwnThread) {
-  // The planner thread works on whichever snapshots it catches; it must end converged on the
-  // final surface with a valid grasp. (Which grasp depends on timing: without the hand's barrier
-  // forces the parallel and serial runs can settle in different local optima; see the issue's
-  // closing note.)
+// Mean length of the final surface's grid edges along the meridians and parallels.
+double GridSpacing(const recon::Snapshot& s) {
+  const recon::Grid& g = s.grid;
+  double sum = 0;
+  int count = 0;
+  for (int j = 0; j < g.parallels; ++j)
+    for (int i = 0; i < g.meridians; ++i) {
+      const Eigen::Vector3d& x = s.positions[g.Index(j, i)];
+      sum += (s.positions[g.Index(j, i + 1)] - x).norm();
+      ++count;
+      if (j + 1 < g.parallels) {
+        sum += (s.positions[g.Index(j + 1, i)] - x).norm();
+        ++count;
+      }
+    }
+  return sum / count;
+}
+
+TEST(PlanningThreads, TwoThreadsGiveTheSerialResult) {
+  // The default hand-over: the reconstruction waits at a snapshot until the planner has taken
+  // the previous one, so the planner thread sees every snapshot, as the serial run does, and
+  // ends on the same grasp (the acceptance asks for one grid spacing; the runs are identical).
   const Prepared p = Prepare("teddy", 3);
-  const PlanningResult par = RunPlanning(p, 1.0, true);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const PlanningResult serial = RunPlanning(p, 1.0, false, &radial3);
+  const PlanningResult par = RunPlanning(p, 1.0, true, &radial3);
+  ASSERT_EQ(par.iterations_per_snapshot, serial.iterations_per_snapshot);
+  const double spacing = GridSpacing(*serial.reconstruction.history.back());
+  EXPECT_GT(spacing, 0.003);
+  ASSERT_EQ(par.final_plan.positions.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_LE((par.final_plan.positions[i] - serial.final_plan.positions[i]).norm(), 1e-12)
+        << "finger " << i << ", grid spacing " << spacing;
+  }
+  EXPECT_EQ(par.status, serial.status);
+  ExpectExecutable(par, "teddy radial3, two threads");
+  std::printf(
+      "grid spacing %.1f mm; %zu snapshots each; wall %.1f ms two threads (recon %.1f, "
+      "waiting %.1f, planning %.1f), %.1f ms serial\n",
+      1e3 * spacing, par.iterations_per_snapshot.size(), par.wall_ms, par.reconstruction_ms,
+      par.reconstruction_wait_ms, par.planning_ms, serial.wall_ms);
+}
+
+TEST(PlanningThreads, ThePlannerCanSkipToTheNewestSnapshot) {
+  // The newest-snapshot hand-over: the planner works on whichever snapshots it catches; it must
+  // end converged on the final surface with a valid grasp (which grasp depends on timing).
+  const Prepared p = Prepare("teddy", 3);
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.every_snapshot = false;
+  o.reconstruction.snapshot_every = 10;
+  const PlanningResult par = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
   EXPECT_EQ(par.reconstruction.status, recon::ReconstructionStatus::kConverged);
   ASSERT_TRUE(par.final_plan.converged) << par.final_plan.max_force;
   EXPECT_GE(par.iterations_per_snapshot.size(), 2u);  // at least the first and the final one
+  EXPECT_EQ(par.reconstruction_wait_ms, 0.0);         // the reconstruction never waited
   EXPECT_LE(par.final_plan.metrics.equilateral_error_deg, 3.0);
   EXPECT_LE(par.final_plan.metrics.com_plane_distance_m, 0.003);
   for (const auto& c : par.final_plan.positions) EXPECT_GE(c.z(), 0.0);

@@ -318,8 +318,6 @@ void PrintReconstruct(const PreshapeOutput& p) {
   }
 }
 
-constexpr double kDemoNormalAlignment = 0.075;  ///< the demo's k_n
-
 struct PlanFlags {
   std::string hand = "radial4";
   double k_cm = 1.0;
@@ -328,6 +326,8 @@ struct PlanFlags {
   double delta_f = 0.02;
   double safety = grasp::HandBarrierOptions{}.safety_distance;
   bool serial = false;
+  bool newest = false;
+  int iterations_per_snapshot = pipeline::PlanningOptions{}.iterations_per_snapshot;
   bool discrete = false;
   bool paper = false;
   bool figures = false;  ///< keep the snapshots for the evolution figure (run, demo)
@@ -348,8 +348,18 @@ void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
   cmd->add_option("--safety", f.safety,
                   "finger-finger and finger-palm safety distance, m (the collision barrier)")
       ->capture_default_str();
-  cmd->add_flag("--serial", f.serial,
-                "reconstruct first, then plan on every snapshot (no second thread)");
+  CLI::Option* serial = cmd->add_flag(
+      "--serial", f.serial, "reconstruct first, then plan on every snapshot (no second thread)");
+  cmd->add_flag("--newest", f.newest,
+                "two threads, the planner skipping to the newest snapshot and the reconstruction "
+                "never waiting (the result then depends on thread timing; default: the planner "
+                "takes every snapshot, same result as --serial)")
+      ->excludes(serial);
+  cmd->add_option("--snapshot-iterations", f.iterations_per_snapshot,
+                  "planner iterations at most on each intermediate snapshot (the final one runs "
+                  "to convergence)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_flag("--discrete", f.discrete,
                 "the paper's discrete rule: move to the best-aligned 8-ring node (cycles; see "
                 "docs/planner.md)");
@@ -376,6 +386,8 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   if (!pf.paper) o.planner.k_a = pf.k_a;
   if (!pf.paper) o.planner.k_n = pf.k_n;
   o.parallel = !pf.serial;
+  o.every_snapshot = !pf.newest;
+  o.iterations_per_snapshot = pf.iterations_per_snapshot;
   o.hand = &hand_model;
   o.barrier.delta_f = pf.delta_f;
   o.barrier.safety_distance = pf.safety;
@@ -1068,9 +1080,6 @@ int main(int argc, char** argv) {
       PlanFlags pf;
       pf.hand = "radial3";
       pf.figures = true;
-      // Our normal-alignment term (docs/evaluation.md): without it the paper's planner leaves
-      // this bear's grasp 26-31 degrees off at two contacts, not force closure with mu 0.5.
-      pf.k_n = kDemoNormalAlignment;
       int code = RunPlan(p, rf, pf);  // 1: the hand cannot reach the grasp (reported)
       if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
       WriteRenderedScene(demo_out, p.scene);
@@ -1086,10 +1095,6 @@ int main(int argc, char** argv) {
         if (code != 0) std::printf("result: %s\n", p.record.status.c_str());
         std::printf("figures: %s/fig_evolution.png, fig_grasp.png, fig_silhouettes.png\n",
                     demo_out.c_str());
-        std::printf(
-            "note: the demo plans with k_n = %.3f, our normal-alignment term (plan and run "
-            "default to 0, the paper's planner; docs/evaluation.md)\n",
-            kDemoNormalAlignment);
       }
     }
   } catch (const core::Error& e) {

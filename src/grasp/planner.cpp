@@ -43,6 +43,7 @@ const char* ToString(PlanStatus s) {
 PlannerOptions PlannerOptions::Paper() {
   PlannerOptions o;
   o.k_plane = o.k_cm = o.k_e = o.k_a = o.k_b = 1.0;
+  o.k_n = 0.0;  // not in the paper
   o.sigma_f = 0.002;
   o.mode = PlannerMode::kDiscrete;
   return o;

@@ -9,7 +9,10 @@
 #include <CGAL/Surface_mesh_default_triangulation_3.h>
 #include <CGAL/make_surface_mesh.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <exception>
+#include <thread>
 
 #include "visgrasp/core/error.hpp"
 
@@ -46,22 +49,33 @@ TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOp
     core::ThrowInvalid("", "ImplicitMeshOptions.inside_point", "f >= 0",
                        "the inside point is not inside the surface");
   }
-  // CGAL seeds its initial points from a thread-local generator: fix it for repeatable meshes.
-  CGAL::get_default_random() = CGAL::Random(20090101);
-  std::srand(20090101);  // and whatever still draws from the C generator
-  Tr tr;
-  C2t3 c2t3(tr);
-  const Eigen::Vector3d& c = options.inside_point;
-  FunctionAdapter adapter{&f};
-  CGAL::Implicit_surface_3<GT, FunctionAdapter> surface(
-      adapter,
-      Sphere_3(Point_3(c.x(), c.y(), c.z()), options.bounding_radius * options.bounding_radius),
-      1e-7);
-  CGAL::Surface_mesh_default_criteria_3<Tr> criteria(options.facet_angle_deg, options.facet_size,
-                                                     options.facet_distance);
-  CGAL::make_surface_mesh(c2t3, surface, criteria, CGAL::Manifold_tag());
+  // CGAL draws from thread-local state that a previous mesh leaves changed (the same surface
+  // meshed twice in one thread gave 10222, then 10341 vertices), so each mesh is made in a
+  // fresh thread, with its generators seeded: repeatable whatever was meshed before.
   CGAL::Surface_mesh<Point_3> sm;
-  CGAL::facets_in_complex_2_to_triangle_mesh(c2t3, sm);
+  std::exception_ptr error;
+  std::thread worker([&] {
+    try {
+      CGAL::get_default_random() = CGAL::Random(20090101);
+      std::srand(20090101);  // and whatever still draws from the C generator
+      Tr tr;
+      C2t3 c2t3(tr);
+      const Eigen::Vector3d& c = options.inside_point;
+      FunctionAdapter adapter{&f};
+      CGAL::Implicit_surface_3<GT, FunctionAdapter> surface(
+          adapter,
+          Sphere_3(Point_3(c.x(), c.y(), c.z()), options.bounding_radius * options.bounding_radius),
+          1e-7);
+      CGAL::Surface_mesh_default_criteria_3<Tr> criteria(
+          options.facet_angle_deg, options.facet_size, options.facet_distance);
+      CGAL::make_surface_mesh(c2t3, surface, criteria, CGAL::Manifold_tag());
+      CGAL::facets_in_complex_2_to_triangle_mesh(c2t3, sm);
+    } catch (...) {
+      error = std::current_exception();
+    }
+  });
+  worker.join();
+  if (error) std::rethrow_exception(error);
 
   TriangleMesh out;
   out.vertices.reserve(sm.number_of_vertices());
@@ -80,6 +94,15 @@ TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOp
     }
     if (k == 3) out.triangles.push_back(t);
   }
+  // The faces come out in the order of CGAL's cells in memory: sort them (each rotated to
+  // start at its smallest index, orientation kept) so that the mesh is the same in every run.
+  for (auto& t : out.triangles) {
+    while (t[0] > t[1] || t[0] > t[2]) t = Eigen::Vector3i(t[1], t[2], t[0]);
+  }
+  std::sort(out.triangles.begin(), out.triangles.end(),
+            [](const Eigen::Vector3i& a, const Eigen::Vector3i& b) {
+              return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+            });
   if (out.triangles.empty()) {
     core::ThrowInvalid("", "implicit surface", "0 triangles",
                        "the surface mesher found no surface");

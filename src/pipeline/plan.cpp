@@ -1,7 +1,7 @@
 #include "visgrasp/pipeline/plan.hpp"
 
-#include <atomic>
 #include <chrono>
+#include <exception>
 #include <thread>
 
 #include "visgrasp/core/error.hpp"
@@ -49,33 +49,33 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
     for (const auto& s : out.reconstruction.history) plan_on(*s, s->final);
   } else {
-    recon::SnapshotBuffer buffer;
-    std::atomic<bool> done{false};
+    recon::SnapshotBuffer buffer(o.every_snapshot ? recon::SnapshotBuffer::Handover::kEverySnapshot
+                                                  : recon::SnapshotBuffer::Handover::kNewest);
+    std::exception_ptr planner_error;
     std::thread planner([&] {
-      // A snapshot is new when its step or its finality differs: the final snapshot can carry
-      // the same step as the periodic one published just before it.
-      int last_step = -1;
-      bool last_final = false;
-      for (;;) {
-        const bool finished = done.load(std::memory_order_acquire);
-        const auto s = buffer.Latest();
-        if (s && (s->step != last_step || s->final != last_final)) {
-          last_step = s->step;
-          last_final = s->final;
+      try {
+        while (const auto s = buffer.Next()) {
           plan_on(*s, s->final);
           if (s->final) break;
-        } else if (finished) {
-          break;  // the final snapshot was planned on (or there was none)
-        } else {
-          std::this_thread::yield();
         }
+      } catch (...) {
+        planner_error = std::current_exception();
       }
+      buffer.Close();  // the reconstruction must not wait for a reader that has stopped
     });
-    out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
-                                            o.reconstruction, &buffer, o.keep_history);
-    out.reconstruction_ms = out.reconstruction.stats.time_ms;
-    done.store(true, std::memory_order_release);
+    try {
+      out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
+                                              o.reconstruction, &buffer, o.keep_history);
+    } catch (...) {
+      buffer.Close();
+      planner.join();
+      throw;
+    }
+    buffer.Close();
     planner.join();
+    if (planner_error) std::rethrow_exception(planner_error);
+    out.reconstruction_wait_ms = buffer.WaitMs();
+    out.reconstruction_ms = out.reconstruction.stats.time_ms - out.reconstruction_wait_ms;
   }
   out.status = out.final_plan.status;
   if (barrier && barrier->placed()) {

@@ -121,9 +121,17 @@ const char* ToString(ReconstructionStatus s) {
 }
 
 void SnapshotBuffer::Publish(std::shared_ptr<const Snapshot> snapshot) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (handover_ == Handover::kEverySnapshot && taken_ < count_ && !closed_) {
+    const auto t0 = std::chrono::steady_clock::now();
+    changed_.wait(lock, [&] { return taken_ == count_ || closed_; });
+    wait_ms_ +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   latest_ = std::move(snapshot);
   ++count_;
+  lock.unlock();
+  changed_.notify_all();
 }
 
 std::shared_ptr<const Snapshot> SnapshotBuffer::Latest() const {
@@ -131,9 +139,33 @@ std::shared_ptr<const Snapshot> SnapshotBuffer::Latest() const {
   return latest_;
 }
 
+std::shared_ptr<const Snapshot> SnapshotBuffer::Next() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return count_ > taken_ || closed_; });
+  if (count_ == taken_) return nullptr;
+  taken_ = count_;
+  auto s = latest_;
+  lock.unlock();
+  changed_.notify_all();
+  return s;
+}
+
+void SnapshotBuffer::Close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+  }
+  changed_.notify_all();
+}
+
 int SnapshotBuffer::Count() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return count_;
+}
+
+double SnapshotBuffer::WaitMs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return wait_ms_;
 }
 
 namespace {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <thread>
 
@@ -270,6 +271,64 @@ TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
   EXPECT_LE(last_volume, first_volume);
   // The snapshot's centre of mass is that of the enclosed volume, near the bottle's.
   EXPECT_LT((final->centre_of_mass - mesh::SolidCentreOfMass(s.object.mesh)).norm(), 0.005);
+}
+
+// The every-snapshot hand-over: a slow reader still sees every snapshot, in order, because the
+// writer waits for it; Close() releases a writer whose reader has stopped.
+TEST(ReconstructionThreads, EverySnapshotHandOverDeliversEachSnapshotInOrder) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("sphere"), 8);
+  const vision::SilhouetteLookup hull(s.views, s.silhouettes);
+  SnapshotBuffer buffer(SnapshotBuffer::Handover::kEverySnapshot);
+  std::vector<int> steps;
+  bool saw_final = false;
+  std::thread reader([&] {
+    while (const auto snap = buffer.Next()) {
+      steps.push_back(snap->step);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));  // slower than the writer
+      if (snap->final) {
+        saw_final = true;
+        break;
+      }
+    }
+  });
+  ReconstructionOptions o;
+  o.snapshot_every = 5;
+  const ReconstructionResult r =
+      Reconstruct(s.pre.ellipsoid, s.pre.centroid.point, hull, o, &buffer);
+  buffer.Close();
+  reader.join();
+  ASSERT_TRUE(saw_final);
+  // Initial, every 5 steps, final: all of them, none skipped.
+  ASSERT_EQ(static_cast<int>(steps.size()), buffer.Count());
+  EXPECT_EQ(buffer.Count(), r.stats.steps / 5 + 2);
+  for (size_t k = 0; k + 2 < steps.size(); ++k) EXPECT_EQ(steps[k], static_cast<int>(5 * k));
+  EXPECT_EQ(steps.back(), r.stats.steps);
+
+  // The writer waits: a second snapshot is not published until the first has been taken.
+  SnapshotBuffer handover(SnapshotBuffer::Handover::kEverySnapshot);
+  auto first = std::make_shared<Snapshot>(), second = std::make_shared<Snapshot>();
+  second->step = 1;
+  handover.Publish(first);
+  std::atomic<bool> published{false};
+  std::thread writer([&] {
+    handover.Publish(second);
+    published = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_FALSE(published.load());
+  EXPECT_EQ(handover.Next(), first);
+  writer.join();
+  EXPECT_TRUE(published.load());
+  EXPECT_EQ(handover.Next(), second);
+
+  // A reader that stops: Close() lets the writer publish without waiting.
+  SnapshotBuffer stopped(SnapshotBuffer::Handover::kEverySnapshot);
+  stopped.Publish(std::make_shared<Snapshot>());
+  stopped.Close();
+  stopped.Publish(std::make_shared<Snapshot>());  // would block forever without Close()
+  EXPECT_EQ(stopped.Count(), 2);
+  EXPECT_TRUE(stopped.Next());   // the newest is still there to take
+  EXPECT_FALSE(stopped.Next());  // then nothing: closed
 }
 
 }  // namespace

@@ -55,6 +55,15 @@ TEST(Objects, RepeatedCallsGiveTheSameMesh) {
   ASSERT_EQ(a.mesh.vertices.size(), b.mesh.vertices.size());
   EXPECT_EQ(a.mesh.triangles, b.mesh.triangles);
   EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
+  // Without the cache, and with another object meshed in between: CGAL's thread-local state
+  // once made the second bottle 2741 vertices instead of 2745 (and the teddy 10365 instead of
+  // 10222), so results depended on what a process had meshed before.
+  const Object c = BuildProceduralObject("bottle", 0);
+  BuildProceduralObject("sphere", 0);
+  const Object d = BuildProceduralObject("bottle", 0);
+  ASSERT_EQ(c.mesh.vertices.size(), d.mesh.vertices.size());
+  EXPECT_EQ(c.mesh.triangles, d.mesh.triangles);
+  EXPECT_EQ(c.mesh.vertices, d.mesh.vertices);
 }
 
 TEST(Objects, SphereVolumeWithinHalfAPercentOfAnalytic) {

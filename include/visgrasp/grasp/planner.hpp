@@ -47,7 +47,8 @@ struct PlannerOptions {
   double k_b = 1.0;      ///< barrier weight (the table; the hand's is HandBarrierOptions::k_b)
   /// Normal alignment (ours, not the paper's): ascends the cosine between each inward normal
   /// and the direction to the contacts' centre, for grasps whose friction cones can balance.
-  double k_n = 0.0;
+  /// 0.04 by measurement (docs/planner.md, docs/evaluation.md); the paper's preset has 0.
+  double k_n = 0.04;
   double sigma_f = 0.002;  ///< convergence threshold on every |f'_i|
   double step = 0.05;      ///< initial step, fraction of the length scale per unit force
   double max_step = 0.5;

@@ -21,6 +21,12 @@ struct PlanningOptions {
   recon::ReconstructionOptions reconstruction;
   grasp::PlannerOptions planner;
   bool parallel = true;
+  /// Parallel mode's hand-over. true: the reconstruction waits at a snapshot until the planner
+  /// has taken the previous one, so the planner works on every snapshot, always the newest, and
+  /// the run gives the serial run's result, whatever the thread timing. false: the planner skips
+  /// to the newest snapshot and the reconstruction never waits (which snapshots it sees, and so
+  /// which local optimum it reaches, depends on timing).
+  bool every_snapshot = true;
   int iterations_per_snapshot =
       100;  ///< planner cap on an intermediate snapshot (the final one uses planner.max_iterations)
   bool keep_history = false;  ///< keep every snapshot in the result (always in serial mode)
@@ -38,7 +44,8 @@ struct PlanningResult {
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;  ///< of the final snapshot's plan
   std::optional<grasp::HandCheck> hand;  ///< the final grasp's kinematic check, with a hand
   int ik_solves = 0;                     ///< IK calls made by the barrier
-  double reconstruction_ms = 0;          ///< the reconstruction thread's own time
+  double reconstruction_ms = 0;          ///< the reconstruction's own time (without waiting)
+  double reconstruction_wait_ms = 0;     ///< time it waited for the planner to take a snapshot
   double planning_ms = 0;                ///< time spent planning (summed over snapshots)
   double wall_ms = 0;
 };

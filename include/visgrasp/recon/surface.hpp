@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -90,18 +91,41 @@ struct Snapshot {
 
 /// \brief A briefly locked double buffer: the writer publishes whole snapshots, readers take the
 /// newest one as a shared pointer that stays valid while they use it.
+///
+/// Two hand-overs. Newest (the default): Publish never waits and Next() returns the newest
+/// snapshot not yet taken, so a slow reader skips snapshots (which ones depends on timing).
+/// Every snapshot: Publish waits until the reader has taken the previous snapshot, so the reader
+/// sees each one, in order, and always the newest: a pipeline whose result does not depend on
+/// thread timing.
 class SnapshotBuffer {
  public:
+  enum class Handover { kNewest, kEverySnapshot };
+  SnapshotBuffer() = default;
+  explicit SnapshotBuffer(Handover handover) : handover_(handover) {}
+
   void Publish(std::shared_ptr<const Snapshot> snapshot);
   /// The newest snapshot, or nullptr before the first.
   std::shared_ptr<const Snapshot> Latest() const;
+  /// Waits for a snapshot newer than the last one taken and takes it; nullptr once the buffer is
+  /// closed and nothing new is left.
+  std::shared_ptr<const Snapshot> Next();
+  /// No more snapshots (the writer is done, or the reader has stopped): Publish stops waiting
+  /// and Next() stops blocking.
+  void Close();
   /// Number of snapshots published so far.
   int Count() const;
+  /// Time Publish spent waiting for the reader (every-snapshot hand-over), ms.
+  double WaitMs() const;
 
  private:
   mutable std::mutex mutex_;
+  std::condition_variable changed_;
   std::shared_ptr<const Snapshot> latest_;
+  Handover handover_ = Handover::kNewest;
   int count_ = 0;
+  int taken_ = 0;  ///< count_ when the reader last took a snapshot
+  bool closed_ = false;
+  double wait_ms_ = 0;
 };
 
 struct ReconstructionStats {
