@@ -84,11 +84,10 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
   const vision::SilhouetteLookup hull(p.views, p.sil);
   static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   pipeline::PlanningOptions o;
-  // range(0): 0 serial, 1 two threads taking every snapshot (the default), 2 two threads
-  // skipping to the newest snapshot.
   o.parallel = state.range(0) != 0;
   o.every_snapshot = state.range(0) != 2;
   o.hand = state.range(1) != 0 ? &radial3 : nullptr;
+  o.snapshot_queue = static_cast<int>(state.range(2));
   o.reconstruction.snapshot_every = 10;
   double recon = 0, planning = 0, wait = 0;
   for (auto _ : state) {
@@ -106,13 +105,17 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
   state.SetLabel(std::string(!o.parallel        ? "default scene, serial"
                              : o.every_snapshot ? "default scene, two threads, every snapshot"
                                                 : "default scene, two threads, newest snapshot") +
-                 (o.hand ? ", radial3 barrier" : ", floating contacts only"));
+                 (o.hand ? ", radial3 barrier" : ", floating contacts only") +
+                 (o.parallel && o.every_snapshot ? ", queue of " + std::to_string(o.snapshot_queue)
+                                                 : std::string()));
 }
+// Arguments: hand-over (0 serial, 1 every snapshot, 2 newest), hand (0/1), queue depth.
 BENCHMARK(BM_ReconstructAndPlan)
-    ->Args({1, 1})
-    ->Args({2, 1})
-    ->Args({0, 1})
-    ->Args({1, 0})
+    ->Args({1, 1, 4})
+    ->Args({1, 1, 1})
+    ->Args({2, 1, 1})
+    ->Args({0, 1, 1})
+    ->Args({1, 0, 4})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -30,11 +30,12 @@ Prepared Prepare(const std::string& name, int fingers) {
 }
 
 PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel,
-                           const hand::HandModel* hand = nullptr) {
+                           const hand::HandModel* hand = nullptr, int queue = 1) {
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.planner.k_cm = k_cm;
   o.parallel = parallel;
+  o.snapshot_queue = queue;
   o.hand = hand;
   o.reconstruction.snapshot_every = 10;
   return ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
@@ -117,13 +118,17 @@ TEST(PlanningThreads, TwoThreadsGiveTheSerialResult) {
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   const PlanningResult serial = RunPlanning(p, 1.0, false, &radial3);
   const PlanningResult par = RunPlanning(p, 1.0, true, &radial3);
+  const PlanningResult queued = RunPlanning(p, 1.0, true, &radial3, 4);
   ASSERT_EQ(par.iterations_per_snapshot, serial.iterations_per_snapshot);
+  ASSERT_EQ(queued.iterations_per_snapshot, serial.iterations_per_snapshot);
   const double spacing = GridSpacing(*serial.reconstruction.history.back());
   EXPECT_GT(spacing, 0.003);
   ASSERT_EQ(par.final_plan.positions.size(), 3u);
   for (size_t i = 0; i < 3; ++i) {
     EXPECT_LE((par.final_plan.positions[i] - serial.final_plan.positions[i]).norm(), 1e-12)
         << "finger " << i << ", grid spacing " << spacing;
+    EXPECT_LE((queued.final_plan.positions[i] - serial.final_plan.positions[i]).norm(), 1e-12)
+        << "finger " << i << ", queue of 4";
   }
   EXPECT_EQ(par.status, serial.status);
   ExpectExecutable(par, "teddy radial3, two threads");

@@ -21,6 +21,11 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
                                   const PlanningOptions& o) {
   o.reconstruction.Validate();
   o.planner.Validate();
+  core::Validator("PlanningOptions")
+      .Require(o.iterations_per_snapshot >= 1, "iterations_per_snapshot", o.iterations_per_snapshot,
+               "must be >= 1")
+      .Require(o.snapshot_queue >= 1, "snapshot_queue", o.snapshot_queue, "must be >= 1")
+      .Throw();
   PlanningResult out;
   const auto t0 = std::chrono::steady_clock::now();
   grasp::PlannerOptions intermediate = o.planner;
@@ -50,7 +55,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     for (const auto& s : out.reconstruction.history) plan_on(*s, s->final);
   } else {
     recon::SnapshotBuffer buffer(o.every_snapshot ? recon::SnapshotBuffer::Handover::kEverySnapshot
-                                                  : recon::SnapshotBuffer::Handover::kNewest);
+                                                  : recon::SnapshotBuffer::Handover::kNewest,
+                                 o.snapshot_queue);
     std::exception_ptr planner_error;
     std::thread planner([&] {
       try {

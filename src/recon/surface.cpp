@@ -120,14 +120,19 @@ const char* ToString(ReconstructionStatus s) {
   return "?";
 }
 
+SnapshotBuffer::SnapshotBuffer(Handover handover, int depth)
+    : handover_(handover), depth_(static_cast<size_t>(std::max(1, depth))) {}
+
 void SnapshotBuffer::Publish(std::shared_ptr<const Snapshot> snapshot) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (handover_ == Handover::kEverySnapshot && taken_ < count_ && !closed_) {
+  if (handover_ == Handover::kEverySnapshot && pending_.size() >= depth_ && !closed_) {
     const auto t0 = std::chrono::steady_clock::now();
-    changed_.wait(lock, [&] { return taken_ == count_ || closed_; });
+    changed_.wait(lock, [&] { return pending_.size() < depth_ || closed_; });
     wait_ms_ +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
+  if (handover_ == Handover::kNewest) pending_.clear();
+  pending_.push_back(snapshot);
   latest_ = std::move(snapshot);
   ++count_;
   lock.unlock();
@@ -141,10 +146,10 @@ std::shared_ptr<const Snapshot> SnapshotBuffer::Latest() const {
 
 std::shared_ptr<const Snapshot> SnapshotBuffer::Next() {
   std::unique_lock<std::mutex> lock(mutex_);
-  changed_.wait(lock, [&] { return count_ > taken_ || closed_; });
-  if (count_ == taken_) return nullptr;
-  taken_ = count_;
-  auto s = latest_;
+  changed_.wait(lock, [&] { return !pending_.empty() || closed_; });
+  if (pending_.empty()) return nullptr;
+  auto s = std::move(pending_.front());
+  pending_.pop_front();
   lock.unlock();
   changed_.notify_all();
   return s;

@@ -327,7 +327,8 @@ TEST(ReconstructionThreads, EverySnapshotHandOverDeliversEachSnapshotInOrder) {
   stopped.Close();
   stopped.Publish(std::make_shared<Snapshot>());  // would block forever without Close()
   EXPECT_EQ(stopped.Count(), 2);
-  EXPECT_TRUE(stopped.Next());   // the newest is still there to take
+  EXPECT_TRUE(stopped.Next());  // both are still there to take, in order
+  EXPECT_TRUE(stopped.Next());
   EXPECT_FALSE(stopped.Next());  // then nothing: closed
 }
 

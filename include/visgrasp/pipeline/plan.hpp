@@ -27,8 +27,16 @@ struct PlanningOptions {
   /// to the newest snapshot and the reconstruction never waits (which snapshots it sees, and so
   /// which local optimum it reaches, depends on timing).
   bool every_snapshot = true;
-  int iterations_per_snapshot =
-      100;  ///< planner cap on an intermediate snapshot (the final one uses planner.max_iterations)
+  /// With every_snapshot: how many snapshots may wait for the planner before the
+  /// reconstruction waits (1: the planner always takes the newest). The result is the same for
+  /// every depth; a deeper queue lets the reconstruction run ahead while the planner is slow
+  /// (its first snapshots place the hand), which measured no faster on the default scene
+  /// (docs/benchmarks.md).
+  int snapshot_queue = 1;
+  /// Planner cap on an intermediate snapshot (the final one uses planner.max_iterations). 50 by
+  /// measurement: the acceptance objects' grasps as with 100, at half the planning time
+  /// (docs/planner.md).
+  int iterations_per_snapshot = 50;
   bool keep_history = false;  ///< keep every snapshot in the result (always in serial mode)
   /// The hand whose kinematic barrier joins the planner (nullptr: floating contacts only). It
   /// must outlive the call.

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <condition_variable>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -89,25 +90,27 @@ struct Snapshot {
   bool final = false;
 };
 
-/// \brief A briefly locked double buffer: the writer publishes whole snapshots, readers take the
-/// newest one as a shared pointer that stays valid while they use it.
+/// \brief A briefly locked snapshot buffer: the writer publishes whole snapshots, the reader
+/// takes them as shared pointers that stay valid while it uses them.
 ///
 /// Two hand-overs. Newest (the default): Publish never waits and Next() returns the newest
 /// snapshot not yet taken, so a slow reader skips snapshots (which ones depends on timing).
-/// Every snapshot: Publish waits until the reader has taken the previous snapshot, so the reader
-/// sees each one, in order, and always the newest: a pipeline whose result does not depend on
-/// thread timing.
+/// Every snapshot: up to `depth` snapshots wait for the reader, oldest first, and Publish waits
+/// while `depth` are pending, so the reader sees each snapshot, in order, at most `depth` behind
+/// the writer: a pipeline whose result does not depend on thread timing (depth 1: the reader
+/// always takes the newest).
 class SnapshotBuffer {
  public:
   enum class Handover { kNewest, kEverySnapshot };
   SnapshotBuffer() = default;
-  explicit SnapshotBuffer(Handover handover) : handover_(handover) {}
+  explicit SnapshotBuffer(Handover handover, int depth = 1);
 
   void Publish(std::shared_ptr<const Snapshot> snapshot);
-  /// The newest snapshot, or nullptr before the first.
+  /// The newest snapshot published, or nullptr before the first.
   std::shared_ptr<const Snapshot> Latest() const;
-  /// Waits for a snapshot newer than the last one taken and takes it; nullptr once the buffer is
-  /// closed and nothing new is left.
+  /// Waits for a snapshot not yet taken and takes it (every snapshot: the oldest pending one;
+  /// newest: the newest, dropping older ones); nullptr once the buffer is closed and nothing is
+  /// pending.
   std::shared_ptr<const Snapshot> Next();
   /// No more snapshots (the writer is done, or the reader has stopped): Publish stops waiting
   /// and Next() stops blocking.
@@ -121,9 +124,10 @@ class SnapshotBuffer {
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   std::shared_ptr<const Snapshot> latest_;
+  std::deque<std::shared_ptr<const Snapshot>> pending_;
   Handover handover_ = Handover::kNewest;
+  size_t depth_ = 1;
   int count_ = 0;
-  int taken_ = 0;  ///< count_ when the reader last took a snapshot
   bool closed_ = false;
   double wait_ms_ = 0;
 };
