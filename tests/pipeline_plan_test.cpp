@@ -4,6 +4,7 @@
 
 #include <tuple>
 
+#include "test_support.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
@@ -19,14 +20,18 @@ struct Prepared {
   recon::PreshapeResult pre;
 };
 
-Prepared Prepare(const std::string& name, int fingers) {
-  Prepared p{scene::MakeProceduralObject(name), {}, {}, {}};
+Prepared Prepare(scene::Object object, int fingers) {
+  Prepared p{std::move(object), {}, {}, {}};
   p.views = scene::RenderViews(p.object.mesh, scene::MakeEyeInHandCameras(p.object.mesh, {}));
   p.silhouettes = vision::ExtractSilhouettes(p.views);
   recon::PreshapeOptions po;
   po.fingers = fingers;
   p.pre = recon::Preshape(p.views, p.silhouettes, po);
   return p;
+}
+
+Prepared Prepare(const std::string& name, int fingers) {
+  return Prepare(scene::MakeProceduralObject(name), fingers);
 }
 
 PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel,
@@ -205,6 +210,52 @@ TEST(Planning, AHandThatCannotReachIsAStatus) {
   EXPECT_EQ(r.status, grasp::PlanStatus::kNoReachableStart) << grasp::ToString(r.status);
   ASSERT_TRUE(r.hand);
   EXPECT_FALSE(r.hand->reachable);
+}
+
+// The planner's own check: a grasp that is not executable or not force closure on the
+// reconstruction is planned again on the final surface (stronger normal alignment, other
+// principal planes). On the YCB power drill with radial3 the first grasp fails the check.
+TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
+  VISGRASP_REQUIRE_SHARED("objects/ycb_power_drill.obj");
+  const Prepared p =
+      Prepare(scene::LoadObject(testing::SharedData("objects/ycb_power_drill.obj")), 3);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.hand = &radial3;
+  o.reconstruction.snapshot_every = 10;
+  o.fallback_planes = false;
+  const PlanningResult once = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  ASSERT_EQ(once.attempts.size(), 1u);
+  EXPECT_FALSE(once.attempts[0].good());
+  o.fallback_planes = true;
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  ASSERT_GT(r.attempts.size(), 1u);
+  // The first attempt is the same planning as without the fallback.
+  EXPECT_EQ(r.attempts[0].status, once.attempts[0].status);
+  EXPECT_EQ(r.attempts[0].quality.force_closure, once.attempts[0].quality.force_closure);
+  const PlanningAttempt& kept = r.attempts[static_cast<size_t>(r.chosen_attempt)];
+  EXPECT_TRUE(kept.good());
+  for (const auto& a : r.attempts) EXPECT_FALSE(a.Better(kept));
+  // The search stops at the first good attempt.
+  EXPECT_EQ(r.chosen_attempt + 1, static_cast<int>(r.attempts.size()));
+  EXPECT_EQ(r.initial_plane, kept.plane);
+  ExpectExecutable(r, "power drill radial3");
+  std::printf(
+      "power drill radial3: %zu attempts, kept #%d (plane %d, k_n %.3f): epsilon %.4f "
+      "on the reconstruction\n",
+      r.attempts.size(), r.chosen_attempt, kept.plane, kept.k_n, kept.quality.epsilon);
+}
+
+TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
+  const Prepared p = Prepare("sphere", 3);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const PlanningResult r = RunPlanning(p, 1.0, false, &radial3);
+  ASSERT_EQ(r.attempts.size(), 1u);
+  EXPECT_TRUE(r.attempts[0].good());
+  EXPECT_TRUE(r.attempts[0].quality.force_closure);
+  EXPECT_GT(r.attempts[0].quality.epsilon, 0.1);  // three contacts 120 degrees apart on a sphere
+  EXPECT_EQ(r.initial_plane, p.pre.grasp.plane);
 }
 
 }  // namespace

@@ -459,6 +459,18 @@ void PrintPlan(const PreshapeOutput& p) {
         1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, 1e3 * h.min_table_clearance_m,
         pl.ik_solves);
   }
+  if (!pl.attempts.empty()) {
+    static const char* kPlanes[3] = {"major", "middle", "minor"};
+    const pipeline::PlanningAttempt& kept = pl.attempts[static_cast<size_t>(pl.chosen_attempt)];
+    std::printf(
+        "planner check on the reconstruction (mu %.2f, %d-edge cones): %s (epsilon %.4f), %s; "
+        "%zu attempt%s, kept the one from the plane perpendicular to the %s axis, k_n %.3f%s\n",
+        pipeline::PlanningOptions{}.quality.mu, pipeline::PlanningOptions{}.quality.cone_edges,
+        kept.quality.force_closure ? "force closure" : "NOT force closure", kept.quality.epsilon,
+        kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
+        pl.attempts.size() == 1 ? "" : "s", kPlanes[std::clamp(kept.plane, 0, 2)], kept.k_n,
+        kept.resumed ? " (continued from the first)" : "");
+  }
   std::printf(
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
       p.record.timing_ms.at("reconstruction_and_planning_wall"), pl.reconstruction_ms,
@@ -650,7 +662,7 @@ int RunEval(const EvalFlags& ef, bool quiet) {
       "trajectory (ms) | equilateral (deg) | com to plane (mm) | force closure | epsilon | hull "
       "(px) | true surface (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   const bool tty = isatty(fileno(stderr)) != 0;
-  int closures = 0, done = 0;
+  int closures = 0, executable_closures = 0, done = 0;
   for (size_t k = 0; k < cases.size(); ++k) {
     const Case& c = cases[k];
     if (!quiet) {
@@ -673,8 +685,9 @@ int RunEval(const EvalFlags& ef, bool quiet) {
       pf.k_n = ef.k_n;
       int code = RunPlan(p, rf, pf);
       if (code == 0) code = RunTrajectory(p, pf, TrajFlags{});
+      // The file name with its extension: the procedural teddy and teddy.obj stay apart.
       const std::string dir =
-          (fs::path(ef.out) / (fs::path(c.object).stem().string() + "-" +
+          (fs::path(ef.out) / (fs::path(c.object).filename().string() + "-" +
                                fs::path(c.hand).stem().string() + "-" + std::to_string(c.fingers)))
               .string();
       WriteTrajectory(dir, p);
@@ -683,6 +696,7 @@ int RunEval(const EvalFlags& ef, bool quiet) {
       const auto& m = r.planning->final_plan.metrics;
       const bool fc = r.true_grasp && r.true_grasp->quality.force_closure;
       closures += fc;
+      executable_closures += fc && r.status == "ok";
       ++done;
       status = r.status;
       auto t = [&](const char* key) { return r.timing_ms.count(key) ? r.timing_ms.at(key) : 0.0; };
@@ -699,7 +713,7 @@ int RunEval(const EvalFlags& ef, bool quiet) {
           row, sizeof row,
           "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | "
           "%.2f |\n",
-          fs::path(c.object).stem().string().c_str(), c.hand.c_str(), c.fingers, status.c_str(),
+          fs::path(c.object).filename().string().c_str(), c.hand.c_str(), c.fingers, status.c_str(),
           r.reconstruction->stats.steps, t("reconstruction"), t("reconstruction_and_planning_wall"),
           t("trajectory"), m.equilateral_error_deg, 1e3 * m.com_plane_distance_m, fc ? "yes" : "no",
           r.true_grasp ? r.true_grasp->quality.epsilon : 0.0, acc.to_hull_mean_px,
@@ -711,16 +725,19 @@ int RunEval(const EvalFlags& ef, bool quiet) {
       ++done;
       csv << c.object << "," << c.hand << "," << c.fingers << ",\"error: " << e.what()
           << "\",,,,,,,,0,,,\n";
-      md += "| " + fs::path(c.object).stem().string() + " | " + c.hand + " | " +
+      md += "| " + fs::path(c.object).filename().string() + " | " + c.hand + " | " +
             std::to_string(c.fingers) + " | error: " + e.what() + " | | | | | | | no | | | |\n";
     }
   }
   if (!quiet && tty) std::fprintf(stderr, "\n");
-  char summary[256];
+  char summary[512];
+  const double n_cases = std::max<double>(1.0, static_cast<double>(cases.size()));
   std::snprintf(summary, sizeof summary,
                 "\nForce closure on the true object (mu 0.5, 8-edge cones, L1): %d of %zu cases "
+                "(%.0f %%); executable end to end (status ok) and force closure: %d of %zu "
                 "(%.0f %%).\n",
-                closures, cases.size(), cases.empty() ? 0.0 : 100.0 * closures / cases.size());
+                closures, cases.size(), 100.0 * closures / n_cases, executable_closures,
+                cases.size(), 100.0 * executable_closures / n_cases);
   md += summary;
   std::ofstream mdf((fs::path(ef.out) / "eval.md").string());
   if (!mdf) core::ThrowIo(ef.out + "/eval.md", "cannot open for writing");
@@ -969,6 +986,8 @@ int main(int argc, char** argv) {
   }
   // --config FILE: its options go right after the subcommand, before the command line's own.
   std::vector<std::string> args(argv, argv + argc);
+  std::string config_file;
+  std::vector<std::string> config_args;
   try {
     for (size_t i = 1; i < args.size(); ++i) {
       std::string file;
@@ -984,9 +1003,10 @@ int main(int argc, char** argv) {
       args.erase(args.begin() + static_cast<long>(i), args.begin() + static_cast<long>(i + erase));
       size_t sub = 1;  // the first argument that is not a global flag: the subcommand
       while (sub < args.size() && !args[sub].empty() && args[sub][0] == '-') ++sub;
-      const std::vector<std::string> extra = pipeline::ConfigArguments(file);
-      args.insert(args.begin() + static_cast<long>(std::min(sub + 1, args.size())), extra.begin(),
-                  extra.end());
+      config_file = file;
+      config_args = pipeline::ConfigArguments(file);
+      args.insert(args.begin() + static_cast<long>(std::min(sub + 1, args.size())),
+                  config_args.begin(), config_args.end());
       break;
     }
   } catch (const core::Error& e) {
@@ -1004,6 +1024,18 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    // An option or value from the config file: name the file and the key.
+    const std::string what = e.what();
+    for (const auto& a : config_args) {
+      if (a.size() < 2 || a[0] != '-') continue;
+      const std::string key = a.substr(a.find_first_not_of('-'));
+      if (what.find(a) != std::string::npos) {
+        std::fprintf(stderr, "visgrasp: error: %s: %s: %s (see visgrasp %s --help)\n",
+                     config_file.c_str(), key.c_str(), what.c_str(),
+                     args.size() > 1 ? args[1].c_str() : "");
+        return kExitBadInput;
+      }
+    }
     std::fprintf(stderr, "visgrasp: error: %s (see visgrasp --help)\n", e.what());
     return kExitBadInput;
   }

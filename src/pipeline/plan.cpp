@@ -13,7 +13,34 @@ double Ms(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::ti
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
+// The planner's own check of a grasp on the surface it was planned on: the hand's kinematic
+// check and force closure of point contacts with friction there (the true object is not known).
+PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
+                      grasp::PlanStatus status, const std::optional<grasp::HandCheck>& hand,
+                      const eval::QualityOptions& quality) {
+  PlanningAttempt a;
+  a.status = status;
+  a.executable =
+      (status == grasp::PlanStatus::kConverged || status == grasp::PlanStatus::kStationary) &&
+      (!hand || hand->ok());
+  double rho = 0;
+  for (const auto& x : s.positions) rho = std::max(rho, (x - s.centre_of_mass).norm());
+  std::vector<Eigen::Vector3d> inward;
+  for (const auto& n : plan.normals) inward.push_back(-n);
+  a.quality = eval::QualityOfWrenches(
+      eval::ContactWrenches(plan.positions, inward, s.centre_of_mass, rho, quality));
+  a.equilateral_error_deg = plan.metrics.equilateral_error_deg;
+  return a;
+}
+
 }  // namespace
+
+bool PlanningAttempt::Better(const PlanningAttempt& other) const {
+  if (good() != other.good()) return good();
+  if (executable != other.executable) return executable;
+  if (quality.force_closure != other.quality.force_closure) return quality.force_closure;
+  return quality.epsilon > other.quality.epsilon;
+}
 
 PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
                                   const vision::SilhouetteLookup& hull,
@@ -34,7 +61,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   std::optional<grasp::HandBarrier> barrier;
   const int n_f = static_cast<int>(pre.grasp.contacts.size());
   if (o.hand) barrier.emplace(*o.hand, n_f, o.barrier, support);
-  auto plan_on = [&](const recon::Snapshot& s, bool final) {
+  std::shared_ptr<const recon::Snapshot> final_surface;
+  auto plan_on = [&](const std::shared_ptr<const recon::Snapshot>& snapshot, bool final) {
+    const recon::Snapshot& s = *snapshot;
+    if (final) final_surface = snapshot;
     const auto a = std::chrono::steady_clock::now();
     if (!seeded) {
       // The palm goes on the side of the grasp plane away from the support plane.
@@ -52,7 +82,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
                                             o.reconstruction, nullptr, true);
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
-    for (const auto& s : out.reconstruction.history) plan_on(*s, s->final);
+    for (const auto& s : out.reconstruction.history) plan_on(s, s->final);
   } else {
     recon::SnapshotBuffer buffer(o.every_snapshot ? recon::SnapshotBuffer::Handover::kEverySnapshot
                                                   : recon::SnapshotBuffer::Handover::kNewest,
@@ -61,7 +91,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     std::thread planner([&] {
       try {
         while (const auto s = buffer.Next()) {
-          plan_on(*s, s->final);
+          plan_on(s, s->final);
           if (s->final) break;
         }
       } catch (...) {
@@ -83,18 +113,90 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction_wait_ms = buffer.WaitMs();
     out.reconstruction_ms = out.reconstruction.stats.time_ms - out.reconstruction_wait_ms;
   }
-  out.status = out.final_plan.status;
-  if (barrier && barrier->placed()) {
-    out.hand = barrier->Check(out.final_plan.positions, out.final_plan.normals);
-    out.ik_solves = barrier->ik_solves();
-    const bool unreachable = out.status == grasp::PlanStatus::kUnreachable ||
-                             out.status == grasp::PlanStatus::kNoReachableStart;
-    if (unreachable && out.hand->reachable) {  // the final check's restarts found a solution
-      out.status = !out.final_plan.converged                       ? grasp::PlanStatus::kStepCap
-                   : out.final_plan.max_force <= o.planner.sigma_f ? grasp::PlanStatus::kConverged
-                                                                   : grasp::PlanStatus::kStationary;
-    } else if (!unreachable && !out.hand->reachable) {
-      out.status = grasp::PlanStatus::kUnreachable;
+  auto finish = [&](const grasp::SnapshotPlan& plan, grasp::HandBarrier* hb,
+                    std::optional<grasp::HandCheck>* check) {
+    grasp::PlanStatus status = plan.status;
+    if (!hb || !hb->placed()) return status;
+    *check = hb->Check(plan.positions, plan.normals);
+    const bool unreachable =
+        status == grasp::PlanStatus::kUnreachable || status == grasp::PlanStatus::kNoReachableStart;
+    if (unreachable && (*check)->reachable) {  // the final check's restarts found a solution
+      status = !plan.converged                       ? grasp::PlanStatus::kStepCap
+               : plan.max_force <= o.planner.sigma_f ? grasp::PlanStatus::kConverged
+                                                     : grasp::PlanStatus::kStationary;
+    } else if (!unreachable && !(*check)->reachable) {
+      status = grasp::PlanStatus::kUnreachable;
+    }
+    return status;
+  };
+  out.status = finish(out.final_plan, barrier ? &*barrier : nullptr, &out.hand);
+  if (barrier) out.ik_solves = barrier->ik_solves();
+  out.initial_plane = pre.grasp.plane;
+  if (final_surface) {
+    PlanningAttempt first = Judge(*final_surface, out.final_plan, out.status, out.hand, o.quality);
+    first.plane = pre.grasp.plane;
+    first.k_n = o.planner.k_n;
+    out.attempts.push_back(first);
+    // The planner's own check failed: plan again on the final surface from the other
+    // principal planes and keep the best grasp (never the true object: it is not known here).
+    if (o.fallback_planes && !first.good()) {
+      const auto a = std::chrono::steady_clock::now();
+      // First the same grasp continued with a stronger normal alignment (towards friction
+      // cones that balance), then each other principal plane, with the planner's k_n and then
+      // with the stronger one.
+      struct Candidate {
+        int plane;
+        double k_n;
+        bool resume;
+      };
+      const double strong = std::max(4 * o.planner.k_n, 0.15);
+      std::vector<Candidate> candidates = {{pre.grasp.plane, strong, true}};
+      for (int plane = 0; plane < 3; ++plane) {
+        if (plane == pre.grasp.plane) continue;
+        candidates.push_back({plane, o.planner.k_n, false});
+        candidates.push_back({plane, strong, false});
+      }
+      const grasp::PlannerState resumed = out.state;
+      for (const Candidate& c : candidates) {
+        grasp::PlannerOptions po = o.planner;
+        po.k_n = c.k_n;
+        std::optional<grasp::HandBarrier> hb;
+        grasp::PlannerState st;
+        if (c.resume) {
+          if (barrier) hb = *barrier;
+          st = resumed;
+        } else {
+          const recon::InitialGrasp g =
+              recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support);
+          Eigen::Vector3d normal = g.plane_normal;
+          if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
+          if (o.hand) hb.emplace(*o.hand, n_f, o.barrier, support);
+          st = grasp::InitialState(*final_surface, g.contacts, normal, po);
+        }
+        const int solves_before = hb ? hb->ik_solves() : 0;
+        const grasp::SnapshotPlan plan =
+            grasp::PlanOnSnapshot(*final_surface, st, po, support, hb ? &*hb : nullptr);
+        std::optional<grasp::HandCheck> check;
+        const grasp::PlanStatus status = finish(plan, hb ? &*hb : nullptr, &check);
+        if (hb) out.ik_solves += hb->ik_solves() - solves_before;
+        PlanningAttempt attempt = Judge(*final_surface, plan, status, check, o.quality);
+        attempt.plane = c.plane;
+        attempt.k_n = c.k_n;
+        attempt.resumed = c.resume;
+        out.attempts.push_back(attempt);
+        if (attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
+          out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
+          if (!c.resume) out.iterations_per_snapshot.clear();
+          out.iterations_per_snapshot.push_back(plan.iterations);
+          out.state = std::move(st);
+          out.final_plan = plan;
+          out.status = status;
+          out.hand = check;
+          out.initial_plane = c.plane;
+        }
+        if (attempt.good()) break;
+      }
+      out.planning_ms += Ms(a, std::chrono::steady_clock::now());
     }
   }
   out.wall_ms = Ms(t0, std::chrono::steady_clock::now());

@@ -1,5 +1,6 @@
 #include "visgrasp/pipeline/result.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -139,6 +140,24 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
               {"floating_points", trace}};
     g["status"] = grasp::ToString(pl.status);
     g["planner_mode"] = r.planner_mode;
+    static const char* kPlanes[3] = {"perpendicular to the major axis",
+                                     "perpendicular to the middle axis",
+                                     "perpendicular to the minor axis"};
+    g["initial_plane"] = kPlanes[std::clamp(pl.initial_plane, 0, 2)];
+    json attempts = json::array();
+    for (size_t k = 0; k < pl.attempts.size(); ++k) {
+      const PlanningAttempt& a = pl.attempts[k];
+      attempts.push_back({{"initial_plane", kPlanes[std::clamp(a.plane, 0, 2)]},
+                          {"k_n", a.k_n},
+                          {"resumed", a.resumed},
+                          {"status", grasp::ToString(a.status)},
+                          {"executable", a.executable},
+                          {"force_closure_on_reconstruction", a.quality.force_closure},
+                          {"epsilon_on_reconstruction", a.quality.epsilon},
+                          {"equilateral_error_deg", a.equilateral_error_deg},
+                          {"kept", static_cast<int>(k) == pl.chosen_attempt}});
+    }
+    g["attempts"] = attempts;
     if (pl.hand) {
       const auto& h = *pl.hand;
       const Eigen::Quaterniond q(h.T_world_palm.linear());

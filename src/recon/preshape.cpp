@@ -323,14 +323,20 @@ void PreshapeOptions::Validate() const {
   v.Throw();
 }
 
-InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
-                                       const std::optional<Eigen::Vector4d>& support,
-                                       double clearance) {
+namespace {
+const char* const kPlaneNames[3] = {"perpendicular to the major axis",
+                                    "perpendicular to the middle axis",
+                                    "perpendicular to the minor axis"};
+}  // namespace
+
+InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
+                                 const std::optional<Eigen::Vector4d>& support) {
+  VISGRASP_ASSERT(plane >= 0 && plane < 3 && fingers >= 2);
   auto height = [&](const Vector3d& p) {
     if (!support) return std::numeric_limits<double>::infinity();
     return (support->head<3>().dot(p) + (*support)[3]) / support->head<3>().norm();
   };
-  auto contacts_for = [&](int plane, double phase) {
+  auto contacts_for = [&](double phase) {
     const int i = (plane + 1) % 3, j = (plane + 2) % 3;
     std::vector<Vector3d> pts;
     for (int f = 0; f < fingers; ++f) {
@@ -340,42 +346,40 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
     }
     return pts;
   };
+  // The phase that keeps the lowest contact highest (36 samples of one finger period).
+  InitialGrasp g;
+  g.plane = plane;
+  g.clearance_m = -std::numeric_limits<double>::infinity();
+  for (int s = 0; s < 36; ++s) {
+    const double phase = 2 * M_PI / fingers * s / 36.0;
+    double low = std::numeric_limits<double>::infinity();
+    for (const auto& p : contacts_for(phase)) low = std::min(low, height(p));
+    if (low > g.clearance_m + 1e-12) {
+      g.clearance_m = low;
+      g.phase = phase;
+    }
+    if (!support) break;
+  }
+  g.contacts = contacts_for(g.phase);
+  for (const auto& p : g.contacts) g.normals.push_back(e.Normal(p));
+  g.plane_normal = e.axes.col(plane);
+  g.reason = kPlaneNames[plane];
+  return g;
+}
+
+InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
+                                       const std::optional<Eigen::Vector4d>& support,
+                                       double clearance) {
   InitialGrasp best;
   best.clearance_m = -std::numeric_limits<double>::infinity();
   bool found = false;
   for (int plane = 0; plane < 3 && !found; ++plane) {
-    // The phase that keeps the lowest contact highest (36 samples of one finger period).
-    double plane_best = -std::numeric_limits<double>::infinity(), plane_phase = 0;
-    for (int s = 0; s < 36; ++s) {
-      const double phase = 2 * M_PI / fingers * s / 36.0;
-      double low = std::numeric_limits<double>::infinity();
-      for (const auto& p : contacts_for(plane, phase)) low = std::min(low, height(p));
-      if (low > plane_best + 1e-12) {
-        plane_best = low;
-        plane_phase = phase;
-      }
-      if (!support) break;
-    }
-    if (plane_best > best.clearance_m) {
-      best.plane = plane;
-      best.phase = plane_phase;
-      best.clearance_m = plane_best;
-    }
-    found = plane_best >= clearance;
-    if (found) {
-      best.plane = plane;
-      best.phase = plane_phase;
-      best.clearance_m = plane_best;
-    }
+    InitialGrasp g = InitialGraspOnPlane(e, fingers, plane, support);
+    found = g.clearance_m >= clearance;
+    if (found || g.clearance_m > best.clearance_m) best = std::move(g);
   }
-  static const char* kNames[3] = {"perpendicular to the major axis",
-                                  "perpendicular to the middle axis",
-                                  "perpendicular to the minor axis"};
   best.above_support = found;
-  best.contacts = contacts_for(best.plane, best.phase);
-  for (const auto& p : best.contacts) best.normals.push_back(e.Normal(p));
-  best.plane_normal = e.axes.col(best.plane);
-  best.reason = std::string(kNames[best.plane]) +
+  best.reason = std::string(kPlaneNames[best.plane]) +
                 (best.plane == 0 ? " (the paper's choice)"
                  : found ? ": the planes before it put a contact under the support clearance"
                          : ": no principal plane keeps every contact above the support "

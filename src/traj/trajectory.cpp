@@ -130,6 +130,8 @@ void TrajectoryOptions::Validate() const {
                singular_threshold, "must be in (0, 1)")
       .Require(output_rate > 0 && output_rate <= control_rate, "output_rate", output_rate,
                "must be in (0, control_rate]")
+      .Require(underactuated_tolerance >= 0, "underactuated_tolerance", underactuated_tolerance,
+               "must be >= 0 m")
       .Require(default_joint_velocity >= 0, "default_joint_velocity", default_joint_velocity,
                "must be >= 0 (0: required in the URDF)");
   v.Throw();
@@ -334,6 +336,8 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     hand::IkOptions start;
     start.restarts = 16;
     start.max_iterations = 100;
+    if (hand.fingers[static_cast<size_t>(f)].dofs() < 3)
+      start.tolerance = std::max(start.tolerance, o.underactuated_tolerance);
     const hand::IkResult ik =
         hand::SolveIk(hand, d, f, p0, hand.fingers[static_cast<size_t>(f)].MidRange(), start);
     if (ik.status != hand::IkStatus::kConverged) {

@@ -465,6 +465,8 @@ TEST(Cli, BadConfigFilesExitTwoNamingTheFile) {
   {
     std::ofstream(dir + "/broken.yaml") << "object: [1\n";
     std::ofstream(dir + "/nested.yaml") << "hand:\n  a: 1\n";
+    std::ofstream(dir + "/unknown.yaml") << "object: sphere\nfingerz: 3\n";
+    std::ofstream(dir + "/value.yaml") << "object: sphere\nfingers: three\n";
   }
   const struct {
     std::string file, message;
@@ -472,6 +474,9 @@ TEST(Cli, BadConfigFilesExitTwoNamingTheFile) {
       {dir + "/broken.yaml", dir + "/broken.yaml: yaml = line 2"},
       {dir + "/nested.yaml", dir + "/nested.yaml: hand = a map"},
       {dir + "/missing.yaml", dir + "/missing.yaml: no such config file"},
+      // Options CLI11 refuses: the message still names the file and the key.
+      {dir + "/unknown.yaml", dir + "/unknown.yaml: fingerz: "},
+      {dir + "/value.yaml", dir + "/value.yaml: fingers: "},
   };
   for (const auto& c : cases) {
     const Outcome o = RunCli("run --config " + c.file + " --out " + dir + "/o");

@@ -42,6 +42,28 @@ struct PlanningOptions {
   /// must outlive the call.
   const hand::HandModel* hand = nullptr;
   grasp::HandBarrierOptions barrier;
+  /// The planner's own check (ours, not the paper's): when the grasp planned from the
+  /// preshape's principal plane is not executable by the hand or not force closure on the
+  /// final reconstruction (point contacts with friction, `quality`), plan again on the final
+  /// surface: first that grasp continued with a stronger normal alignment (4 k_n, at least
+  /// 0.15), then from each other principal plane with k_n and with the stronger one; stop at
+  /// the first good one and keep the best (PlanningAttempt::Better).
+  bool fallback_planes = true;
+  eval::QualityOptions quality;
+};
+
+/// One planning from one initial principal plane, judged on the final reconstruction.
+struct PlanningAttempt {
+  int plane = 0;         ///< 0: perpendicular to the major axis, 1: middle, 2: minor
+  double k_n = 0;        ///< the planner's normal-alignment weight in this attempt
+  bool resumed = false;  ///< continued from the first attempt's grasp (else from the plane)
+  grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
+  bool executable = false;      ///< converged or stationary, and the hand check passed
+  eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
+  double equilateral_error_deg = 0;
+  bool good() const { return executable && quality.force_closure; }
+  /// Good first, then executable, then force closure, then the larger epsilon.
+  bool Better(const PlanningAttempt& other) const;
 };
 
 struct PlanningResult {
@@ -50,11 +72,14 @@ struct PlanningResult {
   grasp::SnapshotPlan final_plan;
   std::vector<int> iterations_per_snapshot;                ///< one entry per snapshot planned on
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;  ///< of the final snapshot's plan
-  std::optional<grasp::HandCheck> hand;  ///< the final grasp's kinematic check, with a hand
-  int ik_solves = 0;                     ///< IK calls made by the barrier
-  double reconstruction_ms = 0;          ///< the reconstruction's own time (without waiting)
-  double reconstruction_wait_ms = 0;     ///< time it waited for the planner to take a snapshot
-  double planning_ms = 0;                ///< time spent planning (summed over snapshots)
+  std::optional<grasp::HandCheck> hand;   ///< the final grasp's kinematic check, with a hand
+  int ik_solves = 0;                      ///< IK calls made by the barrier
+  int initial_plane = 0;                  ///< the principal plane the kept grasp started from
+  std::vector<PlanningAttempt> attempts;  ///< the first, then any fallback planes tried
+  int chosen_attempt = 0;                 ///< index in `attempts` of the kept grasp
+  double reconstruction_ms = 0;           ///< the reconstruction's own time (without waiting)
+  double reconstruction_wait_ms = 0;      ///< time it waited for the planner to take a snapshot
+  double planning_ms = 0;                 ///< time spent planning (summed over snapshots)
   double wall_ms = 0;
 };
 

@@ -42,6 +42,10 @@ struct TrajectoryOptions {
   double output_rate = 100;          ///< Hz of the written points (the last point always)
   /// Joint speed for joints whose URDF gives none (0: such a joint is an error).
   double default_joint_velocity = 0;
+  /// A finger with fewer than 3 joints reaches a surface, not a volume: its path's first point
+  /// counts as reached within this distance (m), as in the planner's barrier
+  /// (HandBarrierOptions::underactuated_tolerance).
+  double underactuated_tolerance = 1e-3;
 
   void Validate() const;
 };
