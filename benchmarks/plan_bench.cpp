@@ -111,11 +111,12 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
 }
 // Arguments: hand-over (0 serial, 1 every snapshot, 2 newest), hand (0/1), queue depth.
 BENCHMARK(BM_ReconstructAndPlan)
+    ->Args({1, 1, 64})
     ->Args({1, 1, 4})
     ->Args({1, 1, 1})
     ->Args({2, 1, 1})
     ->Args({0, 1, 1})
-    ->Args({1, 0, 4})
+    ->Args({1, 0, 64})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

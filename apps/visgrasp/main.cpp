@@ -327,6 +327,7 @@ struct PlanFlags {
   double safety = grasp::HandBarrierOptions{}.safety_distance;
   bool serial = false;
   bool newest = false;
+  bool no_fallback = false;
   int iterations_per_snapshot = pipeline::PlanningOptions{}.iterations_per_snapshot;
   bool discrete = false;
   bool paper = false;
@@ -360,12 +361,16 @@ void AddPlanOptions(CLI::App* cmd, PlanFlags& f) {
                   "to convergence)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_flag("--no-fallback", f.no_fallback,
+                "keep the first planned grasp even when the planner's own check fails (not "
+                "executable, or not force closure on the reconstruction); by default the "
+                "planner tries again from other starts (docs/evaluation.md)");
   cmd->add_flag("--discrete", f.discrete,
                 "the paper's discrete rule: move to the best-aligned 8-ring node (cycles; see "
                 "docs/planner.md)");
   cmd->add_flag("--paper", f.paper,
-                "the paper's parameters: every k = 1 (k_cm from --kcm), sigma_f 0.002, discrete "
-                "rule");
+                "the paper's parameters: every k = 1 (k_cm from --kcm), k_n 0, sigma_f 0.002, "
+                "discrete rule, no fallback");
 }
 
 // Plans on top of a preshape, checks the hand, fills the record. Returns the exit code.
@@ -388,6 +393,7 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   o.parallel = !pf.serial;
   o.every_snapshot = !pf.newest;
   o.iterations_per_snapshot = pf.iterations_per_snapshot;
+  o.fallback_planes = !pf.no_fallback && !pf.paper;
   o.hand = &hand_model;
   o.barrier.delta_f = pf.delta_f;
   o.barrier.safety_distance = pf.safety;

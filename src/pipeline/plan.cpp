@@ -30,6 +30,7 @@ PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
   a.quality = eval::QualityOfWrenches(
       eval::ContactWrenches(plan.positions, inward, s.centre_of_mass, rho, quality));
   a.equilateral_error_deg = plan.metrics.equilateral_error_deg;
+  a.iterations = plan.iterations;
   return a;
 }
 
@@ -139,7 +140,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.attempts.push_back(first);
     // The planner's own check failed: plan again on the final surface from the other
     // principal planes and keep the best grasp (never the true object: it is not known here).
-    if (o.fallback_planes && !first.good()) {
+    // Not in the paper's discrete mode: it is kept as the paper's reference.
+    if (o.fallback_planes && o.planner.mode == grasp::PlannerMode::kContinuous && !first.good()) {
       const auto a = std::chrono::steady_clock::now();
       // First the same grasp continued with a stronger normal alignment (towards friction
       // cones that balance), then each other principal plane, with the planner's k_n and then
@@ -186,8 +188,6 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         out.attempts.push_back(attempt);
         if (attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
           out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
-          if (!c.resume) out.iterations_per_snapshot.clear();
-          out.iterations_per_snapshot.push_back(plan.iterations);
           out.state = std::move(st);
           out.final_plan = plan;
           out.status = status;

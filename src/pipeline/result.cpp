@@ -155,6 +155,7 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
                           {"force_closure_on_reconstruction", a.quality.force_closure},
                           {"epsilon_on_reconstruction", a.quality.epsilon},
                           {"equilateral_error_deg", a.equilateral_error_deg},
+                          {"iterations", a.iterations},
                           {"kept", static_cast<int>(k) == pl.chosen_attempt}});
     }
     g["attempts"] = attempts;

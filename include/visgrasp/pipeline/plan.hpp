@@ -28,11 +28,12 @@ struct PlanningOptions {
   /// which local optimum it reaches, depends on timing).
   bool every_snapshot = true;
   /// With every_snapshot: how many snapshots may wait for the planner before the
-  /// reconstruction waits (1: the planner always takes the newest). The result is the same for
-  /// every depth; a deeper queue lets the reconstruction run ahead while the planner is slow
-  /// (its first snapshots place the hand), which measured no faster on the default scene
-  /// (docs/benchmarks.md).
-  int snapshot_queue = 1;
+  /// reconstruction waits. The result is the same for every depth. 1: the planner always takes
+  /// the newest snapshot, and the reconstruction stalls while the planner's first snapshots
+  /// place the hand; 64 (the default, about 4.5 MB of snapshots at most): the reconstruction
+  /// runs ahead and the planner catches up on the later, quick snapshots, so the wall time is
+  /// that of the slower of the two (docs/benchmarks.md).
+  int snapshot_queue = 64;
   /// Planner cap on an intermediate snapshot (the final one uses planner.max_iterations). 50 by
   /// measurement: the acceptance objects' grasps as with 100, at half the planning time
   /// (docs/planner.md).
@@ -47,7 +48,7 @@ struct PlanningOptions {
   /// final reconstruction (point contacts with friction, `quality`), plan again on the final
   /// surface: first that grasp continued with a stronger normal alignment (4 k_n, at least
   /// 0.15), then from each other principal plane with k_n and with the stronger one; stop at
-  /// the first good one and keep the best (PlanningAttempt::Better).
+  /// the first good one and keep the best (PlanningAttempt::Better). Continuous mode only.
   bool fallback_planes = true;
   eval::QualityOptions quality;
 };
@@ -61,6 +62,7 @@ struct PlanningAttempt {
   bool executable = false;      ///< converged or stationary, and the hand check passed
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
   double equilateral_error_deg = 0;
+  int iterations = 0;  ///< on the final snapshot
   bool good() const { return executable && quality.force_closure; }
   /// Good first, then executable, then force closure, then the larger epsilon.
   bool Better(const PlanningAttempt& other) const;
