@@ -3,6 +3,8 @@
 // threads (target 40 ms wall).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
@@ -151,21 +153,40 @@ static void BM_RunDefaultScene(benchmark::State& state) {
   const Prepared& p = DefaultScene();
   static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   static const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  // Per stage, summed over the iterations (ms): where the time goes.
+  double stage[6] = {0, 0, 0, 0, 0, 0};
+  auto lap = [](std::chrono::steady_clock::time_point& t) {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - t).count();
+    t = now;
+    return ms;
+  };
   for (auto _ : state) {
+    auto t = std::chrono::steady_clock::now();
     const auto sil = vision::ExtractSilhouettes(p.views);
+    stage[0] += lap(t);
     const recon::PreshapeResult pre = recon::Preshape(p.views, sil);
+    stage[1] += lap(t);
     const vision::SilhouetteLookup hull(p.views, sil);
+    stage[2] += lap(t);
     pipeline::PlanningOptions o;
     o.hand = &radial3;
     o.reconstruction.snapshot_every = 10;
     const pipeline::PlanningResult r =
         pipeline::ReconstructAndPlan(pre, hull, p.views.support_plane, o);
-    const traj::Trajectory t =
+    stage[3] += lap(t);
+    const traj::Trajectory tr =
         traj::PlanTrajectory(radial3, pipeline::MotionFromPlan(r, o.barrier.delta_f));
+    stage[4] += lap(t);
     const eval::TrueGrasp g = pipeline::EvaluatePlanOnTruth(r, teddy.mesh, o.barrier.delta_f);
+    stage[5] += lap(t);
     benchmark::DoNotOptimize(g.quality.epsilon);
-    benchmark::DoNotOptimize(t.points.data());
+    benchmark::DoNotOptimize(tr.points.data());
   }
+  const char* names[6] = {"silhouettes_ms", "preshape_ms", "hull_lookup_ms",
+                          "recon_plan_ms",  "trajectory_ms", "true_eval_ms"};
+  for (int k = 0; k < 6; ++k)
+    state.counters[names[k]] = stage[k] / static_cast<double>(state.iterations());
   state.SetLabel("default scene end to end, no files, no figures");
 }
 BENCHMARK(BM_RunDefaultScene)->Unit(benchmark::kMillisecond)->UseRealTime();
