@@ -3,6 +3,7 @@
 #include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -457,13 +458,17 @@ void PrintPlan(const PreshapeOutput& p) {
     const auto& h = *pl.hand;
     double worst = 0;
     for (const auto& m : h.margins) worst = std::max(worst, m.ik_residual_m);
+    char table[64] = "no table";
+    if (std::isfinite(h.min_table_clearance_m)) {
+      std::snprintf(table, sizeof table, "links %.1f mm above the table",
+                    1e3 * h.min_table_clearance_m);
+    }
     std::printf(
-        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, "
-        "links %.1f mm above the table; %d IK solves\n",
+        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, %s; "
+        "%d IK solves\n",
         h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
         1e3 * worst, h.within_limits ? "inside the joint limits" : "OUTSIDE the joint limits",
-        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, 1e3 * h.min_table_clearance_m,
-        pl.ik_solves);
+        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, table, pl.ik_solves);
   }
   if (!pl.attempts.empty()) {
     static const char* kPlanes[3] = {"major", "middle", "minor"};

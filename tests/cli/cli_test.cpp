@@ -354,6 +354,35 @@ TEST(Cli, PreshapeOnTheMiddleburyDino) {
   EXPECT_FALSE(fs::exists(dir + "/object.ply"));  // the truth is unknown for real images
 }
 
+// Real images, unknown object: a grasp, its trajectories and the figures, without a truth.
+TEST(Cli, RunOnTheMiddleburyDinoGivesAGraspAndFigures) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  const std::string dir = testing::TempDir("cli_dino_run");
+  const Outcome o =
+      RunCli("run --views " + testing::SharedData("views/dinoSparseRing") +
+             " --threshold 0.19 --open 0 --close 0 --dilate 10 --erode 7 --out " + dir);
+  ASSERT_EQ(o.code, 0) << o.out;
+  for (const char* f : {"fig_grasp.png", "fig_evolution.png", "fig_silhouettes.png",
+                        "trajectory.json", "reconstruction.ply"})
+    EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  EXPECT_FALSE(fs::exists(dir + "/object.ply"));
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/result.json"));
+  EXPECT_EQ(r["status"], "ok");
+  const auto& g = r["grasp"];
+  EXPECT_EQ(g["contacts"].size(), 3u);
+  EXPECT_LE(g["equilateral_error_deg"].get<double>(), 3.0);
+  EXPECT_LE(g["com_plane_distance_m"].get<double>(), 0.003);
+  EXPECT_TRUE(g["hand"]["reachable"].get<bool>());
+  // The planner's own check stands in for the unknown truth.
+  bool kept_good = false;
+  for (const auto& a : g["attempts"])
+    if (a["kept"].get<bool>())
+      kept_good = a["executable"].get<bool>() && a["force_closure_on_reconstruction"].get<bool>();
+  EXPECT_TRUE(kept_good);
+  EXPECT_FALSE(r["evaluation"].contains("true_object"));
+  EXPECT_NE(o.out.find("no table"), std::string::npos);  // Middlebury has no support plane
+}
+
 TEST(Cli, RunGoesFromViewsToTrackedTrajectories) {
   const std::string dir = testing::TempDir("cli_run");
   const Outcome o = RunCli("run --object teddy --hand radial3 --fingers 3 --out " + dir + "/r");
