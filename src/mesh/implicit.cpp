@@ -49,9 +49,11 @@ TriangleMesh MeshImplicitSurface(const ImplicitFunction& f, const ImplicitMeshOp
     core::ThrowInvalid("", "ImplicitMeshOptions.inside_point", "f >= 0",
                        "the inside point is not inside the surface");
   }
-  // CGAL draws from thread-local state that a previous mesh leaves changed (the same surface
-  // meshed twice in one thread gave 10222, then 10341 vertices), so each mesh is made in a
-  // fresh thread, with its generators seeded: repeatable whatever was meshed before.
+  // CGAL's refinement order follows the heap addresses of its cells, which a previous mesh
+  // leaves changed (the same surface meshed twice in one thread gave 10222, then 10341
+  // vertices). Each mesh is made in a fresh thread, which glibc gives a fresh malloc arena, with
+  // its generators seeded: repeatable whatever was meshed before (not under AddressSanitizer,
+  // whose allocator places blocks differently every time).
   CGAL::Surface_mesh<Point_3> sm;
   std::exception_ptr error;
   std::thread worker([&] {
