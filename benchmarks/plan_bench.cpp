@@ -183,7 +183,7 @@ static void BM_RunDefaultScene(benchmark::State& state) {
     benchmark::DoNotOptimize(g.quality.epsilon);
     benchmark::DoNotOptimize(tr.points.data());
   }
-  const char* names[6] = {"silhouettes_ms", "preshape_ms", "hull_lookup_ms",
+  const char* names[6] = {"silhouettes_ms", "preshape_ms",   "hull_lookup_ms",
                           "recon_plan_ms",  "trajectory_ms", "true_eval_ms"};
   for (int k = 0; k < 6; ++k)
     state.counters[names[k]] = stage[k] / static_cast<double>(state.iterations());

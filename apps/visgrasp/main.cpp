@@ -471,15 +471,14 @@ void PrintPlan(const PreshapeOutput& p) {
         1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, table, pl.ik_solves);
   }
   if (!pl.attempts.empty()) {
-    static const char* kPlanes[3] = {"major", "middle", "minor"};
     const pipeline::PlanningAttempt& kept = pl.attempts[static_cast<size_t>(pl.chosen_attempt)];
     std::printf(
         "planner check on the reconstruction (mu %.2f, %d-edge cones): %s (epsilon %.4f), %s; "
-        "%zu attempt%s, kept the one from the plane perpendicular to the %s axis, k_n %.3f%s\n",
+        "%zu attempt%s, kept the one from the plane %s, k_n %.3f%s\n",
         pipeline::PlanningOptions{}.quality.mu, pipeline::PlanningOptions{}.quality.cone_edges,
         kept.quality.force_closure ? "force closure" : "NOT force closure", kept.quality.epsilon,
         kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
-        pl.attempts.size() == 1 ? "" : "s", kPlanes[std::clamp(kept.plane, 0, 2)], kept.k_n,
+        pl.attempts.size() == 1 ? "" : "s", recon::PrincipalPlaneName(kept.plane), kept.k_n,
         kept.resumed ? " (continued from the first)" : "");
   }
   std::printf(

@@ -62,16 +62,19 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   std::optional<grasp::HandBarrier> barrier;
   const int n_f = static_cast<int>(pre.grasp.contacts.size());
   if (o.hand) barrier.emplace(*o.hand, n_f, o.barrier, support);
+  // The grasp plane's normal on the side away from the support plane: the palm's side.
+  auto palm_side = [&](Eigen::Vector3d normal) {
+    if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
+    return normal;
+  };
   std::shared_ptr<const recon::Snapshot> final_surface;
   auto plan_on = [&](const std::shared_ptr<const recon::Snapshot>& snapshot, bool final) {
     const recon::Snapshot& s = *snapshot;
     if (final) final_surface = snapshot;
     const auto a = std::chrono::steady_clock::now();
     if (!seeded) {
-      // The palm goes on the side of the grasp plane away from the support plane.
-      Eigen::Vector3d normal = pre.grasp.plane_normal;
-      if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
-      out.state = grasp::InitialState(s, pre.grasp.contacts, normal, o.planner);
+      out.state =
+          grasp::InitialState(s, pre.grasp.contacts, palm_side(pre.grasp.plane_normal), o.planner);
       seeded = true;
     }
     out.final_plan = grasp::PlanOnSnapshot(s, out.state, final ? o.planner : intermediate, support,
@@ -170,10 +173,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         } else {
           const recon::InitialGrasp g =
               recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support);
-          Eigen::Vector3d normal = g.plane_normal;
-          if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
           if (o.hand) hb.emplace(*o.hand, n_f, o.barrier, support);
-          st = grasp::InitialState(*final_surface, g.contacts, normal, po);
+          st = grasp::InitialState(*final_surface, g.contacts, palm_side(g.plane_normal), po);
         }
         const int solves_before = hb ? hb->ik_solves() : 0;
         const grasp::SnapshotPlan plan =

@@ -1,6 +1,5 @@
 #include "visgrasp/pipeline/result.hpp"
 
-#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -140,14 +139,11 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
               {"floating_points", trace}};
     g["status"] = grasp::ToString(pl.status);
     g["planner_mode"] = r.planner_mode;
-    static const char* kPlanes[3] = {"perpendicular to the major axis",
-                                     "perpendicular to the middle axis",
-                                     "perpendicular to the minor axis"};
-    g["initial_plane"] = kPlanes[std::clamp(pl.initial_plane, 0, 2)];
+    g["initial_plane"] = recon::PrincipalPlaneName(pl.initial_plane);
     json attempts = json::array();
     for (size_t k = 0; k < pl.attempts.size(); ++k) {
       const PlanningAttempt& a = pl.attempts[k];
-      attempts.push_back({{"initial_plane", kPlanes[std::clamp(a.plane, 0, 2)]},
+      attempts.push_back({{"initial_plane", recon::PrincipalPlaneName(a.plane)},
                           {"k_n", a.k_n},
                           {"resumed", a.resumed},
                           {"status", grasp::ToString(a.status)},

@@ -1,6 +1,7 @@
 #include "visgrasp/recon/preshape.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -323,11 +324,12 @@ void PreshapeOptions::Validate() const {
   v.Throw();
 }
 
-namespace {
-const char* const kPlaneNames[3] = {"perpendicular to the major axis",
-                                    "perpendicular to the middle axis",
-                                    "perpendicular to the minor axis"};
-}  // namespace
+const char* PrincipalPlaneName(int plane) {
+  static const char* const kNames[3] = {"perpendicular to the major axis",
+                                        "perpendicular to the middle axis",
+                                        "perpendicular to the minor axis"};
+  return kNames[std::clamp(plane, 0, 2)];
+}
 
 InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
                                  const std::optional<Eigen::Vector4d>& support) {
@@ -363,7 +365,7 @@ InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
   g.contacts = contacts_for(g.phase);
   for (const auto& p : g.contacts) g.normals.push_back(e.Normal(p));
   g.plane_normal = e.axes.col(plane);
-  g.reason = kPlaneNames[plane];
+  g.reason = PrincipalPlaneName(plane);
   return g;
 }
 
@@ -379,7 +381,7 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
     if (found || g.clearance_m > best.clearance_m) best = std::move(g);
   }
   best.above_support = found;
-  best.reason = std::string(kPlaneNames[best.plane]) +
+  best.reason = std::string(PrincipalPlaneName(best.plane)) +
                 (best.plane == 0 ? " (the paper's choice)"
                  : found ? ": the planes before it put a contact under the support clearance"
                          : ": no principal plane keeps every contact above the support "

@@ -342,12 +342,16 @@ TEST(Cli, HandBadInputExitsTwo) {
   }
 }
 
+// The Middlebury dino's folder with its silhouette recipe (docs/preshape.md).
+std::string DinoViews() {
+  return "--views " + testing::SharedData("views/dinoSparseRing") +
+         " --threshold 0.19 --open 0 --close 0 --dilate 10 --erode 7";
+}
+
 TEST(Cli, PreshapeOnTheMiddleburyDino) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const std::string dir = testing::TempDir("cli_dino");
-  const Outcome o =
-      RunCli("preshape --views " + testing::SharedData("views/dinoSparseRing") +
-             " --threshold 0.19 --open 0 --close 0 --dilate 10 --erode 7 --out " + dir);
+  const Outcome o = RunCli("preshape " + DinoViews() + " --out " + dir);
   ASSERT_EQ(o.code, 0) << o.out;
   EXPECT_TRUE(fs::exists(dir + "/silhouettes/dinoSR0001.png"));
   EXPECT_TRUE(fs::exists(dir + "/ellipsoid.ply"));
@@ -358,9 +362,7 @@ TEST(Cli, PreshapeOnTheMiddleburyDino) {
 TEST(Cli, RunOnTheMiddleburyDinoGivesAGraspAndFigures) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const std::string dir = testing::TempDir("cli_dino_run");
-  const Outcome o =
-      RunCli("run --views " + testing::SharedData("views/dinoSparseRing") +
-             " --threshold 0.19 --open 0 --close 0 --dilate 10 --erode 7 --out " + dir);
+  const Outcome o = RunCli("run " + DinoViews() + " --out " + dir);
   ASSERT_EQ(o.code, 0) << o.out;
   for (const char* f : {"fig_grasp.png", "fig_evolution.png", "fig_silhouettes.png",
                         "trajectory.json", "reconstruction.ply"})

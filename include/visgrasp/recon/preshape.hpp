@@ -95,6 +95,9 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
                                        const std::optional<Eigen::Vector4d>& support_plane,
                                        double clearance);
 
+/// "perpendicular to the major axis" (0), "... middle axis" (1), "... minor axis" (2).
+const char* PrincipalPlaneName(int plane);
+
 /// The n_f contacts on the ellipse cut by principal plane `plane` (0: perpendicular to the
 /// major axis, 1: middle, 2: minor), at the phase that keeps the lowest contact highest above
 /// the support plane; `above_support` is left true (the caller judges the clearance).
