@@ -90,7 +90,6 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
   o.every_snapshot = state.range(0) != 2;
   o.hand = state.range(1) != 0 ? &radial3 : nullptr;
   o.snapshot_queue = static_cast<int>(state.range(2));
-  o.reconstruction.snapshot_every = 10;
   double recon = 0, planning = 0, wait = 0;
   for (auto _ : state) {
     const pipeline::PlanningResult r =
@@ -129,7 +128,6 @@ static void BM_Trajectory(benchmark::State& state) {
   pipeline::PlanningOptions o;
   o.parallel = false;  // one fixed planner record for every repetition
   o.hand = &radial3;
-  o.reconstruction.snapshot_every = 10;
   const pipeline::PlanningResult r =
       pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
   const traj::GraspMotion motion = pipeline::MotionFromPlan(r, o.barrier.delta_f);
@@ -171,7 +169,6 @@ static void BM_RunDefaultScene(benchmark::State& state) {
     stage[2] += lap(t);
     pipeline::PlanningOptions o;
     o.hand = &radial3;
-    o.reconstruction.snapshot_every = 10;
     const pipeline::PlanningResult r =
         pipeline::ReconstructAndPlan(pre, hull, p.views.support_plane, o);
     stage[3] += lap(t);

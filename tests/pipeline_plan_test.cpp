@@ -224,7 +224,6 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.hand = &radial3;
-  o.reconstruction.snapshot_every = 10;
   o.fallback_planes = false;
   const PlanningResult once = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
   ASSERT_EQ(once.attempts.size(), 1u);

@@ -382,9 +382,10 @@ int RunPlan(PreshapeOutput& p, const ReconFlags& rf, const PlanFlags& pf) {
   hand::ChooseFingers(hand_model, n_f);  // a hand with too few fingers is bad input
   pipeline::PlanningOptions o;
   o.reconstruction = ReconOptions(rf);
-  // The planner follows the surface through its snapshots: publish every 10 steps unless the
-  // user asked for another interval; keep them when the user wants the files.
-  if (o.reconstruction.snapshot_every == 0) o.reconstruction.snapshot_every = 10;
+  // The planner follows the surface through its snapshots: publish at the default interval
+  // unless the user asked for another one; keep them when the user wants the files.
+  if (o.reconstruction.snapshot_every == 0)
+    o.reconstruction.snapshot_every = recon::ReconstructionOptions{}.snapshot_every;
   o.keep_history = rf.snapshots_every > 0 || pf.figures;
   if (pf.paper) o.planner = grasp::PlannerOptions::Paper();
   if (pf.discrete) o.planner.mode = grasp::PlannerMode::kDiscrete;
@@ -474,12 +475,12 @@ void PrintPlan(const PreshapeOutput& p) {
     const pipeline::PlanningAttempt& kept = pl.attempts[static_cast<size_t>(pl.chosen_attempt)];
     std::printf(
         "planner check on the reconstruction (mu %.2f, %d-edge cones): %s (epsilon %.4f), %s; "
-        "%zu attempt%s, kept the one from the plane %s, k_n %.3f%s\n",
+        "%zu attempt%s, kept the one from the plane %s, section offset %.2f, k_n %.3f%s\n",
         pipeline::PlanningOptions{}.quality.mu, pipeline::PlanningOptions{}.quality.cone_edges,
         kept.quality.force_closure ? "force closure" : "NOT force closure", kept.quality.epsilon,
         kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
-        pl.attempts.size() == 1 ? "" : "s", recon::PrincipalPlaneName(kept.plane), kept.k_n,
-        kept.resumed ? " (continued from the first)" : "");
+        pl.attempts.size() == 1 ? "" : "s", recon::PrincipalPlaneName(kept.plane), kept.offset,
+        kept.k_n, kept.resumed ? " (continued from the first)" : "");
   }
   std::printf(
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
@@ -1118,7 +1119,7 @@ int main(int argc, char** argv) {
       PreshapeOutput p =
           RunPreshape(demo_flags, vision::SilhouetteOptions{}, recon::PreshapeOptions{});
       ReconFlags rf;
-      rf.snapshots_every = 20;
+      rf.snapshots_every = recon::ReconstructionOptions{}.snapshot_every;  // and keep them
       PlanFlags pf;
       pf.hand = "radial3";
       pf.figures = true;

@@ -19,6 +19,7 @@ void HandBarrierOptions::Validate() const {
   v.Require(delta_f >= 0, "delta_f", delta_f, "must be >= 0 m")
       .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
       .Require(g_max > 0, "g_max", g_max, "must be > 0")
+      .Require(reach_pull >= 0, "reach_pull", reach_pull, "must be >= 0")
       .Require(joint_reference > 0 && joint_reference <= 1, "joint_reference", joint_reference,
                "must be in (0, 1]")
       .Require(singularity_reference > 0 && singularity_reference <= 1, "singularity_reference",
@@ -128,9 +129,18 @@ Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
   if (centre.margin >= options_.ring_skip_margin) return Vector3d::Zero();
   // A target farther out of reach than the ring radius: every ring point is out of reach too
   // (the IK residual is the distance to the reachable set, up to the solver's tolerance), every
-  // g is g_max and the symmetric ring sums to zero.
-  if (!centre.ik_converged && centre.ik_residual_m > r + options_.ik.tolerance)
-    return Vector3d::Zero();
+  // g is g_max and the symmetric ring would sum to zero. Ours: pull the contact, with the
+  // barrier's cap, towards the fingertip's nearest reachable position (the IK's best), so that
+  // a start out of reach can come into reach.
+  if (!centre.ik_converged && centre.ik_residual_m > r + options_.ik.tolerance) {
+    if (options_.reach_pull <= 0) return Vector3d::Zero();
+    const Vector3d tip =
+        placement_.T_world_palm *
+        hand::FingertipPosition(*model_, data_, placement_.fingers[i], q_[i]);
+    const Vector3d towards = tip - (p + d * normal);
+    if (towards.norm() <= 1e-12) return Vector3d::Zero();
+    return options_.reach_pull * towards.normalized();
+  }
   Vector3d force = Vector3d::Zero();
   hand::IkOptions ring = options_.ik;
   ring.max_iterations = options_.ring_ik_iterations;

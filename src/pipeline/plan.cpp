@@ -1,6 +1,8 @@
 #include "visgrasp/pipeline/plan.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <thread>
 
@@ -53,6 +55,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       .Require(o.iterations_per_snapshot >= 1, "iterations_per_snapshot", o.iterations_per_snapshot,
                "must be >= 1")
       .Require(o.snapshot_queue >= 1, "snapshot_queue", o.snapshot_queue, "must be >= 1")
+      .Require(o.offset_section >= 0 && o.offset_section <= 0.9, "offset_section",
+               o.offset_section, "must be in [0, 0.9]")
       .Throw();
   PlanningResult out;
   const auto t0 = std::chrono::steady_clock::now();
@@ -149,17 +153,24 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       // First the same grasp continued with a stronger normal alignment (towards friction
       // cones that balance), then each other principal plane, with the planner's k_n and then
       // with the stronger one.
+      // Each plane also through a smaller section nearer the palm (offset_section), which short
+      // fingers reach and which keeps the links higher above the support.
       struct Candidate {
         int plane;
+        double offset;
         double k_n;
         bool resume;
       };
       const double strong = std::max(4 * o.planner.k_n, 0.15);
-      std::vector<Candidate> candidates = {{pre.grasp.plane, strong, true}};
-      for (int plane = 0; plane < 3; ++plane) {
-        if (plane == pre.grasp.plane) continue;
-        candidates.push_back({plane, o.planner.k_n, false});
-        candidates.push_back({plane, strong, false});
+      std::vector<Candidate> candidates = {{pre.grasp.plane, 0, strong, true}};
+      for (int k = 0; k < 3; ++k) {
+        const int plane = (pre.grasp.plane + k) % 3;
+        for (const double offset : {0.0, o.offset_section}) {
+          if ((plane == pre.grasp.plane && offset == 0) || (offset != 0 && o.offset_section == 0))
+            continue;
+          candidates.push_back({plane, offset, o.planner.k_n, false});
+          candidates.push_back({plane, offset, strong, false});
+        }
       }
       const grasp::PlannerState resumed = out.state;
       for (const Candidate& c : candidates) {
@@ -172,7 +183,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           st = resumed;
         } else {
           const recon::InitialGrasp g =
-              recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support);
+              recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support, c.offset);
           if (o.hand) hb.emplace(*o.hand, n_f, o.barrier, support);
           st = grasp::InitialState(*final_surface, g.contacts, palm_side(g.plane_normal), po);
         }
@@ -184,6 +195,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         if (hb) out.ik_solves += hb->ik_solves() - solves_before;
         PlanningAttempt attempt = Judge(*final_surface, plan, status, check, o.quality);
         attempt.plane = c.plane;
+        attempt.offset = c.offset;
         attempt.k_n = c.k_n;
         attempt.resumed = c.resume;
         out.attempts.push_back(attempt);

@@ -144,6 +144,7 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
     for (size_t k = 0; k < pl.attempts.size(); ++k) {
       const PlanningAttempt& a = pl.attempts[k];
       attempts.push_back({{"initial_plane", recon::PrincipalPlaneName(a.plane)},
+                          {"section_offset", a.offset},
                           {"k_n", a.k_n},
                           {"resumed", a.resumed},
                           {"status", grasp::ToString(a.status)},

@@ -332,19 +332,26 @@ const char* PrincipalPlaneName(int plane) {
 }
 
 InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
-                                 const std::optional<Eigen::Vector4d>& support) {
-  VISGRASP_ASSERT(plane >= 0 && plane < 3 && fingers >= 2);
+                                 const std::optional<Eigen::Vector4d>& support, double offset) {
+  VISGRASP_ASSERT(plane >= 0 && plane < 3 && fingers >= 2 && std::abs(offset) < 1);
   auto height = [&](const Vector3d& p) {
     if (!support) return std::numeric_limits<double>::infinity();
     return (support->head<3>().dot(p) + (*support)[3]) / support->head<3>().norm();
   };
+  // The section's centre: `offset` semi-axes along the plane's axis, on the side away from the
+  // support. The section is the ellipse of semi-axes sqrt(1 - offset^2) s_i, s_j.
+  Vector3d axis = e.axes.col(plane);
+  if (support && axis.dot(support->head<3>()) < 0) axis = -axis;
+  const Vector3d centre = e.centre + offset * e.semi_axes[plane] * axis;
+  const double shrink = std::sqrt(1 - offset * offset);
   auto contacts_for = [&](double phase) {
     const int i = (plane + 1) % 3, j = (plane + 2) % 3;
     std::vector<Vector3d> pts;
     for (int f = 0; f < fingers; ++f) {
       const double th = phase + 2 * M_PI * f / fingers;
-      const Vector3d dir = std::cos(th) * e.axes.col(i) + std::sin(th) * e.axes.col(j);
-      pts.push_back(e.SurfacePoint(dir));
+      const double r = shrink / std::hypot(std::cos(th) / e.semi_axes[i],
+                                           std::sin(th) / e.semi_axes[j]);
+      pts.push_back(centre + r * (std::cos(th) * e.axes.col(i) + std::sin(th) * e.axes.col(j)));
     }
     return pts;
   };
@@ -365,6 +372,7 @@ InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
   g.contacts = contacts_for(g.phase);
   for (const auto& p : g.contacts) g.normals.push_back(e.Normal(p));
   g.plane_normal = e.axes.col(plane);
+  g.offset = offset;
   g.reason = PrincipalPlaneName(plane);
   return g;
 }

@@ -205,29 +205,29 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       moved = std::max(moved, (mo.positions[i][k] - mo.positions[i][picks.back()]).norm());
     if (moved >= o.via_spacing) picks.push_back(k);
   }
-  // Leading iterations that the hand could not reach at their own wrist pose (the planner's
-  // barrier works on the way; the inflated first surfaces can be out of reach) are skipped.
+  // Iterations that the hand could not reach at their own wrist pose are skipped: the leading
+  // ones (the planner's barrier works on the way; the inflated first surfaces can be out of
+  // reach) and any later one where the barrier's pull brought a contact back into reach.
   {
     hand::HandData dd(hand);
     hand::IkOptions check;
     check.restarts = 4;
-    size_t first = 0;
-    for (; first < picks.size(); ++first) {
-      const Eigen::Isometry3d Tinv = mo.wrist[picks[first]].inverse();
+    std::vector<size_t> kept;
+    for (const size_t k : picks) {
+      const Eigen::Isometry3d Tinv = mo.wrist[k].inverse();
       bool all = true;
       for (size_t i = 0; i < nf && all; ++i) {
         const int f = mo.fingers[i];
         const Vector3d target =
-            Tinv * Vector3d(mo.positions[i][picks[first]] +
-                            mo.delta_f * mo.normals[i][picks[first]].normalized());
+            Tinv * Vector3d(mo.positions[i][k] + mo.delta_f * mo.normals[i][k].normalized());
         all = hand::SolveIk(hand, dd, f, target, hand.fingers[static_cast<size_t>(f)].MidRange(),
                             check)
                   .status == hand::IkStatus::kConverged;
       }
-      if (all) break;
+      if (all) kept.push_back(k);
     }
-    out.skipped_via_points = static_cast<int>(first);
-    picks.erase(picks.begin(), picks.begin() + static_cast<long>(first));
+    out.skipped_via_points = static_cast<int>(picks.size() - kept.size());
+    picks = std::move(kept);
   }
   const size_t N = picks.size() + 1;
   out.via_points = static_cast<int>(N);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/kinematics.hpp"
 
 namespace visgrasp::grasp {
 namespace {
@@ -73,6 +74,35 @@ TEST(HandBarrier, ForcePointsBackIntoTheWorkspace) {
   EXPECT_EQ(b.Force(0, mid, normal, t1, t2, 0.003), Vector3d::Zero());
 }
 
+// A target out of reach by more than the ring radius: the ring cannot tell a direction (every
+// ring point is out of reach), so the pull takes the contact towards the fingertip's nearest
+// reachable position, with the pull's magnitude; without the pull there is no force.
+TEST(HandBarrier, AnUnreachableContactIsPulledTowardsTheReachableFingertip) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  HandBarrierOptions o;
+  o.delta_f = 0;
+  o.reach_pull = 7;
+  HandBarrier b(h, 3, o);
+  b.SetPlacement(Identity(3));
+  const Vector3d far(0.35, 0.02, 0.05);  // beyond radial3's 13 cm reach
+  const Vector3d normal = Vector3d::UnitZ(), t1 = Vector3d::UnitX(), t2 = Vector3d::UnitY();
+  const Vector3d f = b.Force(0, far, normal, t1, t2, 0.003);
+  EXPECT_NEAR(f.norm(), 7.0, 1e-9);
+  // The direction is that from the target to the IK's best fingertip, which is nearer the palm.
+  hand::HandData d(h);
+  const FingerMargins m = b.Evaluate(0, far, true);
+  ASSERT_FALSE(m.ik_converged);
+  const Eigen::VectorXd q = hand::SolveIk(h, d, 0, far, h.fingers[0].MidRange(), o.ik).q;
+  const Vector3d tip = hand::FingertipPosition(h, d, 0, q);
+  EXPECT_GT(f.normalized().dot((tip - far).normalized()), 0.99) << f.transpose();
+  EXPECT_NEAR((tip - far).norm(), m.ik_residual_m, 1e-3);
+  EXPECT_LT(f.x(), -6.0);  // back towards the hand (+x is away from it here)
+  o.reach_pull = 0;
+  HandBarrier none(h, 3, o);
+  none.SetPlacement(Identity(3));
+  EXPECT_EQ(none.Force(0, far, normal, t1, t2, 0.003), Vector3d::Zero());
+}
+
 TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   HandBarrierOptions o;
@@ -82,6 +112,14 @@ TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
     FAIL();
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("ring_cells = 0"), std::string::npos) << e.what();
+  }
+  o = HandBarrierOptions{};
+  o.reach_pull = -1;
+  try {
+    HandBarrier b(h, 3, o);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("reach_pull = -1"), std::string::npos) << e.what();
   }
   EXPECT_THROW(HandBarrier(h, 5), core::Error);  // radial3 has 3 fingers
   HandBarrier b(h, 3);

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "test_support.hpp"
@@ -190,6 +193,39 @@ TEST(Preshape, InconsistentCalibrationGivesAnEmptyPolyhedron) {
     EXPECT_NE(std::string(e.what()).find("views.yaml: bounding polyhedron = empty"),
               std::string::npos)
         << e.what();
+  }
+}
+
+// An offset section: every contact on the ellipsoid, in the plane `offset` semi-axes along
+// the plane's axis on the side away from the support, equally spaced in angle about the
+// section's centre; offset 0 is the central section.
+TEST(Preshape, OffsetSectionsLieOnTheEllipsoidAwayFromTheSupport) {
+  Ellipsoid e;
+  e.centre = Eigen::Vector3d(0.01, -0.02, 0.08);
+  e.axes = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  e.semi_axes = Eigen::Vector3d(0.09, 0.05, 0.03);
+  const Eigen::Vector4d table(0, 0, 1, 0);  // z = 0, normal up
+  for (int plane = 0; plane < 3; ++plane) {
+    const InitialGrasp central = InitialGraspOnPlane(e, 3, plane, table);
+    const InitialGrasp zero = InitialGraspOnPlane(e, 3, plane, table, 0.0);
+    for (size_t f = 0; f < 3; ++f)
+      EXPECT_LT((central.contacts[f] - zero.contacts[f]).norm(), 1e-12);
+    Eigen::Vector3d axis = e.axes.col(plane);
+    if (axis.z() < 0) axis = -axis;
+    for (const double offset : {0.4, 0.7}) {
+      const InitialGrasp g = InitialGraspOnPlane(e, 4, plane, table, offset);
+      ASSERT_EQ(g.contacts.size(), 4u);
+      EXPECT_EQ(g.offset, offset);
+      const Eigen::Vector3d c = e.centre + offset * e.semi_axes[plane] * axis;
+      for (size_t f = 0; f < 4; ++f) {
+        EXPECT_NEAR(e.Level(g.contacts[f]), 1.0, 1e-9) << plane << " " << offset;
+        EXPECT_NEAR(axis.dot(g.contacts[f] - c), 0.0, 1e-12);  // in the section's plane
+        // Equally spaced: 90 degrees between consecutive directions from the section's centre.
+        const Eigen::Vector3d a = (g.contacts[f] - c).normalized();
+        const Eigen::Vector3d b = (g.contacts[(f + 1) % 4] - c).normalized();
+        EXPECT_NEAR(std::acos(std::clamp(a.dot(b), -1.0, 1.0)), M_PI / 2, 1e-9);
+      }
+    }
   }
 }
 

@@ -105,6 +105,29 @@ TEST(Trajectory, AllegroTracksItsPaths) {
   ExpectGoodTrajectory(h, 4, 0.01);
 }
 
+// Planner iterations out of the hand's reach (the leading ones, and a later one where the
+// barrier's pull brought a contact back) are not via points: the path skips them and tracks.
+TEST(Trajectory, ViaPointsOutOfReachAreSkipped) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const GraspMotion clean = SyntheticMotion(h, 3, 0.02, 200);
+  const Trajectory reference = PlanTrajectory(h, clean);
+  ASSERT_EQ(reference.status, TrajectoryStatus::kOk) << reference.message;
+  EXPECT_EQ(reference.skipped_via_points, 0);
+  GraspMotion m = clean;
+  // Finger 1 is 30 cm out (radial3 reaches 13 cm) at iterations 0-4 and 100-104.
+  for (const int k : {0, 1, 2, 3, 4, 100, 101, 102, 103, 104})
+    m.positions[1][static_cast<size_t>(k)] += Vector3d(0.3, 0.0, 0.0);
+  const Trajectory t = PlanTrajectory(h, m);
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk) << t.message;
+  // At least one via point in each stretch (the others are within via_spacing of a pick).
+  EXPECT_GE(t.skipped_via_points, 2);
+  EXPECT_EQ(t.via_points + t.skipped_via_points, reference.via_points + 2);
+  for (const auto& tr : t.tracking) {
+    EXPECT_LE(tr.final_to_contact_m, 0.5e-3);
+    EXPECT_LE(tr.max_error_m, 10e-3);
+  }
+}
+
 TEST(Trajectory, TheTimeLawRespectsSpeedAndAcceleration) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   const GraspMotion m = SyntheticMotion(h, 3, 0.02, 100);

@@ -21,6 +21,10 @@ struct HandBarrierOptions {
   double delta_f = 0.02;  ///< m, the floating safety distance along the surface normal
   double k_b = 1.0;       ///< barrier weight: g(s) = k_b (1/s - 1) for s < 1, capped at g_max
   double g_max = 10.0;
+  /// Ours: the force (planner units) that pulls a contact out of the finger's reach towards
+  /// the fingertip's nearest reachable position (0: none, the paper's barrier alone). 5 by
+  /// measurement (docs/eval_table.md: 3, 5, 10 and 20 tried).
+  double reach_pull = 5.0;
   /// The margin of each criterion is its value over a reference, clamped to [0, 1]:
   double joint_reference = 0.1;         ///< JointLimitMargin (2 min distance to a limit / range)
   double singularity_reference = 0.05;  ///< inverse condition number of the tip Jacobian

@@ -51,11 +51,16 @@ struct PlanningOptions {
   /// the first good one and keep the best (PlanningAttempt::Better). Continuous mode only.
   bool fallback_planes = true;
   eval::QualityOptions quality;
+  /// The fallback starts also cut each principal plane's section this many semi-axes off the
+  /// centre towards the palm (0: only the central sections). 0.55 by measurement
+  /// (docs/eval_table.md: 0.25, 0.4 and 0.55 tried).
+  double offset_section = 0.55;
 };
 
 /// One planning from one initial principal plane, judged on the final reconstruction.
 struct PlanningAttempt {
   int plane = 0;         ///< 0: perpendicular to the major axis, 1: middle, 2: minor
+  double offset = 0;     ///< the section's shift towards the palm, in semi-axes
   double k_n = 0;        ///< the planner's normal-alignment weight in this attempt
   bool resumed = false;  ///< continued from the first attempt's grasp (else from the plane)
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;

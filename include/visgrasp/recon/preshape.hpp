@@ -73,6 +73,7 @@ struct InitialGrasp {
       0;  ///< 0: perpendicular to the major axis (the paper's), 1: to the middle, 2: to the minor
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
   double phase = 0;        ///< rad, angle of the first contact in the plane
+  double offset = 0;       ///< the section's shift along the plane's axis, in semi-axes
   double clearance_m = 0;  ///< smallest height of a contact above the support plane (inf if none)
   bool above_support = true;  ///< every contact at least the required clearance above the support
   std::string reason;         ///< why this plane was chosen
@@ -101,8 +102,11 @@ const char* PrincipalPlaneName(int plane);
 /// The n_f contacts on the ellipse cut by principal plane `plane` (0: perpendicular to the
 /// major axis, 1: middle, 2: minor), at the phase that keeps the lowest contact highest above
 /// the support plane; `above_support` is left true (the caller judges the clearance).
+/// `offset` (in (-1, 1)) moves the section along the plane's axis by that many semi-axes, away
+/// from the support plane (a smaller ring nearer the palm; 0: through the centre).
 InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
-                                 const std::optional<Eigen::Vector4d>& support_plane);
+                                 const std::optional<Eigen::Vector4d>& support_plane,
+                                 double offset = 0);
 
 struct PreshapeResult {
   vision::CentroidResult centroid;

@@ -71,7 +71,10 @@ struct ReconstructionOptions {
   /// entered), and if it reaches that without crossing, it is carried by its neighbours (the
   /// springs' rest position).
   double orphan_fraction = 0.25;
-  int snapshot_every = 10;  ///< publish a snapshot every this many steps (0: only at the end)
+  /// Publish a snapshot every this many steps (0: only at the end). 20 by measurement: the
+  /// planner follows the surface as well as with 10 (docs/planner.md, docs/eval_table.md), and
+  /// the default scene runs in 45 ms instead of 55 (docs/benchmarks.md).
+  int snapshot_every = 20;
 
   void Validate() const;
 };

@@ -81,7 +81,7 @@ struct Trajectory {
   double duration_s = 0;
   double approach_start_s = 0;  ///< time at which the approach along the normal starts
   int via_points = 0;
-  int skipped_via_points = 0;  ///< leading ones out of the hand's reach at their wrist pose
+  int skipped_via_points = 0;  ///< ones out of the hand's reach at their wrist pose
   double max_tracking_error_m = 0;
   double max_velocity_jump = 0;  ///< m/s: largest change of desired fingertip speed per step
 };
