@@ -1,13 +1,8 @@
 #include "visgrasp/vision/silhouette.hpp"
 
 #include <Eigen/Dense>
-#include <algorithm>
-#include <atomic>
-#include <exception>
-#include <thread>
 #include <cmath>
 #include <cstring>
-#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -204,29 +199,9 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
 
 std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
                                            const SilhouetteOptions& o) {
-  // The views are independent: a few worker threads take them in turn. The error reported is
-  // that of the first failing view in order, as a serial loop would report it.
-  const size_t n = views.size();
-  std::vector<Silhouette> out(n);
-  std::vector<std::exception_ptr> errors(n);
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i = next++; i < n; i = next++) {
-      try {
-        out[i] = ExtractSilhouette(views.views[i], o);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    }
-  };
-  const size_t workers =
-      std::min<size_t>(n, std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 4));
-  std::vector<std::thread> pool;
-  for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  std::vector<Silhouette> out;
+  out.reserve(views.size());
+  for (const auto& v : views.views) out.push_back(ExtractSilhouette(v, o));
   return out;
 }
 

@@ -78,33 +78,6 @@ TEST(Silhouette, EmptyAndFullMasksAreErrorsNamingTheView) {
   }
 }
 
-// The views are extracted by worker threads: the results are those of one view at a time, in
-// order, and the error is that of the first failing view, as a serial loop would give.
-TEST(SilhouetteThreads, EveryViewInOrderAndTheFirstFailingViewsError) {
-  camera::ViewSet views = SphereViews(8);
-  const std::vector<Silhouette> all = ExtractSilhouettes(views);
-  ASSERT_EQ(all.size(), 8u);
-  for (size_t i = 0; i < all.size(); ++i) {
-    const Silhouette one = ExtractSilhouette(views.views[i]);
-    EXPECT_EQ(all[i].area_px, one.area_px) << i;
-    EXPECT_EQ(all[i].mask.pixels, one.mask.pixels) << i;
-    EXPECT_EQ(all[i].centroid_px, one.centroid_px) << i;
-  }
-  for (const int bad : {6, 3}) {
-    views.views[static_cast<size_t>(bad)].image = core::Image();
-    std::fill(views.views[static_cast<size_t>(bad)].mask.pixels.begin(),
-              views.views[static_cast<size_t>(bad)].mask.pixels.end(), 0);
-  }
-  try {
-    ExtractSilhouettes(views);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("view " + views.views[3].name + " = 0 pixels"),
-              std::string::npos)
-        << e.what();
-  }
-}
-
 TEST(Silhouette, CentroidOfASphereTriangulatesWithinHalfAMillimetre) {
   const camera::ViewSet views = SphereViews(8);
   const auto sil = ExtractSilhouettes(views);
