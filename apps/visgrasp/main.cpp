@@ -251,7 +251,8 @@ void AddReconOptions(CLI::App* cmd, ReconFlags& f) {
       ->capture_default_str();
   cmd->add_option("--max-steps", f.options.max_steps, "step cap")->capture_default_str();
   cmd->add_option("--snapshots", f.snapshots_every,
-                  "write the surface every K steps into snapshots/ (0: none)")
+                  "write the surface every K steps into snapshots/ (0: none); in plan and run "
+                  "also the planner's snapshot interval (0: every 20 steps, not written)")
       ->capture_default_str();
 }
 
