@@ -134,9 +134,8 @@ Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
   // a start out of reach can come into reach.
   if (!centre.ik_converged && centre.ik_residual_m > r + options_.ik.tolerance) {
     if (options_.reach_pull <= 0) return Vector3d::Zero();
-    const Vector3d tip =
-        placement_.T_world_palm *
-        hand::FingertipPosition(*model_, data_, placement_.fingers[i], q_[i]);
+    const Vector3d tip = placement_.T_world_palm *
+                         hand::FingertipPosition(*model_, data_, placement_.fingers[i], q_[i]);
     const Vector3d towards = tip - (p + d * normal);
     if (towards.norm() <= 1e-12) return Vector3d::Zero();
     return options_.reach_pull * towards.normalized();

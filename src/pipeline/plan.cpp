@@ -55,8 +55,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       .Require(o.iterations_per_snapshot >= 1, "iterations_per_snapshot", o.iterations_per_snapshot,
                "must be >= 1")
       .Require(o.snapshot_queue >= 1, "snapshot_queue", o.snapshot_queue, "must be >= 1")
-      .Require(o.offset_section >= 0 && o.offset_section <= 0.9, "offset_section",
-               o.offset_section, "must be in [0, 0.9]")
+      .Require(o.offset_section >= 0 && o.offset_section <= 0.9, "offset_section", o.offset_section,
+               "must be in [0, 0.9]")
       .Throw();
   PlanningResult out;
   const auto t0 = std::chrono::steady_clock::now();

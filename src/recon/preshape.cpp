@@ -349,8 +349,8 @@ InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,
     std::vector<Vector3d> pts;
     for (int f = 0; f < fingers; ++f) {
       const double th = phase + 2 * M_PI * f / fingers;
-      const double r = shrink / std::hypot(std::cos(th) / e.semi_axes[i],
-                                           std::sin(th) / e.semi_axes[j]);
+      const double r =
+          shrink / std::hypot(std::cos(th) / e.semi_axes[i], std::sin(th) / e.semi_axes[j]);
       pts.push_back(centre + r * (std::cos(th) * e.axes.col(i) + std::sin(th) * e.axes.col(j)));
     }
     return pts;
