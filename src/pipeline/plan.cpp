@@ -151,10 +151,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     if (o.fallback_planes && o.planner.mode == grasp::PlannerMode::kContinuous && !first.good()) {
       const auto a = std::chrono::steady_clock::now();
       // First the same grasp continued with a stronger normal alignment (towards friction
-      // cones that balance), then each other principal plane, with the planner's k_n and then
-      // with the stronger one.
-      // Each plane also through a smaller section nearer the palm (offset_section), which short
-      // fingers reach and which keeps the links higher above the support.
+      // cones that balance); then the same plane's section nearer the palm (offset_section:
+      // a smaller ring that short fingers reach, the links higher above the support); then
+      // each other principal plane through the centre and nearer the palm. Each start with the
+      // planner's k_n and then with the stronger one.
       struct Candidate {
         int plane;
         double offset;
@@ -162,12 +162,13 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         bool resume;
       };
       const double strong = std::max(4 * o.planner.k_n, 0.15);
+      std::vector<double> offsets = {0.0};
+      if (o.offset_section > 0) offsets.push_back(o.offset_section);
       std::vector<Candidate> candidates = {{pre.grasp.plane, 0, strong, true}};
       for (int k = 0; k < 3; ++k) {
         const int plane = (pre.grasp.plane + k) % 3;
-        for (const double offset : {0.0, o.offset_section}) {
-          if ((plane == pre.grasp.plane && offset == 0) || (offset != 0 && o.offset_section == 0))
-            continue;
+        for (const double offset : offsets) {
+          if (plane == pre.grasp.plane && offset == 0) continue;  // the first attempt
           candidates.push_back({plane, offset, o.planner.k_n, false});
           candidates.push_back({plane, offset, strong, false});
         }

@@ -47,8 +47,10 @@ struct PlanningOptions {
   /// preshape's principal plane is not executable by the hand or not force closure on the
   /// final reconstruction (point contacts with friction, `quality`), plan again on the final
   /// surface: first that grasp continued with a stronger normal alignment (4 k_n, at least
-  /// 0.15), then from each other principal plane with k_n and with the stronger one; stop at
-  /// the first good one and keep the best (PlanningAttempt::Better). Continuous mode only.
+  /// 0.15), then from the same plane's section `offset_section` towards the palm, then from
+  /// each other principal plane through the centre and towards the palm, each with k_n and
+  /// with the stronger one; stop at the first good one and keep the best
+  /// (PlanningAttempt::Better). Continuous mode only.
   bool fallback_planes = true;
   eval::QualityOptions quality;
   /// The fallback starts also cut each principal plane's section this many semi-axes off the
