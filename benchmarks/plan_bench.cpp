@@ -3,42 +3,28 @@
 // threads (target 40 ms wall).
 #include <benchmark/benchmark.h>
 
-#include <chrono>
-
+#include "bench_support.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
-#include "visgrasp/hand/hand_model.hpp"
-#include "visgrasp/pipeline/plan.hpp"
-#include "visgrasp/scene/cameras.hpp"
-#include "visgrasp/scene/objects.hpp"
-#include "visgrasp/scene/render.hpp"
 
 using namespace visgrasp;
 
 namespace {
+// The default scene's views, silhouettes, preshape and final surface, as the pipeline made them.
 struct Prepared {
-  camera::ViewSet views;
-  std::vector<vision::Silhouette> sil;
-  recon::PreshapeResult pre;
-  recon::ReconstructionResult rec;
+  const camera::ViewSet& views;
+  const std::vector<vision::Silhouette>& sil;
+  const recon::PreshapeResult& pre;
+  const recon::ReconstructionResult& rec;
 };
-const Prepared& DefaultScene() {
-  static const Prepared p = [] {
-    Prepared q;
-    const scene::Object teddy = scene::MakeProceduralObject("teddy");
-    q.views = scene::RenderViews(teddy.mesh, scene::MakeEyeInHandCameras(teddy.mesh, {}));
-    q.sil = vision::ExtractSilhouettes(q.views);
-    q.pre = recon::Preshape(q.views, q.sil);
-    const vision::SilhouetteLookup hull(q.views, q.sil);
-    q.rec = recon::Reconstruct(q.pre.ellipsoid, q.pre.centroid.point, hull, {});
-    return q;
-  }();
-  return p;
+Prepared DefaultScene() {
+  const pipeline::RunResult& r = bench::RunUpTo(pipeline::Stage::kReconstruction);
+  return {bench::Teddy().views, r.silhouettes, *r.preshape, *r.reconstruction};
 }
 }  // namespace
 
 static void BM_PlanFinalSnapshot(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
+  const Prepared p = DefaultScene();
   grasp::PlannerOptions o;
   int iterations = 0;
   for (auto _ : state) {
@@ -57,8 +43,8 @@ static void BM_PlanFinalSnapshot(benchmark::State& state) {
 BENCHMARK(BM_PlanFinalSnapshot)->Unit(benchmark::kMicrosecond);
 
 static void BM_PlanFinalSnapshotWithHand(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
-  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const Prepared p = DefaultScene();
+  const hand::HandModel& radial3 = bench::Radial3();
   grasp::PlannerOptions o;
   int iterations = 0, solves = 0;
   for (auto _ : state) {
@@ -82,18 +68,17 @@ static void BM_PlanFinalSnapshotWithHand(benchmark::State& state) {
 BENCHMARK(BM_PlanFinalSnapshotWithHand)->Unit(benchmark::kMillisecond);
 
 static void BM_ReconstructAndPlan(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
+  const Prepared p = DefaultScene();
   const vision::SilhouetteLookup hull(p.views, p.sil);
-  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const hand::HandModel* hand = state.range(1) != 0 ? &bench::Radial3() : nullptr;
   pipeline::PlanningOptions o;
   o.parallel = state.range(0) != 0;
   o.every_snapshot = state.range(0) != 2;
-  o.hand = state.range(1) != 0 ? &radial3 : nullptr;
   o.snapshot_queue = static_cast<int>(state.range(2));
   double recon = 0, planning = 0, wait = 0;
   for (auto _ : state) {
     const pipeline::PlanningResult r =
-        pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+        pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, hand, {}, o);
     benchmark::DoNotOptimize(r.final_plan.positions.data());
     recon += r.reconstruction_ms;
     planning += r.planning_ms;
@@ -106,7 +91,7 @@ static void BM_ReconstructAndPlan(benchmark::State& state) {
   state.SetLabel(std::string(!o.parallel        ? "default scene, serial"
                              : o.every_snapshot ? "default scene, two threads, every snapshot"
                                                 : "default scene, two threads, newest snapshot") +
-                 (o.hand ? ", radial3 barrier" : ", floating contacts only") +
+                 (hand ? ", radial3 barrier" : ", floating contacts only") +
                  (o.parallel && o.every_snapshot ? ", queue of " + std::to_string(o.snapshot_queue)
                                                  : std::string()));
 }
@@ -122,18 +107,11 @@ BENCHMARK(BM_ReconstructAndPlan)
     ->UseRealTime();
 
 static void BM_Trajectory(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
-  const vision::SilhouetteLookup hull(p.views, p.sil);
-  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
-  pipeline::PlanningOptions o;
-  o.parallel = false;  // one fixed planner record for every repetition
-  o.hand = &radial3;
-  const pipeline::PlanningResult r =
-      pipeline::ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
-  const traj::GraspMotion motion = pipeline::MotionFromPlan(r, o.barrier.delta_f);
+  const pipeline::RunResult& run = bench::RunUpTo(pipeline::Stage::kPlan);
+  const traj::GraspMotion motion = pipeline::MotionFromPlan(*run.planning);
   traj::Trajectory t;
   for (auto _ : state) {
-    t = traj::PlanTrajectory(radial3, motion);
+    t = traj::PlanTrajectory(bench::Radial3(), motion);
     benchmark::DoNotOptimize(t.points.data());
   }
   state.counters["via_points"] = t.via_points;
@@ -143,57 +121,48 @@ static void BM_Trajectory(benchmark::State& state) {
 }
 BENCHMARK(BM_Trajectory)->Unit(benchmark::kMillisecond);
 
-// `visgrasp run` on the default scene without file writing and figures: silhouettes from the
-// 13 images, preshape, reconstruction and planning (two threads, radial3 barrier), the
-// trajectories with CLIK, and the grasp closed onto the true object (force closure). The
-// reconstruction's accuracy evaluation (a dense voxel hull) is a separate benchmark.
+// `visgrasp run --object teddy --hand radial3 --no-figures` without writing files: pipeline::Run
+// itself (silhouettes from the 13 images' masks, preshape with the overlays drawn, the hull
+// lookup, reconstruction and planning in two threads with the radial3 barrier and the planner's
+// check, the reconstruction's accuracy against a dense hull and the truth, the grasp closed
+// onto the true object, the trajectories with CLIK). Argument 1: the figures too (as `run`
+// without --no-figures).
 static void BM_RunDefaultScene(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
-  static const hand::HandModel radial3 = hand::LoadHandByName("radial3");
-  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
-  // Per stage, summed over the iterations (ms): where the time goes.
-  double stage[6] = {0, 0, 0, 0, 0, 0};
-  auto lap = [](std::chrono::steady_clock::time_point& t) {
-    const auto now = std::chrono::steady_clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(now - t).count();
-    t = now;
-    return ms;
-  };
+  const pipeline::Scene& scene = bench::Teddy();
+  pipeline::RunOptions o;
+  o.hand = "radial3";
+  o.outputs.figures = state.range(0) != 0;
+  o.outputs.snapshots = o.outputs.figures;  // as the command line keeps them for the figure
+  pipeline::RunTimings sum;
   for (auto _ : state) {
-    auto t = std::chrono::steady_clock::now();
-    const auto sil = vision::ExtractSilhouettes(p.views);
-    stage[0] += lap(t);
-    const recon::PreshapeResult pre = recon::Preshape(p.views, sil);
-    stage[1] += lap(t);
-    const vision::SilhouetteLookup hull(p.views, sil);
-    stage[2] += lap(t);
-    pipeline::PlanningOptions o;
-    o.hand = &radial3;
-    const pipeline::PlanningResult r =
-        pipeline::ReconstructAndPlan(pre, hull, p.views.support_plane, o);
-    stage[3] += lap(t);
-    const traj::Trajectory tr =
-        traj::PlanTrajectory(radial3, pipeline::MotionFromPlan(r, o.barrier.delta_f));
-    stage[4] += lap(t);
-    const eval::TrueGrasp g = pipeline::EvaluatePlanOnTruth(r, teddy.mesh, o.barrier.delta_f);
-    stage[5] += lap(t);
-    benchmark::DoNotOptimize(g.quality.epsilon);
-    benchmark::DoNotOptimize(tr.points.data());
+    const pipeline::RunResult r = pipeline::Run(scene, &bench::Radial3(), o);
+    if (r.status != pipeline::RunStatus::kOk) state.SkipWithError(r.message.c_str());
+    sum.silhouettes_ms += r.timing.silhouettes_ms;
+    sum.preshape_ms += r.timing.preshape_ms;
+    sum.reconstruction_and_planning_wall_ms += r.timing.reconstruction_and_planning_wall_ms;
+    sum.trajectory_ms += r.timing.trajectory_ms;
+    sum.evaluation_ms += r.timing.evaluation_ms;
+    sum.figures_ms += r.timing.figures_ms;
+    benchmark::DoNotOptimize(r.trajectory->points.data());
   }
-  const char* names[6] = {"silhouettes_ms", "preshape_ms",   "hull_lookup_ms",
-                          "recon_plan_ms",  "trajectory_ms", "true_eval_ms"};
-  for (int k = 0; k < 6; ++k)
-    state.counters[names[k]] = stage[k] / static_cast<double>(state.iterations());
-  state.SetLabel("default scene end to end, no files, no figures");
+  const double n = static_cast<double>(state.iterations());
+  state.counters["silhouettes_ms"] = sum.silhouettes_ms / n;
+  state.counters["preshape_ms"] = sum.preshape_ms / n;
+  state.counters["recon_plan_ms"] = sum.reconstruction_and_planning_wall_ms / n;
+  state.counters["trajectory_ms"] = sum.trajectory_ms / n;
+  state.counters["evaluation_ms"] = sum.evaluation_ms / n;
+  if (o.outputs.figures) state.counters["figures_ms"] = sum.figures_ms / n;
+  state.SetLabel(o.outputs.figures ? "visgrasp run's computation, with figures"
+                                   : "visgrasp run --no-figures's computation (no files)");
 }
-BENCHMARK(BM_RunDefaultScene)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RunDefaultScene)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_EvaluateReconstruction(benchmark::State& state) {
-  const Prepared& p = DefaultScene();
-  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  const Prepared p = DefaultScene();
+  const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
   for (auto _ : state) {
     const auto a = eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
-                                                p.rec.Mesh(), &teddy.mesh);
+                                                p.rec.Mesh(), &teddy);
     benchmark::DoNotOptimize(a.to_hull_mean_mm);
   }
   state.SetLabel("consistency, dense 1 mm hull, true-surface distance");
@@ -201,15 +170,15 @@ static void BM_EvaluateReconstruction(benchmark::State& state) {
 BENCHMARK(BM_EvaluateReconstruction)->Unit(benchmark::kMillisecond);
 
 static void BM_EvaluateOnTruth(benchmark::State& state) {
-  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
-  const Prepared& p = DefaultScene();
+  const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
+  const Prepared p = DefaultScene();
   std::vector<Eigen::Vector3d> start, dir;
   for (size_t i = 0; i < p.pre.grasp.contacts.size(); ++i) {
     start.push_back(p.pre.grasp.contacts[i] + 0.02 * p.pre.grasp.normals[i]);
     dir.push_back(-p.pre.grasp.normals[i]);
   }
   for (auto _ : state) {
-    const eval::TrueGrasp g = eval::EvaluateOnTruth(teddy.mesh, start, dir, 0.2);
+    const eval::TrueGrasp g = eval::EvaluateOnTruth(teddy, start, dir, 0.2);
     benchmark::DoNotOptimize(g.quality.epsilon);
   }
   state.SetLabel("20k-triangle teddy: 3 brute-force rays, centre of mass, rho, 6-D hull");

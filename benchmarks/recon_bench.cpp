@@ -2,48 +2,22 @@
 // equilibrium, target 20 ms on one core; growth with n_s and with the number of views.
 #include <benchmark/benchmark.h>
 
-#include <map>
-
-#include "visgrasp/recon/preshape.hpp"
-#include "visgrasp/recon/surface.hpp"
-#include "visgrasp/scene/cameras.hpp"
-#include "visgrasp/scene/objects.hpp"
-#include "visgrasp/scene/render.hpp"
-#include "visgrasp/vision/silhouette.hpp"
+#include "bench_support.hpp"
 
 using namespace visgrasp;
 
 namespace {
-struct Prepared {
-  camera::ViewSet views;
-  std::vector<vision::Silhouette> sil;
-  recon::PreshapeResult pre;
-};
-
-const Prepared& Teddy(int views) {
-  static std::map<int, Prepared> cache;
-  auto it = cache.find(views);
-  if (it != cache.end()) return it->second;
-  static const scene::Object teddy = scene::MakeProceduralObject("teddy");
-  scene::CameraRigOptions rig;
-  rig.views = views;
-  Prepared p;
-  p.views = scene::RenderViews(teddy.mesh, scene::MakeEyeInHandCameras(teddy.mesh, rig));
-  p.sil = vision::ExtractSilhouettes(p.views);
-  p.pre = recon::Preshape(p.views, p.sil);
-  return cache.emplace(views, std::move(p)).first->second;
-}
-
 void RunReconstruction(benchmark::State& state, int views, int points) {
-  const Prepared& p = Teddy(views);
-  const vision::SilhouetteLookup hull(p.views, p.sil);
+  const pipeline::RunResult& run = bench::RunUpTo(pipeline::Stage::kPreshape, views);
+  const vision::SilhouetteLookup hull(bench::Teddy(views).views, run.silhouettes);
+  const recon::PreshapeResult& pre = *run.preshape;
   recon::ReconstructionOptions o;
   o.grid = recon::Grid::FromPoints(points);
   int steps = 0;
   bool converged = true;
   for (auto _ : state) {
     const recon::ReconstructionResult r =
-        recon::Reconstruct(p.pre.ellipsoid, p.pre.centroid.point, hull, o);
+        recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, o);
     steps = r.stats.steps;
     converged = converged && r.status == recon::ReconstructionStatus::kConverged;
     benchmark::DoNotOptimize(r.surface.positions.data());

@@ -2,21 +2,14 @@
 // n = 13 (target 1 ms), and the visual-hull test the reconstruction calls n_s x n times a step.
 #include <benchmark/benchmark.h>
 
-#include "visgrasp/recon/preshape.hpp"
-#include "visgrasp/scene/cameras.hpp"
-#include "visgrasp/scene/objects.hpp"
-#include "visgrasp/scene/render.hpp"
-#include "visgrasp/vision/silhouette.hpp"
+#include "bench_support.hpp"
 
 using namespace visgrasp;
 
 namespace {
-const camera::ViewSet& DefaultScene() {
-  static const camera::ViewSet views = [] {
-    const scene::Object teddy = scene::MakeProceduralObject("teddy");
-    return scene::RenderViews(teddy.mesh, scene::MakeEyeInHandCameras(teddy.mesh, {}));
-  }();
-  return views;
+const camera::ViewSet& DefaultScene() { return bench::Teddy().views; }
+const std::vector<vision::Silhouette>& DefaultSilhouettes() {
+  return bench::RunUpTo(pipeline::Stage::kPreshape).silhouettes;
 }
 }  // namespace
 
@@ -37,7 +30,7 @@ BENCHMARK(BM_Silhouettes13Masks)->Unit(benchmark::kMillisecond);
 
 static void BM_Preshape13(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();
-  const auto sil = vision::ExtractSilhouettes(views);
+  const auto& sil = DefaultSilhouettes();
   for (auto _ : state) benchmark::DoNotOptimize(recon::Preshape(views, sil).vertices.data());
   state.SetLabel("centroid + 53 half-spaces + cddlib + ellipsoid + initial grasp");
 }
@@ -45,9 +38,9 @@ BENCHMARK(BM_Preshape13)->Unit(benchmark::kMicrosecond);
 
 static void BM_InsideHull13(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();
-  const auto sil = vision::ExtractSilhouettes(views);
+  const auto& sil = DefaultSilhouettes();
   const vision::SilhouetteLookup lookup(views, sil);
-  const recon::PreshapeResult pre = recon::Preshape(views, sil);
+  const recon::PreshapeResult& pre = *bench::RunUpTo(pipeline::Stage::kPreshape).preshape;
   const mesh::TriangleMesh e = pre.ellipsoid.Mesh(38, 38);
   std::vector<Eigen::Vector3d> pts;
   for (const auto& v : e.vertices)

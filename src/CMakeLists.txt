@@ -23,6 +23,8 @@ add_library(visgrasp
   pipeline/config.cpp
   pipeline/result.cpp
   pipeline/plan.cpp
+  pipeline/run.cpp
+  pipeline/batch.cpp
   eval/reconstruction.cpp
   eval/grasp_quality.cpp
 )

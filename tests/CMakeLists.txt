@@ -18,7 +18,8 @@ set(VISGRASP_TESTS
   traj/trajectory_test.cpp
   eval/grasp_quality_test.cpp
   viz/figures_test.cpp
-  pipeline_plan_test.cpp
+  pipeline/plan_test.cpp
+  pipeline/run_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
 target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <string>
 
+#include "visgrasp/core/error.hpp"
+
 namespace visgrasp::testing {
 
 inline std::string SharedData(const std::string& rel) {
@@ -21,6 +23,21 @@ inline std::string SharedData(const std::string& rel) {
       GTEST_SKIP() << "shared data absent: " << ::visgrasp::testing::SharedData(rel) \
                    << " (tests on real data skipped)";                               \
     }                                                                                \
+  } while (false)
+
+/// Expects `statement` to throw core::Error whose message contains `substring` (as Drake's
+/// DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the contract, not only the type.
+#define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring)                                   \
+  do {                                                                                        \
+    bool visgrasp_thrown = false;                                                             \
+    try {                                                                                     \
+      statement;                                                                              \
+    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                 \
+      visgrasp_thrown = true;                                                                 \
+      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)        \
+          << "expected \"" << (substring) << "\" in the message: " << visgrasp_error.what(); \
+    }                                                                                         \
+    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";           \
   } while (false)
 
 /// A fresh, empty temporary folder for one test.

@@ -3,58 +3,74 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::pipeline {
 
-std::vector<std::string> ConfigArguments(const std::string& path) {
-  if (!std::filesystem::exists(path)) core::ThrowIo(path, "no such config file");
+std::vector<ConfigEntry> ParseConfig(const std::string& text, const std::string& path) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw core::Error(core::ErrorKind::kParse, path, "yaml",
                       "line " + std::to_string(e.mark.line + 1), e.msg);
   }
-  std::vector<std::string> args;
-  if (root.IsNull()) return args;  // an empty file
+  std::vector<ConfigEntry> entries;
+  if (root.IsNull()) return entries;  // an empty file
   if (!root.IsMap()) {
     throw core::Error(core::ErrorKind::kParse, path, "top level", "not a map",
                       "a config file maps option names to values");
   }
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) {
+      throw core::Error(core::ErrorKind::kParse, path, "option", "a complex key",
+                        "option names are plain words");
+    }
+    ConfigEntry e;
+    e.key = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
-    if (key.empty() || key[0] == '-' || key == "config") {
-      throw core::Error(core::ErrorKind::kParse, path, "option", key,
+    if (e.key.empty() || e.key[0] == '-' || e.key == "config") {
+      throw core::Error(core::ErrorKind::kParse, path, "option", e.key,
                         "names are given without dashes, and a config cannot name another");
     }
-    const std::string flag = (key.size() == 1 ? "-" : "--") + key;
     if (v.IsScalar()) {
       const std::string s = v.as<std::string>();
       bool b = false;
       if (YAML::convert<bool>::decode(v, b) && s != "0" && s != "1") {
-        if (b) args.push_back(flag);  // a flag; false leaves it out
+        if (!b) continue;  // a flag set to false: left out
+        e.flag = true;
       } else {
-        args.push_back(flag);
-        args.push_back(s);
+        e.values.push_back(s);
       }
     } else if (v.IsSequence()) {
-      args.push_back(flag);
       for (const auto& item : v) {
         if (!item.IsScalar()) {
-          throw core::Error(core::ErrorKind::kParse, path, key, "nested list",
+          throw core::Error(core::ErrorKind::kParse, path, e.key, "nested list",
                             "list items must be plain values");
         }
-        args.push_back(item.as<std::string>());
+        e.values.push_back(item.as<std::string>());
       }
     } else {
-      throw core::Error(core::ErrorKind::kParse, path, key, v.IsMap() ? "a map" : "empty",
+      throw core::Error(core::ErrorKind::kParse, path, e.key, v.IsMap() ? "a map" : "empty",
                         "an option takes a value, a list of values or true/false");
     }
+    entries.push_back(std::move(e));
   }
-  return args;
+  return entries;
+}
+
+std::vector<ConfigEntry> ReadConfig(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) core::ThrowIo(path, "no such config file");
+  if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "not a regular file");
+  std::ifstream in(path);
+  if (!in) core::ThrowIo(path, "cannot open for reading");
+  std::stringstream text;
+  text << in.rdbuf();
+  return ParseConfig(text.str(), path);
 }
 
 }  // namespace visgrasp::pipeline

@@ -45,27 +45,36 @@ bool PlanningAttempt::Better(const PlanningAttempt& other) const {
   return quality.epsilon > other.quality.epsilon;
 }
 
+void PlanningOptions::Validate() const {
+  planner.Validate();
+  barrier.Validate();
+  quality.Validate();
+  core::Validator("PlanningOptions")
+      .Require(iterations_per_snapshot >= 1, "iterations_per_snapshot", iterations_per_snapshot,
+               "must be >= 1")
+      .Require(snapshot_queue >= 1, "snapshot_queue", snapshot_queue, "must be >= 1")
+      .Require(offset_section >= 0 && offset_section <= 0.9, "offset_section", offset_section,
+               "must be in [0, 0.9]")
+      .Throw();
+}
+
 PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
                                   const vision::SilhouetteLookup& hull,
                                   const std::optional<Eigen::Vector4d>& support,
+                                  const hand::HandModel* hand,
+                                  const recon::ReconstructionOptions& ro,
                                   const PlanningOptions& o) {
-  o.reconstruction.Validate();
-  o.planner.Validate();
-  core::Validator("PlanningOptions")
-      .Require(o.iterations_per_snapshot >= 1, "iterations_per_snapshot", o.iterations_per_snapshot,
-               "must be >= 1")
-      .Require(o.snapshot_queue >= 1, "snapshot_queue", o.snapshot_queue, "must be >= 1")
-      .Require(o.offset_section >= 0 && o.offset_section <= 0.9, "offset_section", o.offset_section,
-               "must be in [0, 0.9]")
-      .Throw();
+  ro.Validate();
+  o.Validate();
   PlanningResult out;
+  out.delta_f = o.barrier.delta_f;
   const auto t0 = std::chrono::steady_clock::now();
   grasp::PlannerOptions intermediate = o.planner;
   intermediate.max_iterations = std::max(1, o.iterations_per_snapshot);
   bool seeded = false;
   std::optional<grasp::HandBarrier> barrier;
   const int n_f = static_cast<int>(pre.grasp.contacts.size());
-  if (o.hand) barrier.emplace(*o.hand, n_f, o.barrier, support);
+  if (hand) barrier.emplace(*hand, n_f, o.barrier, support);
   // The grasp plane's normal on the side away from the support plane: the palm's side.
   auto palm_side = [&](Eigen::Vector3d normal) {
     if (support && normal.dot(support->head<3>()) < 0) normal = -normal;
@@ -88,7 +97,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   };
   if (!o.parallel) {
     out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
-                                            o.reconstruction, nullptr, true);
+                                            ro, nullptr, true, o.progress);
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
     for (const auto& s : out.reconstruction.history) plan_on(s, s->final);
   } else {
@@ -109,7 +118,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     });
     try {
       out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
-                                              o.reconstruction, &buffer, o.keep_history);
+                                              ro, &buffer, o.keep_history,
+                                              o.progress);
     } catch (...) {
       buffer.Close();
       planner.join();
@@ -185,7 +195,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         } else {
           const recon::InitialGrasp g =
               recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support, c.offset);
-          if (o.hand) hb.emplace(*o.hand, n_f, o.barrier, support);
+          if (hand) hb.emplace(*hand, n_f, o.barrier, support);
           st = grasp::InitialState(*final_surface, g.contacts, palm_side(g.plane_normal), po);
         }
         const int solves_before = hb ? hb->ik_solves() : 0;
@@ -217,7 +227,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   return out;
 }
 
-traj::GraspMotion MotionFromPlan(const PlanningResult& r, double delta_f) {
+traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   if (!r.hand) {
     throw core::Error(core::ErrorKind::kInvalidInput, "", "hand", "none",
                       "a trajectory needs a plan made with a hand");
@@ -230,12 +240,13 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r, double delta_f) {
   m.final_positions = r.final_plan.positions;
   m.final_normals = r.final_plan.normals;
   m.final_wrist = r.hand->T_world_palm;
-  m.delta_f = delta_f;
+  m.delta_f = r.delta_f;
   return m;
 }
 
 eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& r, const mesh::TriangleMesh& truth,
-                                    double delta_f, const eval::QualityOptions& quality) {
+                                    const eval::QualityOptions& quality) {
+  const double delta_f = r.delta_f;
   std::vector<Eigen::Vector3d> start, dir;
   for (size_t i = 0; i < r.final_plan.positions.size(); ++i) {
     start.push_back(r.final_plan.positions[i] + delta_f * r.final_plan.normals[i]);

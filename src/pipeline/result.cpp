@@ -1,31 +1,68 @@
 #include "visgrasp/pipeline/result.hpp"
 
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "visgrasp/camera/view_set.hpp"
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/run.hpp"
 
 namespace visgrasp::pipeline {
 namespace {
 
+namespace fs = std::filesystem;
 using nlohmann::json;
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-}  // namespace
+// The role -> file name table of a run folder: what WriteRunDirectory writes.
+std::map<std::string, std::string> RunFiles(const RunResult& r) {
+  std::map<std::string, std::string> files;
+  if (r.preshape) {
+    files["polyhedron"] = "polyhedron.ply";
+    files["ellipsoid"] = "ellipsoid.ply";
+  }
+  if (!r.overlays.empty()) files["silhouettes"] = "silhouettes/";
+  if (r.object) files["object"] = "object.ply";
+  if (r.reconstruction) {
+    files["reconstruction"] = "reconstruction.ply";
+    if (!r.reconstruction->history.empty()) files["snapshots"] = "snapshots/";
+  }
+  if (r.trajectory && !r.trajectory->points.empty()) {
+    files["trajectory"] = "trajectory.json";
+    files["trajectory_csv"] = "trajectory.csv";
+  }
+  for (const auto& [name, image] : r.figures) {
+    const std::string stem = fs::path(name).stem().string();  // fig_grasp -> figure_grasp
+    files["figure" + stem.substr(stem.find('_'))] = name;
+  }
+  return files;
+}
 
-void WriteResultJson(const std::string& path, const RunRecord& r) {
+json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& files_written) {
+
   json j;
   j["format"] = kResultFormat;
-  j["status"] = r.status;
-  j["stage"] = r.stage;
+  j["status"] = r.StatusLine();
+  j["stage"] = ToString(r.stage);
   j["source"] = r.source;
   j["truth_known"] = r.truth_known;
-  json timing = json::object();
-  for (const auto& [k, v] : r.timing_ms) timing[k] = v;
+  // The keys of the stages that ran (result.json's contract).
+  const RunTimings& t = r.timing;
+  json timing = {{"silhouettes", t.silhouettes_ms}, {"preshape", t.preshape_ms},
+                 {"total", t.total_ms}};
+  if (r.reconstruction) timing["reconstruction"] = t.reconstruction_ms;
+  if (r.planning) {
+    timing["reconstruction_and_planning_wall"] = t.reconstruction_and_planning_wall_ms;
+    timing["planning"] = t.planning_ms;
+  }
+  if (r.trajectory) timing["trajectory"] = t.trajectory_ms;
   j["timing_ms"] = timing;
   json files = json::object();
-  for (const auto& [k, v] : r.files) files[k] = v;
+  for (const auto& [k, v] : files_written) files[k] = v;
   j["files"] = files;
   json sil = json::array();
   for (size_t i = 0; i < r.silhouettes.size(); ++i) {
@@ -78,7 +115,7 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
         {"converged", rec.status == recon::ReconstructionStatus::kConverged},
         {"status", recon::ToString(rec.status)},
         {"message", rec.message},
-        {"mesh", r.files.count("reconstruction") ? r.files.at("reconstruction") : ""},
+        {"mesh", files_written.count("reconstruction") ? files_written.at("reconstruction") : ""},
         {"centre_of_mass", Vec(rec.surface.centre_of_mass)},
         {"volume_m3", rec.surface.volume_m3},
         {"statistics",
@@ -138,7 +175,7 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
               {"snapshots_planned", pl.iterations_per_snapshot.size()},
               {"floating_points", trace}};
     g["status"] = grasp::ToString(pl.status);
-    g["planner_mode"] = r.planner_mode;
+    g["planner_mode"] = grasp::ToString(r.options.planning.planner.mode);
     g["initial_plane"] = recon::PrincipalPlaneName(pl.initial_plane);
     json attempts = json::array();
     for (size_t k = 0; k < pl.attempts.size(); ++k) {
@@ -188,7 +225,6 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
                    {"ik_solves", pl.ik_solves}};
     }
     j["grasp"] = g;
-    j["timing_ms"]["planning"] = pl.planning_ms;
   }
   if (r.true_grasp) {
     const auto& g = *r.true_grasp;
@@ -225,14 +261,67 @@ void WriteResultJson(const std::string& path, const RunRecord& r) {
                {"points", t.points.size()},
                {"joint_names", t.joint_names},
                {"fingers", tracking}};
-    if (r.files.count("trajectory")) tj["file"] = r.files.at("trajectory");
-    if (r.files.count("trajectory_csv")) tj["csv"] = r.files.at("trajectory_csv");
+    if (files_written.count("trajectory")) tj["file"] = files_written.at("trajectory");
+    if (files_written.count("trajectory_csv")) tj["csv"] = files_written.at("trajectory_csv");
     j["trajectory"] = tj;
   }
+  return j;
+}
+
+void CreateFolder(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) core::ThrowIo(dir.string(), "cannot create folder: " + ec.message());
+}
+
+}  // namespace
+
+std::string ResultJson(const RunResult& r) { return ResultToJson(r, RunFiles(r)).dump(2) + "\n"; }
+
+void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
+  const fs::path dir(dir_name);
+  CreateFolder(dir);
+  const auto files = RunFiles(r);
+  if (r.preshape) {
+    mesh::WritePly((dir / "polyhedron.ply").string(), recon::ConvexHullMesh(r.preshape->vertices));
+    mesh::WritePly((dir / "ellipsoid.ply").string(), r.preshape->ellipsoid.Mesh());
+  }
+  if (!r.overlays.empty()) {
+    CreateFolder(dir / "silhouettes");
+    for (size_t i = 0; i < r.overlays.size(); ++i) {
+      const std::string name = i < r.view_names.size() ? r.view_names[i] : std::to_string(i);
+      core::WriteImage((dir / "silhouettes" / (name + ".png")).string(), r.overlays[i]);
+    }
+  }
+  if (r.object) mesh::WritePly((dir / "object.ply").string(), *r.object);
+  if (r.reconstruction) {
+    const auto& rec = *r.reconstruction;
+    mesh::WritePly((dir / "reconstruction.ply").string(), rec.Mesh());
+    if (!rec.history.empty()) {
+      CreateFolder(dir / "snapshots");
+      for (const auto& s : rec.history) {
+        char name[64];
+        std::snprintf(name, sizeof name, "step_%05d.ply", s->step);
+        mesh::WritePly((dir / "snapshots" / name).string(), recon::GridMesh(s->grid, s->positions));
+      }
+    }
+  }
+  if (files.count("trajectory")) {
+    traj::WriteTrajectoryJson((dir / "trajectory.json").string(), *r.trajectory);
+    traj::WriteTrajectoryCsv((dir / "trajectory.csv").string(), *r.trajectory);
+  }
+  for (const auto& [name, image] : r.figures) core::WriteImage((dir / name).string(), image);
+  // Last: result.json names only files that exist.
+  const std::string path = (dir / "result.json").string();
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");
-  f << j.dump(2) << "\n";
+  f << ResultToJson(r, files).dump(2) << "\n";
   if (!f) core::ThrowIo(path, "write failed");
+}
+
+void WriteScene(const std::string& dir, const Scene& scene) {
+  camera::WriteViewSet(dir, scene.views);
+  if (scene.truth) mesh::WritePly((fs::path(dir) / "object.ply").string(), scene.truth->mesh);
 }
 
 }  // namespace visgrasp::pipeline

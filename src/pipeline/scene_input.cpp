@@ -13,9 +13,9 @@ void SceneSource::Validate() const {
   if (!object.empty()) rig.Validate();
 }
 
-SceneInput LoadScene(const SceneSource& s) {
+Scene LoadScene(const SceneSource& s) {
   s.Validate();
-  SceneInput in;
+  Scene in;
   if (!s.views_dir.empty()) {
     in.views = camera::ReadViewSet(s.views_dir);
     return in;

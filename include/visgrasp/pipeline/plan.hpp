@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "visgrasp/core/progress.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/grasp/hand_barrier.hpp"
 #include "visgrasp/grasp/planner.hpp"
@@ -17,8 +18,9 @@
 
 namespace visgrasp::pipeline {
 
+/// The planner beside the reconstruction, and the planner's own check. The reconstruction's
+/// options are an argument of ReconstructAndPlan (RunOptions::reconstruction in a run).
 struct PlanningOptions {
-  recon::ReconstructionOptions reconstruction;
   grasp::PlannerOptions planner;
   bool parallel = true;
   /// Parallel mode's hand-over. true: the reconstruction waits at a snapshot until the planner
@@ -39,9 +41,8 @@ struct PlanningOptions {
   /// (docs/planner.md).
   int iterations_per_snapshot = 50;
   bool keep_history = false;  ///< keep every snapshot in the result (always in serial mode)
-  /// The hand whose kinematic barrier joins the planner (nullptr: floating contacts only). It
-  /// must outlive the call.
-  const hand::HandModel* hand = nullptr;
+  /// The hand's barrier; its delta_f is the run's one floating safety distance (planning,
+  /// trajectories and the closing onto the true object all use it).
   grasp::HandBarrierOptions barrier;
   /// The planner's own check (ours, not the paper's): when the grasp planned from the
   /// preshape's principal plane is not executable by the hand or not force closure on the
@@ -57,6 +58,13 @@ struct PlanningOptions {
   /// centre towards the palm (0: only the central sections). 0.55 by measurement
   /// (docs/eval_table.md: 0.25, 0.4 and 0.55 tried).
   double offset_section = 0.55;
+  /// Called by the reconstruction (stage "reconstruction") at its settle checks; returning
+  /// false stops it (kCancelled) and the planner then finishes on the last snapshot.
+  core::ProgressCallback progress;
+
+  /// Throws core::Error naming the first invalid field (its own, the planner's, the barrier's
+  /// and the quality measure's).
+  void Validate() const;
 };
 
 /// One planning from one initial principal plane, judged on the final reconstruction.
@@ -90,24 +98,28 @@ struct PlanningResult {
   double reconstruction_wait_ms = 0;      ///< time it waited for the planner to take a snapshot
   double planning_ms = 0;                 ///< time spent planning (summed over snapshots)
   double wall_ms = 0;
+  double delta_f = 0.02;  ///< m, the floating safety distance the plan was made with
 };
 
 /// \brief Runs the reconstruction from the preshape and the planner from its initial grasp.
 /// In parallel mode the planner follows the newest snapshot until the reconstruction has
-/// finished and it has converged on the final surface.
+/// finished and it has converged on the final surface. `hand` (may be null: floating contacts
+/// only) adds its kinematic barrier; it is read only and must outlive the call.
 PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
                                   const vision::SilhouetteLookup& hull,
                                   const std::optional<Eigen::Vector4d>& support_plane,
+                                  const hand::HandModel* hand,
+                                  const recon::ReconstructionOptions& reconstruction,
                                   const PlanningOptions& options);
 
-/// The planner's record of a run with a hand as the trajectory module's input. Throws
-/// core::Error when the run had no hand (no wrist poses).
-traj::GraspMotion MotionFromPlan(const PlanningResult& result, double delta_f);
+/// The planner's record of a run with a hand as the trajectory module's input (with the
+/// plan's delta_f). Throws core::Error when the run had no hand (no wrist poses).
+traj::GraspMotion MotionFromPlan(const PlanningResult& result);
 
 /// \brief The planned grasp closed onto the true object: each fingertip from its floating
-/// target (contact + delta_f normal) along the inward reconstructed normal, at most
-/// delta_f + 3 cm, then force closure and epsilon (eval::EvaluateOnTruth).
+/// target (contact + delta_f normal, the plan's delta_f) along the inward reconstructed
+/// normal, at most delta_f + 3 cm, then force closure and epsilon (eval::EvaluateOnTruth).
 eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& result, const mesh::TriangleMesh& truth,
-                                    double delta_f, const eval::QualityOptions& quality = {});
+                                    const eval::QualityOptions& quality = {});
 
 }  // namespace visgrasp::pipeline

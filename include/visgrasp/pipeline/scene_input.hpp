@@ -23,12 +23,14 @@ struct SceneSource {
   void Validate() const;
 };
 
-struct SceneInput {
+/// What a run sees: the views, and the true object when it is known (a procedural object or a
+/// mesh whose views were simulated).
+struct Scene {
   camera::ViewSet views;
   std::optional<scene::Object> truth;  ///< when the object is known
 };
 
 /// Reads or renders the views. Throws core::Error on bad input.
-SceneInput LoadScene(const SceneSource& source);
+Scene LoadScene(const SceneSource& source);
 
 }  // namespace visgrasp::pipeline

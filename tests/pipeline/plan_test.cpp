@@ -42,9 +42,9 @@ PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel,
   o.planner.k_cm = k_cm;
   o.parallel = parallel;
   o.snapshot_queue = queue;
-  o.hand = hand;
-  o.reconstruction.snapshot_every = 10;
-  return ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  recon::ReconstructionOptions ro;
+  ro.snapshot_every = 10;
+  return ReconstructAndPlan(p.pre, hull, p.views.support_plane, hand, ro, o);
 }
 
 // The acceptance's kinematic criteria on a planned grasp with a hand.
@@ -86,15 +86,6 @@ TEST(Planning, TeddyAndBottleForBothCentreOfMassWeights) {
     EXPECT_GE(without.final_plan.metrics.polygon_area_m2,
               with.final_plan.metrics.polygon_area_m2 * 0.99)
         << name;
-    std::printf(
-        "%s (%d fingers, %s): k_cm 1: %.2f deg, com %.2f mm, area %.1f cm2, %zu snapshots; "
-        "k_cm 0: %.2f deg, com %.2f mm, area %.1f cm2\n",
-        name.c_str(), fingers, hand_name.c_str(), with.final_plan.metrics.equilateral_error_deg,
-        1e3 * with.final_plan.metrics.com_plane_distance_m,
-        1e4 * with.final_plan.metrics.polygon_area_m2, with.iterations_per_snapshot.size(),
-        without.final_plan.metrics.equilateral_error_deg,
-        1e3 * without.final_plan.metrics.com_plane_distance_m,
-        1e4 * without.final_plan.metrics.polygon_area_m2);
   }
 }
 
@@ -138,11 +129,6 @@ TEST(PlanningThreads, TwoThreadsGiveTheSerialResult) {
   }
   EXPECT_EQ(par.status, serial.status);
   ExpectExecutable(par, "teddy radial3, two threads");
-  std::printf(
-      "grid spacing %.1f mm; %zu snapshots each; wall %.1f ms two threads (recon %.1f, "
-      "waiting %.1f, planning %.1f), %.1f ms serial\n",
-      1e3 * spacing, par.iterations_per_snapshot.size(), par.wall_ms, par.reconstruction_ms,
-      par.reconstruction_wait_ms, par.planning_ms, serial.wall_ms);
 }
 
 TEST(PlanningThreads, ThePlannerCanSkipToTheNewestSnapshot) {
@@ -152,8 +138,9 @@ TEST(PlanningThreads, ThePlannerCanSkipToTheNewestSnapshot) {
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.every_snapshot = false;
-  o.reconstruction.snapshot_every = 10;
-  const PlanningResult par = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  recon::ReconstructionOptions ro;
+  ro.snapshot_every = 10;
+  const PlanningResult par = ReconstructAndPlan(p.pre, hull, p.views.support_plane, nullptr, ro, o);
   EXPECT_EQ(par.reconstruction.status, recon::ReconstructionStatus::kConverged);
   ASSERT_TRUE(par.final_plan.converged) << par.final_plan.max_force;
   EXPECT_GE(par.iterations_per_snapshot.size(), 2u);  // at least the first and the final one
@@ -175,10 +162,6 @@ TEST(Planning, TheBarrierMakesTheTeddyGraspExecutableByRadial3) {
   EXPECT_LE(r.final_plan.metrics.equilateral_error_deg, 3.0);
   EXPECT_LE(r.final_plan.metrics.com_plane_distance_m, 0.003);
   EXPECT_GT(r.ik_solves, 0);
-  std::printf("teddy radial3: %s, %.2f deg, com %.2f mm, area %.1f cm2, %d IK solves, %.1f ms\n",
-              grasp::ToString(r.status), r.final_plan.metrics.equilateral_error_deg,
-              1e3 * r.final_plan.metrics.com_plane_distance_m,
-              1e4 * r.final_plan.metrics.polygon_area_m2, r.ik_solves, r.planning_ms);
 }
 
 TEST(Planning, SphereAndEllipsoidWithBothRadialHands) {
@@ -223,13 +206,13 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
-  o.hand = &radial3;
   o.fallback_planes = false;
-  const PlanningResult once = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  const PlanningResult once =
+      ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, o);
   ASSERT_EQ(once.attempts.size(), 1u);
   EXPECT_FALSE(once.attempts[0].good());
   o.fallback_planes = true;
-  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, o);
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, o);
   ASSERT_GT(r.attempts.size(), 1u);
   // The first attempt is the same planning as without the fallback.
   EXPECT_EQ(r.attempts[0].status, once.attempts[0].status);
@@ -241,10 +224,6 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   EXPECT_EQ(r.chosen_attempt + 1, static_cast<int>(r.attempts.size()));
   EXPECT_EQ(r.initial_plane, kept.plane);
   ExpectExecutable(r, "power drill radial3");
-  std::printf(
-      "power drill radial3: %zu attempts, kept #%d (plane %d, k_n %.3f): epsilon %.4f "
-      "on the reconstruction\n",
-      r.attempts.size(), r.chosen_attempt, kept.plane, kept.k_n, kept.quality.epsilon);
 }
 
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {

@@ -1,0 +1,114 @@
+// visgrasp eval: a batch over objects x hands x finger counts (pipeline::RunBatch), each case
+// run end to end without figures into its own folder, then DIR/eval.csv and DIR/eval.md, with a
+// progress line on stderr.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include "commands.hpp"
+#include "options.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/hand_model.hpp"
+
+namespace visgrasp::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct EvalFlags {
+  std::vector<std::string> objects{"sphere", "ellipsoid", "box", "cylinder", "bottle", "teddy"};
+  std::vector<std::string> hands{"radial3", "radial4"};
+  std::vector<int> fingers;  ///< empty: each hand's own finger count
+  double k_n = grasp::PlannerOptions{}.k_n;
+  int threads = 0;
+  std::string out;
+};
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f) core::ThrowIo(path, "cannot open for writing");
+  f << text;
+  if (!f) core::ThrowIo(path, "write failed");
+}
+
+int RunEval(const EvalFlags& ef, const Globals& g) {
+  for (int n : ef.fingers)
+    if (n < 2) core::ThrowInvalid("", "--fingers", std::to_string(n), "must be >= 2");
+  std::vector<int> own;  // each hand's finger count (a bad hand: exit 2 before any work)
+  for (const auto& h : ef.hands) own.push_back(static_cast<int>(hand::LoadHandByName(h).size()));
+  std::vector<pipeline::BatchCase> cases;
+  for (const auto& o : ef.objects)
+    for (size_t h = 0; h < ef.hands.size(); ++h) {
+      std::vector<int> counts = ef.fingers;
+      if (counts.empty()) counts.push_back(own[h]);
+      for (int n : counts)
+        if (n <= own[h]) cases.push_back({o, ef.hands[h], n});
+    }
+  StageFlags f;
+  f.k_n = ef.k_n;
+  f.no_figures = true;
+  const pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
+  pipeline::BatchOptions batch;
+  batch.threads = ef.threads;
+  batch.scene = f.scene.Source();
+  const bool tty = isatty(fileno(stderr)) != 0;
+  int started = 0;
+  batch.on_start = [&](size_t, const pipeline::BatchCase& c) {
+    if (g.quiet) return;
+    std::fprintf(stderr, "%s[%d/%zu] %s, %s, %d fingers%s", tty ? "\r\033[K" : "", ++started,
+                 cases.size(), c.object.c_str(), c.hand.c_str(), c.fingers, tty ? "" : "\n");
+    std::fflush(stderr);
+  };
+  bool created = false;
+  auto create = [&] {
+    if (created) return;
+    std::error_code ec;
+    fs::create_directories(ef.out, ec);
+    if (ec) core::ThrowIo(ef.out, "cannot create folder: " + ec.message());
+    created = true;
+  };
+  batch.on_result = [&](size_t, const pipeline::BatchCase& c, pipeline::RunResult& r) {
+    create();
+    pipeline::WriteRunDirectory((fs::path(ef.out) / c.Name()).string(), r);
+  };
+  const std::vector<pipeline::BatchRow> rows = pipeline::RunBatch(cases, options, batch);
+  if (!g.quiet && tty) std::fprintf(stderr, "\n");
+  create();
+  WriteText((fs::path(ef.out) / "eval.csv").string(), pipeline::BatchCsv(rows));
+  const std::string md = pipeline::BatchMarkdown(rows);
+  WriteText((fs::path(ef.out) / "eval.md").string(), md);
+  if (!g.quiet) std::printf("%s", md.c_str());
+  return 0;
+}
+
+}  // namespace
+
+Command AddEvalCommand(CLI::App& app, const Globals& g) {
+  auto f = std::make_shared<EvalFlags>();
+  auto* cmd = app.add_subcommand(
+      "eval",
+      "a batch over objects x hands x finger counts, each run end to end (no figures): writes "
+      "eval.csv, eval.md and one folder per case");
+  cmd->add_option("--objects", f->objects, "procedural objects or mesh files")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_option("--hands", f->hands, "shipped hands or URDF files")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_option("--fingers", f->fingers, "finger counts (default: each hand's own count)")
+      ->delimiter(',');
+  cmd->add_option("--kn", f->k_n, "normal-alignment weight k_n (as plan --kn)")
+      ->capture_default_str();
+  cmd->add_option("--threads", f->threads,
+                  "cases run at once (0: one per core); the tables are the same for any number")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--out", f->out, "output folder")->required();
+  cmd->footer("Options can also come from a YAML file: visgrasp eval --config FILE.");
+  return {cmd, [f, &g] { return RunEval(*f, g); }};
+}
+
+}  // namespace visgrasp::cli

@@ -1,0 +1,190 @@
+#include "options.hpp"
+
+#include "visgrasp/scene/objects.hpp"
+
+namespace visgrasp::cli {
+
+pipeline::SceneSource SceneFlags::Source() const {
+  pipeline::SceneSource s = source;
+  s.shading.background =
+      background == "table" ? scene::Background::kTable : scene::Background::kPlain;
+  s.shading.seed = s.rig.seed;
+  return s;
+}
+
+void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
+  std::string names;
+  for (const auto& n : scene::ProceduralObjectNames()) names += (names.empty() ? "" : ", ") + n;
+  auto* opt = cmd->add_option("--object", s.source.object,
+                              "procedural object (" + names + ") or a mesh file (OBJ/PLY/STL/OFF)");
+  if (required) opt->required();
+  auto& rig = s.source.rig;
+  cmd->add_option("--size", s.source.size,
+                  "rescale the object so its longest side is METRES (0: natural size; a mesh "
+                  "whose longest side is not within 1 cm..1 m is rescaled to 0.2 m)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--up", s.source.up, "which axis of the mesh file points up: x, y, z, -x, -y, -z")
+      ->capture_default_str();
+  cmd->add_option("--num-views", rig.views, "number of simulated camera views")
+      ->capture_default_str();
+  cmd->add_option("--seed", rig.seed, "seed of the camera jitter and image noise")
+      ->capture_default_str();
+  cmd->add_option("--distance", rig.distance,
+                  "camera distance from the object centre, m (0: fit the object in the frame)")
+      ->capture_default_str();
+  cmd->add_option("--elevation-min", rig.elevation_min_deg, "lowest camera elevation, degrees")
+      ->capture_default_str();
+  cmd->add_option("--elevation-max", rig.elevation_max_deg, "highest camera elevation, degrees")
+      ->capture_default_str();
+  cmd->add_option("--azimuth-range", rig.azimuth_range_deg,
+                  "azimuth coverage of the cameras, degrees")
+      ->capture_default_str();
+  cmd->add_option("--jitter", rig.jitter, "relative jitter of camera poses")->capture_default_str();
+  cmd->add_option("--width", rig.width, "image width, pixels")->capture_default_str();
+  cmd->add_option("--height", rig.height, "image height, pixels")->capture_default_str();
+  cmd->add_option("--hfov", rig.hfov_deg, "horizontal field of view, degrees")
+      ->capture_default_str();
+  cmd->add_option("--background", s.background, "background of the shaded images: plain or table")
+      ->check(CLI::IsMember({"plain", "table"}))
+      ->capture_default_str();
+  cmd->add_option("--noise", s.source.shading.noise_sigma, "Gaussian image noise, grey levels")
+      ->check(CLI::NonNegativeNumber);
+}
+
+void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
+  cmd->add_option_function<double>(
+      "--threshold",
+      [&o](double t) {
+        o.threshold = t;
+        o.mode = vision::ThresholdMode::kFixed;
+      },
+      "fixed grey threshold in (0, 1) for images (default: background level from the image "
+      "border + --background-delta)");
+  cmd->add_option("--background-delta", o.background_delta,
+                  "grey difference from the border's background level that makes an object pixel")
+      ->capture_default_str();
+  cmd->add_flag_function(
+      "--otsu", [&o](std::int64_t) { o.mode = vision::ThresholdMode::kOtsu; },
+      "threshold images with Otsu's method");
+  cmd->add_flag("--dark-object", o.object_darker, "the object is darker than the background");
+  cmd->add_option("--open", o.open_px, "morphological opening radius, pixels")
+      ->capture_default_str();
+  cmd->add_option("--close", o.close_px, "morphological closing radius, pixels")
+      ->capture_default_str();
+  cmd->add_option("--dilate", o.dilate_px, "dilation radius, pixels (Middlebury recipe: 10)")
+      ->capture_default_str();
+  cmd->add_option("--erode", o.erode_px, "erosion radius after dilation, pixels (Middlebury: 7)")
+      ->capture_default_str();
+  cmd->add_flag(
+      "--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
+      "threshold the images even where masks are given");
+}
+
+void AddReconOptions(CLI::App* cmd, StageFlags& f) {
+  recon::ReconstructionOptions& o = f.options.reconstruction;
+  cmd->add_option("--points", f.points, "number of surface points n_s (grid n x n + 2)")
+      ->capture_default_str();
+  cmd->add_flag(
+      "--literal", f.literal,
+      "the paper's equations taken literally (no velocity reset at a crossing: diverges)");
+  cmd->add_option("--epsilon", o.epsilon, "alpha <- -epsilon alpha at a crossing")
+      ->capture_default_str();
+  cmd->add_option("--dt", o.dt, "integration step, s")->capture_default_str();
+  cmd->add_option("--mass", o.mass, "mass per point m, kg")->capture_default_str();
+  cmd->add_option("--stiffness", o.stiffness, "spring constant k, N/m")->capture_default_str();
+  cmd->add_option("--damping", o.damping, "damper b, N s/m")->capture_default_str();
+  cmd->add_option("--force", o.force, "reconstruction force amplitude F_a, N")
+      ->capture_default_str();
+  cmd->add_option("--max-steps", o.max_steps, "step cap")->capture_default_str();
+  cmd->add_option("--snapshots", f.snapshots_every,
+                  "write the surface every K steps into snapshots/ (0: none); in plan and run "
+                  "also the planner's snapshot interval (0: every 20 steps, not written)")
+      ->capture_default_str();
+}
+
+void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
+  pipeline::PlanningOptions& o = f.options.planning;
+  cmd->add_option("--hand", f.options.hand, "shipped hand (radial3, radial4) or a URDF file")
+      ->capture_default_str();
+  cmd->add_option("--kcm", f.k_cm,
+                  "centre-of-mass weight k_cm (1: grasp plane through the centre of mass)")
+      ->capture_default_str();
+  cmd->add_option("--ka", f.k_a, "area weight k_a")->capture_default_str();
+  cmd->add_option("--kn", f.k_n,
+                  "normal-alignment weight k_n (ours: inward normals towards the grasp centre)")
+      ->capture_default_str();
+  cmd->add_option("--delta-f", o.barrier.delta_f,
+                  "floating safety distance delta_f, m (planning, trajectories, closing)")
+      ->capture_default_str();
+  cmd->add_option("--safety", o.barrier.safety_distance,
+                  "finger-finger and finger-palm safety distance, m (the collision barrier)")
+      ->capture_default_str();
+  CLI::Option* serial = cmd->add_flag(
+      "--serial", f.serial, "reconstruct first, then plan on every snapshot (no second thread)");
+  cmd->add_flag("--newest", f.newest,
+                "two threads, the planner skipping to the newest snapshot and the reconstruction "
+                "never waiting (the result then depends on thread timing; default: the planner "
+                "takes every snapshot, same result as --serial)")
+      ->excludes(serial);
+  cmd->add_option("--snapshot-iterations", o.iterations_per_snapshot,
+                  "planner iterations at most on each intermediate snapshot (the final one runs "
+                  "to convergence)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_flag("--no-fallback", f.no_fallback,
+                "keep the first planned grasp even when the planner's own check fails (not "
+                "executable, or not force closure on the reconstruction); by default the "
+                "planner tries again from other starts (docs/evaluation.md)");
+  cmd->add_flag("--discrete", f.discrete,
+                "the paper's discrete rule: move to the best-aligned 8-ring node (cycles; see "
+                "docs/planner.md)");
+  cmd->add_flag("--paper", f.paper,
+                "the paper's parameters: every k = 1 (k_cm from --kcm), k_n 0, sigma_f 0.002, "
+                "discrete rule, no fallback");
+}
+
+void AddTrajOptions(CLI::App* cmd, traj::TrajectoryOptions& o) {
+  cmd->add_option("--max-speed", o.max_speed, "fingertip speed limit, m/s")->capture_default_str();
+  cmd->add_option("--max-accel", o.max_acceleration, "fingertip acceleration limit, m/s^2")
+      ->capture_default_str();
+  cmd->add_option("--control-rate", o.control_rate, "CLIK rate, Hz")->capture_default_str();
+  cmd->add_option("--gain", o.gain, "CLIK gain K, 1/s (K / rate < 2)")->capture_default_str();
+  cmd->add_option("--output-rate", o.output_rate, "rate of the written points, Hz")
+      ->capture_default_str();
+  cmd->add_option("--default-joint-velocity", o.default_joint_velocity,
+                  "rad/s (m/s) for joints whose URDF gives no velocity limit (0: an error)")
+      ->capture_default_str();
+}
+
+pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
+  pipeline::RunOptions o = options;
+  o.last_stage = stage;
+  o.reconstruction.grid = recon::Grid::FromPoints(points);
+  o.reconstruction.reset_velocity_on_crossing = !literal;
+  const bool planning = stage >= pipeline::Stage::kPlan;
+  o.outputs.figures = stage == pipeline::Stage::kTrajectory && !no_figures;
+  if (!planning) {
+    o.reconstruction.snapshot_every = snapshots_every;
+    o.outputs.snapshots = snapshots_every > 0;
+    return o;
+  }
+  // The planner follows the surface through its snapshots: publish at the default interval
+  // unless the user asked for another one; keep them when the user wants the files.
+  o.reconstruction.snapshot_every =
+      snapshots_every > 0 ? snapshots_every : recon::ReconstructionOptions{}.snapshot_every;
+  o.outputs.snapshots = snapshots_every > 0 || o.outputs.figures;
+  grasp::PlannerOptions& p = o.planning.planner;
+  if (paper) p = grasp::PlannerOptions::Paper();
+  if (discrete) p.mode = grasp::PlannerMode::kDiscrete;
+  p.k_cm = k_cm;
+  if (!paper) {
+    p.k_a = k_a;
+    p.k_n = k_n;
+  }
+  o.planning.parallel = !serial;
+  o.planning.every_snapshot = !newest;
+  o.planning.fallback_planes = !no_fallback && !paper;
+  return o;
+}
+
+}  // namespace visgrasp::cli

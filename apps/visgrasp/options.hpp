@@ -1,0 +1,53 @@
+// The command-line tool's flags, bound to the library's options (pipeline::RunOptions and the
+// scene source), and the few presets that combine several fields (--paper, --points, ...).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "visgrasp/pipeline/run.hpp"
+#include "visgrasp/pipeline/scene_input.hpp"
+
+namespace visgrasp::cli {
+
+inline constexpr int kExitBadInput = 2;
+
+/// Where the views come from: --views DIR or --object NAME|MESH with the camera rig.
+struct SceneFlags {
+  pipeline::SceneSource source;
+  std::string background = "plain";
+  /// The source with the shading flags applied (background, seed).
+  pipeline::SceneSource Source() const;
+};
+
+void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required);
+
+/// The options of the stage commands (preshape, reconstruct, plan, run) and of eval and demo.
+struct StageFlags {
+  SceneFlags scene;
+  pipeline::RunOptions options;
+  int points = 1500;
+  bool literal = false;
+  int snapshots_every = 0;
+  double k_cm = 1.0;
+  double k_a = grasp::PlannerOptions{}.k_a;
+  double k_n = grasp::PlannerOptions{}.k_n;
+  bool serial = false;
+  bool newest = false;
+  bool no_fallback = false;
+  bool discrete = false;
+  bool paper = false;
+  bool no_figures = false;
+  std::string out;
+
+  /// The run's options for a command whose last stage is `stage`; throws core::Error on a bad
+  /// value (e.g. --points).
+  pipeline::RunOptions Finish(pipeline::Stage stage) const;
+};
+
+void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o);
+void AddReconOptions(CLI::App* cmd, StageFlags& f);
+void AddPlanOptions(CLI::App* cmd, StageFlags& f);
+void AddTrajOptions(CLI::App* cmd, traj::TrajectoryOptions& o);
+
+}  // namespace visgrasp::cli

@@ -1,0 +1,196 @@
+// Batches over objects x hands x finger counts (visgrasp eval, and any program that links the
+// library): scenes and hands loaded once, in order; cases run in worker threads; one row per
+// case in case order, so the tables do not depend on the number of threads.
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/pipeline/run.hpp"
+
+namespace visgrasp::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+BatchRow RowOf(const BatchCase& c, const RunResult& r) {
+  BatchRow row;
+  row.c = c;
+  row.status = r.StatusLine();
+  row.timing = r.timing;
+  if (r.reconstruction) row.reconstruction_steps = r.reconstruction->stats.steps;
+  if (r.planning) {
+    const auto& m = r.planning->final_plan.metrics;
+    row.equilateral_error_deg = m.equilateral_error_deg;
+    row.com_plane_distance_m = m.com_plane_distance_m;
+    row.polygon_area_m2 = m.polygon_area_m2;
+  }
+  if (r.true_grasp) {
+    row.force_closure = r.true_grasp->quality.force_closure;
+    row.epsilon = r.true_grasp->quality.epsilon;
+  }
+  row.mu = r.options.planning.quality.mu;
+  row.cone_edges = r.options.planning.quality.cone_edges;
+  if (r.reconstruction_accuracy) {
+    row.hull_mean_px = r.reconstruction_accuracy->to_hull_mean_px;
+    row.true_surface_mean_mm = r.reconstruction_accuracy->to_truth_mean_mm;
+  }
+  return row;
+}
+
+std::string Format(const char* format, auto... args) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, format, args...);
+  return buf;
+}
+
+}  // namespace
+
+std::string BatchCase::Name() const {
+  return fs::path(object).filename().string() + "-" + fs::path(hand).stem().string() + "-" +
+         std::to_string(fingers);
+}
+
+std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOptions& options,
+                               const BatchOptions& batch) {
+  options.Validate();
+  core::Validator("BatchOptions")
+      .Require(batch.threads >= 0, "threads", batch.threads, "must be >= 0 (0: every core)")
+      .Throw();
+  // Bad input fails before any work: every hand loads, every object exists. Scenes are made in
+  // this thread, in case order, so that they do not depend on the number of threads.
+  std::map<std::string, hand::HandModel> hands;
+  for (const auto& c : cases) {
+    if (!hands.count(c.hand)) hands.emplace(c.hand, hand::LoadHandByName(c.hand, options.hand_options));
+    if (c.fingers < 2)
+      core::ThrowInvalid("", "fingers", std::to_string(c.fingers), "must be >= 2");
+  }
+  const auto names = scene::ProceduralObjectNames();
+  for (const auto& c : cases) {
+    if (std::find(names.begin(), names.end(), c.object) == names.end() && !fs::exists(c.object))
+      core::ThrowIo(c.object, "no such procedural object or mesh file");
+  }
+  std::map<std::string, Scene> scenes;
+  std::vector<BatchRow> rows(cases.size());
+  std::vector<bool> ready(cases.size(), false);
+  for (size_t k = 0; k < cases.size(); ++k) {
+    const BatchCase& c = cases[k];
+    if (scenes.count(c.object)) continue;
+    SceneSource source = batch.scene;
+    source.object = c.object;
+    source.views_dir.clear();
+    try {
+      scenes.emplace(c.object, LoadScene(source));
+    } catch (const core::Error& e) {
+      for (size_t i = k; i < cases.size(); ++i) {
+        if (cases[i].object != c.object) continue;
+        rows[i].c = cases[i];
+        rows[i].error = true;
+        rows[i].status = std::string("error: ") + e.what();
+        ready[i] = true;
+      }
+    }
+  }
+  std::mutex lock;
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t k = next++; k < cases.size(); k = next++) {
+      if (ready[k]) continue;
+      const BatchCase& c = cases[k];
+      if (batch.on_start) {
+        std::lock_guard<std::mutex> guard(lock);
+        batch.on_start(k, c);
+      }
+      RunOptions o = options;
+      o.hand = c.hand;
+      o.preshape.fingers = c.fingers;
+      BatchRow row;
+      try {
+        RunResult r = Run(scenes.at(c.object), &hands.at(c.hand), o);
+        row = RowOf(c, r);
+        if (batch.on_result) {
+          std::lock_guard<std::mutex> guard(lock);
+          batch.on_result(k, c, r);
+        }
+      } catch (const core::Error& e) {
+        // One case's bad input (e.g. views that do not surround a flat object) does not stop
+        // the batch: it is a row with its reason.
+        row.c = c;
+        row.error = true;
+        row.status = std::string("error: ") + e.what();
+      }
+      rows[k] = std::move(row);
+    }
+  };
+  const int threads = batch.threads > 0
+                          ? batch.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min<int>(threads, static_cast<int>(cases.size())); ++t)
+    pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return rows;
+}
+
+std::string BatchCsv(const std::vector<BatchRow>& rows) {
+  std::string csv =
+      "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
+      "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
+      "epsilon,hull_mean_px,true_surface_mean_mm\n";
+  for (const BatchRow& r : rows) {
+    if (r.error) {
+      csv += r.c.object + "," + r.c.hand + "," + std::to_string(r.c.fingers) + ",\"" + r.status +
+             "\",,,,,,,,0,,,\n";
+      continue;
+    }
+    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f\n",
+                  r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
+                  r.reconstruction_steps, r.timing.reconstruction_ms,
+                  r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
+                  r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
+                  r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
+  }
+  return csv;
+}
+
+std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
+  std::string md =
+      "| object | hand | n_f | status | steps | reconstruction (ms) | plan wall (ms) | "
+      "trajectory (ms) | equilateral (deg) | com to plane (mm) | force closure | epsilon | hull "
+      "(px) | true surface (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  int closures = 0, executable_closures = 0;
+  double mu = 0;
+  int edges = 0;
+  for (const BatchRow& r : rows) {
+    const std::string object = fs::path(r.c.object).filename().string();
+    if (r.error) {
+      md += "| " + object + " | " + r.c.hand + " | " + std::to_string(r.c.fingers) + " | " +
+            r.status + " | | | | | | | no | | | |\n";
+      continue;
+    }
+    closures += r.force_closure;
+    executable_closures += r.force_closure && r.status == "ok";
+    mu = r.mu;
+    edges = r.cone_edges;
+    md += Format(
+        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | %.2f |\n",
+        object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
+        r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
+        r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
+        r.force_closure ? "yes" : "no", r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
+  }
+  const double n = std::max<double>(1.0, static_cast<double>(rows.size()));
+  md += Format(
+      "\nForce closure on the true object (mu %.2g, %d-edge cones, L1): %d of %zu cases (%.0f %%); "
+      "executable end to end (status ok) and force closure: %d of %zu (%.0f %%).\n",
+      mu, edges, closures, rows.size(), 100.0 * closures / n, executable_closures, rows.size(),
+      100.0 * executable_closures / n);
+  return md;
+}
+
+}  // namespace visgrasp::pipeline

@@ -1,0 +1,292 @@
+#include "visgrasp/pipeline/run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/viz/figures.hpp"
+
+namespace visgrasp::pipeline {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The status of a planned grasp, as the command-line tool has always reported it.
+void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
+  const PlanningResult& pr = *r.planning;
+  const std::string hand_name = pr.hand ? pr.hand->hand : hand.name;
+  switch (pr.status) {
+    case grasp::PlanStatus::kConverged:
+    case grasp::PlanStatus::kStationary:
+      if (pr.hand && !pr.hand->ok()) {
+        r.status = RunStatus::kNoGrasp;
+        r.message = "no grasp found: the hand " + hand_name +
+                    (pr.hand->within_limits ? "" : " leaves its joint limits") +
+                    (pr.hand->collision_free ? "" : " collides (fingers, palm or table)");
+      }
+      return;
+    case grasp::PlanStatus::kStepCap:
+      r.status = RunStatus::kPlannerNotConverged;
+      r.message = "planner did not converge (step cap): max projected force " +
+                  core::ToText(pr.final_plan.max_force);
+      return;
+    case grasp::PlanStatus::kUnreachable:
+    case grasp::PlanStatus::kNoReachableStart:
+      r.status = RunStatus::kNoGrasp;
+      r.message = std::string("no grasp found: ") + grasp::ToString(pr.status) + ": the hand " +
+                  hand_name + " cannot reach every floating contact";
+      return;
+  }
+}
+
+void SetReconstructionStatus(RunResult& r) {
+  const recon::ReconstructionResult& rec = *r.reconstruction;
+  if (rec.status == recon::ReconstructionStatus::kConverged) return;
+  r.status = rec.status == recon::ReconstructionStatus::kCancelled
+                 ? RunStatus::kCancelled
+                 : RunStatus::kReconstructionNotConverged;
+  r.message = std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
+}
+
+// The figures of a run: the surface's evolution (Fig. 6), the grasp (Fig. 7), the silhouettes.
+void DrawFigures(RunResult& r, const hand::HandModel* hand) {
+  if (!r.planning || !r.reconstruction) return;
+  const auto& rec = *r.reconstruction;
+  const auto& pl = *r.planning;
+  const mesh::TriangleMesh* truth = r.object ? &*r.object : nullptr;
+  const Eigen::Vector3d com = rec.surface.centre_of_mass;
+  double radius = 0;
+  for (const auto& x : rec.surface.positions) radius = std::max(radius, (x - com).norm());
+  Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
+  if (pl.hand && hand) n = -(pl.hand->T_world_palm.linear() * hand->palm_normal);
+  const camera::Camera cam =
+      viz::FigureCamera(com, n.normalized() + 0.8 * Eigen::Vector3d::UnitZ(), radius);
+  if (!rec.history.empty()) {
+    // The evolution seen from a generic side, so that the shrinking is visible.
+    double first = 0;  // frame the first (largest) surface
+    for (const auto& x : rec.history.front()->positions) first = std::max(first, (x - com).norm());
+    const camera::Camera side = viz::FigureCamera(com, Eigen::Vector3d(1, -1.2, 0.6), first);
+    r.figures["fig_evolution.png"] = viz::EvolutionFigure(side, rec.history, truth);
+  }
+  viz::GraspDrawing g;
+  g.floating_paths = pl.state.trace;
+  g.contacts = pl.final_plan.positions;
+  g.normals = pl.final_plan.normals;
+  g.centre_of_mass = com;
+  if (r.trajectory && !r.trajectory->desired.empty()) {
+    const auto& t = *r.trajectory;
+    for (const auto& path : t.desired) {
+      std::vector<Eigen::Vector3d> a;
+      for (size_t k = 0; k < path.size(); ++k)
+        if (t.points[k].time_from_start >= t.approach_start_s) a.push_back(path[k]);
+      g.approach_paths.push_back(a);
+    }
+  } else {
+    for (size_t i = 0; i < g.contacts.size(); ++i)
+      g.approach_paths.push_back({g.contacts[i] + pl.delta_f * g.normals[i], g.contacts[i]});
+  }
+  if (r.true_grasp) g.true_contacts = r.true_grasp->positions;
+  const auto& m = pl.final_plan.metrics;
+  char truth_text[128] = "";
+  if (r.true_grasp) {
+    std::snprintf(truth_text, sizeof truth_text, "; %s on the true object (mu %.2g, %d-edge cones)",
+                  r.true_grasp->quality.force_closure ? "force closure" : "NO force closure",
+                  r.true_grasp->options.mu, r.true_grasp->options.cone_edges);
+  }
+  char caption[256];
+  std::snprintf(caption, sizeof caption,
+                "planner %s: equilateral error %.2f deg, centre of mass %.2f mm from the plane%s",
+                grasp::ToString(pl.status), m.equilateral_error_deg, 1e3 * m.com_plane_distance_m,
+                truth_text);
+  g.caption = caption;
+  r.figures["fig_grasp.png"] = viz::GraspFigure(cam, rec.Mesh(), truth, g);
+  if (!r.overlays.empty()) r.figures["fig_silhouettes.png"] = viz::ContactSheet(r.overlays);
+}
+
+}  // namespace
+
+const char* ToString(Stage stage) {
+  switch (stage) {
+    case Stage::kPreshape:
+      return "preshape";
+    case Stage::kReconstruction:
+      return "reconstruct";
+    case Stage::kPlan:
+      return "plan";
+    case Stage::kTrajectory:
+      return "run";
+  }
+  return "?";
+}
+
+const char* ToString(RunStatus status) {
+  switch (status) {
+    case RunStatus::kOk:
+      return "ok";
+    case RunStatus::kReconstructionNotConverged:
+      return "reconstruction not converged";
+    case RunStatus::kPlannerNotConverged:
+      return "planner not converged";
+    case RunStatus::kNoGrasp:
+      return "no grasp";
+    case RunStatus::kNoTrajectory:
+      return "no trajectory";
+    case RunStatus::kCancelled:
+      return "cancelled";
+  }
+  return "?";
+}
+
+int ExitCode(RunStatus status) {
+  switch (status) {
+    case RunStatus::kOk:
+    case RunStatus::kReconstructionNotConverged:
+    case RunStatus::kPlannerNotConverged:
+      return 0;
+    case RunStatus::kNoGrasp:
+    case RunStatus::kNoTrajectory:
+    case RunStatus::kCancelled:
+      return 1;
+  }
+  return 1;
+}
+
+void RunOptions::Validate() const {
+  silhouettes.Validate();
+  preshape.Validate();
+  reconstruction.Validate();
+  if (last_stage >= Stage::kPlan) {
+    planning.Validate();
+    core::Validator("RunOptions")
+        .Require(reconstruction.snapshot_every > 0, "reconstruction.snapshot_every",
+                 reconstruction.snapshot_every,
+                 "must be > 0 steps when the planner follows the surface")
+        .Throw();
+  }
+  if (last_stage >= Stage::kTrajectory) trajectory.Validate();
+}
+
+RunResult Run(const Scene& scene, const RunOptions& options) {
+  options.Validate();
+  if (options.last_stage < Stage::kPlan) return Run(scene, nullptr, options);
+  const hand::HandModel hand = hand::LoadHandByName(options.hand, options.hand_options);
+  return Run(scene, &hand, options);
+}
+
+RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions& options) {
+  options.Validate();
+  const bool planning = options.last_stage >= Stage::kPlan;
+  if (planning) {
+    if (hand == nullptr) {
+      throw core::Error(core::ErrorKind::kInvalidInput, "", "hand", "none",
+                        "planning a grasp needs a hand");
+    }
+    hand::ChooseFingers(*hand, options.preshape.fingers);  // too few fingers: bad input
+  }
+  const auto t_total = Clock::now();
+  const camera::ViewSet& views = scene.views;
+  RunResult r;
+  r.options = options;
+  r.options.progress = nullptr;
+  r.source = views.source;
+  r.truth_known = scene.truth.has_value();
+  if (scene.truth) r.object = scene.truth->mesh;
+  for (const auto& v : views.views) r.view_names.push_back(v.name);
+  const mesh::TriangleMesh* truth = scene.truth ? &scene.truth->mesh : nullptr;
+  auto finish = [&]() {
+    if (options.outputs.figures) {
+      const auto t0 = Clock::now();
+      DrawFigures(r, hand);
+      r.timing.figures_ms = MsSince(t0);
+    }
+    r.timing.total_ms = MsSince(t_total);
+    return std::move(r);
+  };
+  auto go_on = [&](const char* stage) {
+    if (core::ReportProgress(options.progress, stage, 0.0)) return true;
+    r.status = RunStatus::kCancelled;
+    r.message = std::string("cancelled before the ") + stage;
+    return false;
+  };
+
+  if (!go_on("silhouettes")) return finish();
+  auto t0 = Clock::now();
+  r.silhouettes = vision::ExtractSilhouettes(views, options.silhouettes);
+  r.timing.silhouettes_ms = MsSince(t0);
+  if (!go_on("preshape")) return finish();
+  t0 = Clock::now();
+  r.preshape = recon::Preshape(views, r.silhouettes, options.preshape);
+  r.timing.preshape_ms = MsSince(t0);
+  r.stage = Stage::kPreshape;
+  if (options.outputs.silhouette_overlays) {
+    for (size_t i = 0; i < views.size(); ++i)
+      r.overlays.push_back(vision::DrawSilhouette(views.views[i], r.silhouettes[i]));
+  }
+  if (options.last_stage == Stage::kPreshape || !go_on("reconstruction")) return finish();
+
+  const vision::SilhouetteLookup hull(views, r.silhouettes);
+  const recon::PreshapeResult& pre = *r.preshape;
+  auto evaluate_reconstruction = [&]() {
+    if (!options.evaluate) return;
+    const auto t = Clock::now();
+    const auto& rec = *r.reconstruction;
+    r.reconstruction_accuracy = eval::EvaluateReconstruction(views, r.silhouettes,
+                                                             rec.surface.positions, rec.Mesh(), truth);
+    r.timing.evaluation_ms += MsSince(t);
+  };
+  if (!planning) {
+    t0 = Clock::now();
+    r.reconstruction =
+        recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, options.reconstruction, nullptr,
+                           options.outputs.snapshots, options.progress);
+    r.timing.reconstruction_ms = MsSince(t0);
+    r.stage = Stage::kReconstruction;
+    evaluate_reconstruction();
+    SetReconstructionStatus(r);
+    return finish();
+  }
+
+  PlanningOptions po = options.planning;
+  po.keep_history = options.outputs.snapshots;
+  po.progress = options.progress;
+  t0 = Clock::now();
+  PlanningResult pl = ReconstructAndPlan(pre, hull, views.support_plane, hand,
+                                         options.reconstruction, po);
+  r.timing.reconstruction_and_planning_wall_ms = MsSince(t0);
+  r.timing.reconstruction_ms = pl.reconstruction_ms;
+  r.timing.planning_ms = pl.planning_ms;
+  r.reconstruction = std::move(pl.reconstruction);
+  r.planning = std::move(pl);
+  r.hand_name = hand->name;
+  r.stage = Stage::kPlan;
+  evaluate_reconstruction();
+  if (truth && options.evaluate) {
+    const auto t = Clock::now();
+    r.true_grasp = EvaluatePlanOnTruth(*r.planning, *truth, options.planning.quality);
+    r.timing.evaluation_ms += MsSince(t);
+  }
+  SetReconstructionStatus(r);
+  if (r.status != RunStatus::kCancelled) SetPlanStatus(r, *hand);
+  if (options.last_stage == Stage::kPlan || ExitCode(r.status) != 0 || !go_on("trajectory"))
+    return finish();
+
+  t0 = Clock::now();
+  r.trajectory = traj::PlanTrajectory(*hand, MotionFromPlan(*r.planning), options.trajectory);
+  r.timing.trajectory_ms = MsSince(t0);
+  r.stage = Stage::kTrajectory;
+  const traj::Trajectory& t = *r.trajectory;
+  if (t.status != traj::TrajectoryStatus::kOk) {
+    r.status = RunStatus::kNoTrajectory;
+    r.message = std::string("no trajectory: ") + traj::ToString(t.status) + ": " + t.message;
+  }
+  return finish();
+}
+
+}  // namespace visgrasp::pipeline

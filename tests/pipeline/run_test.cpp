@@ -1,0 +1,240 @@
+// pipeline::Run, the one call behind every front end: the default scene's claims (README), the
+// stages and statuses, cancellation, the options a result carries, the run folder, batches.
+#include "visgrasp/pipeline/run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "test_support.hpp"
+
+namespace visgrasp::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+const Scene& DefaultScene() {
+  static const Scene scene = [] {
+    SceneSource s;
+    s.object = "teddy";
+    return LoadScene(s);
+  }();
+  return scene;
+}
+
+const Scene& SphereScene() {
+  static const Scene scene = [] {
+    SceneSource s;
+    s.object = "sphere";
+    s.rig.views = 8;
+    return LoadScene(s);
+  }();
+  return scene;
+}
+
+RunOptions DefaultSceneOptions() {
+  RunOptions o;
+  o.hand = "radial3";
+  return o;
+}
+
+nlohmann::json Json(const RunResult& r) { return nlohmann::json::parse(ResultJson(r)); }
+
+// README: "The demo's grasp is force closure on the true bear (mu = 0.5)", executable end to
+// end, the fingertips on their contacts.
+TEST(Run, TheDefaultScenesGraspHoldsTheTrueBear) {
+  const RunResult r = pipeline::Run(DefaultScene(), DefaultSceneOptions());
+  ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
+  EXPECT_EQ(r.ExitCode(), 0);
+  EXPECT_EQ(r.stage, Stage::kTrajectory);
+  ASSERT_TRUE(r.true_grasp);
+  EXPECT_TRUE(r.true_grasp->all_hit);
+  EXPECT_TRUE(r.true_grasp->quality.force_closure);
+  EXPECT_GT(r.true_grasp->quality.epsilon, 0.01);
+  EXPECT_EQ(r.true_grasp->options.mu, 0.5);
+  ASSERT_TRUE(r.planning);
+  EXPECT_EQ(r.planning->final_plan.positions.size(), 3u);
+  // Equilateral within 3 degrees and the plane through the centre of mass within 3 mm (the
+  // paper's k_cm = 1 grasp; about a tenth of the 13 cm minor semi-axis would be gross).
+  EXPECT_LE(r.planning->final_plan.metrics.equilateral_error_deg, 3.0);
+  EXPECT_LE(r.planning->final_plan.metrics.com_plane_distance_m, 0.003);
+  ASSERT_TRUE(r.trajectory);
+  for (const auto& f : r.trajectory->tracking) {
+    EXPECT_LE(f.final_to_contact_m, 0.5e-3);  // issue 7: the contact within 0.5 mm
+    EXPECT_LE(f.approach_angle_deg, 2.0);     // and along the normal within 2 degrees
+  }
+  ASSERT_TRUE(r.reconstruction_accuracy);
+  EXPECT_GE(r.reconstruction_accuracy->consistent_fraction, 0.99);
+  EXPECT_LE(r.reconstruction_accuracy->to_truth_mean_mm, 2.0);  // a few pixels at 0.5 m
+  EXPECT_TRUE(r.figures.empty());  // not asked for
+  EXPECT_EQ(r.overlays.size(), DefaultScene().views.size());
+}
+
+TEST(Run, StopsAfterTheLastStageAskedFor) {
+  RunOptions o;
+  o.last_stage = Stage::kPreshape;
+  const RunResult pre = pipeline::Run(SphereScene(), o);
+  EXPECT_EQ(pre.stage, Stage::kPreshape);
+  EXPECT_TRUE(pre.preshape);
+  EXPECT_FALSE(pre.reconstruction);
+  EXPECT_EQ(Json(pre)["stage"], "preshape");
+  EXPECT_FALSE(Json(pre)["timing_ms"].contains("reconstruction"));
+  o.last_stage = Stage::kReconstruction;
+  const RunResult rec = pipeline::Run(SphereScene(), o);
+  EXPECT_EQ(rec.stage, Stage::kReconstruction);
+  ASSERT_TRUE(rec.reconstruction);
+  EXPECT_FALSE(rec.planning);
+  EXPECT_EQ(rec.status, RunStatus::kOk);
+  const nlohmann::json j = Json(rec);
+  EXPECT_EQ(j["stage"], "reconstruct");
+  EXPECT_TRUE(j["timing_ms"].contains("reconstruction"));
+  EXPECT_FALSE(j["timing_ms"].contains("planning"));
+  EXPECT_EQ(j["reconstruction"]["mesh"], "reconstruction.ply");
+  // The sphere (5 cm radius) reconstructed within a millimetre on average.
+  EXPECT_LE(rec.reconstruction_accuracy->to_truth_mean_mm, 1.0);
+}
+
+TEST(Run, AStepCapIsAWarningAndTheRunGoesOn) {
+  RunOptions o;
+  o.last_stage = Stage::kReconstruction;
+  o.reconstruction.max_steps = 5;
+  const RunResult r = pipeline::Run(SphereScene(), o);
+  EXPECT_EQ(r.status, RunStatus::kReconstructionNotConverged);
+  EXPECT_EQ(r.ExitCode(), 0);
+  EXPECT_NE(r.message.find("step cap of 5"), std::string::npos) << r.message;
+  EXPECT_EQ(Json(r)["status"], r.message);
+}
+
+TEST(Run, TheProgressCallbackCancels) {
+  std::vector<std::string> stages;
+  RunOptions o;
+  o.hand = "radial3";
+  o.progress = [&](std::string_view stage, double) {
+    if (stages.empty() || stages.back() != stage) stages.emplace_back(stage);
+    return stage != "trajectory";
+  };
+  const RunResult r = pipeline::Run(SphereScene(), o);
+  EXPECT_EQ(r.status, RunStatus::kCancelled);
+  EXPECT_EQ(r.ExitCode(), 1);
+  EXPECT_EQ(r.stage, Stage::kPlan);
+  EXPECT_FALSE(r.trajectory);
+  const std::vector<std::string> expected = {"silhouettes", "preshape", "reconstruction",
+                                             "trajectory"};
+  EXPECT_EQ(stages, expected);
+  // Cancelling inside the reconstruction stops the surface; the planner still finishes on its
+  // last snapshot and no trajectory is made.
+  o.progress = [](std::string_view stage, double fraction) {
+    return stage != "reconstruction" || fraction == 0.0;
+  };
+  const RunResult c = pipeline::Run(SphereScene(), o);
+  EXPECT_EQ(c.status, RunStatus::kCancelled);
+  ASSERT_TRUE(c.reconstruction);
+  EXPECT_EQ(c.reconstruction->status, recon::ReconstructionStatus::kCancelled);
+  EXPECT_FALSE(c.trajectory);
+  EXPECT_FALSE(c.options.progress);  // a result does not keep the callback
+}
+
+TEST(Run, TheResultCarriesTheOptionsItWasComputedWith) {
+  RunOptions o;
+  o.hand = "radial3";
+  o.last_stage = Stage::kPlan;
+  o.planning.quality.mu = 0.3;
+  o.planning.quality.cone_edges = 6;
+  o.planning.barrier.delta_f = 0.025;
+  const RunResult r = pipeline::Run(SphereScene(), o);
+  ASSERT_TRUE(r.true_grasp);
+  EXPECT_EQ(r.true_grasp->options.mu, 0.3);
+  EXPECT_EQ(r.true_grasp->options.cone_edges, 6);
+  EXPECT_EQ(r.planning->delta_f, 0.025);
+  EXPECT_EQ(r.options.planning.quality.mu, 0.3);
+  const nlohmann::json j = Json(r);
+  EXPECT_EQ(j["evaluation"]["true_object"]["mu"], 0.3);
+  EXPECT_EQ(j["evaluation"]["true_object"]["cone_edges"], 6);
+}
+
+TEST(Run, BadOptionsAndHandsAreNamedBeforeAnyWork) {
+  RunOptions o;
+  o.trajectory.max_speed = -1;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "max_speed = -1: must be > 0 m/s");
+  o = RunOptions{};
+  o.planning.iterations_per_snapshot = 0;
+  VISGRASP_EXPECT_THROW_MESSAGE(o.Validate(), "iterations_per_snapshot = 0: must be >= 1");
+  o = RunOptions{};
+  o.reconstruction.snapshot_every = 0;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "reconstruction.snapshot_every = 0");
+  o = RunOptions{};
+  o.hand = "octopus";
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "octopus");
+  o = RunOptions{};
+  o.preshape.fingers = 5;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "5");  // radial4 has 4 fingers
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), nullptr, RunOptions{}),
+                                "hand = none: planning a grasp needs a hand");
+}
+
+TEST(Run, TheRunFolderHoldsEveryFileResultJsonNames) {
+  const std::string dir = testing::TempDir("run_folder");
+  RunOptions o = DefaultSceneOptions();
+  o.outputs.figures = true;
+  o.outputs.snapshots = true;
+  const RunResult r = pipeline::Run(SphereScene(), o);
+  ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
+  WriteRunDirectory(dir, r);
+  std::ifstream in(dir + "/result.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json j = nlohmann::json::parse(text.str());
+  EXPECT_EQ(j["format"], "visgrasp.result/1");
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["stage"], "run");
+  for (const char* role : {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction",
+                           "snapshots", "trajectory", "trajectory_csv", "figure_evolution",
+                           "figure_grasp", "figure_silhouettes"}) {
+    ASSERT_TRUE(j["files"].contains(role)) << role;
+    EXPECT_TRUE(fs::exists(fs::path(dir) / j["files"][role].get<std::string>())) << role;
+  }
+  EXPECT_EQ(j["files"].size(), 11u);
+  EXPECT_EQ(ResultJson(r), text.str());
+  VISGRASP_EXPECT_THROW_MESSAGE(WriteRunDirectory("/proc/visgrasp/run", r), "/proc/visgrasp/run");
+}
+
+TEST(RunThreads, ABatchGivesTheSameRowsOnAnyNumberOfThreads) {
+  const std::vector<BatchCase> cases = {
+      {"sphere", "radial3", 3}, {"box", "radial3", 3}, {"sphere", "radial4", 4}};
+  RunOptions o;
+  BatchOptions one;
+  one.threads = 1;
+  std::vector<size_t> seen;
+  one.on_result = [&](size_t k, const BatchCase&, RunResult& r) {
+    seen.push_back(k);
+    EXPECT_TRUE(r.planning);
+  };
+  const std::vector<BatchRow> a = RunBatch(cases, o, one);
+  BatchOptions two;
+  two.threads = 2;
+  const std::vector<BatchRow> b = RunBatch(cases, o, two);
+  EXPECT_EQ(seen.size(), cases.size());
+  ASSERT_EQ(a.size(), cases.size());
+  ASSERT_EQ(b.size(), cases.size());
+  for (size_t k = 0; k < cases.size(); ++k) {
+    EXPECT_EQ(a[k].c.object, cases[k].object);
+    EXPECT_EQ(a[k].status, b[k].status) << k;
+    EXPECT_EQ(a[k].epsilon, b[k].epsilon) << k;
+    EXPECT_EQ(a[k].equilateral_error_deg, b[k].equilateral_error_deg) << k;
+    EXPECT_EQ(a[k].reconstruction_steps, b[k].reconstruction_steps) << k;
+  }
+  EXPECT_TRUE(a[0].force_closure);  // three contacts 120 degrees apart on a sphere
+  const std::string md = BatchMarkdown(a);
+  EXPECT_NE(md.find("| sphere | radial3 | 3 | ok |"), std::string::npos) << md;
+  EXPECT_NE(md.find("(mu 0.5, 8-edge cones, L1)"), std::string::npos) << md;
+  EXPECT_EQ(BatchCsv(a).rfind("object,hand,fingers,status", 0), 0u);
+  VISGRASP_EXPECT_THROW_MESSAGE(RunBatch({{"nothing", "radial3", 3}}, o),
+                                "nothing: no such procedural object or mesh file");
+  VISGRASP_EXPECT_THROW_MESSAGE(RunBatch({{"sphere", "radial3", 1}}, o), "fingers = 1");
+}
+
+}  // namespace
+}  // namespace visgrasp::pipeline
