@@ -19,6 +19,11 @@ elseif(VISGRASP_SANITIZE STREQUAL "thread")
   add_link_options(-fsanitize=thread)
 endif()
 
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+# Installed programs find the library next to them (relocatable install).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(VisgraspDependencies)
 
@@ -31,6 +36,14 @@ if(VISGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Packages: cpack -G DEB in the build tree gives a .deb of the installed files.
+set(CPACK_PACKAGE_NAME visgrasp)
+set(CPACK_PACKAGE_CONTACT "visgrasp developers")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Human-like visual grasp of unknown objects")
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev")
+include(CPack)
 if(VISGRASP_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()

@@ -161,8 +161,8 @@ static void BM_EvaluateReconstruction(benchmark::State& state) {
   const Prepared p = DefaultScene();
   const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
   for (auto _ : state) {
-    const auto a = eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
-                                                p.rec.Mesh(), &teddy);
+    const auto a =
+        eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions, p.rec.Mesh(), &teddy);
     benchmark::DoNotOptimize(a.to_hull_mean_mm);
   }
   state.SetLabel("consistency, dense 1 mm hull, true-surface distance");

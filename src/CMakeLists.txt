@@ -1,4 +1,4 @@
-add_library(visgrasp
+add_library(visgrasp SHARED
   core/error.cpp
   core/log.cpp
   core/image.cpp
@@ -31,7 +31,10 @@ add_library(visgrasp
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(visgrasp PROPERTIES VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR} EXPORT_NAME visgrasp)
 # -Wno-restrict: GCC 12 reports a false positive inside std::string concatenation (GCC bug 105329).
 target_compile_options(visgrasp PRIVATE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(visgrasp
@@ -40,6 +43,30 @@ target_link_libraries(visgrasp
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
           assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM
           PkgConfig::KDL)
-target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# The shipped data: beside the installed library (share/visgrasp), else the source tree's.
+file(RELATIVE_PATH VISGRASP_LIB_TO_DATA "/${CMAKE_INSTALL_LIBDIR}" "/${CMAKE_INSTALL_DATADIR}/visgrasp")
+file(RELATIVE_PATH VISGRASP_PC_TO_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  VISGRASP_RELATIVE_DATA_DIR="${VISGRASP_LIB_TO_DATA}")
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
 set_source_files_properties(mesh/implicit.cpp mesh/distance.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")
+
+# cmake --install: the library, its public headers, the CMake package (find_package(visgrasp)
+# gives visgrasp::visgrasp and finds Eigen and Threads), a relocatable visgrasp.pc and the
+# shipped hands.
+install(TARGETS visgrasp EXPORT visgraspTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/visgrasp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/hands DESTINATION ${CMAKE_INSTALL_DATADIR}/visgrasp)
+set(VISGRASP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/visgrasp)
+install(EXPORT visgraspTargets NAMESPACE visgrasp:: DESTINATION ${VISGRASP_CMAKE_DIR})
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/visgraspConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/visgraspConfig.cmake INSTALL_DESTINATION ${VISGRASP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/visgraspConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/visgraspConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/visgraspConfigVersion.cmake DESTINATION ${VISGRASP_CMAKE_DIR})
+configure_file(${PROJECT_SOURCE_DIR}/cmake/visgrasp.pc.in ${CMAKE_CURRENT_BINARY_DIR}/visgrasp.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/visgrasp.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -43,3 +43,12 @@ target_compile_definitions(visgrasp_cli_tests PRIVATE
 target_link_libraries(visgrasp_cli_tests PRIVATE visgrasp::visgrasp GTest::gtest)
 add_dependencies(visgrasp_cli_tests visgrasp_cli)
 gtest_discover_tests(visgrasp_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The installed package: a consumer built with find_package and with pkg-config (not in the
+# sanitizer builds, whose library a plain consumer cannot link).
+if(VISGRASP_SANITIZE STREQUAL "")
+  add_test(NAME Install.ConsumerBuildsWithFindPackageAndPkgConfig
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DCXX=${CMAKE_CXX_COMPILER} -P ${PROJECT_SOURCE_DIR}/tests/cmake_export/run.cmake)
+  set_tests_properties(Install.ConsumerBuildsWithFindPackageAndPkgConfig PROPERTIES TIMEOUT 300)
+endif()

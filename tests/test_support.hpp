@@ -25,19 +25,35 @@ inline std::string SharedData(const std::string& rel) {
     }                                                                                \
   } while (false)
 
-/// Expects `statement` to throw core::Error whose message contains `substring` (as Drake's
-/// DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the contract, not only the type.
-#define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring)                                   \
-  do {                                                                                        \
-    bool visgrasp_thrown = false;                                                             \
-    try {                                                                                     \
-      statement;                                                                              \
-    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                 \
-      visgrasp_thrown = true;                                                                 \
-      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)        \
+/// Expects `statement` to throw core::Error of `kind` whose message contains `substring` (as
+/// Drake's DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the contract, not only the type.
+#define VISGRASP_EXPECT_ERROR(statement, error_kind, substring)                              \
+  do {                                                                                       \
+    bool visgrasp_thrown = false;                                                            \
+    try {                                                                                    \
+      statement;                                                                             \
+    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                \
+      visgrasp_thrown = true;                                                                \
+      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)       \
           << "expected \"" << (substring) << "\" in the message: " << visgrasp_error.what(); \
-    }                                                                                         \
-    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";           \
+      EXPECT_EQ(static_cast<int>(visgrasp_error.kind()), static_cast<int>(error_kind))       \
+          << visgrasp_error.what();                                                          \
+    }                                                                                        \
+    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";          \
+  } while (false)
+
+/// As VISGRASP_EXPECT_ERROR, whatever the error's kind.
+#define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring)                                  \
+  do {                                                                                       \
+    bool visgrasp_thrown = false;                                                            \
+    try {                                                                                    \
+      statement;                                                                             \
+    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                \
+      visgrasp_thrown = true;                                                                \
+      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)       \
+          << "expected \"" << (substring) << "\" in the message: " << visgrasp_error.what(); \
+    }                                                                                        \
+    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";          \
   } while (false)
 
 /// A fresh, empty temporary folder for one test.

@@ -10,3 +10,4 @@ add_executable(visgrasp_cli
 set_target_properties(visgrasp_cli PROPERTIES OUTPUT_NAME visgrasp)
 target_compile_options(visgrasp_cli PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(visgrasp_cli PRIVATE visgrasp::visgrasp CLI11::CLI11)
+install(TARGETS visgrasp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -67,7 +67,7 @@ void RunHand(const HandFlags& f) {
     const hand::IkResult r =
         hand::SolveIk(h, d, f.finger, {f.ik[0], f.ik[1], f.ik[2]}, fi.MidRange());
     std::printf("finger %d (%s): IK %s, residual %.3f mm, %d iterations; q =", f.finger,
-                fi.name.c_str(), hand::ToString(r.status), 1e3 * r.residual, r.iterations);
+                fi.name.c_str(), hand::ToString(r.status), 1e3 * r.residual_m, r.iterations);
     for (int i = 0; i < r.q.size(); ++i) std::printf(" %.6f", r.q[i]);
     std::printf("\n");
     return;

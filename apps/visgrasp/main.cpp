@@ -82,9 +82,9 @@ int main(int argc, char** argv) {
   } catch (const core::Error& e) {
     return BadInput(e.what());
   }
-  core::SetLogLevel(globals.quiet ? core::LogLevel::kError
-                                  : (globals.verbose ? core::LogLevel::kDebug
-                                                     : core::LogLevel::kWarn));
+  core::SetLogLevel(globals.quiet
+                        ? core::LogLevel::kError
+                        : (globals.verbose ? core::LogLevel::kDebug : core::LogLevel::kWarn));
   try {
     for (const auto& c : commands)
       if (*c.app) return c.run();

@@ -74,10 +74,9 @@ void PrintPlan(const pipeline::RunResult& r) {
         "planner check on the reconstruction (mu %.2f, %d-edge cones): %s (epsilon %.4f), %s; "
         "%zu attempt%s, kept the one from the plane %s, section offset %.2f, k_n %.3f%s\n",
         q.mu, q.cone_edges, kept.quality.force_closure ? "force closure" : "NOT force closure",
-        kept.quality.epsilon, kept.executable ? "executable" : "NOT executable",
-        pl.attempts.size(), pl.attempts.size() == 1 ? "" : "s",
-        recon::PrincipalPlaneName(kept.plane), kept.offset, kept.k_n,
-        kept.resumed ? " (continued from the first)" : "");
+        kept.quality.epsilon, kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
+        pl.attempts.size() == 1 ? "" : "s", recon::PrincipalPlaneName(kept.plane), kept.offset,
+        kept.k_n, kept.resumed ? " (continued from the first)" : "");
   }
   std::printf(
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",

@@ -56,7 +56,8 @@ std::vector<Command> AddStageCommands(CLI::App& app, const Globals& g) {
                             "grasp: writes polyhedron.ply, ellipsoid.ply, silhouettes/*.png and "
                             "result.json",
                             *pre, Stage::kPreshape);
-  preshape->add_option("--margin", pre->options.preshape.margin, "ellipsoid enlargement (0.1 = 10 %)")
+  preshape
+      ->add_option("--margin", pre->options.preshape.margin, "ellipsoid enlargement (0.1 = 10 %)")
       ->capture_default_str();
   commands.push_back({preshape, [pre, &g] { return RunStage(*pre, Stage::kPreshape, g); }});
 

@@ -39,8 +39,7 @@ std::vector<CLI::ConfigItem> YamlConfig::from_config(std::istream& input) const 
   return items;
 }
 
-std::string YamlConfig::to_config(const CLI::App* app, bool default_also, bool,
-                                  std::string) const {
+std::string YamlConfig::to_config(const CLI::App* app, bool default_also, bool, std::string) const {
   std::string out;
   for (const CLI::Option* opt : app->get_options()) {
     if (!opt->get_configurable() || opt->get_lnames().empty()) continue;

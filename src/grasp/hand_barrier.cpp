@@ -96,7 +96,7 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   const hand::IkResult ik = hand::SolveIk(*model_, data_, f, target, q_[i], io);
   ++ik_solves_;
   m.ik_converged = ik.status == hand::IkStatus::kConverged;
-  m.ik_residual_m = ik.residual;
+  m.ik_residual_m = ik.residual_m;
   if (!m.ik_converged && !commit) return m;  // margin 0: the rest does not matter
   m.joint = hand::JointLimitMargin(finger, ik.q);
   hand::FingertipJacobian(*model_, data_, f, ik.q);
@@ -207,11 +207,11 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
     const Eigen::Matrix3d R =
         Eigen::AngleAxisd(psi, n).toRotationMatrix() * base.T_world_palm.linear();
     c.T_world_palm.linear() = R;
-    c.standoff = standoff;
+    c.standoff_m = standoff;
     c.T_world_palm.translation() = centre + n * standoff - R * model_->palm.centre;
     return c;
   };
-  double best_psi = 0, best_standoff = base.standoff;
+  double best_psi = 0, best_standoff = base.standoff_m;
   // The coarse search with a cheap IK (from mid-range, no restarts), the refinement with two.
   hand::IkOptions coarse = options_.ik, fine = options_.ik;
   coarse.max_iterations = 20;
@@ -271,7 +271,7 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
   HandCheck c;
   c.hand = model_->name;
   c.T_world_palm = placement_.T_world_palm;
-  c.standoff_m = placement_.standoff;
+  c.standoff_m = placement_.standoff_m;
   c.fingers = placement_.fingers;
   std::vector<Vector3d> targets(positions.size());
   for (size_t i = 0; i < positions.size(); ++i)

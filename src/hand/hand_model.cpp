@@ -1,5 +1,7 @@
 #include "visgrasp/hand/hand_model.hpp"
 
+#include <dlfcn.h>
+
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -430,6 +432,15 @@ HandModel LoadHandByName(const std::string& name, const HandOptions& options) {
     if (n != name) continue;
     std::vector<fs::path> dirs;
     if (const char* env = std::getenv("VISGRASP_DATA_DIR")) dirs.emplace_back(env);
+#ifdef VISGRASP_RELATIVE_DATA_DIR
+    // An installed library finds its data beside it, wherever the install was moved.
+    Dl_info info;
+    if (dladdr(reinterpret_cast<void*>(&ShippedHandNames), &info) != 0 && info.dli_fname) {
+      std::error_code ec;
+      const fs::path lib = fs::canonical(info.dli_fname, ec);
+      if (!ec) dirs.push_back((lib.parent_path() / VISGRASP_RELATIVE_DATA_DIR).lexically_normal());
+    }
+#endif
 #ifdef VISGRASP_DEFAULT_DATA_DIR
     dirs.emplace_back(VISGRASP_DEFAULT_DATA_DIR);
 #endif

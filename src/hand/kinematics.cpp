@@ -125,28 +125,13 @@ namespace {
 double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target,
                Eigen::VectorXd& q, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
                const IkOptions& o, int* iterations) {
-  const int n = static_cast<int>(q.size());
   double lambda = o.damping;
   Eigen::Vector3d p = FingertipJacobian(model, d, fi, q);
   double err = (target - p).norm();
   for (int it = 0; it < o.max_iterations && err > o.tolerance; ++it) {
     ++*iterations;
     const Eigen::Vector3d e = target - p;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> J = d.J;
-    // Joints at a limit that the unconstrained step would push further out are frozen.
-    Eigen::VectorXd dq;
-    for (int pass = 0; pass < 2; ++pass) {
-      const Eigen::Matrix3d A = J * J.transpose() + lambda * lambda * Eigen::Matrix3d::Identity();
-      dq = J.transpose() * A.ldlt().solve(e);
-      bool froze = false;
-      for (int i = 0; i < n; ++i) {
-        if ((q[i] <= lo[i] + 1e-12 && dq[i] < 0) || (q[i] >= hi[i] - 1e-12 && dq[i] > 0)) {
-          if (J.col(i).squaredNorm() > 0) froze = true;
-          J.col(i).setZero();
-        }
-      }
-      if (!froze) break;
-    }
+    const Eigen::VectorXd dq = DampedLeastSquaresStep(d.J, e, q, lo, hi, {lambda, 0.0});
     Eigen::VectorXd qn = (q + dq).cwiseMax(lo).cwiseMin(hi);
     const Eigen::Vector3d pn = FingertipPosition(model, d, fi, qn);
     const double en = (target - pn).norm();
@@ -172,7 +157,7 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
   CheckSize(f, q0);
   const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
   IkResult best;
-  best.residual = std::numeric_limits<double>::infinity();
+  best.residual_m = std::numeric_limits<double>::infinity();
   for (int attempt = 0; attempt <= o.restarts; ++attempt) {
     Eigen::VectorXd q;
     if (attempt == 0) {
@@ -189,14 +174,47 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
       }
     }
     const double err = Descend(model, d, fi, target, q, lo, hi, o, &best.iterations);
-    if (err < best.residual) {
-      best.residual = err;
+    if (err < best.residual_m) {
+      best.residual_m = err;
       best.q = q;
     }
-    if (best.residual <= o.tolerance) break;
+    if (best.residual_m <= o.tolerance) break;
   }
-  best.status = best.residual <= o.tolerance ? IkStatus::kConverged : IkStatus::kUnreachable;
+  best.status = best.residual_m <= o.tolerance ? IkStatus::kConverged : IkStatus::kUnreachable;
   return best;
+}
+
+Eigen::VectorXd DampedLeastSquaresStep(Eigen::Matrix<double, 3, Eigen::Dynamic> J,
+                                       const Eigen::Vector3d& v, const Eigen::VectorXd& q,
+                                       const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                       const DlsDamping& damping) {
+  Eigen::VectorXd dq;
+  for (int pass = 0; pass < 2; ++pass) {
+    const Eigen::Matrix3d A = J * J.transpose();
+    double lambda2 = damping.lambda * damping.lambda;
+    if (damping.singular_threshold > 0) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(A, Eigen::EigenvaluesOnly);
+      const double smax = std::sqrt(std::max(es.eigenvalues()[2], 0.0));
+      const double smin = std::sqrt(std::max(es.eigenvalues()[0], 0.0));
+      const double eps = damping.singular_threshold * std::max(smax, 1e-12);
+      lambda2 = smin < eps
+                    ? (1 - (smin / eps) * (smin / eps)) * damping.lambda * damping.lambda
+                    : 0.0;
+    }
+    dq = J.transpose() * (A + lambda2 * Eigen::Matrix3d::Identity()).ldlt().solve(v);
+    bool froze = false;
+    for (int k = 0; k < dq.size(); ++k) {
+      const bool out_lo = q[k] <= lo[k] + 1e-12 && dq[k] < 0;
+      const bool out_hi = q[k] >= hi[k] - 1e-12 && dq[k] > 0;
+      if ((out_lo || out_hi) && J.col(k).squaredNorm() > 0) {
+        J.col(k).setZero();
+        froze = true;
+      }
+    }
+    if (!froze) break;
+  }
+  return dq;
 }
 
 double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J) {
@@ -383,7 +401,7 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
     ws += FingertipPosition(model, data, f, model.fingers[static_cast<size_t>(f)].MidRange());
   }
   ws /= std::max(1, n_f);
-  out.standoff = model.palm_normal.normalized().dot(ws - model.palm.centre);
+  out.standoff_m = model.palm_normal.normalized().dot(ws - model.palm.centre);
   // Contact azimuths about n around the centre, in cyclic order.
   const Eigen::Vector3d ex = n.unitOrthogonal(), ey = n.cross(ex);
   auto azimuth = [&](const Eigen::Vector3d& v) { return std::atan2(v.dot(ey), v.dot(ex)); };
@@ -424,7 +442,7 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
   out.fingers = assignment;
   out.T_world_palm.linear() = best_R;
   // Palm centre on the normal through `centre`, at the standoff on the side n points to.
-  out.T_world_palm.translation() = centre + n * out.standoff - best_R * model.palm.centre;
+  out.T_world_palm.translation() = centre + n * out.standoff_m - best_R * model.palm.centre;
   return out;
 }
 

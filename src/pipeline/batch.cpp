@@ -65,9 +65,9 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
   // this thread, in case order, so that they do not depend on the number of threads.
   std::map<std::string, hand::HandModel> hands;
   for (const auto& c : cases) {
-    if (!hands.count(c.hand)) hands.emplace(c.hand, hand::LoadHandByName(c.hand, options.hand_options));
-    if (c.fingers < 2)
-      core::ThrowInvalid("", "fingers", std::to_string(c.fingers), "must be >= 2");
+    if (!hands.count(c.hand))
+      hands.emplace(c.hand, hand::LoadHandByName(c.hand, options.hand_options));
+    if (c.fingers < 2) core::ThrowInvalid("", "fingers", std::to_string(c.fingers), "must be >= 2");
   }
   const auto names = scene::ProceduralObjectNames();
   for (const auto& c : cases) {

@@ -96,8 +96,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.planning_ms += Ms(a, std::chrono::steady_clock::now());
   };
   if (!o.parallel) {
-    out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
-                                            ro, nullptr, true, o.progress);
+    out.reconstruction =
+        recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, ro, nullptr, true, o.progress);
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
     for (const auto& s : out.reconstruction.history) plan_on(s, s->final);
   } else {
@@ -117,9 +117,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       buffer.Close();  // the reconstruction must not wait for a reader that has stopped
     });
     try {
-      out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull,
-                                              ro, &buffer, o.keep_history,
-                                              o.progress);
+      out.reconstruction = recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, ro, &buffer,
+                                              o.keep_history, o.progress);
     } catch (...) {
       buffer.Close();
       planner.join();

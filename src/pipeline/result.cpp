@@ -43,7 +43,6 @@ std::map<std::string, std::string> RunFiles(const RunResult& r) {
 }
 
 json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& files_written) {
-
   json j;
   j["format"] = kResultFormat;
   j["status"] = r.StatusLine();
@@ -52,8 +51,8 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
   j["truth_known"] = r.truth_known;
   // The keys of the stages that ran (result.json's contract).
   const RunTimings& t = r.timing;
-  json timing = {{"silhouettes", t.silhouettes_ms}, {"preshape", t.preshape_ms},
-                 {"total", t.total_ms}};
+  json timing = {
+      {"silhouettes", t.silhouettes_ms}, {"preshape", t.preshape_ms}, {"total", t.total_ms}};
   if (r.reconstruction) timing["reconstruction"] = t.reconstruction_ms;
   if (r.planning) {
     timing["reconstruction_and_planning_wall"] = t.reconstruction_and_planning_wall_ms;

@@ -237,8 +237,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     if (!options.evaluate) return;
     const auto t = Clock::now();
     const auto& rec = *r.reconstruction;
-    r.reconstruction_accuracy = eval::EvaluateReconstruction(views, r.silhouettes,
-                                                             rec.surface.positions, rec.Mesh(), truth);
+    r.reconstruction_accuracy = eval::EvaluateReconstruction(
+        views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth);
     r.timing.evaluation_ms += MsSince(t);
   };
   if (!planning) {
@@ -257,8 +257,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   po.keep_history = options.outputs.snapshots;
   po.progress = options.progress;
   t0 = Clock::now();
-  PlanningResult pl = ReconstructAndPlan(pre, hull, views.support_plane, hand,
-                                         options.reconstruction, po);
+  PlanningResult pl =
+      ReconstructAndPlan(pre, hull, views.support_plane, hand, options.reconstruction, po);
   r.timing.reconstruction_and_planning_wall_ms = MsSince(t0);
   r.timing.reconstruction_ms = pl.reconstruction_ms;
   r.timing.planning_ms = pl.planning_ms;

@@ -344,7 +344,7 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       out.status = TrajectoryStatus::kUnreachableStart;
       out.message = "finger " + hand.fingers[static_cast<size_t>(f)].name +
                     " cannot reach the path's first point (IK residual " +
-                    core::ToText(ik.residual) + " m)";
+                    core::ToText(ik.residual_m) + " m)";
       return out;
     }
     q[i] = ik.q;
@@ -403,31 +403,12 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       }
       if (step == steps) continue;  // the last step only measures
       // q' = J+ (p'_d + K e), damped near singularities, velocity and position limits.
-      Eigen::Matrix<double, 3, Eigen::Dynamic> J = d.J;
       const Vector3d v = vd + o.gain * e;
       const Eigen::VectorXd lo = finger.Lower(), hi = finger.Upper();
-      Eigen::VectorXd dq;
-      for (int pass = 0; pass < 2; ++pass) {
-        const Eigen::Matrix3d A = J * J.transpose();
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-        es.computeDirect(A, Eigen::EigenvaluesOnly);
-        const double smax = std::sqrt(std::max(es.eigenvalues()[2], 0.0));
-        const double smin = std::sqrt(std::max(es.eigenvalues()[0], 0.0));
-        double lambda2 = 0;
-        const double eps = o.singular_threshold * std::max(smax, 1e-12);
-        if (smin < eps) lambda2 = (1 - (smin / eps) * (smin / eps)) * o.damping * o.damping;
-        dq = J.transpose() * (A + lambda2 * Eigen::Matrix3d::Identity()).ldlt().solve(v);
-        bool froze = false;
-        for (int k = 0; k < dq.size(); ++k) {
-          const bool out_lo = q[i][k] <= lo[k] + 1e-12 && dq[k] < 0;
-          const bool out_hi = q[i][k] >= hi[k] - 1e-12 && dq[k] > 0;
-          if ((out_lo || out_hi) && J.col(k).squaredNorm() > 0) {
-            J.col(k).setZero();
-            froze = true;
-          }
-        }
-        if (!froze) break;
-      }
+      // (No damping at all when the threshold is 0: the singularity test never fires.)
+      Eigen::VectorXd dq = hand::DampedLeastSquaresStep(
+          d.J, v, q[i], lo, hi,
+          {o.singular_threshold > 0 ? o.damping : 0.0, o.singular_threshold});
       double scale = 1;
       for (int k = 0; k < dq.size(); ++k)
         if (std::abs(dq[k]) > vel_limit[i][k])

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <random>
@@ -123,12 +125,8 @@ TEST(Camera, LookAtPutsTheTargetAtThePrincipalPointWithUpOnTop) {
 TEST(Camera, ValidateRejectsNonPositiveFocalLength) {
   Camera c = DistortedCamera();
   c.K(1, 1) = 0;
-  try {
-    ValidateCamera(c, "calib.yaml", "views[0]");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_STREQ(e.what(), "calib.yaml: views[0].K.fy = 0: focal length must be > 0 pixels");
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(ValidateCamera(c, "calib.yaml", "views[0]"),
+                                "calib.yaml: views[0].K.fy = 0: focal length must be > 0 pixels");
 }
 
 }  // namespace

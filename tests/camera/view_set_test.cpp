@@ -200,13 +200,9 @@ TEST(Intrinsics, WrongMatrixSizeIsNamed) {
   Write(dir + "/cam.yaml",
         "image_width: 64\nimage_height: 48\ncamera_matrix: {rows: 3, cols: 3, "
         "data: [40, 0, 32, 0, 41, 24, 0, 0]}\n");
-  try {
-    ReadIntrinsicsYaml(dir + "/cam.yaml");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              dir + "/cam.yaml: camera_matrix.data = 8 numbers: wrong size: expected 9");
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadIntrinsicsYaml(dir + "/cam.yaml"),
+      dir + "/cam.yaml: camera_matrix.data = 8 numbers: wrong size: expected 9");
 }
 
 TEST(Middlebury, DinoReadsAndItsBoundingBoxProjectsOntoTheObject) {

@@ -127,11 +127,10 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
     EXPECT_TRUE(fs::exists(dir + "/demo/" + f)) << f;
   const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/demo/result.json"));
   ASSERT_TRUE(r["evaluation"].contains("true_object"));
-  EXPECT_TRUE(r["evaluation"]["true_object"]["force_closure"].is_boolean());
+  // README: the demo's grasp is force closure on the true bear (mu = 0.5).
+  EXPECT_EQ(r["status"], "ok");
+  EXPECT_EQ(r["evaluation"]["true_object"]["force_closure"], true);
   EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
-  std::printf("demo: force closure %s, epsilon %.4f\n",
-              r["evaluation"]["true_object"]["force_closure"].get<bool>() ? "yes" : "no",
-              r["evaluation"]["true_object"]["epsilon"].get<double>());
 }
 
 // A rendered view set on disk whose masks or cameras a test then spoils.
@@ -358,72 +357,37 @@ TEST(Cli, PreshapeOnTheMiddleburyDino) {
   EXPECT_FALSE(fs::exists(dir + "/object.ply"));  // the truth is unknown for real images
 }
 
-// Real images, unknown object: a grasp, its trajectories and the figures, without a truth.
-TEST(Cli, RunOnTheMiddleburyDinoGivesAGraspAndFigures) {
-  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
-  const std::string dir = testing::TempDir("cli_dino_run");
-  const Outcome o = RunCli("run " + DinoViews() + " --out " + dir);
-  ASSERT_EQ(o.code, 0) << o.out;
-  for (const char* f : {"fig_grasp.png", "fig_evolution.png", "fig_silhouettes.png",
-                        "trajectory.json", "reconstruction.ply"})
-    EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
-  EXPECT_FALSE(fs::exists(dir + "/object.ply"));
-  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/result.json"));
-  EXPECT_EQ(r["status"], "ok");
-  const auto& g = r["grasp"];
-  EXPECT_EQ(g["contacts"].size(), 3u);
-  EXPECT_LE(g["equilateral_error_deg"].get<double>(), 3.0);
-  EXPECT_LE(g["com_plane_distance_m"].get<double>(), 0.003);
-  EXPECT_TRUE(g["hand"]["reachable"].get<bool>());
-  // The planner's own check stands in for the unknown truth.
-  bool kept_good = false;
-  for (const auto& a : g["attempts"])
-    if (a["kept"].get<bool>())
-      kept_good = a["executable"].get<bool>() && a["force_closure_on_reconstruction"].get<bool>();
-  EXPECT_TRUE(kept_good);
-  EXPECT_FALSE(r["evaluation"].contains("true_object"));
-  EXPECT_NE(o.out.find("no table"), std::string::npos);  // Middlebury has no support plane
-}
-
-TEST(Cli, RunGoesFromViewsToTrackedTrajectories) {
+// The contract of `run` (its numbers are checked in-process, tests/pipeline/run_test.cpp):
+// exit 0, every file result.json names, the trajectory's format, the figures.
+TEST(Cli, RunWritesEveryFileItsResultNames) {
   const std::string dir = testing::TempDir("cli_run");
-  const Outcome o = RunCli("run --object teddy --hand radial3 --fingers 3 --out " + dir + "/r");
+  const Outcome o =
+      RunCli("run --object sphere --num-views 8 --hand radial3 --fingers 3 --out " + dir + "/r");
   ASSERT_EQ(o.code, 0) << o.out;
   const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/r/result.json"));
+  EXPECT_EQ(r["format"], "visgrasp.result/1");
+  EXPECT_EQ(r["status"], "ok");
   EXPECT_EQ(r["stage"], "run");
-  EXPECT_EQ(r["grasp"]["hand"]["reachable"], true);
-  EXPECT_EQ(r["grasp"]["hand"]["within_limits"], true);
-  EXPECT_EQ(r["grasp"]["hand"]["collision_free"], true);
-  EXPECT_LE(r["grasp"]["equilateral_error_deg"].get<double>(), 3.0);
-  EXPECT_LE(r["grasp"]["com_plane_distance_m"].get<double>(), 0.003);
-  const auto& t = r["trajectory"];
-  EXPECT_EQ(t["status"], "ok");
-  EXPECT_EQ(t["file"], "trajectory.json");
-  for (const auto& f : t["fingers"]) {
-    EXPECT_LE(f["rms_error_m"].get<double>(), 1e-3);
-    EXPECT_LE(f["final_error_m"].get<double>(), 0.5e-3);
-    EXPECT_LE(f["final_to_contact_m"].get<double>(), 0.5e-3);
-    EXPECT_LE(f["approach_angle_deg"].get<double>(), 2.0);
-  }
+  for (const auto& [role, file] : r["files"].items())
+    EXPECT_TRUE(fs::exists(dir + "/r/" + file.get<std::string>())) << role;
+  for (const char* role :
+       {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction", "snapshots",
+        "trajectory", "trajectory_csv", "figure_evolution", "figure_grasp", "figure_silhouettes"})
+    EXPECT_TRUE(r["files"].contains(role)) << role;
+  EXPECT_EQ(r["trajectory"]["file"], "trajectory.json");
+  EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
+  EXPECT_EQ(r["evaluation"]["true_object"]["cone_edges"], 8);
+  for (const char* key : {"silhouettes", "preshape", "reconstruction", "planning",
+                          "reconstruction_and_planning_wall", "trajectory", "total"})
+    EXPECT_TRUE(r["timing_ms"].contains(key)) << key;
   const nlohmann::json tj = nlohmann::json::parse(Slurp(dir + "/r/trajectory.json"));
   EXPECT_EQ(tj["format"], "visgrasp.trajectory/1");
   EXPECT_EQ(tj["joint_names"].size(), 12u);  // 3 fingers x 4 joints
   EXPECT_EQ(tj["points"][0]["positions"].size(), 12u);
-  EXPECT_TRUE(fs::exists(dir + "/r/trajectory.csv"));
-  // The truth is known: the grasp closed onto it, with the measure's parameters.
-  const auto& truth = r["evaluation"]["true_object"];
-  EXPECT_EQ(truth["mu"], 0.5);
-  EXPECT_EQ(truth["cone_edges"], 8);
-  EXPECT_GT(truth["rho_m"].get<double>(), 0.05);
-  EXPECT_EQ(truth["contacts"].size(), 3u);
-  EXPECT_EQ(truth["all_fingers_hit"], true);
-  // Figures, named in result.json.
-  for (const char* f : {"fig_evolution.png", "fig_grasp.png", "fig_silhouettes.png"}) {
-    EXPECT_TRUE(fs::exists(dir + "/r/" + f)) << f;
-  }
-  EXPECT_EQ(r["files"]["figure_grasp"], "fig_grasp.png");
-  const core::Image grasp = core::ReadImage(dir + "/r/fig_grasp.png");
-  EXPECT_EQ(grasp.width, 800);
+  EXPECT_EQ(core::ReadImage(dir + "/r/fig_grasp.png").width, 800);
+  EXPECT_NE(o.out.find("true object: every fingertip meets the surface, force closure"),
+            std::string::npos)
+      << o.out;
 }
 
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {

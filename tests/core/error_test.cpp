@@ -20,13 +20,8 @@ TEST(Error, MessageNamesFileFieldAndValueOnOneLine) {
 }
 
 TEST(Error, IoErrorHasNoField) {
-  try {
-    ThrowIo("missing.ply", "no such file");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "missing.ply: no such file");
-    EXPECT_EQ(e.kind(), ErrorKind::kIo);
-  }
+  VISGRASP_EXPECT_ERROR(ThrowIo("missing.ply", "no such file"), ErrorKind::kIo,
+                        "missing.ply: no such file");
 }
 
 TEST(Validator, ReportsFirstViolatedConstraint) {
@@ -36,12 +31,8 @@ TEST(Validator, ReportsFirstViolatedConstraint) {
       .Require(false, "dt", 0, "later");
   EXPECT_FALSE(v.ok());
   EXPECT_EQ(v.Message(), "Options.mass = -0.5: must be > 0");
-  try {
-    v.Throw();
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "config.yaml: Options.mass = -0.5: must be > 0");
-  }
+  VISGRASP_EXPECT_ERROR(v.Throw(), ErrorKind::kInvalidInput,
+                        "config.yaml: Options.mass = -0.5: must be > 0");
 }
 
 TEST(Validator, PassesWhenEverythingHolds) {
@@ -66,14 +57,9 @@ TEST(Image, WriteReadRoundTripIsExactForPng) {
 TEST(Image, CorruptFileIsAParseError) {
   const std::string dir = testing::TempDir("image_bad");
   { std::ofstream(dir + "/bad.png") << "not a png"; }
-  try {
-    ReadImage(dir + "/bad.png");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.kind(), ErrorKind::kParse);
-    EXPECT_NE(std::string(e.what()).find("bad.png"), std::string::npos);
-  }
-  EXPECT_THROW(ReadImage(dir + "/missing.png"), Error);
+  VISGRASP_EXPECT_ERROR(ReadImage(dir + "/bad.png"), ErrorKind::kParse, "bad.png");
+  VISGRASP_EXPECT_ERROR(ReadImage(dir + "/missing.png"), ErrorKind::kIo,
+                        "missing.png: no such image file");
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include <random>
 
 #include "visgrasp/core/error.hpp"
@@ -91,8 +93,6 @@ TEST(GraspQuality, SphereGraspsAndAnIndependentEpsilon) {
   const double independent = SupportMinimum(w);
   EXPECT_LE(q.epsilon, independent + 1e-9);
   EXPECT_NEAR(q.epsilon, independent, 0.02 * independent);
-  std::printf("3 equatorial contacts, mu 0.5: epsilon %.6f (qhull) vs %.6f (support search)\n",
-              q.epsilon, independent);
   // Frictionless: no force closure with 3 contacts.
   QualityOptions frictionless = o;
   frictionless.mu = 0;
@@ -110,7 +110,8 @@ TEST(GraspQuality, SphereGraspsAndAnIndependentEpsilon) {
       QualityOfWrenches(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, grippy)).epsilon,
       q.epsilon);
   o.cone_edges = 2;
-  EXPECT_THROW(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, o), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, o),
+                                "QualityOptions.cone_edges = 2: must be >= 3");
 }
 
 TEST(GraspQuality, FingertipsCloseOntoTheTrueSurface) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
 
@@ -107,25 +109,16 @@ TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   HandBarrierOptions o;
   o.ring_cells = 0;
-  try {
-    HandBarrier b(h, 3, o);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("ring_cells = 0"), std::string::npos) << e.what();
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(HandBarrier b(h, 3, o), "ring_cells = 0");
   o = HandBarrierOptions{};
   o.reach_pull = -1;
-  try {
-    HandBarrier b(h, 3, o);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("reach_pull = -1"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(HandBarrier(h, 5), core::Error);  // radial3 has 3 fingers
+  VISGRASP_EXPECT_THROW_MESSAGE(HandBarrier b(h, 3, o), "reach_pull = -1");
+  VISGRASP_EXPECT_THROW_MESSAGE(HandBarrier(h, 5),
+                                "fingers = 5: the hand has 3 fingers");  // radial3 has 3 fingers
   HandBarrier b(h, 3);
   hand::Placement p = Identity(3);
   p.fingers[1] = 7;
-  EXPECT_THROW(b.SetPlacement(p), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(b.SetPlacement(p), "Placement.finger = 7: no such finger");
 }
 
 }  // namespace

@@ -47,9 +47,6 @@ TEST(Planner, SphereAndEllipsoidReachAnEquilateralGraspThroughTheCentreOfMass) {
       EXPECT_LE(plan.metrics.equilateral_error_deg, 1.0) << fingers;
       EXPECT_LE(plan.metrics.com_plane_distance_m, 0.001) << fingers;
       EXPECT_LE(plan.metrics.coplanarity_m, 0.001) << fingers;
-      std::printf("%d fingers, semi %.3f: %d iterations, equilateral error %.3f deg, com %.3f mm\n",
-                  fingers, s->positions[0].z() - 0.1, plan.iterations,
-                  plan.metrics.equilateral_error_deg, 1e3 * plan.metrics.com_plane_distance_m);
     }
   }
 }
@@ -66,9 +63,6 @@ TEST(Planner, TheCentreOfMassForceMovesThePlaneAndOnlyIt) {
   EXPECT_LE(with.metrics.com_plane_distance_m, 0.001);
   EXPECT_GT(without.metrics.com_plane_distance_m, 0.004);
   EXPECT_GT(without.metrics.polygon_area_m2, with.metrics.polygon_area_m2);
-  std::printf("k_cm = 1: com %.2f mm, area %.1f cm2; k_cm = 0: com %.2f mm, area %.1f cm2\n",
-              1e3 * with.metrics.com_plane_distance_m, 1e4 * with.metrics.polygon_area_m2,
-              1e3 * without.metrics.com_plane_distance_m, 1e4 * without.metrics.polygon_area_m2);
 }
 
 TEST(Planner, MeasureGraspOfAnExactTriangle) {

@@ -136,14 +136,10 @@ TEST(HandModel, MimicJointsAreCoupled) {
 }
 
 TEST(HandModel, MissingFileAndUnknownName) {
-  EXPECT_THROW(LoadHandByName("/no/such.urdf"), core::Error);
-  try {
-    LoadHandByName("octopus");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("octopus: no such URDF file, nor a shipped hand"),
-              std::string::npos);
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadHandByName("/no/such.urdf"),
+                                "/no/such.urdf: no such URDF file");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadHandByName("octopus"),
+                                "octopus: no such URDF file, nor a shipped hand");
 }
 
 }  // namespace

@@ -72,16 +72,14 @@ TEST(Kinematics, IkReachesRandomReachableTargetsFromMidRange) {
       ASSERT_EQ(r.q.size(), finger.dofs());
       EXPECT_TRUE((r.q.array() >= finger.Lower().array() - 1e-12).all() &&
                   (r.q.array() <= finger.Upper().array() + 1e-12).all());
-      EXPECT_NEAR((FingertipPosition(h, d, f, r.q) - target).norm(), r.residual, 1e-12);
+      EXPECT_NEAR((FingertipPosition(h, d, f, r.q) - target).norm(), r.residual_m, 1e-12);
       if (r.status == IkStatus::kConverged) {
         ++converged;
-        worst_converged = std::max(worst_converged, r.residual);
+        worst_converged = std::max(worst_converged, r.residual_m);
       }
     }
     EXPECT_GE(converged, 995) << name << ": " << converged << " of " << total;
     EXPECT_LE(worst_converged, 1e-4) << name;
-    std::printf("%s: IK converged on %d of %d random reachable targets (cold start at mid-range)\n",
-                name.c_str(), converged, total);
   }
 }
 
@@ -90,7 +88,7 @@ TEST(Kinematics, UnreachableTargetIsAStatus) {
   HandData d(h);
   const IkResult r = SolveIk(h, d, 0, Eigen::Vector3d(1.0, 0, 0), h.fingers[0].MidRange());
   EXPECT_EQ(r.status, IkStatus::kUnreachable);
-  EXPECT_GT(r.residual, 0.5);
+  EXPECT_GT(r.residual_m, 0.5);
   EXPECT_STREQ(ToString(r.status), "unreachable");
 }
 
@@ -137,7 +135,7 @@ TEST(Kinematics, ChooseFingersSpreadsThem) {
   EXPECT_EQ(ChooseFingers(h, 4).size(), 4u);
   const auto three = ChooseFingers(h, 3);
   EXPECT_EQ(three.size(), 3u);
-  EXPECT_THROW(ChooseFingers(h, 5), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(ChooseFingers(h, 5), "fingers = 5: the hand has 4 fingers");
 }
 
 TEST(Kinematics, PlacementPutsTheContactsWithinReach) {
@@ -158,8 +156,8 @@ TEST(Kinematics, PlacementPutsTheContactsWithinReach) {
     const Eigen::Vector3d target_palm = p.T_world_palm.inverse() * contacts[i];
     const IkResult r = SolveIk(h, d, p.fingers[i], target_palm, h.fingers[p.fingers[i]].MidRange());
     EXPECT_EQ(r.status, IkStatus::kConverged)
-        << "contact " << i << " residual " << r.residual << " target " << target_palm.transpose()
-        << " standoff " << p.standoff;
+        << "contact " << i << " residual " << r.residual_m << " target " << target_palm.transpose()
+        << " standoff " << p.standoff_m;
   }
 }
 

@@ -78,20 +78,11 @@ TEST(Mesh, DuplicatedVerticesAreMerged) {
 TEST(Mesh, EmptyOrMissingFilesAreClearErrors) {
   const std::string dir = testing::TempDir("mesh_bad");
   { std::ofstream(dir + "/empty.obj") << "# nothing\nv 0 0 0\nv 1 0 0\n"; }
-  try {
-    LoadMesh(dir + "/empty.obj");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("empty.obj"), std::string::npos) << e.what();
-  }
-  try {
-    LoadMesh(dir + "/missing.ply");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_EQ(std::string(e.what()), dir + "/missing.ply: no such mesh file");
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/empty.obj"), "empty.obj");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/missing.ply"),
+                                dir + "/missing.ply: no such mesh file");
   { std::ofstream(dir + "/garbage.ply") << "ply\nformat nonsense\n"; }
-  EXPECT_THROW(LoadMesh(dir + "/garbage.ply"), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/garbage.ply"), "garbage.ply: cannot read mesh");
 }
 
 TEST(Mesh, EverySharedObjectLoads) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -61,16 +62,53 @@ TEST(Run, TheDefaultScenesGraspHoldsTheTrueBear) {
   // paper's k_cm = 1 grasp; about a tenth of the 13 cm minor semi-axis would be gross).
   EXPECT_LE(r.planning->final_plan.metrics.equilateral_error_deg, 3.0);
   EXPECT_LE(r.planning->final_plan.metrics.com_plane_distance_m, 0.003);
+  ASSERT_TRUE(r.planning->hand);
+  EXPECT_TRUE(r.planning->hand->ok());
   ASSERT_TRUE(r.trajectory);
+  EXPECT_EQ(r.trajectory->joint_names.size(), 12u);  // 3 fingers x 4 joints
   for (const auto& f : r.trajectory->tracking) {
+    EXPECT_LE(f.rms_error_m, 1e-3);
+    EXPECT_LE(f.final_error_m, 0.5e-3);
     EXPECT_LE(f.final_to_contact_m, 0.5e-3);  // issue 7: the contact within 0.5 mm
     EXPECT_LE(f.approach_angle_deg, 2.0);     // and along the normal within 2 degrees
   }
   ASSERT_TRUE(r.reconstruction_accuracy);
   EXPECT_GE(r.reconstruction_accuracy->consistent_fraction, 0.99);
   EXPECT_LE(r.reconstruction_accuracy->to_truth_mean_mm, 2.0);  // a few pixels at 0.5 m
-  EXPECT_TRUE(r.figures.empty());  // not asked for
+  EXPECT_TRUE(r.figures.empty());                               // not asked for
   EXPECT_EQ(r.overlays.size(), DefaultScene().views.size());
+}
+
+// Real images, unknown object (the Middlebury dino with its silhouette recipe, docs/preshape.md):
+// a grasp and its trajectories, the planner's own check standing in for the unknown truth.
+TEST(Run, OnTheMiddleburyDinoGivesAnExecutableGrasp) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  SceneSource source;
+  source.views_dir = testing::SharedData("views/dinoSparseRing");
+  const Scene dino = LoadScene(source);
+  RunOptions o;
+  o.silhouettes.threshold = 0.19;
+  o.silhouettes.mode = vision::ThresholdMode::kFixed;
+  o.silhouettes.open_px = o.silhouettes.close_px = 0;
+  o.silhouettes.dilate_px = 10;
+  o.silhouettes.erode_px = 7;
+  const RunResult r = pipeline::Run(dino, o);
+  ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
+  EXPECT_FALSE(r.truth_known);
+  EXPECT_FALSE(r.true_grasp);
+  EXPECT_FALSE(r.object);
+  const auto& plan = r.planning->final_plan;
+  EXPECT_EQ(plan.positions.size(), 3u);
+  EXPECT_LE(plan.metrics.equilateral_error_deg, 3.0);
+  EXPECT_LE(plan.metrics.com_plane_distance_m, 0.003);
+  ASSERT_TRUE(r.planning->hand);
+  EXPECT_TRUE(r.planning->hand->reachable);
+  const PlanningAttempt& kept =
+      r.planning->attempts[static_cast<size_t>(r.planning->chosen_attempt)];
+  EXPECT_TRUE(kept.good());
+  EXPECT_FALSE(std::isfinite(r.planning->hand->min_table_clearance_m));  // no support plane
+  ASSERT_TRUE(r.trajectory);
+  EXPECT_EQ(r.trajectory->status, traj::TrajectoryStatus::kOk);
 }
 
 TEST(Run, StopsAfterTheLastStageAskedFor) {
@@ -156,22 +194,27 @@ TEST(Run, TheResultCarriesTheOptionsItWasComputedWith) {
 }
 
 TEST(Run, BadOptionsAndHandsAreNamedBeforeAnyWork) {
-  RunOptions o;
-  o.trajectory.max_speed = -1;
-  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "max_speed = -1: must be > 0 m/s");
-  o = RunOptions{};
-  o.planning.iterations_per_snapshot = 0;
-  VISGRASP_EXPECT_THROW_MESSAGE(o.Validate(), "iterations_per_snapshot = 0: must be >= 1");
-  o = RunOptions{};
-  o.reconstruction.snapshot_every = 0;
-  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "reconstruction.snapshot_every = 0");
-  o = RunOptions{};
-  o.hand = "octopus";
-  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "octopus");
-  o = RunOptions{};
-  o.preshape.fingers = 5;
-  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), o), "5");  // radial4 has 4 fingers
-  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), nullptr, RunOptions{}),
+  RunOptions speed;
+  speed.trajectory.max_speed = -1;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), speed),
+                                "max_speed = -1: must be > 0 m/s");
+  RunOptions iterations;
+  iterations.planning.iterations_per_snapshot = 0;
+  VISGRASP_EXPECT_THROW_MESSAGE(iterations.Validate(),
+                                "iterations_per_snapshot = 0: must be >= 1");
+  RunOptions snapshots;
+  snapshots.reconstruction.snapshot_every = 0;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), snapshots),
+                                "reconstruction.snapshot_every = 0");
+  RunOptions octopus;
+  octopus.hand = "octopus";
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), octopus), "octopus");
+  RunOptions five;
+  five.preshape.fingers = 5;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), five),
+                                "fingers = 5: the hand has 4 fingers");
+  const RunOptions defaults;
+  VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), nullptr, defaults),
                                 "hand = none: planning a grasp needs a hand");
 }
 
@@ -190,9 +233,9 @@ TEST(Run, TheRunFolderHoldsEveryFileResultJsonNames) {
   EXPECT_EQ(j["format"], "visgrasp.result/1");
   EXPECT_EQ(j["status"], "ok");
   EXPECT_EQ(j["stage"], "run");
-  for (const char* role : {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction",
-                           "snapshots", "trajectory", "trajectory_csv", "figure_evolution",
-                           "figure_grasp", "figure_silhouettes"}) {
+  for (const char* role :
+       {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction", "snapshots",
+        "trajectory", "trajectory_csv", "figure_evolution", "figure_grasp", "figure_silhouettes"}) {
     ASSERT_TRUE(j["files"].contains(role)) << role;
     EXPECT_TRUE(fs::exists(fs::path(dir) / j["files"][role].get<std::string>())) << role;
   }

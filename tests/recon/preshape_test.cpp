@@ -170,14 +170,8 @@ TEST(Preshape, ViewsThatDoNotSurroundTheObjectAreUnbounded) {
   camera::ViewSet views =
       scene::RenderViews(sphere.mesh, scene::MakeEyeInHandCameras(sphere.mesh, rig));
   views.source = "views.yaml";
-  try {
-    Preshape(views, vision::ExtractSilhouettes(views));
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("views.yaml: bounding polyhedron = unbounded"),
-              std::string::npos)
-        << e.what();
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(Preshape(views, vision::ExtractSilhouettes(views)),
+                                "views.yaml: bounding polyhedron = unbounded");
 }
 
 TEST(Preshape, InconsistentCalibrationGivesAnEmptyPolyhedron) {
@@ -186,14 +180,8 @@ TEST(Preshape, InconsistentCalibrationGivesAnEmptyPolyhedron) {
   // One camera's pose is off by 30 cm: its viewing cone misses the others' intersection.
   views.views[3].camera.T_world_cam.translation += Eigen::Vector3d(0.0, 0.0, 0.3);
   views.source = "views.yaml";
-  try {
-    Preshape(views, vision::ExtractSilhouettes(views));
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("views.yaml: bounding polyhedron = empty"),
-              std::string::npos)
-        << e.what();
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(Preshape(views, vision::ExtractSilhouettes(views)),
+                                "views.yaml: bounding polyhedron = empty");
 }
 
 // An offset section: every contact on the ellipsoid, in the plane `offset` semi-axes along
@@ -232,12 +220,7 @@ TEST(Preshape, OffsetSectionsLieOnTheEllipsoidAwayFromTheSupport) {
 TEST(Preshape, BadOptionsAreNamed) {
   PreshapeOptions o;
   o.fingers = 1;
-  try {
-    o.Validate();
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_EQ(std::string(e.what()), "PreshapeOptions.fingers = 1: must be in [2, 8]");
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(o.Validate(), "PreshapeOptions.fingers = 1: must be in [2, 8]");
 }
 
 TEST(Preshape, ConvexHullOfACubeIsClosed) {

@@ -103,10 +103,6 @@ TEST(Reconstruction, SphereEndsOnTheVisualHull) {
   EXPECT_LT(acc.to_hull_mean_px, 0.5);
   // The hull of 13 views is a little larger than the sphere: the distance to the true sphere.
   EXPECT_LT(acc.to_truth_mean_mm, 1.5);
-  std::printf(
-      "sphere: %d steps, hull %.3f mm mean / %.3f max, true sphere %.3f mm mean / %.3f max\n",
-      r.stats.steps, acc.to_hull_mean_mm, acc.to_hull_max_mm, acc.to_truth_mean_mm,
-      acc.to_truth_max_mm);
 }
 
 void ExpectGoodReconstruction(const Scene& s, const std::string& name) {
@@ -117,11 +113,6 @@ void ExpectGoodReconstruction(const Scene& s, const std::string& name) {
                                    s.object.mesh.empty() ? nullptr : &s.object.mesh);
   EXPECT_GE(acc.consistent_fraction, 0.98) << name;
   EXPECT_LE(acc.to_hull_mean_px, 1.5) << name;
-  std::printf(
-      "%-22s %5d steps %8.1f ms  never-inside %d  consistent %.4f  hull %.3f px (%.3f mm)  truth "
-      "%.2f mm\n",
-      name.c_str(), r.stats.steps, r.stats.time_ms, r.stats.points_never_inside,
-      acc.consistent_fraction, acc.to_hull_mean_px, acc.to_hull_mean_mm, acc.to_truth_mean_mm);
 }
 
 TEST(Reconstruction, EveryProceduralObjectReachesEquilibriumOnItsHull) {

@@ -111,16 +111,11 @@ TEST(Objects, SizeRescalesMeshAndImplicitTogether) {
 }
 
 TEST(Objects, UnknownNameAndMissingFileAreErrors) {
-  try {
-    LoadObject("dragon");
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("dragon: no such mesh file, nor a procedural object"),
-              std::string::npos)
-        << e.what();
-  }
-  EXPECT_THROW(MakeProceduralObject("dragon"), core::Error);
-  EXPECT_THROW(LoadObject("teddy", 0, "w"), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadObject("dragon"),
+                                "dragon: no such mesh file, nor a procedural object");
+  VISGRASP_EXPECT_THROW_MESSAGE(MakeProceduralObject("dragon"),
+                                "object = dragon: unknown procedural object");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadObject("teddy", 0, "w"), "up = w: must be one of x, y, z");
 }
 
 TEST(Objects, MeshFilesAreRescaledAndPlacedOnTheTable) {

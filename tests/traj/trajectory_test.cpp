@@ -88,9 +88,6 @@ void ExpectGoodTrajectory(const hand::HandModel& h, int n_f, double delta_f) {
     EXPECT_EQ(again.points[k].velocities, t.points[k].velocities);
     EXPECT_EQ(again.points[k].time_from_start, t.points[k].time_from_start);
   }
-  std::printf("%s: %.2f s, %d via points, RMS %.4f mm, final %.4f mm, approach %.3f deg\n",
-              h.name.c_str(), t.duration_s, t.via_points, 1e3 * t.tracking[0].rms_error_m,
-              1e3 * t.tracking[0].final_to_contact_m, t.tracking[0].approach_angle_deg);
 }
 
 TEST(Trajectory, ShippedHandsTrackTheirPaths) {
@@ -173,12 +170,8 @@ TEST(Trajectory, BadInputIsAStatusOrANamedError) {
   // Options: K T_s >= 2 is unstable.
   TrajectoryOptions unstable;
   unstable.gain = 2500;
-  try {
-    PlanTrajectory(h, SyntheticMotion(h, 3, 0.02, 20), unstable);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("gain = 2500"), std::string::npos) << e.what();
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(PlanTrajectory(h, SyntheticMotion(h, 3, 0.02, 20), unstable),
+                                "gain = 2500");
 }
 
 TEST(Trajectory, FilesFollowTheRosTrajectoryLayout) {
@@ -199,7 +192,8 @@ TEST(Trajectory, FilesFollowTheRosTrajectoryLayout) {
   const std::string text((std::istreambuf_iterator<char>(js)), {});
   EXPECT_NE(text.find("\"format\": \"visgrasp.trajectory/1\""), std::string::npos);
   EXPECT_NE(text.find("\"time_from_start\""), std::string::npos);
-  EXPECT_THROW(WriteTrajectoryJson("/nonexistent/dir/t.json", t), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(WriteTrajectoryJson("/nonexistent/dir/t.json", t),
+                                "/nonexistent/dir/t.json: cannot open for writing");
 }
 
 }  // namespace

@@ -61,21 +61,11 @@ TEST(Silhouette, EmptyAndFullMasksAreErrorsNamingTheView) {
   v.image = core::Image();
   v.mask_file = "masks/view_000.png";
   std::fill(v.mask.pixels.begin(), v.mask.pixels.end(), 0);
-  try {
-    ExtractSilhouette(v);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              "masks/view_000.png: view view_000 = 0 pixels: empty "
-              "silhouette: no object found (check the mask or the threshold)");
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouette(v),
+                                "masks/view_000.png: view view_000 = 0 pixels: empty "
+                                "silhouette: no object found (check the mask or the threshold)");
   std::fill(v.mask.pixels.begin(), v.mask.pixels.end(), 255);
-  try {
-    ExtractSilhouette(v);
-    FAIL();
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("covers the whole image"), std::string::npos) << e.what();
-  }
+  VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouette(v), "covers the whole image");
 }
 
 TEST(Silhouette, CentroidOfASphereTriangulatesWithinHalfAMillimetre) {
@@ -92,7 +82,7 @@ TEST(Silhouette, CentroidOfASphereTriangulatesWithinHalfAMillimetre) {
 TEST(Silhouette, SingleViewCannotTriangulate) {
   camera::ViewSet views = SphereViews(1);
   const auto sil = ExtractSilhouettes(views);
-  EXPECT_THROW(TriangulateCentroid(views, sil), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(TriangulateCentroid(views, sil), "views = 1: at least 2 views");
 }
 
 TEST(SilhouetteLookup, InsideOutsideAndUnknown) {

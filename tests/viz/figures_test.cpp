@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/scene/objects.hpp"
@@ -52,9 +54,9 @@ TEST(Figures, SheetsAndBadInput) {
   EXPECT_EQ(sheet.height, 2 * 24);
   EXPECT_EQ(sheet.at(0, 0, 0), 200);    // a tile
   EXPECT_EQ(sheet.at(40, 30, 0), 255);  // the empty sixth place
-  EXPECT_THROW(ContactSheet({}), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(ContactSheet({}), "tiles = 0: a contact sheet needs images");
   const camera::Camera cam = FigureCamera(Vector3d::Zero(), Vector3d::UnitX(), 0.1);
-  EXPECT_THROW(EvolutionFigure(cam, {}, nullptr), core::Error);
+  VISGRASP_EXPECT_THROW_MESSAGE(EvolutionFigure(cam, {}, nullptr), "snapshots = 0");
 }
 
 }  // namespace

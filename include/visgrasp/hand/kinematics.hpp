@@ -40,7 +40,7 @@ struct IkOptions {
 struct IkResult {
   IkStatus status = IkStatus::kUnreachable;
   Eigen::VectorXd q;    ///< inside the limits; the best found when unreachable
-  double residual = 0;  ///< m, |target - FK(q)|
+  double residual_m = 0;  ///< |target - FK(q)|
   int iterations = 0;
 };
 
@@ -53,6 +53,23 @@ IkResult SolveIk(const HandModel& model, HandData& data, int f, const Eigen::Vec
 /// sigma_min / sigma_max of the 3 x n fingertip Jacobian (0 when singular; for n < 3 uses the
 /// n singular values).
 double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J);
+
+/// The damping of a damped least-squares step.
+struct DlsDamping {
+  double lambda = 0;  ///< m; constant, or the largest value near a singularity
+  /// 0: constant damping. Else the damping grows from 0 as sigma_min / sigma_max of J falls
+  /// below this threshold: lambda^2 (1 - (sigma_min / (threshold sigma_max))^2).
+  double singular_threshold = 0;
+};
+
+/// \brief One damped least-squares step for a fingertip velocity or error `v` (3, palm frame):
+/// dq = J^T (J J^T + lambda^2 I)^-1 v, J the 3 x dofs fingertip Jacobian at `q`. Joints at a
+/// limit (`lo`, `hi`) that the step would push further out are frozen and the step is taken
+/// again once without them. Shared by the IK (SolveIk) and the trajectories' CLIK.
+Eigen::VectorXd DampedLeastSquaresStep(Eigen::Matrix<double, 3, Eigen::Dynamic> J,
+                                       const Eigen::Vector3d& v, const Eigen::VectorXd& q,
+                                       const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                       const DlsDamping& damping);
 
 /// Joint-limit margin in [0, 1]: min over joints of 2 min(q - lo, hi - q) / (hi - lo).
 double JointLimitMargin(const Finger& finger, const Eigen::VectorXd& q);
@@ -90,7 +107,7 @@ Workspace FingerWorkspace(const HandModel& model, int f, int samples_per_joint =
 struct Placement {
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   std::vector<int> fingers;  ///< finger index assigned to each contact
-  double standoff = 0;       ///< m, palm to grasp plane
+  double standoff_m = 0;     ///< palm to grasp plane
 };
 Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& contacts_world,
                     const Eigen::Vector3d& plane_normal_world, const Eigen::Vector3d& centre_world);

@@ -92,7 +92,7 @@ struct RunTimings {
 /// Everything a run computed, typed; result.json is written from it.
 struct RunResult {
   RunStatus status = RunStatus::kOk;
-  std::string message = "ok";  ///< "ok", or why not (one line)
+  std::string message = "ok";      ///< "ok", or why not (one line)
   Stage stage = Stage::kPreshape;  ///< the last stage that ran
   /// The options the run was computed with (the progress callback dropped), so that a front
   /// end reports the mu, cone edges or delta_f that were used, not the defaults.
@@ -107,9 +107,9 @@ struct RunResult {
   std::optional<PlanningResult> planning;  ///< its reconstruction is moved to `reconstruction`
   std::string hand_name;                   ///< the hand that planned, when a plan ran
   std::optional<traj::Trajectory> trajectory;
-  std::optional<eval::TrueGrasp> true_grasp;  ///< the grasp closed onto the true object
-  std::optional<mesh::TriangleMesh> object;   ///< the true object, world frame, when known
-  std::vector<core::Image> overlays;          ///< per view, with outputs.silhouette_overlays
+  std::optional<eval::TrueGrasp> true_grasp;   ///< the grasp closed onto the true object
+  std::optional<mesh::TriangleMesh> object;    ///< the true object, world frame, when known
+  std::vector<core::Image> overlays;           ///< per view, with outputs.silhouette_overlays
   std::map<std::string, core::Image> figures;  ///< file name -> figure, with outputs.figures
   RunTimings timing;
 

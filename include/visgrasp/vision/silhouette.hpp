@@ -86,6 +86,12 @@ class SilhouetteLookup {
  public:
   SilhouetteLookup(const camera::ViewSet& views, const std::vector<Silhouette>& silhouettes,
                    bool unknown_is_inside = true, bool use_support_plane = true);
+  // Each view's data points into cameras_: a copy would point into the original. Moving keeps
+  // the vectors' buffers, and so the pointers.
+  SilhouetteLookup(const SilhouetteLookup&) = delete;
+  SilhouetteLookup& operator=(const SilhouetteLookup&) = delete;
+  SilhouetteLookup(SilhouetteLookup&&) = default;
+  SilhouetteLookup& operator=(SilhouetteLookup&&) = default;
 
   size_t size() const { return views_.size(); }
   /// Membership of `p_world` in view `i`.
@@ -99,7 +105,7 @@ class SilhouetteLookup {
  private:
   struct ViewData {
     Eigen::Matrix<double, 3, 4> P;  // pixels ~ P [p; 1] (no distortion)
-    const camera::Camera* camera;   // for distorted cameras
+    const camera::Camera* camera;   // for distorted cameras: points into cameras_
     bool distorted;
     int width, height;
     std::vector<std::uint8_t> mask;  // 0 / 1

@@ -1,0 +1,40 @@
+# The consumer test: install the build tree into a staging prefix, then build and run a small
+# program against it twice, with find_package(visgrasp) and with pkg-config.
+# cmake -DBUILD_DIR=... -DSOURCE_DIR=... -DCXX=... -P run.cmake
+set(stage ${BUILD_DIR}/export-test/stage)
+set(work ${BUILD_DIR}/export-test)
+file(REMOVE_RECURSE ${work})
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT code EQUAL 0)
+    string(REPLACE ";" " " cmd "${ARGN}")
+    message(FATAL_ERROR "failed (${code}): ${cmd}\n${out}\n${err}")
+  endif()
+  message(STATUS "${out}")
+endfunction()
+run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${stage})
+foreach(f include/visgrasp/pipeline/run.hpp share/visgrasp/hands/radial3.urdf)
+  if(NOT EXISTS ${stage}/${f})
+    message(FATAL_ERROR "the install lacks ${f}")
+  endif()
+endforeach()
+# Relocatable: move the staged install before using it.
+file(RENAME ${stage} ${work}/moved)
+set(stage ${work}/moved)
+file(REAL_PATH ${stage}/share/visgrasp data)
+run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/cmake_export -B ${work}/build
+    -DCMAKE_PREFIX_PATH=${stage} -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX})
+run(${CMAKE_COMMAND} --build ${work}/build)
+run(${work}/build/consumer ${data})
+# pkg-config, as a Makefile user would.
+file(GLOB pc_dir LIST_DIRECTORIES true ${stage}/lib*/pkgconfig ${stage}/lib/*/pkgconfig)
+set(ENV{PKG_CONFIG_PATH} "${pc_dir}")
+execute_process(COMMAND pkg-config --cflags --libs visgrasp RESULT_VARIABLE code
+                OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(NOT code EQUAL 0)
+  message(FATAL_ERROR "pkg-config --cflags --libs visgrasp failed (${code}) with ${pc_dir}")
+endif()
+separate_arguments(flags UNIX_COMMAND "${flags}")
+run(${CXX} ${SOURCE_DIR}/tests/cmake_export/consumer.cpp ${flags} -o ${work}/consumer_pc)
+set(ENV{LD_LIBRARY_PATH} "${stage}/lib")
+run(${work}/consumer_pc ${data})
