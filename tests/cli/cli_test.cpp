@@ -13,6 +13,7 @@
 #include "visgrasp/camera/view_set.hpp"
 #include "visgrasp/core/image.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/run.hpp"
 
 namespace visgrasp {
 namespace {
@@ -133,11 +134,19 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
 }
 
-// A rendered view set on disk whose masks or cameras a test then spoils.
-std::string RenderSet(const std::string& dir, const std::string& extra = "", int views = 8) {
-  const Outcome o = RunCli("render --object sphere --views " + std::to_string(views) +
-                           " --distance 0.5 " + extra + " --out " + dir);
-  EXPECT_EQ(o.code, 0) << o.out;
+// A view set of the sphere on disk (written in-process: only the command under test runs as a
+// process) whose masks or cameras a test then spoils. `aside`: cameras that do not surround it.
+std::string RenderSet(const std::string& dir, bool aside = false, int views = 8) {
+  pipeline::SceneSource s;
+  s.object = "sphere";
+  s.rig.views = views;
+  s.rig.distance = 0.5;
+  if (aside) {
+    s.rig.jitter = 0;
+    s.rig.azimuth_range_deg = 2;
+    s.rig.elevation_min_deg = s.rig.elevation_max_deg = 0;
+  }
+  pipeline::WriteScene(dir, pipeline::LoadScene(s));
   return dir;
 }
 
@@ -175,9 +184,8 @@ TEST(Cli, PreshapeBadInputExitsTwo) {
   SetMask(empty + "/masks/view_002.png", 0);
   const std::string full = RenderSet(dir + "/full");
   SetMask(full + "/masks/view_005.png", 255);
-  const std::string single = RenderSet(dir + "/single", "", 1);
-  const std::string aside = RenderSet(
-      dir + "/aside", "--jitter 0 --azimuth-range 2 --elevation-min 0 --elevation-max 0", 3);
+  const std::string single = RenderSet(dir + "/single", false, 1);
+  const std::string aside = RenderSet(dir + "/aside", true, 3);
   const std::string wrong = RenderSet(dir + "/wrong");
   {  // one camera moved 30 cm up: inconsistent calibration
     std::ifstream in(wrong + "/views.yaml");
@@ -209,7 +217,7 @@ TEST(Cli, PreshapeBadInputExitsTwo) {
 
 TEST(Cli, BadCalibrationExitsTwoNamingFileFieldAndValue) {
   const std::string dir = testing::TempDir("cli_calib");
-  const std::string set = RenderSet(dir + "/set", "", 2);
+  const std::string set = RenderSet(dir + "/set", false, 2);
   std::ifstream in(set + "/views.yaml");
   std::stringstream t;
   t << in.rdbuf();
@@ -393,7 +401,8 @@ TEST(Cli, RunWritesEveryFileItsResultNames) {
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
   const std::string dir = testing::TempDir("cli_unreachable");
   const Outcome o =
-      RunCli("plan --object box --size 0.4 --hand radial3 --fingers 3 --out " + dir + "/p");
+      RunCli("plan --object box --size 0.4 --hand radial3 --fingers 3 --no-fallback --out " + dir +
+             "/p");
   EXPECT_EQ(o.code, 1) << o.out;
   const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
   EXPECT_NE(r["status"].get<std::string>().find("no grasp found"), std::string::npos)
