@@ -126,12 +126,17 @@ BENCHMARK(BM_Trajectory)->Unit(benchmark::kMillisecond);
 // lookup, reconstruction and planning in two threads with the radial3 barrier and the planner's
 // check, the reconstruction's accuracy against a dense hull and the truth, the grasp closed
 // onto the true object, the trajectories with CLIK). Argument 1: the figures too (as `run`
-// without --no-figures).
+// without --no-figures); 2: without the dense visual hull of the accuracy figures (as `run
+// --no-figures --no-dense-hull`); 3: no evaluation at all (RunOptions::evaluate = false: the
+// pipeline alone, as a robot would run it, and as this benchmark measured before 15 December,
+// then with the true-object grasp's 3 ms).
 static void BM_RunDefaultScene(benchmark::State& state) {
   const pipeline::Scene& scene = bench::Teddy();
   pipeline::RunOptions o;
   o.hand = "radial3";
-  o.outputs.figures = state.range(0) != 0;
+  o.outputs.figures = state.range(0) == 1;
+  o.accuracy.carve_hull = state.range(0) < 2;
+  o.evaluate = state.range(0) != 3;
   o.outputs.snapshots = o.outputs.figures;  // as the command line keeps them for the figure
   pipeline::RunTimings sum;
   for (auto _ : state) {
@@ -152,10 +157,13 @@ static void BM_RunDefaultScene(benchmark::State& state) {
   state.counters["trajectory_ms"] = sum.trajectory_ms / n;
   state.counters["evaluation_ms"] = sum.evaluation_ms / n;
   if (o.outputs.figures) state.counters["figures_ms"] = sum.figures_ms / n;
-  state.SetLabel(o.outputs.figures ? "visgrasp run's computation, with figures"
-                                   : "visgrasp run --no-figures's computation (no files)");
+  const char* labels[4] = {"visgrasp run --no-figures's computation (no files)",
+                           "visgrasp run's computation, with figures",
+                           "visgrasp run --no-figures --no-dense-hull",
+                           "the pipeline without evaluation (library, evaluate = false)"};
+  state.SetLabel(labels[state.range(0)]);
 }
-BENCHMARK(BM_RunDefaultScene)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RunDefaultScene)->DenseRange(0, 3)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_EvaluateReconstruction(benchmark::State& state) {
   const Prepared p = DefaultScene();

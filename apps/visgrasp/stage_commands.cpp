@@ -35,7 +35,14 @@ CLI::App* AddStage(CLI::App& app, const std::string& name, const std::string& he
                   "folder with views.yaml, or a Middlebury folder");
   AddObjectOptions(cmd, f.scene, false);
   AddSilhouetteOptions(cmd, f.options.silhouettes);
-  if (stage >= Stage::kReconstruction) AddReconOptions(cmd, f);
+  if (stage >= Stage::kReconstruction) {
+    AddReconOptions(cmd, f);
+    cmd->add_flag(
+        "--no-dense-hull", [&f](std::int64_t) { f.options.accuracy.carve_hull = false; },
+        "skip the dense visual hull carved for the accuracy figures (most of a run's time: "
+        "0.4 s on the default scene); result.json then has no evaluation.reconstruction."
+        "dense_hull");
+  }
   if (stage >= Stage::kPlan) AddPlanOptions(cmd, f);
   if (stage >= Stage::kTrajectory) AddTrajOptions(cmd, f.options.trajectory);
   cmd->add_option("--fingers", f.options.preshape.fingers, "number of fingers n_f")

@@ -129,18 +129,17 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
   }
   if (r.reconstruction_accuracy) {
     const auto& a = *r.reconstruction_accuracy;
-    json acc = {{"consistent_fraction", a.consistent_fraction},
-                {"consistent_points", a.consistent_points},
-                {"mean_outside_px", a.mean_outside_px},
-                {"max_outside_px", a.max_outside_px},
-                {"mean_border_px", a.mean_border_px},
-                {"metres_per_pixel", a.metres_per_pixel},
-                {"dense_hull",
-                 {{"voxel_mm", a.hull_voxel_mm},
-                  {"voxels", a.hull_voxels},
-                  {"mean_mm", a.to_hull_mean_mm},
-                  {"max_mm", a.to_hull_max_mm},
-                  {"mean_px", a.to_hull_mean_px}}}};
+    json acc = {
+        {"consistent_fraction", a.consistent_fraction}, {"consistent_points", a.consistent_points},
+        {"mean_outside_px", a.mean_outside_px},         {"max_outside_px", a.max_outside_px},
+        {"mean_border_px", a.mean_border_px},           {"metres_per_pixel", a.metres_per_pixel}};
+    if (a.hull_voxels > 0) {  // not carved with accuracy.carve_hull = false (--no-dense-hull)
+      acc["dense_hull"] = {{"voxel_mm", a.hull_voxel_mm},
+                           {"voxels", a.hull_voxels},
+                           {"mean_mm", a.to_hull_mean_mm},
+                           {"max_mm", a.to_hull_max_mm},
+                           {"mean_px", a.to_hull_mean_px}};
+    }
     if (a.truth_known) {
       acc["true_surface"] = {
           {"mean_mm", a.to_truth_mean_mm}, {"max_mm", a.to_truth_max_mm}, {"coverage", a.coverage}};

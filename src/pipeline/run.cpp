@@ -160,6 +160,7 @@ int ExitCode(RunStatus status) {
 
 void RunOptions::Validate() const {
   silhouettes.Validate();
+  accuracy.Validate();
   preshape.Validate();
   reconstruction.Validate();
   if (last_stage >= Stage::kPlan) {
@@ -238,7 +239,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     const auto t = Clock::now();
     const auto& rec = *r.reconstruction;
     r.reconstruction_accuracy = eval::EvaluateReconstruction(
-        views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth);
+        views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth, options.accuracy);
     r.timing.evaluation_ms += MsSince(t);
   };
   if (!planning) {

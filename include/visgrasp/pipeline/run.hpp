@@ -64,9 +64,12 @@ struct RunOptions {
   /// The hand for `Run(scene, options)`: a shipped hand's name or a URDF file.
   std::string hand = "radial4";
   hand::HandOptions hand_options;
-  /// Compare with the truth when the scene has it, and the reconstruction with the silhouettes
-  /// (a dense visual hull: a few milliseconds).
+  /// Compare the reconstruction with the silhouettes (and the truth when the scene has it) and
+  /// close the grasp onto the true object.
   bool evaluate = true;
+  /// The reconstruction's accuracy figures. Its dense visual hull (carve_hull) is the costly
+  /// part: about 0.4 s of the default scene's 0.47 s; carve_hull = false leaves it out.
+  eval::AccuracyOptions accuracy;
   OutputOptions outputs;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
