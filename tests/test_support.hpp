@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "visgrasp/core/error.hpp"
@@ -25,36 +26,35 @@ inline std::string SharedData(const std::string& rel) {
     }                                                                                \
   } while (false)
 
-/// Expects `statement` to throw core::Error of `kind` whose message contains `substring` (as
-/// Drake's DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the contract, not only the type.
-#define VISGRASP_EXPECT_ERROR(statement, error_kind, substring)                              \
-  do {                                                                                       \
-    bool visgrasp_thrown = false;                                                            \
-    try {                                                                                    \
-      statement;                                                                             \
-    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                \
-      visgrasp_thrown = true;                                                                \
-      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)       \
-          << "expected \"" << (substring) << "\" in the message: " << visgrasp_error.what(); \
-      EXPECT_EQ(static_cast<int>(visgrasp_error.kind()), static_cast<int>(error_kind))       \
-          << visgrasp_error.what();                                                          \
-    }                                                                                        \
-    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";          \
+/// The checks of VISGRASP_EXPECT_ERROR on a caught error.
+inline void ExpectError(const core::Error& error, const std::string& substring,
+                        std::optional<core::ErrorKind> kind) {
+  EXPECT_NE(std::string(error.what()).find(substring), std::string::npos)
+      << "expected \"" << substring << "\" in the message: " << error.what();
+  if (kind) {
+    EXPECT_EQ(static_cast<int>(error.kind()), static_cast<int>(*kind)) << error.what();
+  }
+}
+
+/// Expects `statement` to throw core::Error of `error_kind` (std::nullopt: any) whose message
+/// contains `substring` (as Drake's DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the
+/// contract, not only the type.
+#define VISGRASP_EXPECT_ERROR(statement, error_kind, substring)                      \
+  do {                                                                               \
+    SCOPED_TRACE(#statement);                                                        \
+    bool visgrasp_thrown = false;                                                    \
+    try {                                                                            \
+      statement;                                                                     \
+    } catch (const ::visgrasp::core::Error& visgrasp_error) {                        \
+      visgrasp_thrown = true;                                                        \
+      ::visgrasp::testing::ExpectError(visgrasp_error, substring, error_kind);       \
+    }                                                                                \
+    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";  \
   } while (false)
 
 /// As VISGRASP_EXPECT_ERROR, whatever the error's kind.
-#define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring)                                  \
-  do {                                                                                       \
-    bool visgrasp_thrown = false;                                                            \
-    try {                                                                                    \
-      statement;                                                                             \
-    } catch (const ::visgrasp::core::Error& visgrasp_error) {                                \
-      visgrasp_thrown = true;                                                                \
-      EXPECT_NE(std::string(visgrasp_error.what()).find(substring), std::string::npos)       \
-          << "expected \"" << (substring) << "\" in the message: " << visgrasp_error.what(); \
-    }                                                                                        \
-    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";          \
-  } while (false)
+#define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring) \
+  VISGRASP_EXPECT_ERROR(statement, std::nullopt, substring)
 
 /// A fresh, empty temporary folder for one test.
 inline std::string TempDir(const std::string& name) {
