@@ -74,6 +74,9 @@ void RunHand(const HandFlags& f) {
   }
   std::printf("hand %s (%s): palm link %s, %zu fingers\n", h.name.c_str(), h.source.c_str(),
               h.palm_link.c_str(), h.size());
+  for (const auto& leaf : h.leaves)
+    std::printf("  leaf %-20s %s: %s\n", leaf.link.c_str(), leaf.finger ? "finger" : "not a finger",
+                leaf.reason.c_str());
   std::printf(
       "palm box centre %.4f %.4f %.4f, half extents %.4f %.4f %.4f m; palm normal %.3f %.3f %.3f\n",
       h.palm.centre.x(), h.palm.centre.y(), h.palm.centre.z(), h.palm.half_extents.x(),

@@ -168,6 +168,115 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
   return g;
 }
 
+// The links from the root down to `link`, root first.
+std::vector<urdf::LinkConstSharedPtr> Ancestry(const urdf::LinkConstSharedPtr& link) {
+  std::vector<urdf::LinkConstSharedPtr> chain;
+  for (auto l = link; l; l = l->getParent()) chain.push_back(l);
+  std::reverse(chain.begin(), chain.end());
+  return chain;
+}
+
+// The deepest link above (or at) every tip. With one tip: the parent of its first movable joint.
+urdf::LinkConstSharedPtr DeepestCommonAncestor(const std::vector<urdf::LinkConstSharedPtr>& tips) {
+  std::vector<urdf::LinkConstSharedPtr> common = Ancestry(tips.front());
+  if (tips.size() == 1) {
+    for (const auto& l : common)
+      if (Movable(l->parent_joint)) return l->getParent();
+    return common.front();
+  }
+  for (size_t t = 1; t < tips.size(); ++t) {
+    const auto chain = Ancestry(tips[t]);
+    size_t k = 0;
+    while (k < common.size() && k < chain.size() && common[k]->name == chain[k]->name) ++k;
+    common.resize(k);
+  }
+  return common.back();
+}
+
+// The top link of the rigid body `link` belongs to: up through fixed joints (the palm's
+// geometry may sit on a link above the one the fingers branch from).
+urdf::LinkConstSharedPtr RigidTop(urdf::LinkConstSharedPtr link) {
+  while (link->getParent() && !Movable(link->parent_joint)) link = link->getParent();
+  return link;
+}
+
+// Fingertips among the leaves below `palm` (see HandOptions::finger_tips), with a report line
+// per leaf, in URDF order.
+std::vector<urdf::LinkConstSharedPtr> FindFingertips(const urdf::LinkConstSharedPtr& palm,
+                                                     const std::string& urdf_dir,
+                                                     std::vector<LeafReport>& report) {
+  std::vector<urdf::LinkConstSharedPtr> leaves;
+  Leaves(palm, leaves);
+  // The last movable joint above each leaf (below the palm), and the movable joints above it.
+  struct Leaf {
+    urdf::LinkConstSharedPtr link;
+    std::string last_joint;                  // empty: none
+    std::vector<std::string> movable_above;  // every movable joint on its path
+  };
+  std::vector<Leaf> info;
+  for (const auto& leaf : leaves) {
+    Leaf l{leaf, "", {}};
+    for (const auto& link : PathFrom(palm, leaf)) {
+      if (link->name == palm->name || !Movable(link->parent_joint)) continue;
+      l.movable_above.push_back(link->parent_joint->name);
+      l.last_joint = link->parent_joint->name;
+    }
+    info.push_back(l);
+  }
+  auto moves_others = [&](const Leaf& l) {
+    for (const auto& other : info) {
+      if (other.last_joint.empty() || other.last_joint == l.last_joint) continue;
+      if (std::find(other.movable_above.begin(), other.movable_above.end(), l.last_joint) !=
+          other.movable_above.end())
+        return other.link->name;
+    }
+    return std::string();
+  };
+  // Distance of a leaf's tip point from its last joint's child link (the finger's last link).
+  auto reach = [&](const Leaf& l) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (auto link = l.link; link && link->parent_joint && link->parent_joint->name != l.last_joint;
+         link = link->getParent())
+      T = ToIsometry(link->parent_joint->parent_to_joint_origin_transform) * T;
+    return T.translation().norm();
+  };
+  std::vector<urdf::LinkConstSharedPtr> tips;
+  for (size_t i = 0; i < info.size(); ++i) {
+    const Leaf& l = info[i];
+    if (l.last_joint.empty()) {
+      report.push_back({l.link->name, false,
+                        "no movable joint between the palm " + palm->name + " and this leaf"});
+      continue;
+    }
+    const std::string other = moves_others(l);
+    if (!other.empty()) {
+      report.push_back({l.link->name, false,
+                        "its last movable joint " + l.last_joint + " also moves " + other +
+                            " (a wrist or arm joint, above the palm)"});
+      continue;
+    }
+    // Leaves that end the same chain: the one with a collision sphere, else the farthest.
+    size_t best = i;
+    for (size_t k = 0; k < info.size(); ++k) {
+      if (k == i || info[k].last_joint != l.last_joint) continue;
+      const bool sphere_k = !Geometry(info[k].link, urdf_dir).sphere_centres.empty();
+      const bool sphere_b = !Geometry(info[best].link, urdf_dir).sphere_centres.empty();
+      if ((sphere_k && !sphere_b) ||
+          (sphere_k == sphere_b && reach(info[k]) > reach(info[best]) + 1e-9))
+        best = k;
+    }
+    if (best != i) {
+      report.push_back({l.link->name, false,
+                        "ends the same chain (after " + l.last_joint + ") as the fingertip " +
+                            info[best].link->name});
+      continue;
+    }
+    report.push_back({l.link->name, true, "fingertip (last movable joint " + l.last_joint + ")"});
+    tips.push_back(l.link);
+  }
+  return tips;
+}
+
 }  // namespace
 
 Eigen::VectorXd Finger::Lower() const {
@@ -232,27 +341,20 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
   urdf::LinkConstSharedPtr palm =
       o.palm_link.empty() ? urdf->getRoot() : urdf->getLink(o.palm_link);
   if (!palm) core::ThrowInvalid(source, "palm_link", o.palm_link, "no such link in the URDF");
-  model.palm_link = palm->name;
 
   std::vector<urdf::LinkConstSharedPtr> tips;
   if (o.finger_tips.empty()) {
-    std::vector<urdf::LinkConstSharedPtr> leaves;
-    Leaves(palm, leaves);
-    for (const auto& leaf : leaves) {
-      for (auto l = leaf; l && l->name != palm->name; l = l->getParent()) {
-        if (Movable(l->parent_joint)) {
-          tips.push_back(leaf);
-          break;
-        }
-      }
-    }
+    tips = FindFingertips(palm, urdf_dir, model.leaves);
+    if (o.palm_link.empty() && !tips.empty()) palm = RigidTop(DeepestCommonAncestor(tips));
   } else {
     for (const auto& name : o.finger_tips) {
       auto link = urdf->getLink(name);
       if (!link) core::ThrowInvalid(source, "fingertip link", name, "no such link in the URDF");
       tips.push_back(link);
+      model.leaves.push_back({name, true, "named"});
     }
   }
+  model.palm_link = palm->name;
   if (tips.empty()) {
     core::ThrowInvalid(
         source, "fingers", "0",

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
@@ -70,6 +72,80 @@ TEST(HandModel, BarrettHasThreeFingersAndEightJoints) {
   EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].lower, -2.44);
   // The distal links have no sphere: the tip is the collision box centre farthest out.
   EXPECT_GT(h.fingers[0].tip_point.norm(), 0.04);
+}
+
+// The Shadow hand's URDF hangs the palm from a forearm through two wrist joints, and has an
+// end-effector frame and an IMU on the palm: 5 fingers from the palm, the wrist left to the arm.
+TEST(HandModel, ShadowHasFiveFingersFromItsPalm) {
+  VISGRASP_REQUIRE_SHARED("hands/shadow_hand/shadow_hand_right.urdf");
+  const HandModel h = LoadHand(testing::SharedData("hands/shadow_hand/shadow_hand_right.urdf"));
+  EXPECT_EQ(h.palm_link, "palm");
+  ASSERT_EQ(h.size(), 5u);
+  std::map<std::string, size_t> joints;
+  for (const auto& f : h.fingers) {
+    joints[f.tip_link] = f.joints.size();
+    for (const auto& j : f.joints) EXPECT_EQ(j.name.rfind("WR", 0), std::string::npos) << j.name;
+  }
+  const std::map<std::string, size_t> expected = {
+      {"fftip", 4}, {"mftip", 4}, {"rftip", 4}, {"lftip", 5}, {"thtip", 5}};
+  EXPECT_EQ(joints, expected);
+  ASSERT_EQ(h.leaves.size(), 7u);
+  for (const auto& leaf : h.leaves) {
+    if (leaf.link == "ee_link" || leaf.link == "imu") {
+      EXPECT_FALSE(leaf.finger) << leaf.link;
+      EXPECT_NE(leaf.reason.find("WRJ1 also moves"), std::string::npos) << leaf.reason;
+    } else {
+      EXPECT_TRUE(leaf.finger) << leaf.link << ": " << leaf.reason;
+    }
+  }
+}
+
+TEST(HandModel, AbilityHasFiveFingers) {
+  VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
+  const HandModel h = LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
+  EXPECT_EQ(h.palm_link, "base_link");  // the fingers branch below it through fixed joints
+  ASSERT_EQ(h.size(), 5u);
+  for (const auto& f : h.fingers) EXPECT_GE(f.joints.size(), 2u) << f.tip_link;
+}
+
+// A finger that ends in two leaves (its tip and a sensor frame), a camera on the palm, and a
+// wrist joint above the palm: two fingers, the palm found below the wrist.
+TEST(HandModel, LeavesThatAreNotFingertipsAreReportedWithTheReason) {
+  const std::string limit = R"(<limit lower="-1" upper="1" effort="1" velocity="1"/>)";
+  auto joint = [&](const std::string& name, const std::string& type, const std::string& parent,
+                   const std::string& child, const std::string& xyz) {
+    return "<joint name='" + name + "' type='" + type + "'><parent link='" + parent +
+           "'/><child link='" + child + "'/><origin xyz='" + xyz + "'/><axis xyz='0 1 0'/>" +
+           (type == "fixed" ? "" : limit) + "</joint>";
+  };
+  const std::string xml =
+      "<robot name='h'><link name='forearm'/><link name='palm'/><link name='a1'/>"
+      "<link name='a2'/><link name='a_tip'><collision><geometry><sphere radius='0.01'/>"
+      "</geometry></collision></link><link name='a_sensor'/><link name='b1'/>"
+      "<link name='b_tip'/><link name='camera'/>" +
+      joint("wrist", "revolute", "forearm", "palm", "0 0 0.1") +
+      joint("a_j1", "revolute", "palm", "a1", "0.03 0 0") +
+      joint("a_j2", "revolute", "a1", "a2", "0 0 0.04") +
+      joint("a_fix", "fixed", "a2", "a_tip", "0 0 0.03") +
+      joint("a_sens", "fixed", "a2", "a_sensor", "0 0 0.01") +
+      joint("b_j1", "revolute", "palm", "b1", "-0.03 0 0") +
+      joint("b_fix", "fixed", "b1", "b_tip", "0 0 0.05") +
+      joint("cam", "fixed", "palm", "camera", "0 0.02 0") + "</robot>";
+  const HandModel h = LoadHandFromString(xml, "h.urdf");
+  EXPECT_EQ(h.palm_link, "palm");
+  ASSERT_EQ(h.size(), 2u);
+  EXPECT_EQ(h.fingers[0].tip_link, "a_tip");
+  EXPECT_EQ(h.fingers[0].joints.size(), 2u);  // a_j1, a_j2: not the wrist
+  EXPECT_EQ(h.fingers[1].tip_link, "b_tip");
+  std::map<std::string, std::string> why;
+  for (const auto& leaf : h.leaves) why[leaf.link] = (leaf.finger ? "yes: " : "no: ") + leaf.reason;
+  EXPECT_EQ(why.size(), 4u);
+  EXPECT_EQ(why["a_sensor"].rfind("no: ends the same chain (after a_j2) as the fingertip a_tip", 0),
+            0u)
+      << why["a_sensor"];
+  EXPECT_EQ(why["camera"].rfind("no: its last movable joint wrist also moves", 0), 0u)
+      << why["camera"];
+  EXPECT_EQ(why["a_tip"].rfind("yes: fingertip", 0), 0u) << why["a_tip"];
 }
 
 std::string ErrorOf(const std::string& xml, const HandOptions& o = {}) {

@@ -76,18 +76,34 @@ enum class TipPoint {
 
 struct HandOptions {
   std::string palm_link;                 ///< empty: the URDF's root link
-  std::vector<std::string> finger_tips;  ///< empty: every leaf reached through a movable joint
+  /// Empty: found automatically. Leaves are grouped by the last movable joint above them (one
+  /// finger may end in several leaves: a tip frame, a sensor); a group whose last joint also
+  /// moves other groups (a wrist) or that has no movable joint (a sensor on the palm) is not a
+  /// finger; the tip of a group is its leaf with a collision sphere, else the farthest one.
+  std::vector<std::string> finger_tips;
   TipPoint tip_point = TipPoint::kAuto;
   double default_capsule_radius = 0.01;  ///< m, for links without collision geometry
   bool require_limits = true;            ///< revolute/prismatic joints must have limits
+};
+
+/// Why a leaf link of the URDF was or was not taken as a fingertip (automatic discovery).
+struct LeafReport {
+  std::string link;
+  bool finger = false;
+  std::string reason;
 };
 
 /// \brief A hand: palm frame = the palm link's frame; fingers in URDF order of their tips.
 struct HandModel {
   std::string name;
   std::string source;  ///< the URDF file
+  /// The palm link: given (HandOptions::palm_link), else the deepest link that every finger
+  /// hangs from (joints above it, such as a wrist, belong to the arm).
   std::string palm_link;
   std::vector<Finger> fingers;
+  /// Every leaf link of the URDF and whether it was taken as a fingertip, with the reason (with
+  /// HandOptions::finger_tips given: those, "named").
+  std::vector<LeafReport> leaves;
   PalmBox palm;
   /// The palm's outward normal (towards the fingers' workspace), palm frame: the mean direction
   /// from the palm centre to the fingertips at mid-range.
