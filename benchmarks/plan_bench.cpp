@@ -5,6 +5,7 @@
 
 #include "bench_support.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
+#include "visgrasp/eval/oracle.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 
 using namespace visgrasp;
@@ -192,3 +193,18 @@ static void BM_EvaluateOnTruth(benchmark::State& state) {
   state.SetLabel("20k-triangle teddy: 3 brute-force rays, centre of mass, rho, 6-D hull");
 }
 BENCHMARK(BM_EvaluateOnTruth)->Unit(benchmark::kMillisecond);
+
+static void BM_Oracle(benchmark::State& state) {
+  const pipeline::Scene& scene = bench::Teddy();
+  eval::OracleOptions o;
+  o.fingers = static_cast<int>(state.range(0));
+  eval::OracleGrasp g;
+  for (auto _ : state) {
+    g = eval::BestEquilateralGrasp(scene.truth->mesh, scene.views.support_plane, o);
+    benchmark::ClobberMemory();
+  }
+  state.counters["candidates"] = g.candidates;
+  state.counters["epsilon_star"] = g.grasp.quality.epsilon;
+  state.SetLabel("20k-triangle teddy: 96 planes x 12 rotations (4-edge cones), best 12 refined");
+}
+BENCHMARK(BM_Oracle)->Arg(3)->Arg(4)->Unit(benchmark::kMillisecond);

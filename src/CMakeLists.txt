@@ -27,6 +27,7 @@ add_library(visgrasp SHARED
   pipeline/batch.cpp
   eval/reconstruction.cpp
   eval/grasp_quality.cpp
+  eval/oracle.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC

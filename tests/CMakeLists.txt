@@ -17,6 +17,7 @@ set(VISGRASP_TESTS
   grasp/hand_barrier_test.cpp
   traj/trajectory_test.cpp
   eval/grasp_quality_test.cpp
+  eval/oracle_test.cpp
   viz/figures_test.cpp
   pipeline/plan_test.cpp
   pipeline/run_test.cpp

@@ -24,6 +24,7 @@ struct EvalFlags {
   std::vector<int> fingers;  ///< empty: each hand's own finger count
   double k_n = grasp::PlannerOptions{}.k_n;
   int threads = 0;
+  bool no_oracle = false;
   std::string out;
 };
 
@@ -50,7 +51,8 @@ int RunEval(const EvalFlags& ef, const Globals& g) {
   StageFlags f;
   f.k_n = ef.k_n;
   f.no_figures = true;
-  const pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
+  pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
+  options.oracle = !ef.no_oracle;
   pipeline::BatchOptions batch;
   batch.threads = ef.threads;
   batch.scene = f.scene.Source();
@@ -106,6 +108,9 @@ Command AddEvalCommand(CLI::App& app, const Globals& g) {
                   "cases run at once (0: one per core); the tables are the same for any number")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cmd->add_flag("--no-oracle", f->no_oracle,
+                "skip the oracle (the best equilateral grasp on the true mesh, epsilon*) and the "
+                "epsilon / epsilon* columns");
   cmd->add_option("--out", f->out, "output folder")->required();
   cmd->footer("Options can also come from a YAML file: visgrasp eval --config FILE.");
   return {cmd, [f, &g] { return RunEval(*f, g); }};

@@ -93,6 +93,9 @@ std::vector<Command> AddStageCommands(CLI::App& app, const Globals& g) {
                        *rn, Stage::kTrajectory);
   run->add_flag("--no-figures", rn->no_figures,
                 "skip fig_evolution.png, fig_grasp.png and fig_silhouettes.png");
+  run->add_flag("--oracle", rn->options.oracle,
+                "with a known object: also the oracle, the best equilateral grasp on the true "
+                "mesh (evaluation.oracle in result.json: epsilon*, epsilon / epsilon*)");
   commands.push_back({run, [rn, &g] { return RunStage(*rn, Stage::kTrajectory, g); }});
 
   auto demo_out = std::make_shared<std::string>("out/demo");

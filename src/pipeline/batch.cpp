@@ -8,6 +8,7 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/pipeline/run.hpp"
@@ -32,6 +33,11 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
   if (r.true_grasp) {
     row.force_closure = r.true_grasp->quality.force_closure;
     row.epsilon = r.true_grasp->quality.epsilon;
+  }
+  if (r.oracle) {
+    row.oracle = true;
+    row.epsilon_star = r.oracle->grasp.quality.epsilon;
+    row.epsilon_ratio = row.epsilon_star > 0 ? row.epsilon / row.epsilon_star : 0.0;
   }
   row.mu = r.options.planning.quality.mu;
   row.cone_edges = r.options.planning.quality.cone_edges;
@@ -141,55 +147,86 @@ std::string BatchCsv(const std::vector<BatchRow>& rows) {
   std::string csv =
       "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
       "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
-      "epsilon,hull_mean_px,true_surface_mean_mm\n";
+      "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio\n";
   for (const BatchRow& r : rows) {
     if (r.error) {
       csv += r.c.object + "," + r.c.hand + "," + std::to_string(r.c.fingers) + ",\"" + r.status +
-             "\",,,,,,,,0,,,\n";
+             "\",,,,,,,,0,,,,,\n";
       continue;
     }
-    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f\n",
+    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s\n",
                   r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
                   r.reconstruction_steps, r.timing.reconstruction_ms,
                   r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
                   r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
-                  r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
+                  r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px, r.true_surface_mean_mm,
+                  r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
+                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "");
   }
   return csv;
 }
 
 std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
+  bool oracle = false;
+  for (const BatchRow& r : rows) oracle = oracle || r.oracle;
   std::string md =
       "| object | hand | n_f | status | steps | reconstruction (ms) | plan wall (ms) | "
       "trajectory (ms) | equilateral (deg) | com to plane (mm) | force closure | epsilon | hull "
-      "(px) | true surface (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  int closures = 0, executable_closures = 0;
+      "(px) | true surface (mm) |";
+  md += oracle ? " epsilon* | epsilon / epsilon* |\n" : "\n";
+  md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+  md += oracle ? "---|---|\n" : "\n";
+  const std::string empty_oracle = oracle ? " | |" : "";
+  int closures = 0, executable_closures = 0, marginal = 0, half = 0, compared = 0;
+  std::vector<double> ratios;
   double mu = 0;
   int edges = 0;
   for (const BatchRow& r : rows) {
     const std::string object = fs::path(r.c.object).filename().string();
     if (r.error) {
       md += "| " + object + " | " + r.c.hand + " | " + std::to_string(r.c.fingers) + " | " +
-            r.status + " | | | | | | | no | | | |\n";
+            r.status + " | | | | | | | no | | | |" + empty_oracle + "\n";
+      if (oracle) ratios.push_back(0.0), ++compared;
       continue;
     }
     closures += r.force_closure;
     executable_closures += r.force_closure && r.status == "ok";
+    marginal += r.force_closure && r.epsilon < 0.01;
     mu = r.mu;
     edges = r.cone_edges;
     md += Format(
-        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | %.2f |\n",
+        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | %.2f |",
         object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
         r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
         r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
         r.force_closure ? "yes" : "no", r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
+    if (r.oracle) {
+      md += Format(" %.4f | %.2f |\n", r.epsilon_star, r.epsilon_ratio);
+      ratios.push_back(r.epsilon_ratio);
+      half += r.epsilon_ratio >= 0.5;
+      ++compared;
+    } else {
+      md += empty_oracle + "\n";
+    }
   }
   const double n = std::max<double>(1.0, static_cast<double>(rows.size()));
   md += Format(
       "\nForce closure on the true object (mu %.2g, %d-edge cones, L1): %d of %zu cases (%.0f %%); "
-      "executable end to end (status ok) and force closure: %d of %zu (%.0f %%).\n",
+      "executable end to end (status ok) and force closure: %d of %zu (%.0f %%); force closure "
+      "with epsilon < 0.01: %d.\n",
       mu, edges, closures, rows.size(), 100.0 * closures / n, executable_closures, rows.size(),
-      100.0 * executable_closures / n);
+      100.0 * executable_closures / n, marginal);
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    const size_t m = ratios.size();
+    const double median = m % 2 ? ratios[m / 2] : 0.5 * (ratios[m / 2 - 1] + ratios[m / 2]);
+    md += Format(
+        "Against the oracle (the best equilateral grasp through the true centre of mass, "
+        "eval/oracle.hpp): epsilon >= 0.5 epsilon* in %d of %d cases (%.0f %%); epsilon / "
+        "epsilon*: median %.2f, quartiles %.2f and %.2f.\n",
+        half, compared, 100.0 * half / std::max(1, compared), median, ratios[m / 4],
+        ratios[(3 * m) / 4 < m ? (3 * m) / 4 : m - 1]);
+  }
   return md;
 }
 

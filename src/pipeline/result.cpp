@@ -240,6 +240,24 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                                       {"all_fingers_hit", g.all_hit},
                                       {"contacts", contacts}};
   }
+  if (r.oracle) {
+    const auto& o = *r.oracle;
+    json contacts = json::array();
+    for (size_t i = 0; i < o.grasp.positions.size(); ++i)
+      contacts.push_back(
+          {{"position", Vec(o.grasp.positions[i])}, {"normal", Vec(o.grasp.normals[i])}});
+    const double eps = r.true_grasp ? r.true_grasp->quality.epsilon : 0.0;
+    const double star = o.grasp.quality.epsilon;
+    j["evaluation"]["oracle"] = {
+        {"found", o.found},
+        {"force_closure", o.grasp.quality.force_closure},
+        {"epsilon", star},
+        {"epsilon_ratio", star > 0 ? json(eps / star) : json(nullptr)},
+        {"family", "equilateral, plane through the true centre of mass, radial closing"},
+        {"plane_normal", Vec(o.plane_normal)},
+        {"candidates", o.candidates},
+        {"contacts", contacts}};
+  }
   if (r.trajectory) {
     const auto& t = *r.trajectory;
     json tracking = json::array();

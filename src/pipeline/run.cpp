@@ -161,6 +161,11 @@ int ExitCode(RunStatus status) {
 void RunOptions::Validate() const {
   silhouettes.Validate();
   accuracy.Validate();
+  if (oracle) {
+    eval::OracleOptions oo = oracle_options;
+    oo.fingers = preshape.fingers;
+    oo.Validate();
+  }
   preshape.Validate();
   reconstruction.Validate();
   if (last_stage >= Stage::kPlan) {
@@ -271,6 +276,12 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   if (truth && options.evaluate) {
     const auto t = Clock::now();
     r.true_grasp = EvaluatePlanOnTruth(*r.planning, *truth, options.planning.quality);
+    if (options.oracle) {
+      eval::OracleOptions oo = options.oracle_options;
+      oo.fingers = options.preshape.fingers;
+      oo.quality = options.planning.quality;
+      r.oracle = eval::BestEquilateralGrasp(*truth, views.support_plane, oo);
+    }
     r.timing.evaluation_ms += MsSince(t);
   }
   SetReconstructionStatus(r);

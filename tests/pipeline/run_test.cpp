@@ -193,6 +193,28 @@ TEST(Run, TheResultCarriesTheOptionsItWasComputedWith) {
   EXPECT_EQ(j["evaluation"]["true_object"]["cone_edges"], 6);
 }
 
+// The oracle rates the planned grasp: on a sphere every equilateral grasp through the centre is
+// about the best (the planner's closes along the reconstructed normals, the oracle's along the
+// radii: the same directions on a sphere, to the reconstruction's accuracy).
+TEST(Run, TheOracleRatesThePlannedGrasp) {
+  RunOptions o;
+  o.hand = "radial3";
+  o.last_stage = Stage::kPlan;
+  o.oracle = true;
+  const RunResult r = pipeline::Run(SphereScene(), o);
+  ASSERT_TRUE(r.oracle);
+  ASSERT_TRUE(r.oracle->found);
+  ASSERT_TRUE(r.true_grasp);
+  const double star = r.oracle->grasp.quality.epsilon;
+  EXPECT_GT(star, 0.2);  // three contacts 120 degrees apart on a sphere: about 0.26
+  EXPECT_GE(r.true_grasp->quality.epsilon, 0.8 * star);
+  EXPECT_LE(r.true_grasp->quality.epsilon, 1.02 * star);
+  const nlohmann::json j = Json(r)["evaluation"]["oracle"];
+  EXPECT_EQ(j["epsilon"], star);
+  EXPECT_NEAR(j["epsilon_ratio"].get<double>(), r.true_grasp->quality.epsilon / star, 1e-12);
+  EXPECT_EQ(j["contacts"].size(), 3u);
+}
+
 TEST(Run, BadOptionsAndHandsAreNamedBeforeAnyWork) {
   RunOptions speed;
   speed.trajectory.max_speed = -1;
@@ -200,8 +222,7 @@ TEST(Run, BadOptionsAndHandsAreNamedBeforeAnyWork) {
                                 "max_speed = -1: must be > 0 m/s");
   RunOptions iterations;
   iterations.planning.iterations_per_snapshot = 0;
-  VISGRASP_EXPECT_THROW_MESSAGE(iterations.Validate(),
-                                "iterations_per_snapshot = 0: must be >= 1");
+  VISGRASP_EXPECT_THROW_MESSAGE(iterations.Validate(), "iterations_per_snapshot = 0: must be >= 1");
   RunOptions snapshots;
   snapshots.reconstruction.snapshot_every = 0;
   VISGRASP_EXPECT_THROW_MESSAGE(pipeline::Run(SphereScene(), snapshots),

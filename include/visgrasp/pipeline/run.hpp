@@ -13,6 +13,7 @@
 #include "visgrasp/core/image.hpp"
 #include "visgrasp/core/progress.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
+#include "visgrasp/eval/oracle.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/pipeline/plan.hpp"
@@ -70,6 +71,11 @@ struct RunOptions {
   /// The reconstruction's accuracy figures. Its dense visual hull (carve_hull) is the costly
   /// part: about 0.4 s of the default scene's 0.47 s; carve_hull = false leaves it out.
   eval::AccuracyOptions accuracy;
+  /// With the truth: also search it for the best grasp of the planner's family (the oracle,
+  /// epsilon*; eval/oracle.hpp), its fingers and friction model taken from this run. About
+  /// 0.1-0.5 s per case.
+  bool oracle = false;
+  eval::OracleOptions oracle_options;
   OutputOptions outputs;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
@@ -111,6 +117,7 @@ struct RunResult {
   std::string hand_name;                   ///< the hand that planned, when a plan ran
   std::optional<traj::Trajectory> trajectory;
   std::optional<eval::TrueGrasp> true_grasp;   ///< the grasp closed onto the true object
+  std::optional<eval::OracleGrasp> oracle;     ///< with options.oracle and the truth
   std::optional<mesh::TriangleMesh> object;    ///< the true object, world frame, when known
   std::vector<core::Image> overlays;           ///< per view, with outputs.silhouette_overlays
   std::map<std::string, core::Image> figures;  ///< file name -> figure, with outputs.figures
@@ -166,6 +173,9 @@ struct BatchRow {
   double polygon_area_m2 = 0;
   bool force_closure = false;  ///< on the true object
   double epsilon = 0;
+  bool oracle = false;       ///< the oracle ran (and epsilon_star is its epsilon)
+  double epsilon_star = 0;   ///< the best epsilon of the family on the true object
+  double epsilon_ratio = 0;  ///< epsilon / epsilon_star (0 when epsilon_star is 0)
   double hull_mean_px = 0;
   double true_surface_mean_mm = 0;
   double mu = 0;

@@ -1,0 +1,219 @@
+#include "visgrasp/eval/oracle.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::eval {
+namespace {
+
+using Eigen::Vector3d;
+
+// Rays from outside towards the centre of mass: each triangle's directions from the centre lie
+// in a spherical cap (centre direction, cosine of its radius), so a ray tests only the
+// triangles whose cap holds its direction (about 1 % of the teddy's 20k).
+class RadialCaster {
+ public:
+  RadialCaster(const mesh::TriangleMesh& m, const Vector3d& centre) : m_(m), c_(centre) {
+    for (const auto& t : m.triangles) {
+      Vector3d d[3];
+      bool degenerate = false;
+      for (int k = 0; k < 3; ++k) {
+        d[k] = m.vertices[static_cast<size_t>(t[k])] - c_;
+        if (d[k].norm() < 1e-12) degenerate = true;
+        d[k].normalize();
+      }
+      Vector3d axis = d[0] + d[1] + d[2];
+      double cos_r = -1;
+      if (!degenerate && axis.norm() > 1e-9) {
+        axis.normalize();
+        cos_r = std::min({axis.dot(d[0]), axis.dot(d[1]), axis.dot(d[2])});
+      }
+      if (cos_r <= 0) cos_r = -2;  // a triangle that wraps the centre: always tested
+      axes_.push_back(axis);
+      cos_.push_back(cos_r - 1e-9);
+    }
+  }
+
+  // The outermost surface point on the half-line centre + s u, s > 0 (u unit): where a
+  // fingertip closing from outside along -u meets the surface.
+  mesh::RayHit Cast(const Vector3d& u, double reach) const {
+    mesh::RayHit best;
+    const Vector3d o = c_ + reach * u;
+    const Vector3d dir = -u;
+    double best_t = reach;
+    for (size_t i = 0; i < axes_.size(); ++i) {
+      if (cos_[i] > -1.5 && axes_[i].dot(u) < cos_[i]) continue;
+      const auto& t = m_.triangles[i];
+      const Vector3d& a = m_.vertices[static_cast<size_t>(t[0])];
+      const Vector3d e1 = m_.vertices[static_cast<size_t>(t[1])] - a;
+      const Vector3d e2 = m_.vertices[static_cast<size_t>(t[2])] - a;
+      const Vector3d p = dir.cross(e2);
+      const double det = e1.dot(p);
+      if (std::abs(det) < 1e-18) continue;
+      const double inv = 1 / det;
+      const Vector3d s = o - a;
+      const double bu = s.dot(p) * inv;
+      if (bu < 0 || bu > 1) continue;
+      const Vector3d q = s.cross(e1);
+      const double bv = dir.dot(q) * inv;
+      if (bv < 0 || bu + bv > 1) continue;
+      const double dist = e2.dot(q) * inv;
+      if (dist < 0 || dist >= best_t) continue;
+      best_t = dist;
+      best.hit = true;
+      best.distance = dist;
+      best.point = o + dist * dir;
+      best.normal = e1.cross(e2).normalized();
+    }
+    return best;
+  }
+
+ private:
+  const mesh::TriangleMesh& m_;
+  Vector3d c_;
+  std::vector<Vector3d> axes_;
+  std::vector<double> cos_;
+};
+
+// An orthonormal basis of the plane with normal n.
+void PlaneBasis(const Vector3d& n, Vector3d& u, Vector3d& v) {
+  const Vector3d ref = std::abs(n.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
+  u = n.cross(ref).normalized();
+  v = n.cross(u);
+}
+
+struct Candidate {
+  Vector3d normal;
+  double rotation = 0;
+  TrueGrasp grasp;
+  bool valid = false;
+  double score() const { return valid ? grasp.quality.epsilon : -1.0; }
+};
+
+}  // namespace
+
+void OracleOptions::Validate() const {
+  quality.Validate();
+  core::Validator("OracleOptions")
+      .Require(fingers >= 2 && fingers <= 8, "fingers", fingers, "must be in [2, 8]")
+      .Require(plane_normals >= 1 && plane_normals <= 100000, "plane_normals", plane_normals,
+               "must be in [1, 100000]")
+      .Require(rotations >= 1 && rotations <= 10000, "rotations", rotations,
+               "must be in [1, 10000]")
+      .Require(refine >= 0 && refine <= 100, "refine", refine, "must be in [0, 100]")
+      .Require(std::isfinite(table_clearance_m) && table_clearance_m >= 0, "table_clearance_m",
+               table_clearance_m, "must be >= 0 m")
+      .Throw();
+}
+
+OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
+                                 const std::optional<Eigen::Vector4d>& support,
+                                 const OracleOptions& o) {
+  o.Validate();
+  if (truth.triangles.empty()) core::ThrowInvalid("", "truth", "empty", "the oracle needs a mesh");
+  const Vector3d com = mesh::SolidCentreOfMass(truth);
+  double rho = 0;
+  for (const auto& x : truth.vertices) rho = std::max(rho, (x - com).norm());
+  const RadialCaster caster(truth, com);
+  const double reach = 1.5 * rho + 1e-3;
+  OracleGrasp out;
+  // The coarse sweep scores with 4-edge cones (a 6-D hull of 4 n_f points instead of 8 n_f:
+  // several times cheaper, and ranking alike); the best are scored again with the options'.
+  QualityOptions screen = o.quality;
+  screen.cone_edges = std::min(4, o.quality.cone_edges);
+  auto evaluate = [&](const Vector3d& n_in, double rotation, const QualityOptions& q) {
+    Candidate c;
+    c.normal = n_in.normalized();
+    c.rotation = rotation;
+    ++out.candidates;
+    Vector3d u, v;
+    PlaneBasis(c.normal, u, v);
+    TrueGrasp& g = c.grasp;
+    g.options = q;
+    g.centre_of_mass = com;
+    g.rho_m = rho;
+    g.all_hit = true;
+    std::vector<Vector3d> inward;
+    for (int k = 0; k < o.fingers; ++k) {
+      const double a = rotation + 2 * M_PI * k / o.fingers;
+      const Vector3d d = std::cos(a) * u + std::sin(a) * v;
+      const mesh::RayHit h = caster.Cast(d, reach);
+      g.hit.push_back(h.hit);
+      g.all_hit = g.all_hit && h.hit;
+      g.positions.push_back(h.hit ? h.point : com + reach * d);
+      Vector3d normal = h.normal;
+      if (h.hit && normal.dot(d) < 0) normal = -normal;  // outward: towards the finger
+      g.normals.push_back(normal);
+      inward.push_back(-normal);
+      if (h.hit && support &&
+          support->head<3>().dot(h.point) + (*support)[3] <
+              o.table_clearance_m * support->head<3>().norm())
+        return c;  // under the clearance: the finger cannot get there
+    }
+    if (!g.all_hit) return c;
+    g.quality = QualityOfWrenches(ContactWrenches(g.positions, inward, com, rho, q));
+    c.valid = true;
+    return c;
+  };
+  // Coarse: every sampled plane and rotation, best first (ties keep the earlier one).
+  std::vector<Candidate> coarse;
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  const double step = 2 * M_PI / o.fingers / o.rotations;
+  for (int i = 0; i < o.plane_normals; ++i) {
+    const double z = 1 - (i + 0.5) / o.plane_normals;  // (0, 1]: the upper half sphere
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    const Vector3d n(r * std::cos(golden * i), r * std::sin(golden * i), z);
+    for (int j = 0; j < o.rotations; ++j) coarse.push_back(evaluate(n, j * step, screen));
+  }
+  auto by_score = [](const Candidate& a, const Candidate& b) { return a.score() > b.score(); };
+  std::stable_sort(coarse.begin(), coarse.end(), by_score);
+  coarse.resize(std::min(coarse.size(), static_cast<size_t>(std::max(8, 4 * o.refine))));
+  for (auto& c : coarse)
+    if (c.valid) c = evaluate(c.normal, c.rotation, o.quality);
+  std::stable_sort(coarse.begin(), coarse.end(), by_score);
+  // Refine the best few: coordinate steps on the normal (two tilts) and the rotation, halved
+  // when none improves.
+  const double tilt0 = std::acos(1 - 1.0 / o.plane_normals);  // about the sampling spacing
+  Candidate best = coarse.front();
+  for (int k = 0; k < std::min<int>(o.refine, static_cast<int>(coarse.size())); ++k) {
+    Candidate c = coarse[static_cast<size_t>(k)];
+    if (!c.valid) break;
+    double tilt = tilt0, turn = step / 2;
+    for (int round = 0; round < 12 && tilt > 1e-3; ++round) {
+      Vector3d u, v;
+      PlaneBasis(c.normal, u, v);
+      bool improved = false;
+      for (int m = 0; m < 6; ++m) {
+        const double sign = m % 2 == 0 ? 1 : -1;
+        Vector3d n = c.normal;
+        double rot = c.rotation;
+        if (m < 2)
+          n = Eigen::AngleAxisd(sign * tilt, u) * n;
+        else if (m < 4)
+          n = Eigen::AngleAxisd(sign * tilt, v) * n;
+        else
+          rot += sign * turn;
+        Candidate t = evaluate(n, rot, o.quality);
+        if (t.score() > c.score() + 1e-12) {
+          c = std::move(t);
+          improved = true;
+        }
+      }
+      if (!improved) {
+        tilt /= 2;
+        turn /= 2;
+      }
+    }
+    if (c.score() > best.score()) best = std::move(c);
+  }
+  out.found = best.valid;
+  out.grasp = std::move(best.grasp);
+  out.plane_normal = best.normal;
+  out.rotation_rad = best.rotation;
+  return out;
+}
+
+}  // namespace visgrasp::eval
