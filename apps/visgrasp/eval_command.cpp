@@ -12,6 +12,7 @@
 #include "options.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/hand_model.hpp"
+#include "visgrasp/scene/objects.hpp"
 
 namespace visgrasp::cli {
 namespace {
@@ -35,13 +36,44 @@ void WriteText(const std::string& path, const std::string& text) {
   if (!f) core::ThrowIo(path, "write failed");
 }
 
+// The object list with the development set's names expanded: dev:N (the first N generated
+// objects), dev-tuning:N and dev-held-out:N (the first N of each half).
+std::vector<std::string> ExpandObjects(const std::vector<std::string>& objects) {
+  std::vector<std::string> out;
+  for (const auto& o : objects) {
+    const size_t colon = o.find(':');
+    const std::string prefix = o.substr(0, colon);
+    if (colon == std::string::npos ||
+        (prefix != "dev" && prefix != "dev-tuning" && prefix != "dev-held-out")) {
+      out.push_back(o);
+      continue;
+    }
+    const std::string count = o.substr(colon + 1);
+    int n = 0;
+    try {
+      size_t used = 0;
+      n = std::stoi(count, &used);
+      if (used != count.size()) n = 0;
+    } catch (const std::exception&) {
+      n = 0;
+    }
+    if (n < 1 || n > 10000)
+      core::ThrowInvalid("", "--objects " + o, count, "give a count of objects in 1..10000");
+    const scene::DevelopmentHalf half = prefix == "dev"          ? scene::DevelopmentHalf::kAll
+                                        : prefix == "dev-tuning" ? scene::DevelopmentHalf::kTuning
+                                                                 : scene::DevelopmentHalf::kHeldOut;
+    for (const auto& name : scene::DevelopmentSet(n, half)) out.push_back(name);
+  }
+  return out;
+}
+
 int RunEval(const EvalFlags& ef, const Globals& g) {
   for (int n : ef.fingers)
     if (n < 2) core::ThrowInvalid("", "--fingers", std::to_string(n), "must be >= 2");
   std::vector<int> own;  // each hand's finger count (a bad hand: exit 2 before any work)
   for (const auto& h : ef.hands) own.push_back(static_cast<int>(hand::LoadHandByName(h).size()));
   std::vector<pipeline::BatchCase> cases;
-  for (const auto& o : ef.objects)
+  for (const auto& o : ExpandObjects(ef.objects))
     for (size_t h = 0; h < ef.hands.size(); ++h) {
       std::vector<int> counts = ef.fingers;
       if (counts.empty()) counts.push_back(own[h]);
@@ -94,7 +126,10 @@ Command AddEvalCommand(CLI::App& app, const Globals& g) {
       "eval",
       "a batch over objects x hands x finger counts, each run end to end (no figures): writes "
       "eval.csv, eval.md and one folder per case");
-  cmd->add_option("--objects", f->objects, "procedural objects or mesh files")
+  cmd->add_option("--objects", f->objects,
+                  "procedural objects, gen:N (generated object N), dev:N, dev-tuning:N, "
+                  "dev-held-out:N (the first N of the development set or of its tuning or held-out "
+                  "half), or mesh files")
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--hands", f->hands, "shipped hands or URDF files")

@@ -16,7 +16,9 @@ void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
   std::string names;
   for (const auto& n : scene::ProceduralObjectNames()) names += (names.empty() ? "" : ", ") + n;
   auto* opt = cmd->add_option("--object", s.source.object,
-                              "procedural object (" + names + ") or a mesh file (OBJ/PLY/STL/OFF)");
+                              "procedural object (" + names +
+                                  ", gen:N for the generated development set) or a mesh file "
+                                  "(OBJ/PLY/STL/OFF)");
   if (required) opt->required();
   auto& rig = s.source.rig;
   cmd->add_option("--size", s.source.size,

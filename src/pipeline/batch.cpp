@@ -75,9 +75,8 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
       hands.emplace(c.hand, hand::LoadHandByName(c.hand, options.hand_options));
     if (c.fingers < 2) core::ThrowInvalid("", "fingers", std::to_string(c.fingers), "must be >= 2");
   }
-  const auto names = scene::ProceduralObjectNames();
   for (const auto& c : cases) {
-    if (std::find(names.begin(), names.end(), c.object) == names.end() && !fs::exists(c.object))
+    if (!scene::IsProceduralObjectName(c.object) && !fs::exists(c.object))
       core::ThrowIo(c.object, "no such procedural object or mesh file");
   }
   std::map<std::string, Scene> scenes;

@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -138,6 +140,163 @@ Spec TorusSpec() {
           "torus lying flat, 10.4 cm across, tube radius 1.2 cm (genus 1: a hard case)"};
 }
 
+// --- The generated development set ("gen:N") -------------------------------------------
+// Seeded shapes of six kinds (kind = N mod 6), parameters from a splitmix64 sequence so that a
+// name means the same object on every platform. Sizes in metres, graspable by a hand.
+
+class Draw {
+ public:
+  explicit Draw(std::uint64_t seed) : state_(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
+  double Uniform(double lo, double hi) { return lo + (hi - lo) * Unit(); }
+  bool Chance(double p) { return Unit() < p; }
+
+ private:
+  double Unit() {  // splitmix64, 53 bits
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return static_cast<double>(z >> 11) * 0x1.0p-53;
+  }
+  std::uint64_t state_;
+};
+
+// A rigid placement of a shape's function: p_world = R p_shape + t.
+Implicit Placed(Implicit f, const Eigen::Matrix3d& R, const Vector3d& t) {
+  const Eigen::Matrix3d Rt = R.transpose();
+  return [f = std::move(f), Rt, t](const Vector3d& p) { return f(Rt * (p - t)); };
+}
+
+Eigen::Matrix3d RotZ(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d RotY(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
+
+std::string Cm(double metres) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", 100 * metres);
+  return buf;
+}
+
+Implicit RoundedBox(const Vector3d& half, double r) {
+  return [=](const Vector3d& p) {
+    const Vector3d q = p.cwiseAbs() - (half - Vector3d::Constant(r));
+    return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0) - r;
+  };
+}
+
+// Open-top cup (and mug with a handle) with its axis along z, bottom at z = 0.
+Implicit Cup(double R, double h, double wall, bool handle, double handle_major, double handle_tube) {
+  return [=](const Vector3d& p) {
+    const double rho = std::hypot(p.x(), p.y());
+    const double outer = std::max(rho - R, std::abs(p.z() - h / 2) - h / 2);
+    const double cavity = std::max(rho - (R - wall), wall - p.z());  // open above the bottom
+    double f = std::max(outer, -cavity);
+    if (handle) {
+      // A torus in the xz-plane beside the wall, its inner half buried in the wall.
+      const Vector3d c(R + 0.4 * handle_major, 0, h / 2);
+      const Vector3d q = p - c;
+      const double ring = std::hypot(std::hypot(q.x(), q.z()) - handle_major, q.y()) - handle_tube;
+      f = std::min(f, std::max(ring, R - wall / 2 - p.x()));
+    }
+    return f;
+  };
+}
+
+Spec GeneratedSpec(std::uint64_t n) {
+  Draw d(n);
+  const int kind = static_cast<int>(n % 6);
+  const double yaw = d.Uniform(0, M_PI);
+  Spec s;
+  switch (kind) {
+    case 0: {  // superellipsoid: rounded boxes to pinched diamonds, upright or lying
+      const Vector3d a(d.Uniform(0.02, 0.06), d.Uniform(0.02, 0.05), d.Uniform(0.015, 0.06));
+      const double e1 = d.Uniform(0.3, 1.4), e2 = d.Uniform(0.3, 1.4);
+      Implicit f = [a, e1, e2](const Vector3d& p) {
+        const double x = std::pow(std::abs(p.x() / a.x()), 2 / e2);
+        const double y = std::pow(std::abs(p.y() / a.y()), 2 / e2);
+        const double z = std::pow(std::abs(p.z() / a.z()), 2 / e1);
+        return (std::pow(std::pow(x + y, e2 / e1) + z, e1 / 2) - 1) * a.minCoeff();
+      };
+      s = {Placed(f, RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(), 1.2 * a.norm(),
+           "superellipsoid " + Cm(2 * a.x()) + " x " + Cm(2 * a.y()) +
+               " x " + Cm(2 * a.z()) + " cm, exponents " + Cm(e1 / 100) + ", " + Cm(e2 / 100)};
+      break;
+    }
+    case 1: {  // a chain of 2-4 overlapping ellipsoids (blobby objects)
+      const int parts = 2 + static_cast<int>(d.Uniform(0, 3));
+      std::vector<Implicit> fs;
+      Vector3d c = Vector3d::Zero(), lo = Vector3d::Constant(1e9), hi = -lo;
+      for (int k = 0; k < parts; ++k) {
+        const Vector3d semi(d.Uniform(0.015, 0.045), d.Uniform(0.015, 0.04), d.Uniform(0.015, 0.04));
+        if (k > 0) {  // the next part's centre on the previous part's surface: they overlap
+          const double az = d.Uniform(0, 2 * M_PI), el = d.Uniform(-0.5, 0.9);
+          c += 0.8 * Vector3d(std::cos(az) * std::cos(el) * semi.x(),
+                              std::sin(az) * std::cos(el) * semi.y(), std::sin(el) * semi.z());
+        }
+        fs.push_back(Ellipsoid(c, semi));
+        lo = lo.cwiseMin(c - semi), hi = hi.cwiseMax(c + semi);
+      }
+      s = {Placed(Union(fs), RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(),
+           1.1 * (hi - lo).norm(), std::to_string(parts) + " overlapping ellipsoids"};
+      break;
+    }
+    case 2: {  // boxes of many aspect ratios, some thin and flat
+      Vector3d half(d.Uniform(0.015, 0.075), d.Uniform(0.01, 0.05), d.Uniform(0.008, 0.07));
+      if (d.Chance(0.3)) half.z() = d.Uniform(0.006, 0.012);  // flat: a book, a phone
+      const double r = std::min(d.Uniform(0.002, 0.006), 0.8 * half.minCoeff());
+      s = {Placed(RoundedBox(half, r), RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(),
+           1.1 * half.norm(), "box " + Cm(2 * half.x()) + " x " +
+                                  Cm(2 * half.y()) + " x " +
+                                  Cm(2 * half.z()) + " cm"};
+      break;
+    }
+    case 3:    // a cup (open top), upright or lying on its side
+    case 4: {  // a mug (a cup with a handle), upright or lying on its side
+      const bool handle = kind == 4;
+      const double R = d.Uniform(0.03, 0.05), h = d.Uniform(0.07, 0.13), wall = d.Uniform(0.004, 0.006);
+      const double hm = std::min(0.3 * h, 0.025), ht = d.Uniform(0.005, 0.007);
+      Implicit f = Cup(R, h, wall, handle, hm, ht);
+      const bool lying = d.Chance(0.4);
+      // Lying: the axis along x, the handle (along +x in the shape) turned to point up.
+      const Eigen::Matrix3d Rl =
+          lying ? Eigen::Matrix3d(RotY(M_PI / 2) * RotZ(M_PI)) : Eigen::Matrix3d::Identity();
+      const Vector3d inside_shape(R - wall / 2, 0, h / 2);  // in the wall
+      s = {Placed(f, RotZ(yaw) * Rl, Vector3d::Zero()), RotZ(yaw) * Rl * inside_shape,
+           1.2 * std::hypot(R + 2 * hm, h), std::string(handle ? "mug" : "cup") + " " +
+                                                Cm(2 * R) + " cm wide, " +
+                                                Cm(h) + " cm tall" +
+                                                (lying ? ", lying on its side" : "")};
+      // The bounding radius is about `inside`: make it cover the whole object.
+      s.bounding_radius += (s.inside).norm();
+      break;
+    }
+    default: {  // cans: upright or lying cylinders, from discs to tall ones
+      const double r = d.Uniform(0.02, 0.055), h = d.Uniform(0.02, 0.2);
+      Implicit f = [=](const Vector3d& p) {
+        return std::max(std::hypot(p.x(), p.y()) - r, std::abs(p.z()) - h / 2);
+      };
+      const bool lying = h > 2 * r && d.Chance(0.5);
+      const Eigen::Matrix3d R = lying ? RotY(M_PI / 2) : Eigen::Matrix3d::Identity();
+      s = {Placed(f, RotZ(yaw) * R, Vector3d::Zero()), Vector3d::Zero(), 1.1 * std::hypot(r, h / 2),
+           std::string("cylinder r ") + Cm(r) + " cm, h " + Cm(h) +
+               " cm" + (lying ? ", lying" : "")};
+      break;
+    }
+  }
+  return s;
+}
+
+// "gen:N" with N a non-negative integer: the generated object N.
+bool ParseGenerated(const std::string& name, std::uint64_t* n) {
+  if (name.rfind("gen:", 0) != 0 || name.size() == 4 || name.size() > 14) return false;
+  std::uint64_t v = 0;
+  for (size_t i = 4; i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return false;
+    v = v * 10 + static_cast<std::uint64_t>(name[i] - '0');
+  }
+  *n = v;
+  return true;
+}
+
 const std::map<std::string, Spec (*)()>& Registry() {
   static const std::map<std::string, Spec (*)()> registry = {
       {"teddy", TeddySpec}, {"bottle", BottleSpec},     {"sphere", SphereSpec},
@@ -190,8 +349,25 @@ const std::vector<std::string>& ProceduralObjectNames() {
 }
 
 std::string DescribeProceduralObject(const std::string& name) {
+  std::uint64_t n = 0;
+  if (ParseGenerated(name, &n)) return GeneratedSpec(n).description;
   auto it = Registry().find(name);
   return it == Registry().end() ? std::string() : it->second().description;
+}
+
+bool IsProceduralObjectName(const std::string& name) {
+  std::uint64_t n = 0;
+  return Registry().count(name) != 0 || ParseGenerated(name, &n);
+}
+
+std::vector<std::string> DevelopmentSet(int count, DevelopmentHalf half) {
+  std::vector<std::string> names;
+  for (int n = 0; static_cast<int>(names.size()) < count; ++n) {
+    const bool tuning = n % 2 == 0;
+    if (half == DevelopmentHalf::kAll || tuning == (half == DevelopmentHalf::kTuning))
+      names.push_back("gen:" + std::to_string(n));
+  }
+  return names;
 }
 
 Object MakeProceduralObject(const std::string& name, double size) {
@@ -209,14 +385,16 @@ Object MakeProceduralObject(const std::string& name, double size) {
 
 Object BuildProceduralObject(const std::string& name, double size) {
   auto it = Registry().find(name);
-  if (it == Registry().end()) {
+  std::uint64_t generated = 0;
+  const bool is_generated = ParseGenerated(name, &generated);
+  if (it == Registry().end() && !is_generated) {
     std::string known;
     for (const auto& n : ProceduralObjectNames()) known += (known.empty() ? "" : ", ") + n;
     core::ThrowInvalid("", "object", name, "unknown procedural object (known: " + known + ")");
   }
   if (!(size >= 0) || !std::isfinite(size))
     core::ThrowInvalid("", "size", core::ToText(size), "must be >= 0 metres");
-  Spec spec = it->second();
+  Spec spec = is_generated ? GeneratedSpec(generated) : it->second();
   mesh::ImplicitMeshOptions mo;
   mo.inside_point = spec.inside;
   mo.bounding_radius = spec.bounding_radius;
@@ -260,7 +438,7 @@ Object LoadObject(const std::string& name_or_path, double size, const std::strin
   }();
   auto up_it = kUp.find(up);
   if (up_it == kUp.end()) core::ThrowInvalid("", "up", up, "must be one of x, y, z, -x, -y, -z");
-  if (Registry().count(name_or_path) != 0) {
+  if (IsProceduralObjectName(name_or_path)) {
     if (up != "z")
       core::ThrowInvalid("", "up", up, "applies to mesh files, not procedural objects");
     return MakeProceduralObject(name_or_path, size);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "test_support.hpp"
@@ -108,6 +110,44 @@ TEST(Objects, SizeRescalesMeshAndImplicitTogether) {
   for (size_t i = 0; i < bottle.mesh.vertices.size(); i += 97) {
     EXPECT_LT(std::abs(bottle.implicit(bottle.mesh.vertices[i])), 2e-5);
   }
+}
+
+// The generated development set: one object of each of the six kinds is one closed surface on
+// the table, a few centimetres to 20 cm, and a name means the same object again.
+TEST(Objects, GeneratedObjectsAreClosedSurfacesOnTheTable) {
+  for (int n = 0; n < 6; ++n) {
+    const std::string name = "gen:" + std::to_string(n);
+    ASSERT_TRUE(IsProceduralObjectName(name));
+    const Object o = MakeProceduralObject(name);
+    EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(o.mesh), 0u) << name;
+    const mesh::Box b = mesh::BoundingBox(o.mesh);
+    EXPECT_NEAR(b.min.z(), 0.0, 1e-12) << name;
+    EXPECT_GT(b.Size().minCoeff(), 0.005) << name;
+    EXPECT_LT(b.Size().maxCoeff(), 0.25) << name;
+    EXPECT_GT(mesh::Volume(o.mesh), 5e-6) << name;  // 5 cm^3: not a degenerate sliver
+    // The mesh and the exact function agree: vertices on the zero level set (to the mesher's
+    // facet distance, extent / 2000, and the function's scale).
+    double worst = 0;
+    for (const auto& v : o.mesh.vertices) worst = std::max(worst, std::abs(o.implicit(v)));
+    EXPECT_LT(worst, 0.002) << name;
+    EXPECT_EQ(DescribeProceduralObject(name), DescribeProceduralObject(name));
+  }
+  EXPECT_NE(DescribeProceduralObject("gen:3").find("cup"), std::string::npos);
+  EXPECT_NE(DescribeProceduralObject("gen:4").find("mug"), std::string::npos);
+  EXPECT_FALSE(IsProceduralObjectName("gen:"));
+  EXPECT_FALSE(IsProceduralObjectName("gen:1x"));
+}
+
+TEST(Objects, TheDevelopmentSetHasATuningAndAHeldOutHalf) {
+  const auto all = DevelopmentSet(40);
+  const auto tuning = DevelopmentSet(20, DevelopmentHalf::kTuning);
+  const auto held_out = DevelopmentSet(20, DevelopmentHalf::kHeldOut);
+  ASSERT_EQ(all.size(), 40u);
+  EXPECT_EQ(all.front(), "gen:0");
+  EXPECT_EQ(tuning[1], "gen:2");
+  EXPECT_EQ(held_out[1], "gen:3");
+  for (const auto& t : tuning)
+    EXPECT_EQ(std::find(held_out.begin(), held_out.end(), t), held_out.end()) << t;
 }
 
 TEST(Objects, UnknownNameAndMissingFileAreErrors) {

@@ -27,6 +27,21 @@ struct Object {
 /// The names of the procedural objects: teddy, bottle, sphere, box, cylinder, ellipsoid, torus.
 const std::vector<std::string>& ProceduralObjectNames();
 
+/// Whether `name` is a procedural object: one of ProceduralObjectNames(), or "gen:N" (N >= 0),
+/// the generated object N of the development set.
+bool IsProceduralObjectName(const std::string& name);
+
+/// The halves of the generated development set: tuning (even N, where defaults are chosen) and
+/// held out (odd N, where they are measured).
+enum class DevelopmentHalf { kAll, kTuning, kHeldOut };
+
+/// \brief The first `count` names of the generated development set ("gen:N") in `half`: seeded
+/// shapes of six kinds in turn (N mod 6: superellipsoids, chains of overlapping ellipsoids,
+/// boxes of many aspect ratios and flat ones, open cups, mugs with handles (cups and mugs
+/// upright or lying on their side), cylinders from discs to tall cans, upright or lying), each
+/// a closed surface on the table. A name means the same object on every platform.
+std::vector<std::string> DevelopmentSet(int count, DevelopmentHalf half = DevelopmentHalf::kAll);
+
 /// One-line description of a procedural object (for --help and docs).
 std::string DescribeProceduralObject(const std::string& name);
 
