@@ -47,26 +47,16 @@ class RadialCaster {
     for (size_t i = 0; i < axes_.size(); ++i) {
       if (cos_[i] > -1.5 && axes_[i].dot(u) < cos_[i]) continue;
       const auto& t = m_.triangles[i];
-      const Vector3d& a = m_.vertices[static_cast<size_t>(t[0])];
-      const Vector3d e1 = m_.vertices[static_cast<size_t>(t[1])] - a;
-      const Vector3d e2 = m_.vertices[static_cast<size_t>(t[2])] - a;
-      const Vector3d p = dir.cross(e2);
-      const double det = e1.dot(p);
-      if (std::abs(det) < 1e-18) continue;
-      const double inv = 1 / det;
-      const Vector3d s = o - a;
-      const double bu = s.dot(p) * inv;
-      if (bu < 0 || bu > 1) continue;
-      const Vector3d q = s.cross(e1);
-      const double bv = dir.dot(q) * inv;
-      if (bv < 0 || bu + bv > 1) continue;
-      const double dist = e2.dot(q) * inv;
+      const Vector3d& va = m_.vertices[static_cast<size_t>(t[0])];
+      const Vector3d& vb = m_.vertices[static_cast<size_t>(t[1])];
+      const Vector3d& vc = m_.vertices[static_cast<size_t>(t[2])];
+      const double dist = mesh::RayTriangleDistance(o, dir, va, vb, vc);
       if (dist < 0 || dist >= best_t) continue;
       best_t = dist;
       best.hit = true;
       best.distance = dist;
       best.point = o + dist * dir;
-      best.normal = e1.cross(e2).normalized();
+      best.normal = (vb - va).cross(vc - va).normalized();
     }
     return best;
   }

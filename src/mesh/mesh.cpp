@@ -274,25 +274,15 @@ RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen:
   double best_t = max_distance;
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3d& a = mesh.vertices[static_cast<size_t>(t[0])];
-    const Eigen::Vector3d e1 = mesh.vertices[static_cast<size_t>(t[1])] - a;
-    const Eigen::Vector3d e2 = mesh.vertices[static_cast<size_t>(t[2])] - a;
-    const Eigen::Vector3d p = u.cross(e2);
-    const double det = e1.dot(p);
-    if (std::abs(det) < 1e-18) continue;  // parallel to the triangle
-    const double inv = 1 / det;
-    const Eigen::Vector3d s = o - a;
-    const double bu = s.dot(p) * inv;
-    if (bu < 0 || bu > 1) continue;
-    const Eigen::Vector3d q = s.cross(e1);
-    const double bv = u.dot(q) * inv;
-    if (bv < 0 || bu + bv > 1) continue;
-    const double dist = e2.dot(q) * inv;
+    const Eigen::Vector3d& b = mesh.vertices[static_cast<size_t>(t[1])];
+    const Eigen::Vector3d& c = mesh.vertices[static_cast<size_t>(t[2])];
+    const double dist = RayTriangleDistance(o, u, a, b, c);
     if (dist < 0 || dist > best_t) continue;
     best_t = dist;
     best.hit = true;
     best.distance = dist;
     best.point = o + dist * u;
-    best.normal = e1.cross(e2).normalized();
+    best.normal = (b - a).cross(c - a).normalized();
   }
   return best;
 }

@@ -4,6 +4,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -63,6 +65,26 @@ struct RayHit {
   double distance = 0;
   Eigen::Vector3d point = Eigen::Vector3d::Zero(), normal = Eigen::Vector3d::Zero();
 };
+/// Moller-Trumbore: the distance along the unit direction `u` from `o` to the triangle (a, b, c),
+/// or -1 when the ray misses it (parallel, outside, or behind the origin).
+inline double RayTriangleDistance(const Eigen::Vector3d& o, const Eigen::Vector3d& u,
+                                  const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& c) {
+  const Eigen::Vector3d e1 = b - a, e2 = c - a;
+  const Eigen::Vector3d p = u.cross(e2);
+  const double det = e1.dot(p);
+  if (std::abs(det) < 1e-18) return -1;  // parallel to the triangle
+  const double inv = 1 / det;
+  const Eigen::Vector3d s = o - a;
+  const double bu = s.dot(p) * inv;
+  if (bu < 0 || bu > 1) return -1;
+  const Eigen::Vector3d q = s.cross(e1);
+  const double bv = u.dot(q) * inv;
+  if (bv < 0 || bu + bv > 1) return -1;
+  const double dist = e2.dot(q) * inv;
+  return dist < 0 ? -1 : dist;
+}
+
 RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& origin,
                 const Eigen::Vector3d& direction, double max_distance);
 /// Flips every triangle (turns an inward-oriented surface outward).
