@@ -39,17 +39,17 @@ inline void ExpectError(const core::Error& error, const std::string& substring,
 /// Expects `statement` to throw core::Error of `error_kind` (std::nullopt: any) whose message
 /// contains `substring` (as Drake's DRAKE_EXPECT_THROWS_MESSAGE): the message is part of the
 /// contract, not only the type.
-#define VISGRASP_EXPECT_ERROR(statement, error_kind, substring)                      \
-  do {                                                                               \
-    SCOPED_TRACE(#statement);                                                        \
-    bool visgrasp_thrown = false;                                                    \
-    try {                                                                            \
-      statement;                                                                     \
-    } catch (const ::visgrasp::core::Error& visgrasp_error) {                        \
-      visgrasp_thrown = true;                                                        \
-      ::visgrasp::testing::ExpectError(visgrasp_error, substring, error_kind);       \
-    }                                                                                \
-    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error";  \
+#define VISGRASP_EXPECT_ERROR(statement, error_kind, substring)                     \
+  do {                                                                              \
+    SCOPED_TRACE(#statement);                                                       \
+    bool visgrasp_thrown = false;                                                   \
+    try {                                                                           \
+      statement;                                                                    \
+    } catch (const ::visgrasp::core::Error& visgrasp_error) {                       \
+      visgrasp_thrown = true;                                                       \
+      ::visgrasp::testing::ExpectError(visgrasp_error, substring, error_kind);      \
+    }                                                                               \
+    if (!visgrasp_thrown) ADD_FAILURE() << #statement " did not throw core::Error"; \
   } while (false)
 
 /// As VISGRASP_EXPECT_ERROR, whatever the error's kind.

@@ -198,9 +198,8 @@ Eigen::VectorXd DampedLeastSquaresStep(Eigen::Matrix<double, 3, Eigen::Dynamic> 
       const double smax = std::sqrt(std::max(es.eigenvalues()[2], 0.0));
       const double smin = std::sqrt(std::max(es.eigenvalues()[0], 0.0));
       const double eps = damping.singular_threshold * std::max(smax, 1e-12);
-      lambda2 = smin < eps
-                    ? (1 - (smin / eps) * (smin / eps)) * damping.lambda * damping.lambda
-                    : 0.0;
+      lambda2 =
+          smin < eps ? (1 - (smin / eps) * (smin / eps)) * damping.lambda * damping.lambda : 0.0;
     }
     dq = J.transpose() * (A + lambda2 * Eigen::Matrix3d::Identity()).ldlt().solve(v);
     bool froze = false;

@@ -146,7 +146,8 @@ Spec TorusSpec() {
 
 class Draw {
  public:
-  explicit Draw(std::uint64_t seed) : state_(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
+  explicit Draw(std::uint64_t seed)
+      : state_(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Unit(); }
   bool Chance(double p) { return Unit() < p; }
 
@@ -167,8 +168,12 @@ Implicit Placed(Implicit f, const Eigen::Matrix3d& R, const Vector3d& t) {
   return [f = std::move(f), Rt, t](const Vector3d& p) { return f(Rt * (p - t)); };
 }
 
-Eigen::Matrix3d RotZ(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix(); }
-Eigen::Matrix3d RotY(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
+Eigen::Matrix3d RotZ(double a) {
+  return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix();
+}
+Eigen::Matrix3d RotY(double a) {
+  return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix();
+}
 
 std::string Cm(double metres) {
   char buf[32];
@@ -184,7 +189,8 @@ Implicit RoundedBox(const Vector3d& half, double r) {
 }
 
 // Open-top cup (and mug with a handle) with its axis along z, bottom at z = 0.
-Implicit Cup(double R, double h, double wall, bool handle, double handle_major, double handle_tube) {
+Implicit Cup(double R, double h, double wall, bool handle, double handle_major,
+             double handle_tube) {
   return [=](const Vector3d& p) {
     const double rho = std::hypot(p.x(), p.y());
     const double outer = std::max(rho - R, std::abs(p.z() - h / 2) - h / 2);
@@ -217,8 +223,8 @@ Spec GeneratedSpec(std::uint64_t n) {
         return (std::pow(std::pow(x + y, e2 / e1) + z, e1 / 2) - 1) * a.minCoeff();
       };
       s = {Placed(f, RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(), 1.2 * a.norm(),
-           "superellipsoid " + Cm(2 * a.x()) + " x " + Cm(2 * a.y()) +
-               " x " + Cm(2 * a.z()) + " cm, exponents " + Cm(e1 / 100) + ", " + Cm(e2 / 100)};
+           "superellipsoid " + Cm(2 * a.x()) + " x " + Cm(2 * a.y()) + " x " + Cm(2 * a.z()) +
+               " cm, exponents " + Cm(e1 / 100) + ", " + Cm(e2 / 100)};
       break;
     }
     case 1: {  // a chain of 2-4 overlapping ellipsoids (blobby objects)
@@ -226,7 +232,8 @@ Spec GeneratedSpec(std::uint64_t n) {
       std::vector<Implicit> fs;
       Vector3d c = Vector3d::Zero(), lo = Vector3d::Constant(1e9), hi = -lo;
       for (int k = 0; k < parts; ++k) {
-        const Vector3d semi(d.Uniform(0.015, 0.045), d.Uniform(0.015, 0.04), d.Uniform(0.015, 0.04));
+        const Vector3d semi(d.Uniform(0.015, 0.045), d.Uniform(0.015, 0.04),
+                            d.Uniform(0.015, 0.04));
         if (k > 0) {  // the next part's centre on the previous part's surface: they overlap
           const double az = d.Uniform(0, 2 * M_PI), el = d.Uniform(-0.5, 0.9);
           c += 0.8 * Vector3d(std::cos(az) * std::cos(el) * semi.x(),
@@ -235,8 +242,8 @@ Spec GeneratedSpec(std::uint64_t n) {
         fs.push_back(Ellipsoid(c, semi));
         lo = lo.cwiseMin(c - semi), hi = hi.cwiseMax(c + semi);
       }
-      s = {Placed(Union(fs), RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(),
-           1.1 * (hi - lo).norm(), std::to_string(parts) + " overlapping ellipsoids"};
+      s = {Placed(Union(fs), RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(), 1.1 * (hi - lo).norm(),
+           std::to_string(parts) + " overlapping ellipsoids"};
       break;
     }
     case 2: {  // boxes of many aspect ratios, some thin and flat
@@ -244,15 +251,15 @@ Spec GeneratedSpec(std::uint64_t n) {
       if (d.Chance(0.3)) half.z() = d.Uniform(0.006, 0.012);  // flat: a book, a phone
       const double r = std::min(d.Uniform(0.002, 0.006), 0.8 * half.minCoeff());
       s = {Placed(RoundedBox(half, r), RotZ(yaw), Vector3d::Zero()), Vector3d::Zero(),
-           1.1 * half.norm(), "box " + Cm(2 * half.x()) + " x " +
-                                  Cm(2 * half.y()) + " x " +
-                                  Cm(2 * half.z()) + " cm"};
+           1.1 * half.norm(),
+           "box " + Cm(2 * half.x()) + " x " + Cm(2 * half.y()) + " x " + Cm(2 * half.z()) + " cm"};
       break;
     }
     case 3:    // a cup (open top), upright or lying on its side
     case 4: {  // a mug (a cup with a handle), upright or lying on its side
       const bool handle = kind == 4;
-      const double R = d.Uniform(0.03, 0.05), h = d.Uniform(0.07, 0.13), wall = d.Uniform(0.004, 0.006);
+      const double R = d.Uniform(0.03, 0.05), h = d.Uniform(0.07, 0.13),
+                   wall = d.Uniform(0.004, 0.006);
       const double hm = std::min(0.3 * h, 0.025), ht = d.Uniform(0.005, 0.007);
       Implicit f = Cup(R, h, wall, handle, hm, ht);
       const bool lying = d.Chance(0.4);
@@ -261,10 +268,9 @@ Spec GeneratedSpec(std::uint64_t n) {
           lying ? Eigen::Matrix3d(RotY(M_PI / 2) * RotZ(M_PI)) : Eigen::Matrix3d::Identity();
       const Vector3d inside_shape(R - wall / 2, 0, h / 2);  // in the wall
       s = {Placed(f, RotZ(yaw) * Rl, Vector3d::Zero()), RotZ(yaw) * Rl * inside_shape,
-           1.2 * std::hypot(R + 2 * hm, h), std::string(handle ? "mug" : "cup") + " " +
-                                                Cm(2 * R) + " cm wide, " +
-                                                Cm(h) + " cm tall" +
-                                                (lying ? ", lying on its side" : "")};
+           1.2 * std::hypot(R + 2 * hm, h),
+           std::string(handle ? "mug" : "cup") + " " + Cm(2 * R) + " cm wide, " + Cm(h) +
+               " cm tall" + (lying ? ", lying on its side" : "")};
       // The bounding radius is about `inside`: make it cover the whole object.
       s.bounding_radius += (s.inside).norm();
       break;
@@ -277,8 +283,8 @@ Spec GeneratedSpec(std::uint64_t n) {
       const bool lying = h > 2 * r && d.Chance(0.5);
       const Eigen::Matrix3d R = lying ? RotY(M_PI / 2) : Eigen::Matrix3d::Identity();
       s = {Placed(f, RotZ(yaw) * R, Vector3d::Zero()), Vector3d::Zero(), 1.1 * std::hypot(r, h / 2),
-           std::string("cylinder r ") + Cm(r) + " cm, h " + Cm(h) +
-               " cm" + (lying ? ", lying" : "")};
+           std::string("cylinder r ") + Cm(r) + " cm, h " + Cm(h) + " cm" +
+               (lying ? ", lying" : "")};
       break;
     }
   }

@@ -407,8 +407,7 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       const Eigen::VectorXd lo = finger.Lower(), hi = finger.Upper();
       // (No damping at all when the threshold is 0: the singularity test never fires.)
       Eigen::VectorXd dq = hand::DampedLeastSquaresStep(
-          d.J, v, q[i], lo, hi,
-          {o.singular_threshold > 0 ? o.damping : 0.0, o.singular_threshold});
+          d.J, v, q[i], lo, hi, {o.singular_threshold > 0 ? o.damping : 0.0, o.singular_threshold});
       double scale = 1;
       for (int k = 0; k < dq.size(); ++k)
         if (std::abs(dq[k]) > vel_limit[i][k])

@@ -400,9 +400,8 @@ TEST(Cli, RunWritesEveryFileItsResultNames) {
 
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
   const std::string dir = testing::TempDir("cli_unreachable");
-  const Outcome o =
-      RunCli("plan --object box --size 0.4 --hand radial3 --fingers 3 --no-fallback --out " + dir +
-             "/p");
+  const Outcome o = RunCli(
+      "plan --object box --size 0.4 --hand radial3 --fingers 3 --no-fallback --out " + dir + "/p");
   EXPECT_EQ(o.code, 1) << o.out;
   const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
   EXPECT_NE(r["status"].get<std::string>().find("no grasp found"), std::string::npos)

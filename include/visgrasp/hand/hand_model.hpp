@@ -75,7 +75,7 @@ enum class TipPoint {
 };
 
 struct HandOptions {
-  std::string palm_link;                 ///< empty: the URDF's root link
+  std::string palm_link;  ///< empty: the URDF's root link
   /// Empty: found automatically. Leaves are grouped by the last movable joint above them (one
   /// finger may end in several leaves: a tip frame, a sensor); a group whose last joint also
   /// moves other groups (a wrist) or that has no movable joint (a sensor on the palm) is not a

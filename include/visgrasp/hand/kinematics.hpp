@@ -39,7 +39,7 @@ struct IkOptions {
 
 struct IkResult {
   IkStatus status = IkStatus::kUnreachable;
-  Eigen::VectorXd q;    ///< inside the limits; the best found when unreachable
+  Eigen::VectorXd q;      ///< inside the limits; the best found when unreachable
   double residual_m = 0;  ///< |target - FK(q)|
   int iterations = 0;
 };
