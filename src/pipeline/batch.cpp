@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -102,6 +103,7 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
   }
   std::mutex lock;
   std::atomic<size_t> next{0};
+  std::exception_ptr failure;
   auto work = [&] {
     for (size_t k = next++; k < cases.size(); k = next++) {
       if (ready[k]) continue;
@@ -127,6 +129,12 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
         row.c = c;
         row.error = true;
         row.status = std::string("error: ") + e.what();
+      } catch (...) {
+        // Anything else is a bug: the first one is rethrown once every worker has stopped.
+        std::lock_guard<std::mutex> guard(lock);
+        if (!failure) failure = std::current_exception();
+        next = cases.size();
+        return;
       }
       rows[k] = std::move(row);
     }
@@ -139,6 +147,7 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
     pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
   return rows;
 }
 
