@@ -17,6 +17,7 @@ add_library(visgrasp SHARED
   hand/kinematics.cpp
   grasp/planner.cpp
   grasp/hand_barrier.cpp
+  grasp/search.cpp
   traj/trajectory.cpp
   viz/figures.cpp
   pipeline/scene_input.cpp

@@ -133,10 +133,15 @@ void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
                   "to convergence)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_flag("--no-fallback", f.no_fallback,
-                "keep the first planned grasp even when the planner's own check fails (not "
-                "executable, or not force closure on the reconstruction); by default the "
-                "planner tries again from other starts (docs/evaluation.md)");
+  cmd->add_flag("--no-search,--no-fallback", f.no_fallback,
+                "keep the grasp planned from the preshape's plane (the paper's single start): "
+                "no global search over other starts on the final reconstruction "
+                "(docs/planner.md)");
+  cmd->add_option("--search-threads", o.search.threads,
+                  "worker threads refining the search's starts (the result does not depend on "
+                  "it)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   cmd->add_flag("--discrete", f.discrete,
                 "the paper's discrete rule: move to the best-aligned 8-ring node (cycles; see "
                 "docs/planner.md)");
@@ -185,7 +190,7 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   }
   o.planning.parallel = !serial;
   o.planning.every_snapshot = !newest;
-  o.planning.fallback_planes = !no_fallback && !paper;
+  o.planning.search.enabled = !no_fallback && !paper;
   return o;
 }
 

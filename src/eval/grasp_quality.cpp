@@ -46,15 +46,22 @@ WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
 std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
                                     const std::vector<Eigen::Vector3d>& n, const Eigen::Vector3d& c,
                                     double rho, const QualityOptions& o) {
+  return ContactWrenches(p, n, c, rho, std::vector<double>(p.size(), o.mu), o);
+}
+
+std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
+                                    const std::vector<Eigen::Vector3d>& n, const Eigen::Vector3d& c,
+                                    double rho, const std::vector<double>& mu,
+                                    const QualityOptions& o) {
   o.Validate();
-  VISGRASP_ASSERT(p.size() == n.size() && rho > 0);
+  VISGRASP_ASSERT(p.size() == n.size() && p.size() == mu.size() && rho > 0);
   std::vector<Wrench> out;
   for (size_t i = 0; i < p.size(); ++i) {
     const Eigen::Vector3d ni = n[i].normalized();
     const Eigen::Vector3d t1 = ni.unitOrthogonal(), t2 = ni.cross(t1);
     for (int k = 0; k < o.cone_edges; ++k) {
       const double phi = 2 * M_PI * k / o.cone_edges;
-      const Eigen::Vector3d f = ni + o.mu * (std::cos(phi) * t1 + std::sin(phi) * t2);
+      const Eigen::Vector3d f = ni + mu[i] * (std::cos(phi) * t1 + std::sin(phi) * t2);
       Wrench w;
       w.head<3>() = f;
       w.tail<3>() = (p[i] - c).cross(f) / rho;

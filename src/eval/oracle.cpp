@@ -11,63 +11,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// Rays from outside towards the centre of mass: each triangle's directions from the centre lie
-// in a spherical cap (centre direction, cosine of its radius), so a ray tests only the
-// triangles whose cap holds its direction (about 1 % of the teddy's 20k).
-class RadialCaster {
- public:
-  RadialCaster(const mesh::TriangleMesh& m, const Vector3d& centre) : m_(m), c_(centre) {
-    for (const auto& t : m.triangles) {
-      Vector3d d[3];
-      bool degenerate = false;
-      for (int k = 0; k < 3; ++k) {
-        d[k] = m.vertices[static_cast<size_t>(t[k])] - c_;
-        if (d[k].norm() < 1e-12) degenerate = true;
-        d[k].normalize();
-      }
-      Vector3d axis = d[0] + d[1] + d[2];
-      double cos_r = -1;
-      if (!degenerate && axis.norm() > 1e-9) {
-        axis.normalize();
-        cos_r = std::min({axis.dot(d[0]), axis.dot(d[1]), axis.dot(d[2])});
-      }
-      if (cos_r <= 0) cos_r = -2;  // a triangle that wraps the centre: always tested
-      axes_.push_back(axis);
-      cos_.push_back(cos_r - 1e-9);
-    }
-  }
-
-  // The outermost surface point on the half-line centre + s u, s > 0 (u unit): where a
-  // fingertip closing from outside along -u meets the surface.
-  mesh::RayHit Cast(const Vector3d& u, double reach) const {
-    mesh::RayHit best;
-    const Vector3d o = c_ + reach * u;
-    const Vector3d dir = -u;
-    double best_t = reach;
-    for (size_t i = 0; i < axes_.size(); ++i) {
-      if (cos_[i] > -1.5 && axes_[i].dot(u) < cos_[i]) continue;
-      const auto& t = m_.triangles[i];
-      const Vector3d& va = m_.vertices[static_cast<size_t>(t[0])];
-      const Vector3d& vb = m_.vertices[static_cast<size_t>(t[1])];
-      const Vector3d& vc = m_.vertices[static_cast<size_t>(t[2])];
-      const double dist = mesh::RayTriangleDistance(o, dir, va, vb, vc);
-      if (dist < 0 || dist >= best_t) continue;
-      best_t = dist;
-      best.hit = true;
-      best.distance = dist;
-      best.point = o + dist * dir;
-      best.normal = (vb - va).cross(vc - va).normalized();
-    }
-    return best;
-  }
-
- private:
-  const mesh::TriangleMesh& m_;
-  Vector3d c_;
-  std::vector<Vector3d> axes_;
-  std::vector<double> cos_;
-};
-
 // An orthonormal basis of the plane with normal n.
 void PlaneBasis(const Vector3d& n, Vector3d& u, Vector3d& v) {
   const Vector3d ref = std::abs(n.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
@@ -107,7 +50,7 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
   const Vector3d com = mesh::SolidCentreOfMass(truth);
   double rho = 0;
   for (const auto& x : truth.vertices) rho = std::max(rho, (x - com).norm());
-  const RadialCaster caster(truth, com);
+  const mesh::RadialCaster caster(truth, com);
   const double reach = 1.5 * rho + 1e-3;
   OracleGrasp out;
   // The coarse sweep scores with 4-edge cones (a 6-D hull of 4 n_f points instead of 8 n_f:

@@ -38,6 +38,8 @@ HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrie
     : model_(&model), options_(o), data_(model) {
   o.Validate();
   placement_.fingers = hand::ChooseFingers(model, n_f);  // throws when the hand has too few
+  polygon_fingers_ = placement_.fingers;
+  polygon_ = hand::HandPolygon(model, polygon_fingers_);
   if (support) support_ = *support / support->head<3>().norm();
   q_.resize(static_cast<size_t>(n_f));
   caps_.resize(static_cast<size_t>(n_f));
@@ -45,6 +47,80 @@ HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrie
     q_[static_cast<size_t>(i)] =
         model.fingers[static_cast<size_t>(placement_.fingers[static_cast<size_t>(i)])].MidRange();
   }
+}
+
+double HandBarrier::SlotAzimuth(size_t i) const {
+  const int f = placement_.fingers[i];
+  for (size_t k = 0; k < polygon_fingers_.size(); ++k)
+    if (polygon_fingers_[k] == f) return polygon_.azimuths[k];
+  return 0;
+}
+
+std::vector<double> HandBarrier::PolygonAngles(const std::vector<size_t>& slots,
+                                               double radius) const {
+  const size_t n = slots.size();
+  std::vector<double> out(n, 2 * M_PI / static_cast<double>(n));
+  if (polygon_.symmetric || n < 2) return out;
+  auto index = [&](size_t slot) {
+    const int f = placement_.fingers[slot];
+    for (size_t k = 0; k < polygon_fingers_.size(); ++k)
+      if (polygon_fingers_[k] == f) return k;
+    return size_t{0};
+  };
+  std::vector<bool> by_thumb(n, false);
+  double fixed = 0;
+  int shared = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const size_t a = index(slots[k]), b = index(slots[(k + 1) % n]);
+    const bool thumb = polygon_fingers_[a] == polygon_.thumb || polygon_fingers_[b] == polygon_.thumb;
+    if (thumb && polygon_.thumb >= 0) {
+      by_thumb[k] = true;
+      ++shared;
+      continue;
+    }
+    if (polygon_.thumb < 0) {
+      double d = std::fmod(polygon_.azimuths[b] - polygon_.azimuths[a], 2 * M_PI);
+      if (d <= 0) d += 2 * M_PI;
+      out[k] = d;
+      continue;
+    }
+    const double chord = (polygon_.points[a] - polygon_.points[b]).norm();
+    // The fingertips are at the floating targets, delta_f outside the contacts.
+    const double r = std::max(radius + options_.delta_f, 1e-6);
+    out[k] = 2 * std::asin(std::min(1.0, chord / (2 * r)));
+    fixed += out[k];
+  }
+  if (shared > 0) {
+    // The fingers beside each other take at most 2 pi / 3 in all: the thumb keeps an opposition.
+    if (fixed > 2 * M_PI / 3) {
+      for (size_t k = 0; k < n; ++k)
+        if (!by_thumb[k]) out[k] *= (2 * M_PI / 3) / fixed;
+      fixed = 2 * M_PI / 3;
+    }
+    for (size_t k = 0; k < n; ++k)
+      if (by_thumb[k]) out[k] = (2 * M_PI - fixed) / shared;
+  }
+  return out;
+}
+
+std::vector<double> HandBarrier::StartAngles(double radius) const {
+  const size_t n = placement_.fingers.size();
+  std::vector<size_t> slots(n);
+  for (size_t i = 0; i < n; ++i) slots[i] = i;
+  if (!polygon_.symmetric)
+    std::stable_sort(slots.begin(), slots.end(),
+                     [&](size_t a, size_t b) { return SlotAzimuth(a) < SlotAzimuth(b); });
+  const std::vector<double> gaps = PolygonAngles(slots, radius);
+  std::vector<double> out(n, 0.0);
+  double a = 0;
+  for (size_t k = 0; k < n; ++k) {
+    out[slots[k]] = a;
+    a += gaps[k];
+  }
+  // Relative to slot 0.
+  const double a0 = out[0];
+  for (auto& x : out) x -= a0;
+  return out;
 }
 
 double HandBarrier::Barrier(double s) const {
@@ -201,6 +277,9 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
   } else {
     base = hand::PlaceHand(*model_, positions, n, centre);
   }
+  // The palm-frame point on the normal through the centre (hand::FingertipPolygon), for the
+  // fingers now assigned.
+  const Vector3d centre_palm = hand::HandPolygon(*model_, polygon_fingers_).centre_palm;
   // Candidates relative to the base: a rotation psi about n and a standoff.
   auto make = [&](double psi, double standoff) {
     hand::Placement c = base;
@@ -208,7 +287,7 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
         Eigen::AngleAxisd(psi, n).toRotationMatrix() * base.T_world_palm.linear();
     c.T_world_palm.linear() = R;
     c.standoff_m = standoff;
-    c.T_world_palm.translation() = centre + n * standoff - R * model_->palm.centre;
+    c.T_world_palm.translation() = centre + n * standoff - R * centre_palm;
     return c;
   };
   double best_psi = 0, best_standoff = base.standoff_m;

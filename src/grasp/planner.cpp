@@ -46,6 +46,7 @@ PlannerOptions PlannerOptions::Paper() {
   o.k_n = 0.0;  // not in the paper
   o.sigma_f = 0.002;
   o.mode = PlannerMode::kDiscrete;
+  o.hand_polygon = false;
   return o;
 }
 
@@ -227,17 +228,26 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
     }
     std::sort(order.begin(), order.end());
     double max_force = 0;
+    const bool shaped = hand && o.hand_polygon && hand->hand_shaped();
+    std::vector<double> targets;
+    if (shaped) {
+      std::vector<size_t> slots;
+      double radius = 0;
+      for (const auto& [angle, i] : order) slots.push_back(i), radius += r[i].norm();
+      targets = hand->PolygonAngles(slots, radius / static_cast<double>(n));
+    }
     for (size_t k = 0; k < n; ++k) {
       const size_t i = order[k].second;
       double theta = order[(k + 1) % n].first - order[k].first;
       if (k + 1 == n) theta += 2 * M_PI;
+      const double theta_target = shaped ? targets[k] : 2 * M_PI / n;
       const Vector3d p_pi = p[i] - nrm.dot(p[i] - mean) * nrm;
       Vector3d f = o.k_plane * (p_pi - p[i]) / L + f_cm;
       const double rn = r[i].norm();
       if (rn > 1e-12) {
         const Vector3d t =
             nrm.cross(r[i]).normalized();  // towards increasing angle, i.e. contact j
-        f += o.k_e * (theta - 2 * M_PI / n) * t;
+        f += o.k_e * (theta - theta_target) * t;
         f += o.k_a * r[i] / rn;
       }
       if (support && o.table_clearance > 0) {

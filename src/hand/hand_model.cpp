@@ -277,6 +277,54 @@ std::vector<urdf::LinkConstSharedPtr> FindFingertips(const urdf::LinkConstShared
   return tips;
 }
 
+
+double PalmBoxDistance(const PalmBox& box, const Eigen::Vector3d& p) {
+  return ((p - box.centre).cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
+}
+
+// MoveIt's "always in collision" rule for the finger-palm pairs: a capsule within 2 mm of the
+// palm box at every sampled configuration of its finger (the corners of its joint box, its
+// mid-range and interior points) is part of the palm's structure (a metacarpal, a knuckle in
+// the palm), not a collision the barrier could avoid.
+void MarkPalmAttachedCapsules(HandModel& model, HandData& data) {
+  if (!model.palm.valid) return;
+  for (int fi = 0; fi < static_cast<int>(model.fingers.size()); ++fi) {
+    Finger& f = model.fingers[static_cast<size_t>(fi)];
+    const int n = f.dofs();
+    const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
+    std::vector<Eigen::VectorXd> samples;
+    if (n <= 8)
+      for (int mask = 0; mask < (1 << n); ++mask) {
+        Eigen::VectorXd q = lo;
+        for (int k = 0; k < n; ++k)
+          if (mask & (1 << k)) q[k] = hi[k];
+        samples.push_back(q);
+      }
+    for (int s = 1; s <= 8; ++s) {  // the diagonal and a shifted one: interior points
+      const double t = s / 9.0;
+      Eigen::VectorXd q = lo + t * (hi - lo), r = q;
+      for (int k = 0; k < n; ++k)
+        r[k] = lo[k] + std::fmod(t + 0.618 * k, 1.0) * (hi[k] - lo[k]);
+      samples.push_back(q);
+      samples.push_back(r);
+    }
+    std::vector<bool> always(f.capsules.size(), true);
+    for (const auto& q : samples) {
+      FingertipPosition(model, data, fi, q);  // fills data.frames
+      for (size_t c = 0; c < f.capsules.size(); ++c) {
+        if (!always[c]) continue;
+        const Capsule& cap = f.capsules[c];
+        const Eigen::Isometry3d& T = data.frames[static_cast<size_t>(cap.link)];
+        double d = std::numeric_limits<double>::infinity();
+        for (int k = 0; k <= 8; ++k)
+          d = std::min(d, PalmBoxDistance(model.palm, T * (cap.a + (cap.b - cap.a) * (k / 8.0))));
+        if (d - cap.radius > 0.002) always[c] = false;
+      }
+    }
+    for (size_t c = 0; c < f.capsules.size(); ++c) f.capsules[c].palm_attached = always[c];
+  }
+}
+
 }  // namespace
 
 Eigen::VectorXd Finger::Lower() const {
@@ -506,8 +554,9 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     model.palm.half_extents = (0.5 * (hi - lo)).cwiseMax(0.005);
     model.palm.valid = true;
   }
-  // The palm normal: from the palm centre towards the fingertips at mid-range.
   HandData data(model);
+  MarkPalmAttachedCapsules(model, data);
+  // The palm normal: from the palm centre towards the fingertips at mid-range.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int i = 0; i < static_cast<int>(model.fingers.size()); ++i) {
     sum += FingertipPosition(model, data, i, model.fingers[static_cast<size_t>(i)].MidRange()) -

@@ -254,7 +254,7 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, in
   std::vector<PlacedCapsule> out;
   for (const auto& c : f.capsules) {
     const Eigen::Isometry3d& T = d.frames[static_cast<size_t>(c.link)];
-    out.push_back({T * c.a, T * c.b, c.radius, c.link});
+    out.push_back({T * c.a, T * c.b, c.radius, c.link, c.palm_attached});
   }
   return out;
 }
@@ -308,6 +308,7 @@ double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsul
     // of link 0 or 1 with an end touching the palm is attached, not colliding.
     const double attach = c.radius + 0.002;
     if (c.link <= 1 && std::min(box_distance(c.a), box_distance(c.b)) <= attach) continue;
+    if (c.palm_attached) continue;  // touches the palm in every configuration (hand_model.hpp)
     for (int k = 0; k <= 8; ++k)
       best = std::min(best, box_distance(c.a + (c.b - c.a) * (k / 8.0)) - c.radius);
   }
@@ -342,11 +343,104 @@ Workspace FingerWorkspace(const HandModel& model, int fi, int samples) {
   return w;
 }
 
+namespace {
+
+// Natural fingertips (mid-range) in the palm plane, as 2-D points about -palm_normal.
+std::vector<Eigen::Vector2d> NaturalTips(const HandModel& model) {
+  const Eigen::Vector3d a = -model.palm_normal.normalized();
+  const Eigen::Vector3d ex = a.unitOrthogonal(), ey = a.cross(ex);
+  HandData data(model);
+  std::vector<Eigen::Vector2d> out;
+  for (int f = 0; f < static_cast<int>(model.fingers.size()); ++f) {
+    const Eigen::Vector3d p =
+        FingertipPosition(model, data, f, model.fingers[static_cast<size_t>(f)].MidRange());
+    out.emplace_back(p.dot(ex), p.dot(ey));
+  }
+  return out;
+}
+
+std::vector<double> AzimuthsAboutCentroid(const std::vector<Eigen::Vector2d>& tips,
+                                          const std::vector<int>& ids) {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (int f : ids) c += tips[static_cast<size_t>(f)];
+  c /= std::max<size_t>(1, ids.size());
+  std::vector<double> out;
+  for (int f : ids) {
+    const Eigen::Vector2d d = tips[static_cast<size_t>(f)] - c;
+    out.push_back(std::atan2(d.y(), d.x()));
+  }
+  return out;
+}
+
+// Largest deviation of the sorted azimuth gaps from 2 pi / n.
+double Irregularity(std::vector<double> az) {
+  std::sort(az.begin(), az.end());
+  const size_t n = az.size();
+  double worst = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double gap = (i + 1 < n ? az[i + 1] : az[0] + 2 * M_PI) - az[i];
+    worst = std::max(worst, std::abs(gap - 2 * M_PI / static_cast<double>(n)));
+  }
+  return worst;
+}
+
+}  // namespace
+
+FingertipPolygon HandPolygon(const HandModel& model, const std::vector<int>& fingers) {
+  FingertipPolygon out;
+  const std::vector<Eigen::Vector2d> tips = NaturalTips(model);
+  std::vector<int> all(model.fingers.size());
+  for (size_t f = 0; f < all.size(); ++f) all[f] = static_cast<int>(f);
+  out.symmetric = all.size() < 2 ||
+                  Irregularity(AzimuthsAboutCentroid(tips, all)) <=
+                      kSymmetryToleranceDeg * M_PI / 180;
+  out.azimuths = AzimuthsAboutCentroid(tips, fingers);
+  for (int f : fingers) out.points.push_back(tips[static_cast<size_t>(f)]);
+  out.centre_palm = model.palm.centre;
+  if (!out.symmetric && !fingers.empty()) {
+    const Eigen::Vector3d a = -model.palm_normal.normalized();
+    const Eigen::Vector3d ex = a.unitOrthogonal(), ey = a.cross(ex);
+    Eigen::Vector2d c = Eigen::Vector2d::Zero();
+    for (const auto& p : out.points) c += p;
+    c /= static_cast<double>(out.points.size());
+    const Eigen::Vector2d pc(model.palm.centre.dot(ex), model.palm.centre.dot(ey));
+    out.centre_palm += (c - pc).x() * ex + (c - pc).y() * ey;
+  }
+  if (!out.symmetric) {
+    // The thumb: the fingertip farthest from its nearest neighbour.
+    double best = -1;
+    for (size_t f = 0; f < tips.size(); ++f) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t g = 0; g < tips.size(); ++g)
+        if (g != f) nearest = std::min(nearest, (tips[f] - tips[g]).norm());
+      if (nearest > best + 1e-9) best = nearest, out.thumb = static_cast<int>(f);
+    }
+  }
+  return out;
+}
+
 std::vector<int> ChooseFingers(const HandModel& model, int n_f) {
   const int n = static_cast<int>(model.fingers.size());
   if (n_f < 1 || n_f > n) {
     core::ThrowInvalid(model.source, "fingers", std::to_string(n_f),
                        "the hand has " + std::to_string(n) + " fingers");
+  }
+  if (n_f < n) {
+    const FingertipPolygon poly = HandPolygon(model, {});
+    if (!poly.symmetric && poly.thumb >= 0) {
+      // The thumb and the fingers nearest to it (for 3 contacts on a five-finger hand: thumb,
+      // index, middle): a precision grasp, the strong fingers, the smallest spread.
+      const std::vector<Eigen::Vector2d> tips = NaturalTips(model);
+      std::vector<std::pair<double, int>> by_distance;
+      for (int f = 0; f < n; ++f)
+        if (f != poly.thumb)
+          by_distance.emplace_back(
+              (tips[static_cast<size_t>(f)] - tips[static_cast<size_t>(poly.thumb)]).norm(), f);
+      std::sort(by_distance.begin(), by_distance.end());
+      std::vector<int> out = {poly.thumb};
+      for (int k = 0; k + 1 < n_f; ++k) out.push_back(by_distance[static_cast<size_t>(k)].second);
+      return out;
+    }
   }
   // Azimuth of each finger base about the palm normal.
   const Eigen::Vector3d z = model.palm_normal.normalized();
@@ -410,12 +504,27 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
   std::sort(ca.begin(), ca.end());
   double best_cost = std::numeric_limits<double>::infinity();
   Eigen::Matrix3d best_R = q0.toRotationMatrix();
+  const FingertipPolygon poly = HandPolygon(model, out.fingers);
+  // The azimuth, in the world basis (ex, ey) about n, of the palm basis's first axis under q0:
+  // a palm-frame azimuth about -palm_normal plus psi0 is a world azimuth about n.
+  double psi0 = 0;
+  {
+    const Eigen::Vector3d a = -model.palm_normal.normalized();
+    psi0 = azimuth(q0 * a.unitOrthogonal());
+  }
   std::vector<int> assignment(static_cast<size_t>(n_f));
   for (int s = 0; s < 360; ++s) {
     const double psi = 2 * M_PI * s / 360;
     const Eigen::Matrix3d R = Eigen::AngleAxisd(psi, n).toRotationMatrix() * q0.toRotationMatrix();
     std::vector<std::pair<double, int>> fa;
-    for (int f : out.fingers) {
+    for (size_t k = 0; k < out.fingers.size(); ++k) {
+      const int f = out.fingers[k];
+      if (!poly.symmetric) {
+        // The hand-shaped polygon: the natural fingertips' azimuths about -palm_normal, which R
+        // turns to n, offset by the rotation psi about n.
+        fa.emplace_back(std::remainder(poly.azimuths[k] + psi + psi0, 2 * M_PI), f);
+        continue;
+      }
       const Eigen::Vector3d b =
           R * (model.fingers[static_cast<size_t>(f)].base_palm - model.palm.centre);
       fa.emplace_back(azimuth(b), f);
@@ -441,7 +550,7 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
   out.fingers = assignment;
   out.T_world_palm.linear() = best_R;
   // Palm centre on the normal through `centre`, at the standoff on the side n points to.
-  out.T_world_palm.translation() = centre + n * out.standoff_m - best_R * model.palm.centre;
+  out.T_world_palm.translation() = centre + n * out.standoff_m - best_R * poly.centre_palm;
   return out;
 }
 

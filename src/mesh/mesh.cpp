@@ -287,4 +287,50 @@ RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen:
   return best;
 }
 
+RadialCaster::RadialCaster(const TriangleMesh& m, const Eigen::Vector3d& centre)
+    : m_(&m), c_(centre) {
+  axes_.reserve(m.triangles.size());
+  cos_.reserve(m.triangles.size());
+  for (const auto& t : m.triangles) {
+    Eigen::Vector3d d[3];
+    bool degenerate = false;
+    for (int k = 0; k < 3; ++k) {
+      d[k] = m.vertices[static_cast<size_t>(t[k])] - c_;
+      if (d[k].norm() < 1e-12) degenerate = true;
+      d[k].normalize();
+    }
+    Eigen::Vector3d axis = d[0] + d[1] + d[2];
+    double cos_r = -1;
+    if (!degenerate && axis.norm() > 1e-9) {
+      axis.normalize();
+      cos_r = std::min({axis.dot(d[0]), axis.dot(d[1]), axis.dot(d[2])});
+    }
+    if (cos_r <= 0) cos_r = -2;  // a triangle that wraps the centre: always tested
+    axes_.push_back(axis);
+    cos_.push_back(cos_r - 1e-9);
+  }
+}
+
+RayHit RadialCaster::Cast(const Eigen::Vector3d& u, double reach) const {
+  RayHit best;
+  const Eigen::Vector3d o = c_ + reach * u;
+  const Eigen::Vector3d dir = -u;
+  double best_t = reach;
+  for (size_t i = 0; i < axes_.size(); ++i) {
+    if (cos_[i] > -1.5 && axes_[i].dot(u) < cos_[i]) continue;
+    const auto& t = m_->triangles[i];
+    const Eigen::Vector3d& va = m_->vertices[static_cast<size_t>(t[0])];
+    const Eigen::Vector3d& vb = m_->vertices[static_cast<size_t>(t[1])];
+    const Eigen::Vector3d& vc = m_->vertices[static_cast<size_t>(t[2])];
+    const double dist = RayTriangleDistance(o, dir, va, vb, vc);
+    if (dist < 0 || dist >= best_t) continue;
+    best_t = dist;
+    best.hit = true;
+    best.distance = dist;
+    best.point = o + dist * dir;
+    best.normal = (vb - va).cross(vc - va).normalized();
+  }
+  return best;
+}
+
 }  // namespace visgrasp::mesh

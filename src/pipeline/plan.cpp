@@ -42,6 +42,8 @@ bool PlanningAttempt::Better(const PlanningAttempt& other) const {
   if (good() != other.good()) return good();
   if (executable != other.executable) return executable;
   if (quality.force_closure != other.quality.force_closure) return quality.force_closure;
+  if (robust.marginal() != other.robust.marginal()) return !robust.marginal();
+  if (robust.value() != other.robust.value()) return robust.value() > other.robust.value();
   return quality.epsilon > other.quality.epsilon;
 }
 
@@ -53,9 +55,8 @@ void PlanningOptions::Validate() const {
       .Require(iterations_per_snapshot >= 1, "iterations_per_snapshot", iterations_per_snapshot,
                "must be >= 1")
       .Require(snapshot_queue >= 1, "snapshot_queue", snapshot_queue, "must be >= 1")
-      .Require(offset_section >= 0 && offset_section <= 0.9, "offset_section", offset_section,
-               "must be in [0, 0.9]")
       .Throw();
+  search.Validate();
 }
 
 PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
@@ -150,74 +151,118 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   if (barrier) out.ik_solves = barrier->ik_solves();
   out.initial_plane = pre.grasp.plane;
   if (final_surface) {
-    PlanningAttempt first = Judge(*final_surface, out.final_plan, out.status, out.hand, o.quality);
+    const recon::Snapshot& fs = *final_surface;
+    auto judge = [&](const grasp::SnapshotPlan& plan, grasp::PlanStatus status,
+                     const std::optional<grasp::HandCheck>& check) {
+      PlanningAttempt a = Judge(fs, plan, status, check, o.quality);
+      a.robust = grasp::ScoreGrasp(fs, plan.positions, plan.normals, &hull, o.quality, o.search);
+      a.plane_normal = plan.metrics.plane_normal;
+      return a;
+    };
+    PlanningAttempt first = judge(out.final_plan, out.status, out.hand);
     first.plane = pre.grasp.plane;
+    first.plane_normal = palm_side(pre.grasp.plane_normal);
     first.k_n = o.planner.k_n;
     out.attempts.push_back(first);
-    // The planner's own check failed: plan again on the final surface from the other
-    // principal planes and keep the best grasp (never the true object: it is not known here).
-    // Not in the paper's discrete mode: it is kept as the paper's reference.
-    if (o.fallback_planes && o.planner.mode == grasp::PlannerMode::kContinuous && !first.good()) {
+    // The global search (not in the paper's discrete mode: it is kept as the paper's
+    // reference). Never the true object: it is not known here.
+    if (o.search.enabled && o.planner.mode == grasp::PlannerMode::kContinuous) {
       const auto a = std::chrono::steady_clock::now();
-      // First the same grasp continued with a stronger normal alignment (towards friction
-      // cones that balance); then the same plane's section nearer the palm (offset_section:
-      // a smaller ring that short fingers reach, the links higher above the support); then
-      // each other principal plane through the centre and nearer the palm. Each start with the
-      // planner's k_n and then with the stronger one.
-      struct Candidate {
-        int plane;
-        double offset;
-        double k_n;
-        bool resume;
+      std::optional<grasp::HandBarrier> fresh;
+      if (hand) fresh.emplace(*hand, n_f, o.barrier, support);
+      auto angles = [&](double radius) {
+        if (fresh) return fresh->StartAngles(radius);
+        std::vector<double> regular;
+        for (int k = 0; k < n_f; ++k) regular.push_back(2 * M_PI * k / n_f);
+        return regular;
       };
+      std::vector<Eigen::Vector3d> axes;
+      for (int k = 0; k < 3; ++k) axes.push_back(pre.ellipsoid.axes.col(k));
+      const std::vector<grasp::GraspStart> starts = grasp::SearchStarts(
+          fs, n_f, angles, axes, support, &hull, o.quality, o.search);
+      struct Job {
+        const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
+        double k_n = 0;
+      };
+      std::vector<Job> jobs;
       const double strong = std::max(4 * o.planner.k_n, 0.15);
-      std::vector<double> offsets = {0.0};
-      if (o.offset_section > 0) offsets.push_back(o.offset_section);
-      std::vector<Candidate> candidates = {{pre.grasp.plane, 0, strong, true}};
-      for (int k = 0; k < 3; ++k) {
-        const int plane = (pre.grasp.plane + k) % 3;
-        for (const double offset : offsets) {
-          if (plane == pre.grasp.plane && offset == 0) continue;  // the first attempt
-          candidates.push_back({plane, offset, o.planner.k_n, false});
-          candidates.push_back({plane, offset, strong, false});
-        }
+      if (!first.good()) jobs.push_back({nullptr, strong});
+      for (const auto& st : starts) {
+        // A good first grasp is refined against only the starts that score better.
+        if (first.good() && !first.robust.marginal() &&
+            (st.score.marginal() ||
+             st.score.value() <= o.search.improvement * first.robust.value()))
+          continue;
+        jobs.push_back({&st, o.planner.k_n});
       }
-      const grasp::PlannerState resumed = out.state;
-      for (const Candidate& c : candidates) {
-        grasp::PlannerOptions po = o.planner;
-        po.k_n = c.k_n;
-        std::optional<grasp::HandBarrier> hb;
-        grasp::PlannerState st;
-        if (c.resume) {
-          if (barrier) hb = *barrier;
-          st = resumed;
-        } else {
-          const recon::InitialGrasp g =
-              recon::InitialGraspOnPlane(pre.ellipsoid, n_f, c.plane, support, c.offset);
-          if (hand) hb.emplace(*hand, n_f, o.barrier, support);
-          st = grasp::InitialState(*final_surface, g.contacts, palm_side(g.plane_normal), po);
-        }
-        const int solves_before = hb ? hb->ik_solves() : 0;
-        const grasp::SnapshotPlan plan =
-            grasp::PlanOnSnapshot(*final_surface, st, po, support, hb ? &*hb : nullptr);
+      struct Refined {
+        grasp::PlannerState state;
+        grasp::SnapshotPlan plan;
+        grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
         std::optional<grasp::HandCheck> check;
-        const grasp::PlanStatus status = finish(plan, hb ? &*hb : nullptr, &check);
-        if (hb) out.ik_solves += hb->ik_solves() - solves_before;
-        PlanningAttempt attempt = Judge(*final_surface, plan, status, check, o.quality);
-        attempt.plane = c.plane;
-        attempt.offset = c.offset;
-        attempt.k_n = c.k_n;
-        attempt.resumed = c.resume;
-        out.attempts.push_back(attempt);
-        if (attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
-          out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
-          out.state = std::move(st);
-          out.final_plan = plan;
-          out.status = status;
-          out.hand = check;
-          out.initial_plane = c.plane;
+        PlanningAttempt attempt;
+        int ik_solves = 0;
+        std::exception_ptr error;
+      };
+      std::vector<Refined> refined(jobs.size());
+      const grasp::PlannerState resumed = out.state;
+      auto refine = [&](size_t j) {
+        Refined& r = refined[j];
+        try {
+          const Job& job = jobs[j];
+          grasp::PlannerOptions po = o.planner;
+          po.k_n = job.k_n;
+          po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
+          std::optional<grasp::HandBarrier> hb;
+          if (job.start == nullptr) {
+            if (barrier) hb = *barrier;
+            r.state = resumed;
+          } else {
+            if (hand) hb.emplace(*hand, n_f, o.barrier, support);
+            r.state = grasp::InitialState(fs, job.start->points, job.start->plane_normal, po);
+          }
+          r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, hb ? &*hb : nullptr);
+          r.status = finish(r.plan, hb ? &*hb : nullptr, &r.check);
+          if (hb) r.ik_solves = hb->ik_solves();
+          r.attempt = judge(r.plan, r.status, r.check);
+          r.attempt.k_n = job.k_n;
+          if (job.start == nullptr) {
+            r.attempt.plane = pre.grasp.plane;
+            r.attempt.resumed = true;
+          } else {
+            r.attempt.plane = job.start->principal_plane;
+            r.attempt.offset = job.start->section;
+            r.attempt.plane_normal = job.start->plane_normal;
+            r.attempt.rotation_rad = job.start->rotation_rad;
+          }
+        } catch (...) {
+          r.error = std::current_exception();
         }
-        if (attempt.good()) break;
+      };
+      // Worker w refines jobs w, w + T, ...: each job alone, so the result does not depend on T.
+      const size_t workers = std::min(jobs.size(), static_cast<size_t>(o.search.threads));
+      if (workers <= 1) {
+        for (size_t j = 0; j < jobs.size(); ++j) refine(j);
+      } else {
+        std::vector<std::thread> pool;
+        for (size_t w = 0; w < workers; ++w)
+          pool.emplace_back([&, w] {
+            for (size_t j = w; j < jobs.size(); j += workers) refine(j);
+          });
+        for (auto& t : pool) t.join();
+      }
+      for (auto& r : refined) {
+        if (r.error) std::rethrow_exception(r.error);
+        out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
+        out.attempts.push_back(r.attempt);
+        if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
+          out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
+          out.state = std::move(r.state);
+          out.final_plan = r.plan;
+          out.status = r.status;
+          out.hand = r.check;
+          out.initial_plane = r.attempt.plane;
+        }
       }
       out.planning_ms += Ms(a, std::chrono::steady_clock::now());
     }

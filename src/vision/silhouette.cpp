@@ -257,6 +257,17 @@ Membership SilhouetteLookup::Test(size_t i, const Eigen::Vector3d& p) const {
   return d.mask[idx] ? Membership::kInside : Membership::kOutside;
 }
 
+bool SilhouetteLookup::InsideAllBut(size_t skip, const Eigen::Vector3d& p) const {
+  if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) return false;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    if (i == skip) continue;
+    const Membership m = Test(i, p);
+    if (m == Membership::kOutside || (m == Membership::kUnknown && !unknown_is_inside_))
+      return false;
+  }
+  return true;
+}
+
 bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) const {
   if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) {
     if (unknown_views != nullptr) *unknown_views = 0;

@@ -36,10 +36,11 @@ Prepared Prepare(const std::string& name, int fingers) {
 
 PlanningResult RunPlanning(const Prepared& p, double k_cm, bool parallel,
                            const hand::HandModel* hand = nullptr,
-                           int queue = PlanningOptions{}.snapshot_queue) {
+                           int queue = PlanningOptions{}.snapshot_queue, bool search = false) {
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.planner.k_cm = k_cm;
+  o.search.enabled = search;
   o.parallel = parallel;
   o.snapshot_queue = queue;
   recon::ReconstructionOptions ro;
@@ -196,9 +197,10 @@ TEST(Planning, AHandThatCannotReachIsAStatus) {
   EXPECT_FALSE(r.hand->reachable);
 }
 
-// The planner's own check: a grasp that is not executable or not force closure on the
-// reconstruction is planned again on the final surface (stronger normal alignment, other
-// principal planes). On the YCB power drill with radial3 the first grasp fails the check.
+// The planner's own check and search: a grasp that is not executable or not force closure on
+// the reconstruction is planned again on the final surface from the search's starts (and
+// continued with a stronger normal alignment). On the YCB power drill with radial3 the first
+// grasp fails the check.
 TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   VISGRASP_REQUIRE_SHARED("objects/ycb_power_drill.obj");
   const Prepared p =
@@ -206,12 +208,12 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
-  o.fallback_planes = false;
+  o.search.enabled = false;
   const PlanningResult once =
       ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, o);
   ASSERT_EQ(once.attempts.size(), 1u);
   EXPECT_FALSE(once.attempts[0].good());
-  o.fallback_planes = true;
+  o.search.enabled = true;
   const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, o);
   ASSERT_GT(r.attempts.size(), 1u);
   // The first attempt is the same planning as without the fallback.
@@ -220,16 +222,27 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   const PlanningAttempt& kept = r.attempts[static_cast<size_t>(r.chosen_attempt)];
   EXPECT_TRUE(kept.good());
   for (const auto& a : r.attempts) EXPECT_FALSE(a.Better(kept));
-  // The search stops at the first good attempt.
-  EXPECT_EQ(r.chosen_attempt + 1, static_cast<int>(r.attempts.size()));
   EXPECT_EQ(r.initial_plane, kept.plane);
   ExpectExecutable(r, "power drill radial3");
+  // The same result whatever the number of worker threads.
+  for (const int threads : {1, 3}) {
+    PlanningOptions t = o;
+    t.search.threads = threads;
+    const PlanningResult q =
+        ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, t);
+    ASSERT_EQ(q.attempts.size(), r.attempts.size()) << threads;
+    EXPECT_EQ(q.chosen_attempt, r.chosen_attempt) << threads;
+    for (size_t k = 0; k < r.final_plan.positions.size(); ++k)
+      EXPECT_EQ(q.final_plan.positions[k], r.final_plan.positions[k]) << threads;
+  }
 }
 
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
   const Prepared p = Prepare("sphere", 3);
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");
-  const PlanningResult r = RunPlanning(p, 1.0, false, &radial3);
+  const PlanningResult r =
+      RunPlanning(p, 1.0, false, &radial3, PlanningOptions{}.snapshot_queue, /*search=*/true);
+  // On a sphere every equilateral grasp through the centre is as good: no start beats it.
   ASSERT_EQ(r.attempts.size(), 1u);
   EXPECT_TRUE(r.attempts[0].good());
   EXPECT_TRUE(r.attempts[0].quality.force_closure);

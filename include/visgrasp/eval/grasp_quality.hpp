@@ -37,6 +37,11 @@ std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& position
                                     const std::vector<Eigen::Vector3d>& inward_normals,
                                     const Eigen::Vector3d& centre, double rho,
                                     const QualityOptions& options);
+/// The same with a friction coefficient per contact (options.mu unused): narrowed cones.
+std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& positions,
+                                    const std::vector<Eigen::Vector3d>& inward_normals,
+                                    const Eigen::Vector3d& centre, double rho,
+                                    const std::vector<double>& mu, const QualityOptions& options);
 
 struct TrueGrasp {
   bool all_hit = false;  ///< every fingertip met the true surface

@@ -111,6 +111,23 @@ class HandBarrier {
   HandCheck Check(const std::vector<Eigen::Vector3d>& positions,
                   const std::vector<Eigen::Vector3d>& normals);
 
+  /// The hand is not radially symmetric (hand::HandPolygon): the planner pulls the contacts
+  /// towards its own fingertip polygon instead of the regular one.
+  bool hand_shaped() const { return !polygon_.symmetric; }
+  /// The natural fingertip azimuth (rad, about the grasp plane's normal, up to a common rotation)
+  /// of the finger now assigned to contact slot i.
+  double SlotAzimuth(size_t i) const;
+  /// \brief The hand-shaped polygon's angles for contacts in the cyclic order `slots` (by
+  /// increasing angle about the grasp plane's normal) at mean radius `radius` from the centre:
+  /// side by side fingers keep their natural fingertip spacing (angle 2 asin(c / 2 r) for a
+  /// natural chord c) and the thumb's two angles share the rest of 2 pi; without a thumb, the
+  /// natural angles. Entry k: from slots[k] to slots[k + 1] (cyclic).
+  std::vector<double> PolygonAngles(const std::vector<size_t>& slots, double radius) const;
+  /// For a start at mean radius `radius`: each slot's angle from slot 0's about the grasp
+  /// plane's normal, the slots in the natural fingertips' cyclic order (the regular polygon for
+  /// a symmetric hand). Before the first placement (the slots of ChooseFingers).
+  std::vector<double> StartAngles(double radius) const;
+
   const hand::HandModel& model() const { return *model_; }
   const hand::Placement& placement() const { return placement_; }
   const HandBarrierOptions& options() const { return options_; }
@@ -128,6 +145,8 @@ class HandBarrier {
   hand::HandData data_;
   hand::Placement placement_;
   bool placed_ = false;
+  hand::FingertipPolygon polygon_;  ///< of the chosen fingers, in ChooseFingers' order
+  std::vector<int> polygon_fingers_;
   std::vector<Eigen::VectorXd> q_;                      ///< per contact slot
   std::vector<std::vector<hand::PlacedCapsule>> caps_;  ///< per slot, palm frame
   int ik_solves_ = 0;

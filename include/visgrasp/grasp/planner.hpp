@@ -58,6 +58,11 @@ struct PlannerOptions {
   /// with the angle (rad) and unit area forces; 0: the surface's mean radius.
   double length_scale = 0;
   PlannerMode mode = PlannerMode::kContinuous;
+  /// With a hand that is not radially symmetric (HandBarrier::hand_shaped), the equilateral
+  /// force pulls each angle theta_i towards the hand's own fingertip polygon (the natural
+  /// fingertips' angle from contact i's finger to the next one) instead of 2 pi / n_f. The
+  /// paper's preset: off (the regular polygon for every hand).
+  bool hand_polygon = true;
   /// Continuous mode: a snapshot's planning also ends when no contact has moved more than
   /// stationary_tolerance (m) per iteration for stationary_iterations iterations (the step
   /// control shrinks the step at each reversal, so forces balanced across a barrier's ring end

@@ -36,6 +36,9 @@ struct Capsule {
   int link = 0;
   Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
   double radius = 0.01;
+  /// Within 2 mm of the palm box in every sampled configuration of its finger (a knuckle or a
+  /// metacarpal inside the palm): MoveIt's "always in collision" pair, not a collision.
+  bool palm_attached = false;
 };
 
 /// A finger: the movable joints from the palm to the tip link, the tip point in the tip link.

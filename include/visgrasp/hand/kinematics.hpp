@@ -79,6 +79,7 @@ struct PlacedCapsule {
   Eigen::Vector3d a, b;
   double radius;
   int link;
+  bool palm_attached = false;  ///< Capsule::palm_attached: skipped by FingerPalmDistance
 };
 std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data, int f,
                                          const Eigen::VectorXd& q);
@@ -87,7 +88,7 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data,
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
                             const std::vector<PlacedCapsule>& b);
 /// Smallest distance between a finger's capsules and the palm, except the capsules attached to it
-/// (of link 0 or 1, with an end within radius + 2 mm of the palm box).
+/// (of link 0 or 1, with an end within radius + 2 mm of the palm box, or palm_attached).
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger);
 /// Distance between segments [p0, p1] and [q0, q1].
 double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
@@ -112,8 +113,28 @@ struct Placement {
 Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& contacts_world,
                     const Eigen::Vector3d& plane_normal_world, const Eigen::Vector3d& centre_world);
 
-/// The n_f fingers of a hand to use: the n_f whose bases are most evenly spread around the palm
-/// (for radial4 with 3 fingers: three of the four). Throws if the hand has fewer fingers.
+/// \brief The hand's own fingertip polygon (DESIGN.md "Hands that are not radially symmetric"):
+/// the fingertips at mid-range (the natural pre-grasp posture) projected on the palm plane, their
+/// azimuths about their centroid, measured about -palm_normal (once placed, the grasp plane's
+/// normal on the palm's side). `symmetric`: every finger of the hand (not only these) lies
+/// within `kSymmetryToleranceDeg` of a regular polygon, so the paper's regular polygon applies.
+struct FingertipPolygon {
+  std::vector<double> azimuths;  ///< rad, one per entry of `fingers`
+  std::vector<Eigen::Vector2d> points;  ///< the natural fingertips in the palm plane, m
+  bool symmetric = true;
+  int thumb = -1;  ///< the opposed finger of an asymmetric hand (-1: none)
+  /// Palm frame: the point placed on the grasp's normal through its centre. The palm box's
+  /// centre for a symmetric hand; else moved in the palm plane under the natural fingertips'
+  /// centroid.
+  Eigen::Vector3d centre_palm = Eigen::Vector3d::Zero();
+};
+inline constexpr double kSymmetryToleranceDeg = 10.0;
+FingertipPolygon HandPolygon(const HandModel& model, const std::vector<int>& fingers);
+
+/// The n_f fingers of a hand to use. A symmetric hand: the n_f whose bases are most evenly spread
+/// around the palm (for radial4 with 3 fingers: three of the four). A hand with an opposed thumb:
+/// the thumb and the n_f - 1 fingers whose natural fingertips are nearest to its own. Throws if
+/// the hand has fewer fingers.
 std::vector<int> ChooseFingers(const HandModel& model, int n_f);
 
 }  // namespace visgrasp::hand

@@ -86,6 +86,24 @@ inline double RayTriangleDistance(const Eigen::Vector3d& o, const Eigen::Vector3
 
 RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& origin,
                 const Eigen::Vector3d& direction, double max_distance);
+/// \brief Rays from outside towards a centre: each triangle's directions from the centre lie in
+/// a spherical cap, so a ray tests only the triangles whose cap holds its direction (about 1 %
+/// of a 20k-triangle mesh). The mesh must outlive the caster.
+class RadialCaster {
+ public:
+  RadialCaster(const TriangleMesh& mesh, const Eigen::Vector3d& centre);
+  /// The outermost surface point on the half-line centre + s u, 0 < s < reach (u unit): where a
+  /// fingertip closing from outside along -u meets the surface; its normal by the winding.
+  RayHit Cast(const Eigen::Vector3d& u, double reach) const;
+  const Eigen::Vector3d& centre() const { return c_; }
+
+ private:
+  const TriangleMesh* m_;
+  Eigen::Vector3d c_;
+  std::vector<Eigen::Vector3d> axes_;
+  std::vector<double> cos_;
+};
+
 /// Flips every triangle (turns an inward-oriented surface outward).
 void FlipOrientation(TriangleMesh& mesh);
 /// Number of edges used by other than exactly two triangles (0 for a closed manifold surface).

@@ -11,6 +11,7 @@
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/grasp/hand_barrier.hpp"
 #include "visgrasp/grasp/planner.hpp"
+#include "visgrasp/grasp/search.hpp"
 #include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/recon/surface.hpp"
 #include "visgrasp/traj/trajectory.hpp"
@@ -44,20 +45,16 @@ struct PlanningOptions {
   /// The hand's barrier; its delta_f is the run's one floating safety distance (planning,
   /// trajectories and the closing onto the true object all use it).
   grasp::HandBarrierOptions barrier;
-  /// The planner's own check (ours, not the paper's): when the grasp planned from the
-  /// preshape's principal plane is not executable by the hand or not force closure on the
-  /// final reconstruction (point contacts with friction, `quality`), plan again on the final
-  /// surface: first that grasp continued with a stronger normal alignment (4 k_n, at least
-  /// 0.15), then from the same plane's section `offset_section` towards the palm, then from
-  /// each other principal plane through the centre and towards the palm, each with k_n and
-  /// with the stronger one; stop at the first good one and keep the best
-  /// (PlanningAttempt::Better). Continuous mode only.
-  bool fallback_planes = true;
+  /// The planner's own check and global search (ours, not the paper's; DESIGN.md "One local
+  /// start"): on the final reconstruction, starts from the principal planes, sampled plane
+  /// normals, rotations and sections towards the palm, scored by grasp::ScoreGrasp; the grasp
+  /// planned from the preshape's plane is kept when it is good (executable and force closure)
+  /// and no start scores better; otherwise the best starts (and, when the first grasp is not
+  /// good, that grasp continued with 4 k_n, at least 0.15) are refined with the hand and the
+  /// best kept (PlanningAttempt::Better). Continuous mode only; `search.enabled = false` keeps
+  /// the first grasp.
+  grasp::SearchOptions search;
   eval::QualityOptions quality;
-  /// The fallback starts also cut each principal plane's section this many semi-axes off the
-  /// centre towards the palm (0: only the central sections). 0.55 by measurement
-  /// (docs/eval_table.md: 0.25, 0.4 and 0.55 tried).
-  double offset_section = 0.55;
   /// Called by the reconstruction (stage "reconstruction") at its settle checks; returning
   /// false stops it (kCancelled) and the planner then finishes on the last snapshot.
   core::ProgressCallback progress;
@@ -67,10 +64,13 @@ struct PlanningOptions {
   void Validate() const;
 };
 
-/// One planning from one initial principal plane, judged on the final reconstruction.
+/// One planning from one start, judged on the final reconstruction.
 struct PlanningAttempt {
-  int plane = 0;         ///< 0: perpendicular to the major axis, 1: middle, 2: minor
-  double offset = 0;     ///< the section's shift towards the palm, in semi-axes
+  int plane = 0;  ///< 0: perpendicular to the major axis, 1: middle, 2: minor; -1: a sampled normal
+  double offset = 0;  ///< the section's shift towards the palm (fraction of the extent)
+  Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  ///< of the start's plane
+  double rotation_rad = 0;                                  ///< of the start's polygon
+  grasp::RobustScore robust;  ///< of the planned grasp on the final reconstruction
   double k_n = 0;        ///< the planner's normal-alignment weight in this attempt
   bool resumed = false;  ///< continued from the first attempt's grasp (else from the plane)
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
@@ -79,7 +79,8 @@ struct PlanningAttempt {
   double equilateral_error_deg = 0;
   int iterations = 0;  ///< on the final snapshot
   bool good() const { return executable && quality.force_closure; }
-  /// Good first, then executable, then force closure, then the larger epsilon.
+  /// Good first, then executable, then force closure, then not marginal (robust epsilon at
+  /// least the search's min_epsilon), then the larger robust value, then the larger epsilon.
   bool Better(const PlanningAttempt& other) const;
 };
 

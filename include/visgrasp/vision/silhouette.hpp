@@ -100,7 +100,11 @@ class SilhouetteLookup {
   /// says inside (unknown views count as inside unless unknown_is_inside is false);
   /// `unknown_views`, when given, receives the number of views that could not tell.
   bool InsideHull(const Eigen::Vector3d& p_world, int* unknown_views = nullptr) const;
+  /// Above the support plane (when used) and outside no view but `skip`.
+  bool InsideAllBut(size_t skip, const Eigen::Vector3d& p_world) const;
   bool unknown_is_inside() const { return unknown_is_inside_; }
+  /// View i's camera centre, world frame.
+  Eigen::Vector3d CameraCentre(size_t i) const { return views_[i].camera->Centre(); }
 
  private:
   struct ViewData {

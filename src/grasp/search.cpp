@@ -1,0 +1,239 @@
+#include "visgrasp/grasp/search.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/grasp/planner.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace visgrasp::grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+void PlaneBasis(const Vector3d& n, Vector3d& u, Vector3d& v) {
+  const Vector3d ref = std::abs(n.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
+  u = n.cross(ref).normalized();
+  v = n.cross(u);
+}
+
+double Rho(const recon::Snapshot& s) {
+  double rho = 0;
+  for (const auto& x : s.positions) rho = std::max(rho, (x - s.centre_of_mass).norm());
+  return std::max(rho, 1e-9);
+}
+
+// Largest angle (rad) between the normal at c and the normals a fingertip radius r away along
+// the surface's two parametric directions.
+double NormalSpread(const recon::Snapshot& s, const FloatingContact& c, double r) {
+  const ContactFrame f = EvaluateContact(s, c);
+  const double du = r / std::max(f.t_u.norm(), 1e-9), dv = r / std::max(f.t_v.norm(), 1e-9);
+  double worst = 0;
+  const double grid_v = s.grid.parallels - 1.0;
+  for (const auto& [a, b] : {std::pair{du, 0.0}, {-du, 0.0}, {0.0, dv}, {0.0, -dv}}) {
+    FloatingContact q{c.u + a, std::clamp(c.v + b, 0.0, grid_v)};
+    const ContactFrame g = EvaluateContact(s, q);
+    worst = std::max(worst, std::acos(std::clamp(f.normal.dot(g.normal), -1.0, 1.0)));
+  }
+  return worst;
+}
+
+}  // namespace
+
+void SearchOptions::Validate() const {
+  core::Validator("SearchOptions")
+      .Require(plane_normals >= 0 && plane_normals <= 10000, "plane_normals", plane_normals,
+               "must be in [0, 10000]")
+      .Require(rotations >= 1 && rotations <= 1000, "rotations", rotations, "must be in [1, 1000]")
+      .Require(palm_section >= 0 && palm_section <= 0.9, "palm_section", palm_section,
+               "must be in [0, 0.9]")
+      .Require(refine >= 0 && refine <= 64, "refine", refine, "must be in [0, 64]")
+      .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]")
+      .Require(refine_iterations >= 1, "refine_iterations", refine_iterations, "must be >= 1")
+      .Require(std::isfinite(fingertip_radius_m) && fingertip_radius_m >= 0, "fingertip_radius_m",
+               fingertip_radius_m, "must be >= 0 m")
+      .Require(std::isfinite(rim_sure_m) && rim_sure_m >= 0, "rim_sure_m", rim_sure_m,
+               "must be >= 0 m")
+      .Require(std::isfinite(rim_doubtful_m) && rim_doubtful_m > rim_sure_m, "rim_doubtful_m",
+               rim_doubtful_m, "must be > rim_sure_m")
+      .Require(std::isfinite(min_epsilon) && min_epsilon >= 0, "min_epsilon", min_epsilon,
+               "must be >= 0")
+      .Require(std::isfinite(improvement) && improvement >= 1, "improvement", improvement,
+               "must be >= 1")
+      .Require(std::isfinite(table_clearance_m) && table_clearance_m >= 0, "table_clearance_m",
+               table_clearance_m, "must be >= 0 m")
+      .Throw();
+}
+
+double TangentSegment(const vision::SilhouetteLookup& hull, const Vector3d& point,
+                      const Vector3d& normal) {
+  // The views whose cone bounds the hull here: moved out along the normal, the point leaves
+  // their silhouettes first (0.5 mm steps, up to 5 mm).
+  std::vector<size_t> rim;
+  for (int k = 1; k <= 10 && rim.empty(); ++k) {
+    const Vector3d q = point + 0.0005 * k * normal;
+    for (size_t i = 0; i < hull.size(); ++i)
+      if (hull.Test(i, q) == vision::Membership::kOutside) rim.push_back(i);
+  }
+  if (rim.empty()) return 0;
+  const Vector3d p0 = point - 0.0005 * normal;  // just inside: the reconstruction is a hair off
+  const double step = 0.001, reach = 0.08;
+  double best = std::numeric_limits<double>::infinity();
+  for (const size_t i : rim) {
+    const Vector3d d = (p0 - hull.CameraCentre(i)).normalized();
+    double length = 0;
+    for (const double sign : {1.0, -1.0}) {
+      double t = 0;
+      while (t < reach && hull.InsideAllBut(i, p0 + sign * (t + step) * d)) t += step;
+      length += t;
+    }
+    best = std::min(best, length);
+  }
+  return best;
+}
+
+RobustScore ScoreGrasp(const recon::Snapshot& s, const std::vector<Vector3d>& positions,
+                       const std::vector<Vector3d>& normals, const vision::SilhouetteLookup* hull,
+                       const eval::QualityOptions& quality, const SearchOptions& o) {
+  RobustScore r;
+  r.min_epsilon = o.min_epsilon;
+  const double friction_angle = std::atan(quality.mu);
+  std::vector<Vector3d> inward;
+  for (size_t i = 0; i < positions.size(); ++i) {
+    const FloatingContact c = NearestContact(s, positions[i]);
+    const double spread = o.fingertip_radius_m > 0 ? NormalSpread(s, c, o.fingertip_radius_m) : 0;
+    r.normal_spread_deg.push_back(spread * 180 / M_PI);
+    r.mu.push_back(std::tan(std::max(0.0, friction_angle - spread)));
+    inward.push_back(-normals[i]);
+    const double segment = hull ? TangentSegment(*hull, positions[i], normals[i]) : 0;
+    r.tangent_segment_m.push_back(segment);
+    const double support =
+        std::clamp((o.rim_doubtful_m - segment) / (o.rim_doubtful_m - o.rim_sure_m), 0.0, 1.0);
+    r.rim_support = std::min(r.rim_support, support);
+  }
+  const eval::WrenchQuality q = eval::QualityOfWrenches(
+      eval::ContactWrenches(positions, inward, s.centre_of_mass, Rho(s), r.mu, quality));
+  r.force_closure = q.force_closure;
+  r.epsilon = q.epsilon;
+  return r;
+}
+
+std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
+                                     const std::function<std::vector<double>(double)>& angles,
+                                     const std::vector<Vector3d>& principal_axes,
+                                     const std::optional<Eigen::Vector4d>& support,
+                                     const vision::SilhouetteLookup* hull,
+                                     const eval::QualityOptions& quality,
+                                     const SearchOptions& o) {
+  o.Validate();
+  quality.Validate();
+  const mesh::TriangleMesh m = recon::GridMesh(s.grid, s.positions);
+  const Vector3d com = s.centre_of_mass;
+  const double rho = Rho(s);
+  const double reach = 1.5 * rho + 1e-3;
+  std::optional<Eigen::Vector4d> plane;
+  if (support) plane = *support / support->head<3>().norm();
+  eval::QualityOptions screen = quality;
+  screen.cone_edges = std::min(4, quality.cone_edges);
+  // The plane normals: the principal axes, then the half sphere's spiral; on the palm's side.
+  std::vector<std::pair<Vector3d, int>> plane_normals;
+  for (size_t k = 0; k < principal_axes.size(); ++k)
+    plane_normals.emplace_back(principal_axes[k].normalized(), static_cast<int>(k));
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (int i = 0; i < o.plane_normals; ++i) {
+    const double z = 1 - (i + 0.5) / o.plane_normals;
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    plane_normals.emplace_back(Vector3d(r * std::cos(golden * i), r * std::sin(golden * i), z), -1);
+  }
+  std::vector<double> sections = {0.0};
+  if (o.palm_section > 0) sections.push_back(o.palm_section);
+  std::vector<GraspStart> all;
+  std::vector<double> screen_eps;
+  for (auto [n, principal] : plane_normals) {
+    if (plane && n.dot(plane->head<3>()) < 0) n = -n;
+    double extent = 0;
+    for (const auto& x : s.positions) extent = std::max(extent, n.dot(x - com));
+    Vector3d u, v;
+    PlaneBasis(n, u, v);
+    for (const double section : sections) {
+      const Vector3d c = com + section * extent * n;
+      const mesh::RadialCaster caster(m, c);
+      // The section's mean radius, for the polygon's angles.
+      double radius = 0;
+      int hits = 0;
+      for (int k = 0; k < 8; ++k) {
+        const double a = 2 * M_PI * k / 8;
+        const mesh::RayHit h = caster.Cast(std::cos(a) * u + std::sin(a) * v, reach);
+        if (h.hit) radius += (h.point - c).norm(), ++hits;
+      }
+      if (hits < 3) continue;
+      const std::vector<double> offsets = angles(radius / hits);
+      VISGRASP_ASSERT(static_cast<int>(offsets.size()) == n_f);
+      const double step = 2 * M_PI / n_f / o.rotations;
+      for (int j = 0; j < o.rotations; ++j) {
+        GraspStart g;
+        g.plane_normal = n;
+        g.principal_plane = principal;
+        g.section = section;
+        g.rotation_rad = j * step;
+        bool ok = true;
+        std::vector<Vector3d> inward;
+        for (int k = 0; k < n_f && ok; ++k) {
+          const double a = g.rotation_rad + offsets[static_cast<size_t>(k)];
+          const Vector3d d = std::cos(a) * u + std::sin(a) * v;
+          const mesh::RayHit h = caster.Cast(d, reach);
+          ok = h.hit;
+          if (!ok) break;
+          Vector3d normal = h.normal;
+          if (normal.dot(d) < 0) normal = -normal;
+          if (plane && plane->head<3>().dot(h.point) + (*plane)[3] < o.table_clearance_m) ok = false;
+          g.points.push_back(h.point);
+          g.normals.push_back(normal);
+          inward.push_back(-normal);
+        }
+        if (!ok) continue;
+        const eval::WrenchQuality q =
+            eval::QualityOfWrenches(eval::ContactWrenches(g.points, inward, com, rho, screen));
+        all.push_back(std::move(g));
+        screen_eps.push_back(q.epsilon);
+      }
+    }
+  }
+  // The best screened starts get the robust score, on the surface's own (smooth) normals.
+  std::vector<size_t> idx(all.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::stable_sort(idx.begin(), idx.end(),
+                   [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
+  idx.resize(std::min(idx.size(), static_cast<size_t>(4 * std::max(1, o.refine))));
+  std::vector<GraspStart> scored;
+  for (const size_t i : idx) {
+    GraspStart g = std::move(all[i]);
+    std::vector<Vector3d> normals;
+    for (const auto& p : g.points) normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
+    g.score = ScoreGrasp(s, g.points, normals, hull, quality, o);
+    scored.push_back(std::move(g));
+  }
+  std::stable_sort(scored.begin(), scored.end(), [](const GraspStart& a, const GraspStart& b) {
+    if (a.score.marginal() != b.score.marginal()) return !a.score.marginal();
+    return a.score.value() > b.score.value();
+  });
+  // Mutually distinct: no two starts with every contact within 1 cm of the other's.
+  std::vector<GraspStart> out;
+  for (auto& g : scored) {
+    if (static_cast<int>(out.size()) >= o.refine) break;
+    bool same = false;
+    for (const auto& h : out) {
+      double worst = 0;
+      for (size_t k = 0; k < g.points.size(); ++k)
+        worst = std::max(worst, (g.points[k] - h.points[k]).norm());
+      same = same || worst < 0.01;
+    }
+    if (!same) out.push_back(std::move(g));
+  }
+  return out;
+}
+
+}  // namespace visgrasp::grasp
