@@ -82,8 +82,28 @@ void RunHand(const HandFlags& f) {
       h.palm.centre.x(), h.palm.centre.y(), h.palm.centre.z(), h.palm.half_extents.x(),
       h.palm.half_extents.y(), h.palm.half_extents.z(), h.palm_normal.x(), h.palm_normal.y(),
       h.palm_normal.z());
+  {
+    std::vector<int> all(h.size());
+    for (size_t i = 0; i < h.size(); ++i) all[i] = static_cast<int>(i);
+    const hand::FingertipPolygon poly = hand::HandPolygon(h, all);
+    if (poly.symmetric) {
+      std::printf("fingertip polygon: radially symmetric (the paper's regular polygon)
+");
+    } else {
+      std::printf("fingertip polygon: not radially symmetric (hand-shaped grasps)%s%s
+",
+                  poly.thumb >= 0 ? "; opposed thumb " : "",
+                  poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
+    }
+  }
   for (size_t i = 0; i < h.size(); ++i) {
     const hand::Finger& fi = h.fingers[i];
+    int attached = 0;
+    for (const auto& c : fi.capsules) attached += c.palm_attached;
+    if (attached > 0)
+      std::printf("finger %zu: %d capsule%s touching the palm in every configuration (not a "
+                  "collision)\n",
+                  i, attached, attached == 1 ? "" : "s");
     const hand::Workspace w = hand::FingerWorkspace(h, static_cast<int>(i), 5);
     std::printf(
         "finger %zu: %s, %zu joints (%d independent), base %.4f %.4f %.4f, tip point %.4f %.4f "

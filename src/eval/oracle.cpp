@@ -70,8 +70,20 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
     g.rho_m = rho;
     g.all_hit = true;
     std::vector<Vector3d> inward;
+    std::vector<double> offsets;
+    if (o.angles) {
+      // The hand-shaped polygon at this section's mean radius.
+      double radius = 0;
+      int hits = 0;
+      for (int k = 0; k < 8; ++k) {
+        const double a = 2 * M_PI * k / 8;
+        const mesh::RayHit h = caster.Cast(std::cos(a) * u + std::sin(a) * v, reach);
+        if (h.hit) radius += (h.point - com).norm(), ++hits;
+      }
+      offsets = o.angles(hits > 0 ? radius / hits : rho);
+    }
     for (int k = 0; k < o.fingers; ++k) {
-      const double a = rotation + 2 * M_PI * k / o.fingers;
+      const double a = rotation + (o.angles ? offsets[static_cast<size_t>(k)] : 2 * M_PI * k / o.fingers);
       const Vector3d d = std::cos(a) * u + std::sin(a) * v;
       const mesh::RayHit h = caster.Cast(d, reach);
       g.hit.push_back(h.hit);

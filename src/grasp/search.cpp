@@ -26,8 +26,9 @@ double Rho(const recon::Snapshot& s) {
   return std::max(rho, 1e-9);
 }
 
-// Largest angle (rad) between the normal at c and the normals a fingertip radius r away along
-// the surface's two parametric directions.
+// The normal's uncertainty at the fingertip's scale (rad): half the mean angle between the
+// normal at c and the normals a fingertip radius r away along the surface's two parametric
+// directions (the patch under the fingertip turns by about that much either way of its centre).
 double NormalSpread(const recon::Snapshot& s, const FloatingContact& c, double r) {
   const ContactFrame f = EvaluateContact(s, c);
   const double du = r / std::max(f.t_u.norm(), 1e-9), dv = r / std::max(f.t_v.norm(), 1e-9);
@@ -36,9 +37,9 @@ double NormalSpread(const recon::Snapshot& s, const FloatingContact& c, double r
   for (const auto& [a, b] : {std::pair{du, 0.0}, {-du, 0.0}, {0.0, dv}, {0.0, -dv}}) {
     FloatingContact q{c.u + a, std::clamp(c.v + b, 0.0, grid_v)};
     const ContactFrame g = EvaluateContact(s, q);
-    worst = std::max(worst, std::acos(std::clamp(f.normal.dot(g.normal), -1.0, 1.0)));
+    worst += std::acos(std::clamp(f.normal.dot(g.normal), -1.0, 1.0));
   }
-  return worst;
+  return 0.5 * worst / 4;
 }
 
 }  // namespace
@@ -207,7 +208,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
-  idx.resize(std::min(idx.size(), static_cast<size_t>(4 * std::max(1, o.refine))));
+  idx.resize(std::min(idx.size(), static_cast<size_t>(8 * std::max(1, o.refine))));
   std::vector<GraspStart> scored;
   for (const size_t i : idx) {
     GraspStart g = std::move(all[i]);
@@ -217,7 +218,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
     scored.push_back(std::move(g));
   }
   std::stable_sort(scored.begin(), scored.end(), [](const GraspStart& a, const GraspStart& b) {
-    if (a.score.marginal() != b.score.marginal()) return !a.score.marginal();
+    if (a.score.sure() != b.score.sure()) return a.score.sure();
     return a.score.value() > b.score.value();
   });
   // Mutually distinct: no two starts with every contact within 1 cm of the other's.

@@ -38,11 +38,15 @@ PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
 
 }  // namespace
 
+int PlanningAttempt::tier() const {
+  if (!executable) return 0;
+  if (!quality.force_closure) return 1;
+  return robust.sure() ? 3 : 2;
+}
+
 bool PlanningAttempt::Better(const PlanningAttempt& other) const {
-  if (good() != other.good()) return good();
-  if (executable != other.executable) return executable;
+  if (tier() != other.tier()) return tier() > other.tier();
   if (quality.force_closure != other.quality.force_closure) return quality.force_closure;
-  if (robust.marginal() != other.robust.marginal()) return !robust.marginal();
   if (robust.value() != other.robust.value()) return robust.value() > other.robust.value();
   return quality.epsilon > other.quality.epsilon;
 }
@@ -186,10 +190,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       };
       std::vector<Job> jobs;
       const double strong = std::max(4 * o.planner.k_n, 0.15);
-      if (!first.good()) jobs.push_back({nullptr, strong});
+      if (first.tier() < 3) jobs.push_back({nullptr, strong});
       for (const auto& st : starts) {
         // A good first grasp is refined against only the starts that score better.
-        if (first.good() && !first.robust.marginal() &&
+        if (first.tier() == 3 &&
             (st.score.marginal() ||
              st.score.value() <= o.search.improvement * first.robust.value()))
           continue;

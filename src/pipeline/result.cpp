@@ -188,6 +188,17 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                           {"epsilon_on_reconstruction", a.quality.epsilon},
                           {"equilateral_error_deg", a.equilateral_error_deg},
                           {"iterations", a.iterations},
+                          {"start_plane_normal", Vec(a.plane_normal)},
+                          {"start_rotation_deg", a.rotation_rad * 180 / M_PI},
+                          {"robust",
+                           {{"force_closure", a.robust.force_closure},
+                            {"epsilon", a.robust.epsilon},
+                            {"marginal", a.robust.marginal()},
+                            {"rim_support", a.robust.rim_support},
+                            {"value", a.robust.value()},
+                            {"mu", a.robust.mu},
+                            {"normal_spread_deg", a.robust.normal_spread_deg},
+                            {"tangent_segment_m", a.robust.tangent_segment_m}}},
                           {"kept", static_cast<int>(k) == pl.chosen_attempt}});
     }
     g["attempts"] = attempts;

@@ -280,6 +280,14 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
       eval::OracleOptions oo = options.oracle_options;
       oo.fingers = options.preshape.fingers;
       oo.quality = options.planning.quality;
+      // The same family as the planner's: the hand-shaped polygon for an asymmetric hand.
+      std::optional<grasp::HandBarrier> shape;
+      if (options.planning.planner.hand_polygon) {
+        shape.emplace(*hand, options.preshape.fingers, options.planning.barrier,
+                      views.support_plane);
+        if (shape->hand_shaped())
+          oo.angles = [&shape](double radius) { return shape->StartAngles(radius); };
+      }
       r.oracle = eval::BestEquilateralGrasp(*truth, views.support_plane, oo);
     }
     r.timing.evaluation_ms += MsSince(t);

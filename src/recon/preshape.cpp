@@ -328,7 +328,8 @@ const char* PrincipalPlaneName(int plane) {
   static const char* const kNames[3] = {"perpendicular to the major axis",
                                         "perpendicular to the middle axis",
                                         "perpendicular to the minor axis"};
-  return kNames[std::clamp(plane, 0, 2)];
+  if (plane < 0 || plane > 2) return "a sampled plane normal";
+  return kNames[plane];
 }
 
 InitialGrasp InitialGraspOnPlane(const Ellipsoid& e, int fingers, int plane,

@@ -123,3 +123,34 @@ TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
 
 }  // namespace
 }  // namespace visgrasp::grasp
+
+namespace visgrasp::grasp {
+namespace {
+
+// The hand-shaped polygon of thumb, index and middle: the two fingers beside each other keep
+// their natural fingertip chord c at the floating targets' radius r + delta_f (angle
+// 2 asin(c / 2 (r + delta_f))), and the thumb's two angles share the rest of 2 pi equally.
+TEST(HandBarrier, ShadowsPolygonKeepsTheFingersChordAndOpposesTheThumb) {
+  VISGRASP_REQUIRE_SHARED("hands/shadow_hand/shadow_hand_right.urdf");
+  const hand::HandModel h =
+      hand::LoadHand(testing::SharedData("hands/shadow_hand/shadow_hand_right.urdf"));
+  const HandBarrier b(h, 3);
+  ASSERT_TRUE(b.hand_shaped());
+  const std::vector<int> fingers = hand::ChooseFingers(h, 3);
+  const hand::FingertipPolygon poly = hand::HandPolygon(h, fingers);
+  const double r = 0.05, delta_f = b.options().delta_f;
+  const std::vector<double> a = b.StartAngles(r);
+  ASSERT_EQ(a.size(), 3u);
+  EXPECT_EQ(a[0], 0.0);
+  // Slots 1 and 2 are the fingers beside each other (slot 0 is the thumb).
+  ASSERT_EQ(fingers[0], poly.thumb);
+  const double chord = (poly.points[1] - poly.points[2]).norm();
+  double between = std::abs(std::remainder(a[1] - a[2], 2 * M_PI));
+  EXPECT_NEAR(between, 2 * std::asin(chord / (2 * (r + delta_f))), 1e-9);
+  // The thumb opposite their midpoint.
+  for (const double x : {a[1], a[2]})
+    EXPECT_NEAR(std::abs(std::remainder(x, 2 * M_PI)), M_PI - between / 2, 1e-9);
+}
+
+}  // namespace
+}  // namespace visgrasp::grasp

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <set>
 
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
@@ -216,6 +217,41 @@ TEST(HandModel, MissingFileAndUnknownName) {
                                 "/no/such.urdf: no such URDF file");
   VISGRASP_EXPECT_THROW_MESSAGE(LoadHandByName("octopus"),
                                 "octopus: no such URDF file, nor a shipped hand");
+}
+
+// An opposed thumb makes the hand asymmetric: its natural fingertip polygon is used, and 3
+// contacts go to the thumb and the two fingertips nearest to it. The knuckles inside the palm
+// box touch it in every configuration: not a collision (MoveIt's "always in collision" rule),
+// so that the hand is not always colliding at its natural posture.
+TEST(HandModel, ShadowIsAsymmetricWithAThumbAndItsKnucklesAreAttached) {
+  VISGRASP_REQUIRE_SHARED("hands/shadow_hand/shadow_hand_right.urdf");
+  const HandModel h = LoadHand(testing::SharedData("hands/shadow_hand/shadow_hand_right.urdf"));
+  const FingertipPolygon all = HandPolygon(h, {0, 1, 2, 3, 4});
+  EXPECT_FALSE(all.symmetric);
+  ASSERT_GE(all.thumb, 0);
+  EXPECT_EQ(h.fingers[static_cast<size_t>(all.thumb)].tip_link, "thtip");
+  std::set<std::string> chosen;
+  for (int f : ChooseFingers(h, 3)) chosen.insert(h.fingers[static_cast<size_t>(f)].tip_link);
+  EXPECT_EQ(chosen, (std::set<std::string>{"thtip", "fftip", "mftip"}));
+  HandData data(h);
+  int attached = 0;
+  for (int f = 0; f < static_cast<int>(h.size()); ++f) {
+    for (const auto& c : h.fingers[static_cast<size_t>(f)].capsules) attached += c.palm_attached;
+    const auto caps = PlaceCapsules(h, data, f, h.fingers[static_cast<size_t>(f)].MidRange());
+    EXPECT_GT(FingerPalmDistance(h, caps), 0.0) << h.fingers[static_cast<size_t>(f)].tip_link;
+  }
+  EXPECT_GT(attached, 0);
+}
+
+// The radial hands are symmetric: the paper's regular polygon, no thumb, the palm box's centre.
+TEST(HandModel, RadialHandsAreSymmetric) {
+  for (const std::string name : {"radial3", "radial4"}) {
+    const HandModel h = LoadHandByName(name);
+    const FingertipPolygon p = HandPolygon(h, ChooseFingers(h, 3));
+    EXPECT_TRUE(p.symmetric) << name;
+    EXPECT_EQ(p.thumb, -1) << name;
+    EXPECT_LT((p.centre_palm - h.palm.centre).norm(), 1e-12) << name;
+  }
 }
 
 }  // namespace

@@ -252,3 +252,54 @@ TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
 
 }  // namespace
 }  // namespace visgrasp::pipeline
+
+namespace visgrasp::pipeline {
+namespace {
+
+// The robust score on a reconstructed sphere (radius R = 50 mm): the normal turns by r / R
+// over a fingertip radius r, so the uncertainty is half that and the cone's half-angle shrinks
+// by it; on a sphere's equator every rim ray leaves the hull's surface within about a hull
+// facet (R tan(30 deg) each way for 13 views around), and the contacts are sure.
+TEST(Search, RobustScoreOnASphere) {
+  const Prepared p = Prepare("sphere", 3);
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.search.enabled = false;
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, nullptr, {}, o);
+  const recon::Snapshot& s = r.reconstruction.surface;
+  const double R = 0.05;
+  std::vector<Eigen::Vector3d> x, n;
+  for (int k = 0; k < 3; ++k) {
+    const double a = 2 * M_PI * k / 3;
+    const Eigen::Vector3d d(std::cos(a), std::sin(a), 0);
+    const grasp::ContactFrame f =
+        grasp::EvaluateContact(s, grasp::NearestContact(s, s.centre_of_mass + R * d));
+    x.push_back(f.position);
+    n.push_back(f.normal);
+  }
+  const grasp::SearchOptions so;
+  const grasp::RobustScore score = grasp::ScoreGrasp(s, x, n, &hull, o.quality, so);
+  const double spread = 0.5 * so.fingertip_radius_m / R;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(score.normal_spread_deg[k] * M_PI / 180, spread, 0.3 * spread) << k;
+    EXPECT_NEAR(score.mu[k],
+                std::tan(std::atan(o.quality.mu) - score.normal_spread_deg[k] * M_PI / 180),
+                1e-12);
+    EXPECT_GT(score.tangent_segment_m[k], 0.0) << k;
+    EXPECT_LE(score.tangent_segment_m[k], 2 * R * std::tan(M_PI / 6)) << k;
+  }
+  EXPECT_TRUE(score.force_closure);
+  EXPECT_FALSE(score.marginal());
+  // The narrowed cones hold less than the nominal ones, more than none.
+  const eval::WrenchQuality nominal = eval::QualityOfWrenches(eval::ContactWrenches(
+      x, {-n[0], -n[1], -n[2]}, s.centre_of_mass, [&] {
+        double rho = 0;
+        for (const auto& y : s.positions) rho = std::max(rho, (y - s.centre_of_mass).norm());
+        return rho;
+      }(), o.quality));
+  EXPECT_LT(score.epsilon, nominal.epsilon);
+  EXPECT_GT(score.epsilon, 0.5 * nominal.epsilon);
+}
+
+}  // namespace
+}  // namespace visgrasp::pipeline

@@ -5,6 +5,8 @@
 // friction, L1). eval reports the planned grasp's epsilon against it (epsilon / epsilon*).
 #pragma once
 
+#include <functional>
+
 #include <Eigen/Core>
 #include <optional>
 
@@ -26,6 +28,9 @@ struct OracleOptions {
   /// Contacts at least this far above the support plane, m (the fingers must get under them).
   double table_clearance_m = 0.005;
   QualityOptions quality;
+  /// The polygon's family: slot k's angle from slot 0's for a polygon of mean radius r
+  /// (grasp::HandBarrier::StartAngles, the hand-shaped polygon); empty: the regular polygon.
+  std::function<std::vector<double>(double)> angles;
   void Validate() const;
 };
 

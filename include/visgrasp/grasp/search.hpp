@@ -38,10 +38,11 @@ struct SearchOptions {
   /// The fingertip's scale, m: the normal's variation over this radius narrows the cones.
   double fingertip_radius_m = 0.008;
   /// Rim support of a contact: 1 when its tangent segment is at most `rim_sure_m`, 0 from
-  /// `rim_doubtful_m`, linear between (DESIGN.md: segments over 20 mm lie 7.7 mm from the true
-  /// surface on average, 10-20 mm ones 0.4 mm).
-  double rim_sure_m = 0.015;
-  double rim_doubtful_m = 0.03;
+  /// `rim_doubtful_m`, linear between. Chosen on the tuning half's mugs (gen:4, gen:10; 13
+  /// views): reconstruction points with segments up to 25 mm lie 0.6-1.7 mm from the true
+  /// surface on average, those over 40 mm 5.6-6.3 mm (p95 25-29 mm); docs/planner.md.
+  double rim_sure_m = 0.025;
+  double rim_doubtful_m = 0.045;
   /// A force-closure grasp whose robust epsilon is below this is marginal: any non-marginal
   /// grasp is preferred to it.
   double min_epsilon = 0.01;
@@ -66,6 +67,8 @@ struct RobustScore {
   std::vector<double> tangent_segment_m;
   double rim_support = 1;  ///< min over contacts, in [0, 1]
   bool marginal() const { return !force_closure || epsilon < min_epsilon; }
+  /// Not marginal, and every contact where the object surely is (rim support above 0).
+  bool sure() const { return !marginal() && rim_support > 0; }
   double min_epsilon = 0.01;
   /// epsilon x rim support (0 without force closure).
   double value() const { return force_closure ? epsilon * rim_support : 0.0; }

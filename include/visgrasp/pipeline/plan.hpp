@@ -79,8 +79,10 @@ struct PlanningAttempt {
   double equilateral_error_deg = 0;
   int iterations = 0;  ///< on the final snapshot
   bool good() const { return executable && quality.force_closure; }
-  /// Good first, then executable, then force closure, then not marginal (robust epsilon at
-  /// least the search's min_epsilon), then the larger robust value, then the larger epsilon.
+  /// 3: good and sure (grasp::RobustScore::sure), 2: good, 1: executable, 0: not executable.
+  int tier() const;
+  /// The higher tier, then force closure, then the larger robust value, then the larger
+  /// epsilon on the reconstruction.
   bool Better(const PlanningAttempt& other) const;
 };
 
