@@ -90,10 +90,13 @@ void RunHand(const HandFlags& f) {
       std::printf("fingertip polygon: radially symmetric (the paper's regular polygon)
 ");
     } else {
-      std::printf("fingertip polygon: not radially symmetric (hand-shaped grasps)%s%s
-",
-                  poly.thumb >= 0 ? "; opposed thumb " : "",
-                  poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
+      std::printf(
+          "fingertip polygon: not radially symmetric (hand-shaped grasps)%s%s
+          ",
+                  poly.thumb >= 0
+              ? "; opposed thumb "
+              : "",
+          poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
     }
   }
   for (size_t i = 0; i < h.size(); ++i) {
@@ -101,9 +104,10 @@ void RunHand(const HandFlags& f) {
     int attached = 0;
     for (const auto& c : fi.capsules) attached += c.palm_attached;
     if (attached > 0)
-      std::printf("finger %zu: %d capsule%s touching the palm in every configuration (not a "
-                  "collision)\n",
-                  i, attached, attached == 1 ? "" : "s");
+      std::printf(
+          "finger %zu: %d capsule%s touching the palm in every configuration (not a "
+          "collision)\n",
+          i, attached, attached == 1 ? "" : "s");
     const hand::Workspace w = hand::FingerWorkspace(h, static_cast<int>(i), 5);
     std::printf(
         "finger %zu: %s, %zu joints (%d independent), base %.4f %.4f %.4f, tip point %.4f %.4f "

@@ -83,7 +83,8 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
       offsets = o.angles(hits > 0 ? radius / hits : rho);
     }
     for (int k = 0; k < o.fingers; ++k) {
-      const double a = rotation + (o.angles ? offsets[static_cast<size_t>(k)] : 2 * M_PI * k / o.fingers);
+      const double a =
+          rotation + (o.angles ? offsets[static_cast<size_t>(k)] : 2 * M_PI * k / o.fingers);
       const Vector3d d = std::cos(a) * u + std::sin(a) * v;
       const mesh::RayHit h = caster.Cast(d, reach);
       g.hit.push_back(h.hit);

@@ -72,7 +72,8 @@ std::vector<double> HandBarrier::PolygonAngles(const std::vector<size_t>& slots,
   int shared = 0;
   for (size_t k = 0; k < n; ++k) {
     const size_t a = index(slots[k]), b = index(slots[(k + 1) % n]);
-    const bool thumb = polygon_fingers_[a] == polygon_.thumb || polygon_fingers_[b] == polygon_.thumb;
+    const bool thumb =
+        polygon_fingers_[a] == polygon_.thumb || polygon_fingers_[b] == polygon_.thumb;
     if (thumb && polygon_.thumb >= 0) {
       by_thumb[k] = true;
       ++shared;

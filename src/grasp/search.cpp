@@ -127,8 +127,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
                                      const std::vector<Vector3d>& principal_axes,
                                      const std::optional<Eigen::Vector4d>& support,
                                      const vision::SilhouetteLookup* hull,
-                                     const eval::QualityOptions& quality,
-                                     const SearchOptions& o) {
+                                     const eval::QualityOptions& quality, const SearchOptions& o) {
   o.Validate();
   quality.Validate();
   const mesh::TriangleMesh m = recon::GridMesh(s.grid, s.positions);
@@ -190,7 +189,8 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
           if (!ok) break;
           Vector3d normal = h.normal;
           if (normal.dot(d) < 0) normal = -normal;
-          if (plane && plane->head<3>().dot(h.point) + (*plane)[3] < o.table_clearance_m) ok = false;
+          if (plane && plane->head<3>().dot(h.point) + (*plane)[3] < o.table_clearance_m)
+            ok = false;
           g.points.push_back(h.point);
           g.normals.push_back(normal);
           inward.push_back(-normal);
@@ -213,7 +213,8 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   for (const size_t i : idx) {
     GraspStart g = std::move(all[i]);
     std::vector<Vector3d> normals;
-    for (const auto& p : g.points) normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
+    for (const auto& p : g.points)
+      normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
     g.score = ScoreGrasp(s, g.points, normals, hull, quality, o);
     scored.push_back(std::move(g));
   }

@@ -277,7 +277,6 @@ std::vector<urdf::LinkConstSharedPtr> FindFingertips(const urdf::LinkConstShared
   return tips;
 }
 
-
 double PalmBoxDistance(const PalmBox& box, const Eigen::Vector3d& p) {
   return ((p - box.centre).cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
 }
@@ -303,8 +302,7 @@ void MarkPalmAttachedCapsules(HandModel& model, HandData& data) {
     for (int s = 1; s <= 8; ++s) {  // the diagonal and a shifted one: interior points
       const double t = s / 9.0;
       Eigen::VectorXd q = lo + t * (hi - lo), r = q;
-      for (int k = 0; k < n; ++k)
-        r[k] = lo[k] + std::fmod(t + 0.618 * k, 1.0) * (hi[k] - lo[k]);
+      for (int k = 0; k < n; ++k) r[k] = lo[k] + std::fmod(t + 0.618 * k, 1.0) * (hi[k] - lo[k]);
       samples.push_back(q);
       samples.push_back(r);
     }

@@ -391,9 +391,8 @@ FingertipPolygon HandPolygon(const HandModel& model, const std::vector<int>& fin
   const std::vector<Eigen::Vector2d> tips = NaturalTips(model);
   std::vector<int> all(model.fingers.size());
   for (size_t f = 0; f < all.size(); ++f) all[f] = static_cast<int>(f);
-  out.symmetric = all.size() < 2 ||
-                  Irregularity(AzimuthsAboutCentroid(tips, all)) <=
-                      kSymmetryToleranceDeg * M_PI / 180;
+  out.symmetric = all.size() < 2 || Irregularity(AzimuthsAboutCentroid(tips, all)) <=
+                                        kSymmetryToleranceDeg * M_PI / 180;
   out.azimuths = AzimuthsAboutCentroid(tips, fingers);
   for (int f : fingers) out.points.push_back(tips[static_cast<size_t>(f)]);
   out.centre_palm = model.palm.centre;

@@ -182,8 +182,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       };
       std::vector<Eigen::Vector3d> axes;
       for (int k = 0; k < 3; ++k) axes.push_back(pre.ellipsoid.axes.col(k));
-      const std::vector<grasp::GraspStart> starts = grasp::SearchStarts(
-          fs, n_f, angles, axes, support, &hull, o.quality, o.search);
+      const std::vector<grasp::GraspStart> starts =
+          grasp::SearchStarts(fs, n_f, angles, axes, support, &hull, o.quality, o.search);
       struct Job {
         const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
         double k_n = 0;
@@ -193,9 +193,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       if (first.tier() < 3) jobs.push_back({nullptr, strong});
       for (const auto& st : starts) {
         // A good first grasp is refined against only the starts that score better.
-        if (first.tier() == 3 &&
-            (st.score.marginal() ||
-             st.score.value() <= o.search.improvement * first.robust.value()))
+        if (first.tier() == 3 && (st.score.marginal() ||
+                                  st.score.value() <= o.search.improvement * first.robust.value()))
           continue;
         jobs.push_back({&st, o.planner.k_n});
       }

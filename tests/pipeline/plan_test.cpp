@@ -283,8 +283,7 @@ TEST(Search, RobustScoreOnASphere) {
   for (int k = 0; k < 3; ++k) {
     EXPECT_NEAR(score.normal_spread_deg[k] * M_PI / 180, spread, 0.3 * spread) << k;
     EXPECT_NEAR(score.mu[k],
-                std::tan(std::atan(o.quality.mu) - score.normal_spread_deg[k] * M_PI / 180),
-                1e-12);
+                std::tan(std::atan(o.quality.mu) - score.normal_spread_deg[k] * M_PI / 180), 1e-12);
     EXPECT_GT(score.tangent_segment_m[k], 0.0) << k;
     EXPECT_LE(score.tangent_segment_m[k], 2 * R * std::tan(M_PI / 6)) << k;
   }
@@ -292,11 +291,13 @@ TEST(Search, RobustScoreOnASphere) {
   EXPECT_FALSE(score.marginal());
   // The narrowed cones hold less than the nominal ones, more than none.
   const eval::WrenchQuality nominal = eval::QualityOfWrenches(eval::ContactWrenches(
-      x, {-n[0], -n[1], -n[2]}, s.centre_of_mass, [&] {
+      x, {-n[0], -n[1], -n[2]}, s.centre_of_mass,
+      [&] {
         double rho = 0;
         for (const auto& y : s.positions) rho = std::max(rho, (y - s.centre_of_mass).norm());
         return rho;
-      }(), o.quality));
+      }(),
+      o.quality));
   EXPECT_LT(score.epsilon, nominal.epsilon);
   EXPECT_GT(score.epsilon, 0.5 * nominal.epsilon);
 }

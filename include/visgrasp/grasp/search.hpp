@@ -76,7 +76,8 @@ struct RobustScore {
 
 /// \brief Scores contacts (positions on `surface`, outward normals) about the surface's centre
 /// of mass. `hull` (may be null) gives the rim support. Deterministic.
-RobustScore ScoreGrasp(const recon::Snapshot& surface, const std::vector<Eigen::Vector3d>& positions,
+RobustScore ScoreGrasp(const recon::Snapshot& surface,
+                       const std::vector<Eigen::Vector3d>& positions,
                        const std::vector<Eigen::Vector3d>& normals,
                        const vision::SilhouetteLookup* hull, const eval::QualityOptions& quality,
                        const SearchOptions& options);
@@ -101,11 +102,12 @@ struct GraspStart {
 /// \brief The starts on `surface` for n_f contacts at angle offsets `angles(radius)` (slot k's
 /// angle from slot 0's, for the polygon's mean radius), best robust score first, at most
 /// `options.refine` and mutually distinct. `principal_axes`: the preshape's axes (major first).
-std::vector<GraspStart> SearchStarts(
-    const recon::Snapshot& surface, int n_f,
-    const std::function<std::vector<double>(double)>& angles,
-    const std::vector<Eigen::Vector3d>& principal_axes,
-    const std::optional<Eigen::Vector4d>& support_plane, const vision::SilhouetteLookup* hull,
-    const eval::QualityOptions& quality, const SearchOptions& options);
+std::vector<GraspStart> SearchStarts(const recon::Snapshot& surface, int n_f,
+                                     const std::function<std::vector<double>(double)>& angles,
+                                     const std::vector<Eigen::Vector3d>& principal_axes,
+                                     const std::optional<Eigen::Vector4d>& support_plane,
+                                     const vision::SilhouetteLookup* hull,
+                                     const eval::QualityOptions& quality,
+                                     const SearchOptions& options);
 
 }  // namespace visgrasp::grasp

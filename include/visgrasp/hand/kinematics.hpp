@@ -119,7 +119,7 @@ Placement PlaceHand(const HandModel& model, const std::vector<Eigen::Vector3d>& 
 /// normal on the palm's side). `symmetric`: every finger of the hand (not only these) lies
 /// within `kSymmetryToleranceDeg` of a regular polygon, so the paper's regular polygon applies.
 struct FingertipPolygon {
-  std::vector<double> azimuths;  ///< rad, one per entry of `fingers`
+  std::vector<double> azimuths;         ///< rad, one per entry of `fingers`
   std::vector<Eigen::Vector2d> points;  ///< the natural fingertips in the palm plane, m
   bool symmetric = true;
   int thumb = -1;  ///< the opposed finger of an asymmetric hand (-1: none)

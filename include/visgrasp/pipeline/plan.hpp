@@ -71,8 +71,8 @@ struct PlanningAttempt {
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  ///< of the start's plane
   double rotation_rad = 0;                                  ///< of the start's polygon
   grasp::RobustScore robust;  ///< of the planned grasp on the final reconstruction
-  double k_n = 0;        ///< the planner's normal-alignment weight in this attempt
-  bool resumed = false;  ///< continued from the first attempt's grasp (else from the plane)
+  double k_n = 0;             ///< the planner's normal-alignment weight in this attempt
+  bool resumed = false;       ///< continued from the first attempt's grasp (else from the plane)
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
   bool executable = false;      ///< converged or stationary, and the hand check passed
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
