@@ -87,16 +87,11 @@ void RunHand(const HandFlags& f) {
     for (size_t i = 0; i < h.size(); ++i) all[i] = static_cast<int>(i);
     const hand::FingertipPolygon poly = hand::HandPolygon(h, all);
     if (poly.symmetric) {
-      std::printf("fingertip polygon: radially symmetric (the paper's regular polygon)
-");
+      std::printf("fingertip polygon: radially symmetric (the paper's regular polygon)\n");
     } else {
-      std::printf(
-          "fingertip polygon: not radially symmetric (hand-shaped grasps)%s%s
-          ",
-                  poly.thumb >= 0
-              ? "; opposed thumb "
-              : "",
-          poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
+      std::printf("fingertip polygon: not radially symmetric (hand-shaped grasps)%s%s\n",
+                  poly.thumb >= 0 ? "; opposed thumb " : "",
+                  poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
     }
   }
   for (size_t i = 0; i < h.size(); ++i) {

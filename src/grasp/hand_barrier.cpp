@@ -40,6 +40,27 @@ HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrie
   placement_.fingers = hand::ChooseFingers(model, n_f);  // throws when the hand has too few
   polygon_fingers_ = placement_.fingers;
   polygon_ = hand::HandPolygon(model, polygon_fingers_);
+  {
+    // The natural chords, widened where the natural posture leaves the fingers closer than the
+    // barrier's safety distance plus half its collision reference (fingers side by side touch
+    // at mid-range on most anthropomorphic hands).
+    const size_t n = polygon_fingers_.size();
+    std::vector<std::vector<hand::PlacedCapsule>> caps(n);
+    for (size_t k = 0; k < n; ++k) {
+      const int f = polygon_fingers_[k];
+      caps[k] =
+          hand::PlaceCapsules(model, data_, f, model.fingers[static_cast<size_t>(f)].MidRange());
+    }
+    chords_.assign(n, std::vector<double>(n, 0.0));
+    const double wanted = o.safety_distance + 0.5 * o.collision_reference;
+    for (size_t a = 0; a < n; ++a)
+      for (size_t b = 0; b < n; ++b) {
+        if (a == b || polygon_.points.size() != n) continue;
+        const double clearance = hand::FingerFingerDistance(caps[a], caps[b]);
+        chords_[a][b] =
+            (polygon_.points[a] - polygon_.points[b]).norm() + std::max(0.0, wanted - clearance);
+      }
+  }
   if (support) support_ = *support / support->head<3>().norm();
   q_.resize(static_cast<size_t>(n_f));
   caps_.resize(static_cast<size_t>(n_f));
@@ -85,7 +106,7 @@ std::vector<double> HandBarrier::PolygonAngles(const std::vector<size_t>& slots,
       out[k] = d;
       continue;
     }
-    const double chord = (polygon_.points[a] - polygon_.points[b]).norm();
+    const double chord = chords_[a][b];
     // The fingertips are at the floating targets, delta_f outside the contacts.
     const double r = std::max(radius + options_.delta_f, 1e-6);
     out[k] = 2 * std::asin(std::min(1.0, chord / (2 * r)));

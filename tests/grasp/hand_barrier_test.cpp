@@ -128,7 +128,7 @@ namespace visgrasp::grasp {
 namespace {
 
 // The hand-shaped polygon of thumb, index and middle: the two fingers beside each other keep
-// their natural fingertip chord c at the floating targets' radius r + delta_f (angle
+// at least their natural fingertip chord c at the floating targets' radius r + delta_f (angle
 // 2 asin(c / 2 (r + delta_f))), and the thumb's two angles share the rest of 2 pi equally.
 TEST(HandBarrier, ShadowsPolygonKeepsTheFingersChordAndOpposesTheThumb) {
   VISGRASP_REQUIRE_SHARED("hands/shadow_hand/shadow_hand_right.urdf");
@@ -144,9 +144,12 @@ TEST(HandBarrier, ShadowsPolygonKeepsTheFingersChordAndOpposesTheThumb) {
   EXPECT_EQ(a[0], 0.0);
   // Slots 1 and 2 are the fingers beside each other (slot 0 is the thumb).
   ASSERT_EQ(fingers[0], poly.thumb);
+  // At least the natural chord (wider where the natural posture leaves the capsules closer
+  // than the barrier wants), and under the thumb's share.
   const double chord = (poly.points[1] - poly.points[2]).norm();
-  double between = std::abs(std::remainder(a[1] - a[2], 2 * M_PI));
-  EXPECT_NEAR(between, 2 * std::asin(chord / (2 * (r + delta_f))), 1e-9);
+  const double between = std::abs(std::remainder(a[1] - a[2], 2 * M_PI));
+  EXPECT_GE(between, 2 * std::asin(chord / (2 * (r + delta_f))) - 1e-9);
+  EXPECT_LE(between, 2 * M_PI / 3 + 1e-9);
   // The thumb opposite their midpoint.
   for (const double x : {a[1], a[2]})
     EXPECT_NEAR(std::abs(std::remainder(x, 2 * M_PI)), M_PI - between / 2, 1e-9);

@@ -120,7 +120,9 @@ class HandBarrier {
   /// \brief The hand-shaped polygon's angles for contacts in the cyclic order `slots` (by
   /// increasing angle about the grasp plane's normal) at mean radius `radius` from the centre:
   /// side by side fingers keep their natural fingertip spacing (angle 2 asin(c / 2 r) for a
-  /// natural chord c) and the thumb's two angles share the rest of 2 pi; without a thumb, the
+  /// natural chord c, widened where their capsules would clear each other by less than the
+  /// safety distance plus half the collision reference) and the thumb's two angles share the
+  /// rest of 2 pi; without a thumb, the
   /// natural angles. Entry k: from slots[k] to slots[k + 1] (cyclic).
   std::vector<double> PolygonAngles(const std::vector<size_t>& slots, double radius) const;
   /// For a start at mean radius `radius`: each slot's angle from slot 0's about the grasp
@@ -147,6 +149,9 @@ class HandBarrier {
   bool placed_ = false;
   hand::FingertipPolygon polygon_;  ///< of the chosen fingers, in ChooseFingers' order
   std::vector<int> polygon_fingers_;
+  /// Per pair of polygon entries: the natural fingertip chord, widened so that the two fingers'
+  /// capsules clear each other by the safety distance plus half the collision reference.
+  std::vector<std::vector<double>> chords_;
   std::vector<Eigen::VectorXd> q_;                      ///< per contact slot
   std::vector<std::vector<hand::PlacedCapsule>> caps_;  ///< per slot, palm frame
   int ik_solves_ = 0;
