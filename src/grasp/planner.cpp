@@ -61,6 +61,7 @@ void PlannerOptions::Validate() const {
       .Require(sigma_f > 0, "sigma_f", sigma_f, "must be > 0")
       .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
       .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
+      .Require(max_ik_solves >= 0, "max_ik_solves", max_ik_solves, "must be >= 0 (0: no cap)")
       .Require(table_clearance >= 0, "table_clearance", table_clearance, "must be >= 0 m")
       .Require(length_scale >= 0, "length_scale", length_scale, "must be >= 0 m (0: automatic)")
       .Require(stationary_tolerance >= 0, "stationary_tolerance", stationary_tolerance,
@@ -204,7 +205,10 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
       st.initially_reachable = all;
     }
   }
+  const int solves_at_start = hand ? hand->ik_solves() : 0;
   for (int it = 0; it < o.max_iterations; ++it) {
+    if (hand && o.max_ik_solves > 0 && hand->ik_solves() - solves_at_start >= o.max_ik_solves)
+      break;  // the budget: kStepCap
     evaluate_all();
     // The interpolating plane of the contacts, its normal kept on the side of the last one.
     Vector3d mean = Vector3d::Zero();

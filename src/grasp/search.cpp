@@ -54,6 +54,8 @@ void SearchOptions::Validate() const {
       .Require(refine >= 0 && refine <= 64, "refine", refine, "must be in [0, 64]")
       .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]")
       .Require(refine_iterations >= 1, "refine_iterations", refine_iterations, "must be >= 1")
+      .Require(refine_ik_solves >= 0, "refine_ik_solves", refine_ik_solves,
+               "must be >= 0 (0: no cap)")
       .Require(std::isfinite(fingertip_radius_m) && fingertip_radius_m >= 0, "fingertip_radius_m",
                fingertip_radius_m, "must be >= 0 m")
       .Require(std::isfinite(rim_sure_m) && rim_sure_m >= 0, "rim_sure_m", rim_sure_m,
@@ -70,7 +72,7 @@ void SearchOptions::Validate() const {
 }
 
 double TangentSegment(const vision::SilhouetteLookup& hull, const Vector3d& point,
-                      const Vector3d& normal) {
+                      const Vector3d& normal, double reach) {
   // The views whose cone bounds the hull here: moved out along the normal, the point leaves
   // their silhouettes first (0.5 mm steps, up to 5 mm).
   std::vector<size_t> rim;
@@ -81,7 +83,8 @@ double TangentSegment(const vision::SilhouetteLookup& hull, const Vector3d& poin
   }
   if (rim.empty()) return 0;
   const Vector3d p0 = point - 0.0005 * normal;  // just inside: the reconstruction is a hair off
-  const double step = 0.001, reach = 0.08;
+  // 1.5 mm steps, each side capped at `reach` (a segment that long is doubtful anyway).
+  const double step = 0.0015;
   double best = std::numeric_limits<double>::infinity();
   for (const size_t i : rim) {
     const Vector3d d = (p0 - hull.CameraCentre(i)).normalized();
@@ -109,7 +112,8 @@ RobustScore ScoreGrasp(const recon::Snapshot& s, const std::vector<Vector3d>& po
     r.normal_spread_deg.push_back(spread * 180 / M_PI);
     r.mu.push_back(std::tan(std::max(0.0, friction_angle - spread)));
     inward.push_back(-normals[i]);
-    const double segment = hull ? TangentSegment(*hull, positions[i], normals[i]) : 0;
+    const double segment =
+        hull ? TangentSegment(*hull, positions[i], normals[i], o.rim_doubtful_m) : 0;
     r.tangent_segment_m.push_back(segment);
     const double support =
         std::clamp((o.rim_doubtful_m - segment) / (o.rim_doubtful_m - o.rim_sure_m), 0.0, 1.0);
@@ -196,26 +200,43 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
           inward.push_back(-normal);
         }
         if (!ok) continue;
-        const eval::WrenchQuality q =
-            eval::QualityOfWrenches(eval::ContactWrenches(g.points, inward, com, rho, screen));
+        // The cheap proxy: the worst cosine between an inward normal and the direction to the
+        // contacts' centroid (a polygon whose normals all point inwards can balance).
+        Vector3d centroid = Vector3d::Zero();
+        for (const auto& p : g.points) centroid += p;
+        centroid /= static_cast<double>(g.points.size());
+        double worst = 1;
+        for (size_t k = 0; k < g.points.size(); ++k)
+          worst = std::min(worst, inward[k].dot((centroid - g.points[k]).normalized()));
         all.push_back(std::move(g));
-        screen_eps.push_back(q.epsilon);
+        screen_eps.push_back(worst);
       }
     }
   }
-  // The best screened starts get the robust score, on the surface's own (smooth) normals.
+  // The best by the proxy get epsilon with 4-edge cones on the facets, the best of those the
+  // robust score on the surface's own (smooth) normals.
   std::vector<size_t> idx(all.size());
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
-  idx.resize(std::min(idx.size(), static_cast<size_t>(8 * std::max(1, o.refine))));
+  idx.resize(std::min(idx.size(), static_cast<size_t>(6 * std::max(1, o.refine))));
+  for (const size_t i : idx) {
+    std::vector<Vector3d> inward;
+    for (const auto& n : all[i].normals) inward.push_back(-n);
+    screen_eps[i] = eval::QualityOfWrenches(
+                        eval::ContactWrenches(all[i].points, inward, com, rho, screen))
+                        .epsilon;
+  }
+  std::stable_sort(idx.begin(), idx.end(),
+                   [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
+  idx.resize(std::min(idx.size(), static_cast<size_t>(3 * std::max(1, o.refine))));
   std::vector<GraspStart> scored;
   for (const size_t i : idx) {
     GraspStart g = std::move(all[i]);
     std::vector<Vector3d> normals;
     for (const auto& p : g.points)
       normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
-    g.score = ScoreGrasp(s, g.points, normals, hull, quality, o);
+    g.score = ScoreGrasp(s, g.points, normals, hull, screen, o);  // 4 edges: a ranking
     scored.push_back(std::move(g));
   }
   std::stable_sort(scored.begin(), scored.end(), [](const GraspStart& a, const GraspStart& b) {

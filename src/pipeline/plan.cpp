@@ -184,6 +184,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       for (int k = 0; k < 3; ++k) axes.push_back(pre.ellipsoid.axes.col(k));
       const std::vector<grasp::GraspStart> starts =
           grasp::SearchStarts(fs, n_f, angles, axes, support, &hull, o.quality, o.search);
+      out.search_ms = Ms(a, std::chrono::steady_clock::now());
       struct Job {
         const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
         double k_n = 0;
@@ -216,6 +217,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           grasp::PlannerOptions po = o.planner;
           po.k_n = job.k_n;
           po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
+          po.max_ik_solves = o.search.refine_ik_solves;
           std::optional<grasp::HandBarrier> hb;
           if (job.start == nullptr) {
             if (barrier) hb = *barrier;

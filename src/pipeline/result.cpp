@@ -57,6 +57,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
   if (r.planning) {
     timing["reconstruction_and_planning_wall"] = t.reconstruction_and_planning_wall_ms;
     timing["planning"] = t.planning_ms;
+    timing["planning_search_starts"] = r.planning->search_ms;
   }
   if (r.trajectory) timing["trajectory"] = t.trajectory_ms;
   j["timing_ms"] = timing;

@@ -58,6 +58,10 @@ struct PlannerOptions {
   /// with the angle (rad) and unit area forces; 0: the surface's mean radius.
   double length_scale = 0;
   PlannerMode mode = PlannerMode::kContinuous;
+  /// With a hand: the planning on one snapshot also ends (as kStepCap) once the barrier has
+  /// made this many IK solves since it began (0: no cap). A budget that does not depend on the
+  /// machine's speed, so the result does not either.
+  int max_ik_solves = 0;
   /// With a hand that is not radially symmetric (HandBarrier::hand_shaped), the equilateral
   /// force pulls each angle theta_i towards the hand's own fingertip polygon (the natural
   /// fingertips' angle from contact i's finger to the next one) instead of 2 pi / n_f. The

@@ -35,6 +35,10 @@ struct SearchOptions {
   int threads = 2;
   /// Iteration cap of a refinement (the planner's own cap when lower).
   int refine_iterations = 600;
+  /// IK budget of a refinement with a hand (grasp::PlannerOptions::max_ik_solves): about
+  /// 0.3 s of one core on the five-finger hands; the whole search stays within the 2 s a case
+  /// may take.
+  int refine_ik_solves = 30000;
   /// The fingertip's scale, m: the normal's variation over this radius narrows the cones.
   double fingertip_radius_m = 0.008;
   /// Rim support of a contact: 1 when its tangent segment is at most `rim_sure_m`, 0 from
@@ -85,9 +89,10 @@ RobustScore ScoreGrasp(const recon::Snapshot& surface,
 /// The tangent segment at a point of a reconstruction with outward normal `normal`: the views
 /// whose cone bounds the hull there (the point moved out along the normal leaves their
 /// silhouette first), and along each such view's ray through the point the length of the
-/// stretch inside every other view's silhouette; the smallest over those views (0 when none).
+/// stretch inside every other view's silhouette (1.5 mm steps, at most `reach` each way); the
+/// smallest over those views (0 when none).
 double TangentSegment(const vision::SilhouetteLookup& hull, const Eigen::Vector3d& point,
-                      const Eigen::Vector3d& normal);
+                      const Eigen::Vector3d& normal, double reach = 0.045);
 
 /// One start of the local descent.
 struct GraspStart {

@@ -100,6 +100,7 @@ struct PlanningResult {
   double reconstruction_ms = 0;           ///< the reconstruction's own time (without waiting)
   double reconstruction_wait_ms = 0;      ///< time it waited for the planner to take a snapshot
   double planning_ms = 0;                 ///< time spent planning (summed over snapshots)
+  double search_ms = 0;  ///< of planning_ms: the search's starts (casting and scoring)
   double wall_ms = 0;
   double delta_f = 0.02;  ///< m, the floating safety distance the plan was made with
 };
