@@ -406,13 +406,40 @@ FingertipPolygon HandPolygon(const HandModel& model, const std::vector<int>& fin
     out.centre_palm += (c - pc).x() * ex + (c - pc).y() * ey;
   }
   if (!out.symmetric) {
-    // The thumb: the fingertip farthest from its nearest neighbour.
+    // The thumb: the finger set apart from the others, by the sum over its base and its
+    // natural fingertip (3-D) of the distance to the nearest other's, each over the median of
+    // those distances (the bases alone confuse a little finger's metacarpal with a thumb, the
+    // fingertips alone a thumb resting beside the index at mid-range).
+    HandData data(model);
+    const size_t n = model.fingers.size();
+    std::vector<Eigen::Vector3d> bases(n), tips3(n);
+    for (size_t f = 0; f < n; ++f) {
+      bases[f] = model.fingers[f].base_palm;
+      tips3[f] = FingertipPosition(model, data, static_cast<int>(f), model.fingers[f].MidRange());
+    }
+    auto nearest = [&](const std::vector<Eigen::Vector3d>& x) {
+      std::vector<double> d(n, std::numeric_limits<double>::infinity());
+      for (size_t f = 0; f < n; ++f)
+        for (size_t g = 0; g < n; ++g)
+          if (g != f) d[f] = std::min(d[f], (x[f] - x[g]).norm());
+      std::vector<double> sorted = d;
+      std::sort(sorted.begin(), sorted.end());
+      const double median = std::max(sorted[n / 2], 1e-9);
+      for (auto& v : d) v /= median;
+      return d;
+    };
+    const std::vector<double> db = nearest(bases), dt = nearest(tips3);
     double best = -1;
-    for (size_t f = 0; f < tips.size(); ++f) {
-      double nearest = std::numeric_limits<double>::infinity();
-      for (size_t g = 0; g < tips.size(); ++g)
-        if (g != f) nearest = std::min(nearest, (tips[f] - tips[g]).norm());
-      if (nearest > best + 1e-9) best = nearest, out.thumb = static_cast<int>(f);
+    for (size_t f = 0; f < n; ++f)
+      if (db[f] + dt[f] > best + 1e-9) best = db[f] + dt[f], out.thumb = static_cast<int>(f);
+    // The pre-grasp polygon opposes the thumb to the others: its azimuth is set opposite to
+    // their circular mean (at mid-range a thumb may rest beside the index).
+    for (size_t k = 0; k < fingers.size(); ++k) {
+      if (fingers[k] != out.thumb || fingers.size() < 2) continue;
+      double sx = 0, sy = 0;
+      for (size_t j = 0; j < fingers.size(); ++j)
+        if (j != k) sx += std::cos(out.azimuths[j]), sy += std::sin(out.azimuths[j]);
+      out.azimuths[k] = std::remainder(std::atan2(sy, sx) + M_PI, 2 * M_PI);
     }
   }
   return out;
