@@ -223,9 +223,9 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   for (const size_t i : idx) {
     std::vector<Vector3d> inward;
     for (const auto& n : all[i].normals) inward.push_back(-n);
-    screen_eps[i] = eval::QualityOfWrenches(
-                        eval::ContactWrenches(all[i].points, inward, com, rho, screen))
-                        .epsilon;
+    screen_eps[i] =
+        eval::QualityOfWrenches(eval::ContactWrenches(all[i].points, inward, com, rho, screen))
+            .epsilon;
   }
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });

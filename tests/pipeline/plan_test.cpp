@@ -224,17 +224,6 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   for (const auto& a : r.attempts) EXPECT_FALSE(a.Better(kept));
   EXPECT_EQ(r.initial_plane, kept.plane);
   ExpectExecutable(r, "power drill radial3");
-  // The same result whatever the number of worker threads.
-  for (const int threads : {1, 3}) {
-    PlanningOptions t = o;
-    t.search.threads = threads;
-    const PlanningResult q =
-        ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, t);
-    ASSERT_EQ(q.attempts.size(), r.attempts.size()) << threads;
-    EXPECT_EQ(q.chosen_attempt, r.chosen_attempt) << threads;
-    for (size_t k = 0; k < r.final_plan.positions.size(); ++k)
-      EXPECT_EQ(q.final_plan.positions[k], r.final_plan.positions[k]) << threads;
-  }
 }
 
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
@@ -300,6 +289,42 @@ TEST(Search, RobustScoreOnASphere) {
       o.quality));
   EXPECT_LT(score.epsilon, nominal.epsilon);
   EXPECT_GT(score.epsilon, 0.5 * nominal.epsilon);
+}
+
+}  // namespace
+}  // namespace visgrasp::pipeline
+
+namespace visgrasp::pipeline {
+namespace {
+
+// The search's refinements run in worker threads: the kept grasp and every attempt are the
+// same with 1, 2 and 3 workers (each start is refined alone; the choice is made in order). On
+// the default teddy with radial3 the first grasp is not sure (its cones narrowed by the
+// normal's uncertainty do not close), so the search refines several starts.
+TEST(SearchThreads, TheResultDoesNotDependOnTheWorkers) {
+  const Prepared p = Prepare("teddy", 3);
+  const hand::HandModel radial3 = hand::LoadHandByName("radial3");
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  std::vector<PlanningResult> results;
+  for (const int threads : {1, 2, 3}) {
+    PlanningOptions o;
+    o.search.threads = threads;
+    results.push_back(ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, {}, o));
+  }
+  const PlanningResult& r = results[0];
+  ASSERT_GT(r.attempts.size(), 2u);
+  for (size_t t = 1; t < results.size(); ++t) {
+    const PlanningResult& q = results[t];
+    ASSERT_EQ(q.attempts.size(), r.attempts.size()) << t;
+    EXPECT_EQ(q.chosen_attempt, r.chosen_attempt) << t;
+    EXPECT_EQ(q.ik_solves, r.ik_solves) << t;
+    for (size_t k = 0; k < r.attempts.size(); ++k)
+      EXPECT_EQ(q.attempts[k].robust.value(), r.attempts[k].robust.value()) << t << " " << k;
+    for (size_t k = 0; k < r.final_plan.positions.size(); ++k)
+      EXPECT_EQ(q.final_plan.positions[k], r.final_plan.positions[k]) << t;
+  }
+  const PlanningAttempt& kept = r.attempts[static_cast<size_t>(r.chosen_attempt)];
+  for (const auto& a : r.attempts) EXPECT_FALSE(a.Better(kept));
 }
 
 }  // namespace
