@@ -283,9 +283,20 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   }
   traj::GraspMotion m;
   m.fingers = r.hand->fingers;
-  m.positions = r.state.trace;
-  m.normals = r.state.trace_normals;
-  m.wrist.assign(r.state.trace_wrist.begin(), r.state.trace_wrist.end());
+  // A grasp refined from one of the search's starts: its trace is the search on the final
+  // surface, not a motion (it may run through places the hand cannot follow); the fingers go
+  // to their floating targets at the final wrist pose and approach from there.
+  const bool searched = r.chosen_attempt > 0 &&
+                        r.chosen_attempt < static_cast<int>(r.attempts.size()) &&
+                        !r.attempts[static_cast<size_t>(r.chosen_attempt)].resumed;
+  if (!searched) {
+    m.positions = r.state.trace;
+    m.normals = r.state.trace_normals;
+    m.wrist.assign(r.state.trace_wrist.begin(), r.state.trace_wrist.end());
+  } else {
+    m.positions.assign(r.final_plan.positions.size(), {});
+    m.normals.assign(r.final_plan.positions.size(), {});
+  }
   m.final_positions = r.final_plan.positions;
   m.final_normals = r.final_plan.normals;
   m.final_wrist = r.hand->T_world_palm;

@@ -117,7 +117,9 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
                                   const PlanningOptions& options);
 
 /// The planner's record of a run with a hand as the trajectory module's input (with the
-/// plan's delta_f). Throws core::Error when the run had no hand (no wrist poses).
+/// plan's delta_f): the floating points' trace, or for a grasp refined from one of the search's
+/// starts only the final grasp (its trace is a search, not a motion). Throws core::Error when
+/// the run had no hand (no wrist poses).
 traj::GraspMotion MotionFromPlan(const PlanningResult& result);
 
 /// \brief The planned grasp closed onto the true object: each fingertip from its floating
