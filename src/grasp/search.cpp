@@ -156,6 +156,8 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   if (o.palm_section > 0) sections.push_back(o.palm_section);
   std::vector<GraspStart> all;
   std::vector<double> screen_eps;
+  std::vector<int> plane_key;  // per start: which plane (normal and section) it lies in
+  int key = 0;
   for (auto [n, principal] : plane_normals) {
     if (plane && n.dot(plane->head<3>()) < 0) n = -n;
     double extent = 0;
@@ -163,6 +165,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
     Vector3d u, v;
     PlaneBasis(n, u, v);
     for (const double section : sections) {
+      ++key;
       const Vector3d c = com + section * extent * n;
       const mesh::RadialCaster caster(m, c);
       // The section's mean radius, for the polygon's angles.
@@ -210,6 +213,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
           worst = std::min(worst, inward[k].dot((centroid - g.points[k]).normalized()));
         all.push_back(std::move(g));
         screen_eps.push_back(worst);
+        plane_key.push_back(key);
       }
     }
   }
@@ -219,6 +223,18 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
+  {
+    // One start per plane (its best rotation): the planes differ in how the hand can approach,
+    // which only the hand's reach, later, can tell.
+    std::vector<size_t> one;
+    std::vector<bool> seen(static_cast<size_t>(key) + 1, false);
+    for (const size_t i : idx) {
+      if (seen[static_cast<size_t>(plane_key[i])]) continue;
+      seen[static_cast<size_t>(plane_key[i])] = true;
+      one.push_back(i);
+    }
+    idx = std::move(one);
+  }
   idx.resize(std::min(idx.size(), static_cast<size_t>(6 * std::max(1, o.refine))));
   for (const size_t i : idx) {
     std::vector<Vector3d> inward;
@@ -246,7 +262,7 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   // Mutually distinct: no two starts with every contact within 1 cm of the other's.
   std::vector<GraspStart> out;
   for (auto& g : scored) {
-    if (static_cast<int>(out.size()) >= o.refine) break;
+    if (out.size() >= idx.size()) break;
     bool same = false;
     for (const auto& h : out) {
       double worst = 0;

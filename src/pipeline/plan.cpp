@@ -189,10 +189,46 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
         double k_n = 0;
       };
+      // The hand's reach at each start: the hand placed for it (hand::PlaceHand and one round
+      // of the barrier's local placement search) and every floating target reached with a
+      // positive margin (links above the table, clear of each other). Reachable starts first,
+      // in their robust order.
+      std::vector<const grasp::GraspStart*> ranked;
+      {
+        std::vector<std::pair<int, const grasp::GraspStart*>> by_reach;
+        for (const auto& st : starts) {
+          int reach = 1;
+          if (hand) {
+            grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (const auto& x : st.points) mean += x;
+            mean /= static_cast<double>(st.points.size());
+            const Eigen::Vector3d c =
+                fs.centre_of_mass - st.plane_normal.dot(fs.centre_of_mass - mean) * st.plane_normal;
+            hb.Place(st.points, st.normals, st.plane_normal, c, false);  // local: cheap
+            bool all = true;
+            for (size_t i = 0; i < st.points.size() && all; ++i) {
+              const grasp::FingerMargins m =
+                  hb.Evaluate(i, st.points[i] + o.barrier.delta_f * st.normals[i], false);
+              all = m.ik_converged && m.margin > 0;
+            }
+            reach = all ? 1 : 0;
+            out.ik_solves += hb.ik_solves();
+          }
+          by_reach.emplace_back(reach, &st);
+        }
+        std::stable_sort(by_reach.begin(), by_reach.end(),
+                         [](const auto& a, const auto& b) { return a.first > b.first; });
+        for (const auto& [reach, st] : by_reach) {
+          if (static_cast<int>(ranked.size()) >= o.search.refine) break;
+          ranked.push_back(st);
+        }
+      }
       std::vector<Job> jobs;
       const double strong = std::max(4 * o.planner.k_n, 0.15);
       if (first.tier() < 3) jobs.push_back({nullptr, strong});
-      for (const auto& st : starts) {
+      for (const grasp::GraspStart* sp : ranked) {
+        const grasp::GraspStart& st = *sp;
         // A good first grasp is refined against only the starts that score better.
         if (first.tier() == 3 && (st.score.marginal() ||
                                   st.score.value() <= o.search.improvement * first.robust.value()))

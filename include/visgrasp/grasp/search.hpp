@@ -105,8 +105,11 @@ struct GraspStart {
 };
 
 /// \brief The starts on `surface` for n_f contacts at angle offsets `angles(radius)` (slot k's
-/// angle from slot 0's, for the polygon's mean radius), best robust score first, at most
-/// `options.refine` and mutually distinct. `principal_axes`: the preshape's axes (major first).
+/// angle from slot 0's, for the polygon's mean radius): the best rotation of each plane by a
+/// cheap proxy, the best 6 `options.refine` of those by epsilon (4-edge cones), the best 3
+/// `options.refine` by the robust score, mutually distinct, best first (sure ones first). The
+/// caller ranks them by the hand's reach and refines `options.refine`. `principal_axes`: the
+/// preshape's axes (major first).
 std::vector<GraspStart> SearchStarts(const recon::Snapshot& surface, int n_f,
                                      const std::function<std::vector<double>(double)>& angles,
                                      const std::vector<Eigen::Vector3d>& principal_axes,
