@@ -72,11 +72,17 @@ void PrintPlan(const pipeline::RunResult& r) {
     const eval::QualityOptions& q = r.options.planning.quality;
     std::printf(
         "planner check on the reconstruction (mu %.2f, %d-edge cones): %s (epsilon %.4f), %s; "
-        "%zu attempt%s, kept the one from the plane %s, section offset %.2f, k_n %.3f%s\n",
+        "%zu attempt%s, kept the one from %s%s, section offset %.2f, k_n %.3f%s; robust: %s, "
+        "epsilon %.4f with narrowed cones, rim support %.2f\n",
         q.mu, q.cone_edges, kept.quality.force_closure ? "force closure" : "NOT force closure",
         kept.quality.epsilon, kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
-        pl.attempts.size() == 1 ? "" : "s", recon::PrincipalPlaneName(kept.plane), kept.offset,
-        kept.k_n, kept.resumed ? " (continued from the first)" : "");
+        pl.attempts.size() == 1 ? "" : "s", kept.plane >= 0 ? "the plane " : "",
+        recon::PrincipalPlaneName(kept.plane), kept.offset, kept.k_n,
+        kept.resumed ? " (continued from the first)" : "",
+        kept.robust.sure()       ? "sure"
+        : kept.robust.marginal() ? "marginal"
+                                 : "not sure (a contact on possibly hull-only volume)",
+        kept.robust.epsilon, kept.robust.rim_support);
   }
   std::printf(
       "reconstruction + planning: %.1f ms wall (reconstruction %.1f ms, planning %.1f ms)\n",
