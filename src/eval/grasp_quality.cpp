@@ -71,6 +71,12 @@ std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& p,
   return out;
 }
 
+double LargestDistance(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& c) {
+  double rho = 0;
+  for (const auto& x : points) rho = std::max(rho, (x - c).norm());
+  return rho;
+}
+
 TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
                           const std::vector<Eigen::Vector3d>& start,
                           const std::vector<Eigen::Vector3d>& dir, double max_travel,
@@ -80,7 +86,7 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
   TrueGrasp g;
   g.options = o;
   g.centre_of_mass = mesh::SolidCentreOfMass(truth);
-  for (const auto& v : truth.vertices) g.rho_m = std::max(g.rho_m, (v - g.centre_of_mass).norm());
+  g.rho_m = LargestDistance(truth.vertices, g.centre_of_mass);
   g.all_hit = true;
   std::vector<Eigen::Vector3d> inward;
   for (size_t i = 0; i < start.size(); ++i) {

@@ -11,13 +11,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// An orthonormal basis of the plane with normal n.
-void PlaneBasis(const Vector3d& n, Vector3d& u, Vector3d& v) {
-  const Vector3d ref = std::abs(n.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
-  u = n.cross(ref).normalized();
-  v = n.cross(u);
-}
-
 struct Candidate {
   Vector3d normal;
   double rotation = 0;
@@ -48,8 +41,7 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
   o.Validate();
   if (truth.triangles.empty()) core::ThrowInvalid("", "truth", "empty", "the oracle needs a mesh");
   const Vector3d com = mesh::SolidCentreOfMass(truth);
-  double rho = 0;
-  for (const auto& x : truth.vertices) rho = std::max(rho, (x - com).norm());
+  const double rho = LargestDistance(truth.vertices, com);
   const mesh::RadialCaster caster(truth, com);
   const double reach = 1.5 * rho + 1e-3;
   OracleGrasp out;
@@ -57,13 +49,15 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
   // several times cheaper, and ranking alike); the best are scored again with the options'.
   QualityOptions screen = o.quality;
   screen.cone_edges = std::min(4, o.quality.cone_edges);
+  Vector3d angles_normal = Vector3d::Constant(std::nan(""));  // NaN: none computed yet
+  std::vector<double> angles_offsets;
   auto evaluate = [&](const Vector3d& n_in, double rotation, const QualityOptions& q) {
     Candidate c;
     c.normal = n_in.normalized();
     c.rotation = rotation;
     ++out.candidates;
     Vector3d u, v;
-    PlaneBasis(c.normal, u, v);
+    mesh::PlaneBasis(c.normal, &u, &v);
     TrueGrasp& g = c.grasp;
     g.options = q;
     g.centre_of_mass = com;
@@ -72,15 +66,13 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
     std::vector<Vector3d> inward;
     std::vector<double> offsets;
     if (o.angles) {
-      // The hand-shaped polygon at this section's mean radius.
-      double radius = 0;
-      int hits = 0;
-      for (int k = 0; k < 8; ++k) {
-        const double a = 2 * M_PI * k / 8;
-        const mesh::RayHit h = caster.Cast(std::cos(a) * u + std::sin(a) * v, reach);
-        if (h.hit) radius += (h.point - com).norm(), ++hits;
+      // The hand-shaped polygon at this plane's mean radius (the same for every rotation).
+      if (c.normal != angles_normal) {
+        const auto [radius, hits] = caster.MeanRadius(u, v, reach);
+        angles_offsets = o.angles(hits > 0 ? radius : rho);
+        angles_normal = c.normal;
       }
-      offsets = o.angles(hits > 0 ? radius / hits : rho);
+      offsets = angles_offsets;
     }
     for (int k = 0; k < o.fingers; ++k) {
       const double a =
@@ -130,7 +122,7 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
     double tilt = tilt0, turn = step / 2;
     for (int round = 0; round < 12 && tilt > 1e-3; ++round) {
       Vector3d u, v;
-      PlaneBasis(c.normal, u, v);
+      mesh::PlaneBasis(c.normal, &u, &v);
       bool improved = false;
       for (int m = 0; m < 6; ++m) {
         const double sign = m % 2 == 0 ? 1 : -1;

@@ -301,7 +301,7 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
   }
   // The palm-frame point on the normal through the centre (hand::FingertipPolygon), for the
   // fingers now assigned.
-  const Vector3d centre_palm = hand::HandPolygon(*model_, polygon_fingers_).centre_palm;
+  const Vector3d& centre_palm = polygon_.centre_palm;
   // Candidates relative to the base: a rotation psi about n and a standoff.
   auto make = [&](double psi, double standoff) {
     hand::Placement c = base;

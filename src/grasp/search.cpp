@@ -14,16 +14,8 @@ namespace {
 
 using Eigen::Vector3d;
 
-void PlaneBasis(const Vector3d& n, Vector3d& u, Vector3d& v) {
-  const Vector3d ref = std::abs(n.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
-  u = n.cross(ref).normalized();
-  v = n.cross(u);
-}
-
 double Rho(const recon::Snapshot& s) {
-  double rho = 0;
-  for (const auto& x : s.positions) rho = std::max(rho, (x - s.centre_of_mass).norm());
-  return std::max(rho, 1e-9);
+  return std::max(eval::LargestDistance(s.positions, s.centre_of_mass), 1e-9);
 }
 
 // The normal's uncertainty at the fingertip's scale (rad): half the mean angle between the
@@ -163,21 +155,15 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
     double extent = 0;
     for (const auto& x : s.positions) extent = std::max(extent, n.dot(x - com));
     Vector3d u, v;
-    PlaneBasis(n, u, v);
+    mesh::PlaneBasis(n, &u, &v);
     for (const double section : sections) {
       ++key;
       const Vector3d c = com + section * extent * n;
       const mesh::RadialCaster caster(m, c);
       // The section's mean radius, for the polygon's angles.
-      double radius = 0;
-      int hits = 0;
-      for (int k = 0; k < 8; ++k) {
-        const double a = 2 * M_PI * k / 8;
-        const mesh::RayHit h = caster.Cast(std::cos(a) * u + std::sin(a) * v, reach);
-        if (h.hit) radius += (h.point - c).norm(), ++hits;
-      }
+      const auto [radius, hits] = caster.MeanRadius(u, v, reach);
       if (hits < 3) continue;
-      const std::vector<double> offsets = angles(radius / hits);
+      const std::vector<double> offsets = angles(radius);
       VISGRASP_ASSERT(static_cast<int>(offsets.size()) == n_f);
       const double step = 2 * M_PI / n_f / o.rotations;
       for (int j = 0; j < o.rotations; ++j) {

@@ -311,6 +311,18 @@ RadialCaster::RadialCaster(const TriangleMesh& m, const Eigen::Vector3d& centre)
   }
 }
 
+std::pair<double, int> RadialCaster::MeanRadius(const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                                                double reach, int rays) const {
+  double sum = 0;
+  int hits = 0;
+  for (int k = 0; k < rays; ++k) {
+    const double a = 2 * M_PI * k / rays;
+    const RayHit h = Cast(std::cos(a) * u + std::sin(a) * v, reach);
+    if (h.hit) sum += (h.point - c_).norm(), ++hits;
+  }
+  return {hits > 0 ? sum / hits : 0.0, hits};
+}
+
 RayHit RadialCaster::Cast(const Eigen::Vector3d& u, double reach) const {
   RayHit best;
   const Eigen::Vector3d o = c_ + reach * u;

@@ -25,8 +25,7 @@ PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
   a.executable =
       (status == grasp::PlanStatus::kConverged || status == grasp::PlanStatus::kStationary) &&
       (!hand || hand->ok());
-  double rho = 0;
-  for (const auto& x : s.positions) rho = std::max(rho, (x - s.centre_of_mass).norm());
+  const double rho = eval::LargestDistance(s.positions, s.centre_of_mass);
   std::vector<Eigen::Vector3d> inward;
   for (const auto& n : plan.normals) inward.push_back(-n);
   a.quality = eval::QualityOfWrenches(

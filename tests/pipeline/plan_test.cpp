@@ -279,14 +279,9 @@ TEST(Search, RobustScoreOnASphere) {
   EXPECT_TRUE(score.force_closure);
   EXPECT_FALSE(score.marginal());
   // The narrowed cones hold less than the nominal ones, more than none.
-  const eval::WrenchQuality nominal = eval::QualityOfWrenches(eval::ContactWrenches(
-      x, {-n[0], -n[1], -n[2]}, s.centre_of_mass,
-      [&] {
-        double rho = 0;
-        for (const auto& y : s.positions) rho = std::max(rho, (y - s.centre_of_mass).norm());
-        return rho;
-      }(),
-      o.quality));
+  const eval::WrenchQuality nominal = eval::QualityOfWrenches(
+      eval::ContactWrenches(x, {-n[0], -n[1], -n[2]}, s.centre_of_mass,
+                            eval::LargestDistance(s.positions, s.centre_of_mass), o.quality));
   EXPECT_LT(score.epsilon, nominal.epsilon);
   EXPECT_GT(score.epsilon, 0.5 * nominal.epsilon);
 }

@@ -43,6 +43,9 @@ std::vector<Wrench> ContactWrenches(const std::vector<Eigen::Vector3d>& position
                                     const Eigen::Vector3d& centre, double rho,
                                     const std::vector<double>& mu, const QualityOptions& options);
 
+/// The largest distance from `centre` to the points: the torque scale rho.
+double LargestDistance(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& centre);
+
 struct TrueGrasp {
   bool all_hit = false;  ///< every fingertip met the true surface
   std::vector<bool> hit;

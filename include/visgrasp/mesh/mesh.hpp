@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace visgrasp::mesh {
@@ -86,6 +87,14 @@ inline double RayTriangleDistance(const Eigen::Vector3d& o, const Eigen::Vector3
 
 RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& origin,
                 const Eigen::Vector3d& direction, double max_distance);
+/// An orthonormal basis (u, v) of the plane with unit normal n.
+inline void PlaneBasis(const Eigen::Vector3d& n, Eigen::Vector3d* u, Eigen::Vector3d* v) {
+  const Eigen::Vector3d ref =
+      std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  *u = n.cross(ref).normalized();
+  *v = n.cross(*u);
+}
+
 /// \brief Rays from outside towards a centre: each triangle's directions from the centre lie in
 /// a spherical cap, so a ray tests only the triangles whose cap holds its direction (about 1 %
 /// of a 20k-triangle mesh). The mesh must outlive the caster.
@@ -95,6 +104,10 @@ class RadialCaster {
   /// The outermost surface point on the half-line centre + s u, 0 < s < reach (u unit): where a
   /// fingertip closing from outside along -u meets the surface; its normal by the winding.
   RayHit Cast(const Eigen::Vector3d& u, double reach) const;
+  /// The mean distance from the centre of the hits of `rays` rays in the plane spanned by the
+  /// unit vectors u and v (a section's mean radius), and how many hit.
+  std::pair<double, int> MeanRadius(const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                                    double reach, int rays = 8) const;
   const Eigen::Vector3d& centre() const { return c_; }
 
  private:
