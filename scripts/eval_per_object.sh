@@ -2,7 +2,7 @@
 # usage: scripts/eval_per_object.sh BINARY OUTDIR [OBJECT ...]
 # The eval batch of docs/eval_table.md (or the OBJECTs given), one process per object, two at a
 # time (CGAL meshes follow the heap history of their process: library.md), then OUTDIR/eval.csv
-# with every row. HANDS (comma-separated) overrides the hands.
+# with every row. HANDS (comma-separated) overrides the hands; EVAL_FLAGS adds eval options.
 S=$(realpath "${SHARED_DATA:-$(dirname "$0")/../../shared/data}")
 H=${HANDS:-radial3,radial4,$S/hands/allegro_hand/allegro_hand_right.urdf,$S/hands/barrett_hand/bhand_model.urdf}
 BIN=$(realpath "$1")
@@ -15,7 +15,7 @@ if [ $# -eq 0 ]; then
 fi
 mkdir -p "$OUT"
 printf "%s\n" "$@" | xargs -P2 -I{} sh -c \
-  "\"$BIN\" eval -q --objects {} --hands $H --threads 1 --out \"$OUT/\$(basename {} | tr ':' '_')\" > /dev/null 2>&1 || echo \"FAILED {}\""
+  "\"$BIN\" eval -q --objects {} --hands $H --threads 1 $EVAL_FLAGS --out \"$OUT/\$(basename {} | tr ':' '_')\" > /dev/null 2>&1 || echo \"FAILED {}\""
 first=$(ls "$OUT"/*/eval.csv | head -1)
 head -1 "$first" > "$OUT/eval.csv"
 for f in "$OUT"/*/eval.csv; do tail -n +2 "$f" >> "$OUT/eval.csv"; done

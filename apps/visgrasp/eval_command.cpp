@@ -24,6 +24,8 @@ struct EvalFlags {
   std::vector<std::string> hands{"radial3", "radial4"};
   std::vector<int> fingers;  ///< empty: each hand's own finger count
   double k_n = grasp::PlannerOptions{}.k_n;
+  double guard_overshoot = grasp::HandBarrierOptions{}.guard_overshoot;
+  double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
   int threads = 0;
   bool no_oracle = false;
   std::string out;
@@ -85,6 +87,8 @@ int RunEval(const EvalFlags& ef, const Globals& g) {
   f.no_figures = true;
   pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
   options.oracle = !ef.no_oracle;
+  options.planning.barrier.guard_overshoot = ef.guard_overshoot;
+  options.planning.barrier.min_overshoot = ef.min_overshoot;
   pipeline::BatchOptions batch;
   batch.threads = ef.threads;
   batch.scene = f.scene.Source();
@@ -139,6 +143,12 @@ Command AddEvalCommand(CLI::App& app, const Globals& g) {
       ->delimiter(',');
   cmd->add_option("--kn", f->k_n, "normal-alignment weight k_n (as plan --kn)")
       ->capture_default_str();
+  cmd->add_option("--guard-overshoot", f->guard_overshoot, "as plan --guard-overshoot (m)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.1));
+  cmd->add_option("--min-overshoot", f->min_overshoot, "as plan --min-overshoot (m)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.1));
   cmd->add_option("--threads", f->threads,
                   "cases run at once (0: one per core); the tables are the same for any number")
       ->check(CLI::NonNegativeNumber)

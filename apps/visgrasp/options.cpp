@@ -118,6 +118,16 @@ void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
   cmd->add_option("--delta-f", o.barrier.delta_f,
                   "floating safety distance delta_f, m (planning, trajectories, closing)")
       ->capture_default_str();
+  cmd->add_option("--guard-overshoot", o.barrier.guard_overshoot,
+                  "how far past its planned contact each finger's guarded close may go, m "
+                  "(trajectories end with it; the evaluation on a known object models it)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.1));
+  cmd->add_option("--min-overshoot", o.barrier.min_overshoot,
+                  "how far past its contact each finger must be able to close for the grasp to be "
+                  "executable, m (at most --guard-overshoot)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.1));
   cmd->add_option("--safety", o.barrier.safety_distance,
                   "finger-finger and finger-palm safety distance, m (the collision barrier)")
       ->capture_default_str();
@@ -181,7 +191,10 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
       snapshots_every > 0 ? snapshots_every : recon::ReconstructionOptions{}.snapshot_every;
   o.outputs.snapshots = snapshots_every > 0 || o.outputs.figures;
   grasp::PlannerOptions& p = o.planning.planner;
-  if (paper) p = grasp::PlannerOptions::Paper();
+  if (paper) {
+    p = grasp::PlannerOptions::Paper();
+    o.planning.barrier.reach_contact = false;  // the paper's barrier: floating targets only
+  }
   if (discrete) p.mode = grasp::PlannerMode::kDiscrete;
   p.k_cm = k_cm;
   if (!paper) {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <string>
 
 #include "visgrasp/mesh/mesh.hpp"
 
@@ -89,12 +91,18 @@ void PrintPlan(const pipeline::RunResult& r) {
       r.timing.reconstruction_and_planning_wall_ms, pl.reconstruction_ms, pl.planning_ms);
   if (r.true_grasp) {
     const auto& g = *r.true_grasp;
+    std::string hits = "every fingertip meets the surface";
+    if (!g.all_hit) {
+      hits = "contact";
+      for (size_t i = 0; i < g.hit.size(); ++i)
+        if (!g.hit[i]) hits += " " + std::to_string(i);
+      hits += " CLOSES ON NOTHING (to the end of its guarded close)";
+    }
     std::printf(
         "true object: %s, %s (epsilon %.4f; mu %.2f, %d-edge cones, torque scale 1/rho, rho "
         "%.1f mm, L1 wrench space)\n",
-        g.all_hit ? "every fingertip meets the surface" : "a fingertip MISSES the surface",
-        g.quality.force_closure ? "force closure" : "NO force closure", g.quality.epsilon,
-        g.options.mu, g.options.cone_edges, 1e3 * g.rho_m);
+        hits.c_str(), g.quality.force_closure ? "force closure" : "NO force closure",
+        g.quality.epsilon, g.options.mu, g.options.cone_edges, 1e3 * g.rho_m);
   }
 }
 
@@ -104,18 +112,20 @@ void PrintTrajectory(const pipeline::RunResult& r) {
     std::printf("trajectory: %s: %s\n", traj::ToString(t.status), t.message.c_str());
     return;
   }
-  double rms = 0, fin = 0, angle = 0;
+  double rms = 0, fin = 0, angle = 0, over = std::numeric_limits<double>::infinity();
   for (const auto& tr : t.tracking) {
     rms = std::max(rms, tr.rms_error_m);
     fin = std::max(fin, tr.final_to_contact_m);
     angle = std::max(angle, tr.approach_angle_deg);
+    over = std::min(over, tr.overshoot_m);
   }
   std::printf(
-      "trajectory: %.2f s (approach from %.2f s), %d via points, %zu points; CLIK tracking RMS "
-      "%.3f mm, max %.3f mm; fingertips %.3f mm from the contacts, approach %.2f deg off the "
-      "normal; %.2f ms\n",
-      t.duration_s, t.approach_start_s, t.via_points, t.points.size(), 1e3 * rms,
-      1e3 * t.max_tracking_error_m, 1e3 * fin, angle, r.timing.trajectory_ms);
+      "trajectory: %.2f s (approach from %.2f s, guarded close from %.2f s, at least %.1f mm past "
+      "the contacts), %d via points, %zu points; CLIK tracking RMS %.3f mm, max %.3f mm; "
+      "fingertips %.3f mm from the contacts, approach %.2f deg off the normal; %.2f ms\n",
+      t.duration_s, t.approach_start_s, t.guarded_close_start_s, 1e3 * over, t.via_points,
+      t.points.size(), 1e3 * rms, 1e3 * t.max_tracking_error_m, 1e3 * fin, angle,
+      r.timing.trajectory_ms);
 }
 
 }  // namespace

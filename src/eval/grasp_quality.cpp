@@ -81,21 +81,47 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
                           const std::vector<Eigen::Vector3d>& start,
                           const std::vector<Eigen::Vector3d>& dir, double max_travel,
                           const QualityOptions& o) {
-  o.Validate();
   VISGRASP_ASSERT(start.size() == dir.size());
+  std::vector<std::vector<Eigen::Vector3d>> paths;
+  for (size_t i = 0; i < start.size(); ++i)
+    paths.push_back({start[i], start[i] + max_travel * dir[i].normalized()});
+  return EvaluateOnTruth(truth, paths, o);
+}
+
+TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
+                          const std::vector<std::vector<Eigen::Vector3d>>& paths,
+                          const QualityOptions& o) {
+  o.Validate();
   TrueGrasp g;
   g.options = o;
   g.centre_of_mass = mesh::SolidCentreOfMass(truth);
   g.rho_m = LargestDistance(truth.vertices, g.centre_of_mass);
   g.all_hit = true;
   std::vector<Eigen::Vector3d> inward;
-  for (size_t i = 0; i < start.size(); ++i) {
-    const mesh::RayHit h = mesh::FirstHit(truth, start[i], dir[i], max_travel);
+  for (const auto& path : paths) {
+    VISGRASP_ASSERT(!path.empty());
+    mesh::RayHit h;
+    Eigen::Vector3d u = Eigen::Vector3d::Zero();
+    // Segment after segment; runs of (nearly) collinear segments are cast as one ray.
+    for (size_t a = 0; a + 1 < path.size() && !h.hit;) {
+      size_t b = a + 1;
+      const Eigen::Vector3d d = path[b] - path[a];
+      if (d.norm() < 1e-12) {
+        a = b;
+        continue;
+      }
+      u = d.normalized();
+      while (b + 1 < path.size() && (path[b + 1] - path[b]).norm() > 1e-12 &&
+             (path[b + 1] - path[b]).normalized().dot(u) > std::cos(1e-3))
+        ++b;
+      h = mesh::FirstHit(truth, path[a], u, (path[b] - path[a]).norm());
+      a = b;
+    }
     g.hit.push_back(h.hit);
     g.all_hit = g.all_hit && h.hit;
-    g.positions.push_back(h.hit ? h.point : start[i]);
+    g.positions.push_back(h.hit ? h.point : path.front());
     Eigen::Vector3d n = h.normal;
-    if (h.hit && n.dot(dir[i]) > 0) n = -n;  // the outward normal faces the approaching finger
+    if (h.hit && n.dot(u) > 0) n = -n;  // the outward normal faces the approaching finger
     g.normals.push_back(n);
     inward.push_back(-n);
   }

@@ -28,7 +28,11 @@ void HandBarrierOptions::Validate() const {
       .Require(collision_reference > 0, "collision_reference", collision_reference, "must be > 0 m")
       .Require(table_reference > 0, "table_reference", table_reference, "must be > 0 m")
       .Require(ring_cells > 0 && ring_cells <= 2, "ring_cells", ring_cells, "must be in (0, 2]")
-      .Require(ring_skip_margin >= 1, "ring_skip_margin", ring_skip_margin, "must be >= 1");
+      .Require(ring_skip_margin >= 1, "ring_skip_margin", ring_skip_margin, "must be >= 1")
+      .Require(guard_overshoot >= 0 && guard_overshoot <= 0.1, "guard_overshoot", guard_overshoot,
+               "must be in [0, 0.1] m")
+      .Require(min_overshoot >= 0 && min_overshoot <= guard_overshoot, "min_overshoot",
+               min_overshoot, "must be in [0, guard_overshoot] m");
   v.Throw();
   ik.Validate();
 }
@@ -182,6 +186,12 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
 
 FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool commit,
                                     const hand::IkOptions& ik_options) {
+  return Evaluate(i, target_world, commit, ik_options, nullptr);
+}
+
+FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool commit,
+                                    const hand::IkOptions& ik_options,
+                                    const Vector3d* normal_world) {
   const int f = placement_.fingers[i];
   const hand::Finger& finger = model_->fingers[static_cast<size_t>(f)];
   const HandBarrierOptions& o = options_;
@@ -213,6 +223,21 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
                        (clearance - o.safety_distance) / o.collision_reference,
                        m.table_clearance_m / o.table_reference});
   if (!m.ik_converged) m.margin = 0;
+  // The contact itself, delta_f further in, from the floating configuration (a few iterations:
+  // it is 2 cm away). Unreached, the configuration does not count.
+  if (normal_world && o.reach_contact && o.delta_f > 0 && m.ik_converged && m.margin > 0) {
+    hand::IkOptions co = io;
+    co.max_iterations = 60;
+    co.restarts = 2;
+    const Vector3d contact = placement_.T_world_palm.inverse() *
+                             Vector3d(target_world - (o.delta_f + o.min_overshoot) * *normal_world);
+    const hand::IkResult c = hand::SolveIk(*model_, data_, f, contact, ik.q, co);
+    ++ik_solves_;
+    m.contact_reached = c.status == hand::IkStatus::kConverged;
+    m.contact_residual_m = c.residual_m;
+    m.contact_tip_world = placement_.T_world_palm * hand::FingertipPosition(*model_, data_, f, c.q);
+    if (!m.contact_reached) m.margin = 0;
+  }
   if (commit) {
     q_[i] = ik.q;
     caps_[i] = std::move(caps);
@@ -223,8 +248,17 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
 Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal, const Vector3d& t1,
                             const Vector3d& t2, double r) {
   const double d = options_.delta_f;
-  const FingerMargins centre = Evaluate(i, p + d * normal, true);
+  const FingerMargins centre = Evaluate(i, p + d * normal, true, options_.ik, &normal);
   if (centre.margin >= options_.ring_skip_margin) return Vector3d::Zero();
+  // The floating target reached but not the contact: pulled the same way, towards where the
+  // finger's contact can be (the ring stays the paper's, on the floating targets: where every
+  // contact is reached, the barrier is unchanged).
+  if (centre.ik_converged && !centre.contact_reached) {
+    if (options_.reach_pull <= 0) return Vector3d::Zero();
+    const Vector3d towards = centre.contact_tip_world + options_.min_overshoot * normal - p;
+    if (towards.norm() <= 1e-12) return Vector3d::Zero();
+    return options_.reach_pull * towards.normalized();
+  }
   // A target farther out of reach than the ring radius: every ring point is out of reach too
   // (the IK residual is the distance to the reachable set, up to the solver's tolerance), every
   // g is g_max and the symmetric ring would sum to zero. Ours: pull the contact, with the
@@ -397,6 +431,44 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
     c.min_table_clearance_m = std::min(c.min_table_clearance_m, m.table_clearance_m);
   }
   c.min_table_clearance_m = std::min(c.min_table_clearance_m, PalmTableClearance());
+  // Guarded closing: the contact itself, the approach traced back from it along the normal and
+  // the close on past it, at this placement.
+  c.closes = true;
+  const Eigen::Isometry3d& T = placement_.T_world_palm;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const int f = placement_.fingers[i];
+    const hand::Finger& fi = model_->fingers[static_cast<size_t>(f)];
+    FingerClosing cl;
+    hand::IkOptions at = full;
+    if (fi.dofs() < 3) at.tolerance = std::max(at.tolerance, options_.underactuated_tolerance);
+    const Vector3d contact = T.inverse() * positions[i];
+    const Vector3d n = (T.linear().transpose() * normals[i]).normalized();
+    const hand::IkResult ik = hand::SolveIk(*model_, data_, f, contact, q_[i], at);
+    ++ik_solves_;
+    cl.contact_reached = ik.status == hand::IkStatus::kConverged;
+    cl.contact_residual_m = ik.residual_m;
+    if (cl.contact_reached) {
+      const hand::ClosingPath back =
+          hand::TraceClosing(*model_, data_, f, ik.q, n, options_.delta_f);
+      const hand::ClosingPath on =
+          hand::TraceClosing(*model_, data_, f, ik.q, -n, options_.guard_overshoot);
+      cl.approach_m = (back.tips.back() - back.tips.front()).dot(n);
+      cl.overshoot_m = (on.tips.back() - on.tips.front()).dot(-n);
+      for (size_t k = back.tips.size(); k-- > 0;) cl.path.push_back(T * back.tips[k]);
+      cl.contact_index = cl.path.size() - 1;
+      for (size_t k = 1; k < on.tips.size(); ++k) cl.path.push_back(T * on.tips[k]);
+      // The direction of motion at the contact: over the first millimetre on either side.
+      const Vector3d a = back.tips.size() > 1 ? back.tips[1] : back.tips[0];
+      const Vector3d b = on.tips.size() > 1 ? on.tips[1] : on.tips[0];
+      if ((b - a).norm() > 1e-9) {
+        cl.approach_angle_deg =
+            std::acos(std::clamp((b - a).normalized().dot(-n), -1.0, 1.0)) * 180 / M_PI;
+      }
+    }
+    c.closes = c.closes && cl.contact_reached && cl.approach_m >= options_.delta_f - 1e-3 &&
+               cl.overshoot_m >= options_.min_overshoot - 1e-4;
+    c.closing.push_back(std::move(cl));
+  }
   c.collision_free = c.min_finger_distance_m >= options_.safety_distance &&
                      c.min_palm_distance_m >= options_.safety_distance &&
                      c.min_table_clearance_m >= 0;

@@ -72,6 +72,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
   o.Validate();
   PlanningResult out;
   out.delta_f = o.barrier.delta_f;
+  out.guard_overshoot = o.barrier.guard_overshoot;
   const auto t0 = std::chrono::steady_clock::now();
   grasp::PlannerOptions intermediate = o.planner;
   intermediate.max_iterations = std::max(1, o.iterations_per_snapshot);
@@ -190,8 +191,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       };
       // The hand's reach at each start: the hand placed for it (hand::PlaceHand and one round
       // of the barrier's local placement search) and every floating target reached with a
-      // positive margin (links above the table, clear of each other). Reachable starts first,
-      // in their robust order.
+      // positive margin (links above the table, clear of each other, the contact reached too).
+      // Reachable starts first, in their robust order.
       std::vector<const grasp::GraspStart*> ranked;
       {
         std::vector<std::pair<int, const grasp::GraspStart*>> by_reach;
@@ -208,7 +209,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
             bool all = true;
             for (size_t i = 0; i < st.points.size() && all; ++i) {
               const grasp::FingerMargins m =
-                  hb.Evaluate(i, st.points[i] + o.barrier.delta_f * st.normals[i], false);
+                  hb.Evaluate(i, st.points[i] + o.barrier.delta_f * st.normals[i], false,
+                              o.barrier.ik, &st.normals[i]);
               all = m.ik_converged && m.margin > 0;
             }
             reach = all ? 1 : 0;
@@ -336,18 +338,23 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   m.final_normals = r.final_plan.normals;
   m.final_wrist = r.hand->T_world_palm;
   m.delta_f = r.delta_f;
+  m.guard_overshoot = r.guard_overshoot;
   return m;
 }
 
 eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& r, const mesh::TriangleMesh& truth,
                                     const eval::QualityOptions& quality) {
-  const double delta_f = r.delta_f;
-  std::vector<Eigen::Vector3d> start, dir;
+  std::vector<std::vector<Eigen::Vector3d>> paths;
   for (size_t i = 0; i < r.final_plan.positions.size(); ++i) {
-    start.push_back(r.final_plan.positions[i] + delta_f * r.final_plan.normals[i]);
-    dir.push_back(-r.final_plan.normals[i]);
+    if (r.hand && i < r.hand->closing.size() && r.hand->closing[i].contact_reached) {
+      paths.push_back(r.hand->closing[i].path);
+      continue;
+    }
+    const Eigen::Vector3d& p = r.final_plan.positions[i];
+    const Eigen::Vector3d& n = r.final_plan.normals[i];
+    paths.push_back({p + r.delta_f * n, p - r.guard_overshoot * n});
   }
-  return eval::EvaluateOnTruth(truth, start, dir, delta_f + 0.03, quality);
+  return eval::EvaluateOnTruth(truth, paths, quality);
 }
 
 }  // namespace visgrasp::pipeline

@@ -18,6 +18,18 @@ using nlohmann::json;
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
+json Closing(const grasp::FingerClosing& c) {
+  json path = json::array();
+  for (const auto& p : c.path) path.push_back(Vec(p));
+  return {{"contact_reached", c.contact_reached},
+          {"contact_residual_m", c.contact_residual_m},
+          {"approach_m", c.approach_m},
+          {"overshoot_m", c.overshoot_m},
+          {"approach_angle_deg", c.approach_angle_deg},
+          {"path", path},
+          {"contact_index", c.contact_index}};
+}
+
 // The role -> file name table of a run folder: what WriteRunDirectory writes.
 std::map<std::string, std::string> RunFiles(const RunResult& r) {
   std::map<std::string, std::string> files;
@@ -221,7 +233,8 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
              {"palm_distance_m", m.palm_distance_m},
              {"finger_distance_m", m.finger_distance_m},
              {"table_clearance_m", m.table_clearance_m},
-             {"margin", m.margin}});
+             {"margin", m.margin},
+             {"closing", i < h.closing.size() ? Closing(h.closing[i]) : json(nullptr)}});
       }
       g["hand"] = {{"name", h.hand},
                    {"standoff_m", h.standoff_m},
@@ -232,6 +245,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"reachable", h.reachable},
                    {"within_limits", h.within_limits},
                    {"collision_free", h.collision_free},
+                   {"closes", h.closes},
                    {"ik_solves", pl.ik_solves}};
     }
     j["grasp"] = g;
@@ -278,12 +292,14 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                           {"max_error_m", tr.max_error_m},
                           {"final_error_m", tr.final_error_m},
                           {"final_to_contact_m", tr.final_to_contact_m},
-                          {"approach_angle_deg", tr.approach_angle_deg}});
+                          {"approach_angle_deg", tr.approach_angle_deg},
+                          {"overshoot_m", tr.overshoot_m}});
     json tj = {{"status", traj::ToString(t.status)},
                {"message", t.message},
                {"max_tracking_error_m", t.max_tracking_error_m},
                {"duration_s", t.duration_s},
                {"approach_start_s", t.approach_start_s},
+               {"guarded_close_start_s", t.guarded_close_start_s},
                {"via_points", t.via_points},
                {"skipped_via_points", t.skipped_via_points},
                {"points", t.points.size()},

@@ -14,33 +14,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// Rest-to-rest trapezoidal (or triangular) profile over a unit distance.
-struct Profile {
-  double v = 0, a = 0, t_acc = 0, t_cruise = 0, duration = 0;
-  Profile(double v_max, double a_max) {
-    a = a_max;
-    if (v_max * v_max / a_max >= 1.0) {  // triangular
-      t_acc = std::sqrt(1.0 / a_max);
-      v = a_max * t_acc;
-      t_cruise = 0;
-    } else {
-      v = v_max;
-      t_acc = v_max / a_max;
-      t_cruise = (1.0 - v_max * v_max / a_max) / v_max;
-    }
-    duration = 2 * t_acc + t_cruise;
-  }
-  // s(t), s'(t)
-  std::pair<double, double> At(double t) const {
-    t = std::clamp(t, 0.0, duration);
-    if (t < t_acc) return {0.5 * a * t * t, a * t};
-    const double s_acc = 0.5 * a * t_acc * t_acc;
-    if (t < t_acc + t_cruise) return {s_acc + v * (t - t_acc), v};
-    const double r = duration - t;
-    return {1.0 - 0.5 * a * r * r, a * r};
-  }
-};
-
 // Cubic Hermite (Catmull-Rom tangents, zero at the ends) through points y_0..y_{N-1} at
 // uniform parameters s_k = k / (N - 1).
 struct Spline {
@@ -113,6 +86,51 @@ struct TimeLaw {
 
 double Deg(double rad) { return rad * 180 / M_PI; }
 
+// One phase of the motion: every finger along its own spline on one parameter s, under one time
+// law. Sampled 20 times per spline segment, the allowed s' is min(v_max/|p'|, sqrt(0.45 a_max /
+// |p''|)) and s'' <= 0.45 a_max / |p'| (a tenth of a_max left for the variation of p' and p''
+// between the samples), over the fingers' worst.
+struct Phase {
+  std::vector<Spline> paths;
+  bool moves = false;
+  TimeLaw law;
+  Phase(std::vector<Spline> p, double v_max, double a_max)
+      : paths(std::move(p)), law(Bounds(paths, v_max, a_max, &moves)) {}
+  double duration() const { return moves ? law.duration() : 0.0; }
+  // Palm-frame position and velocity of finger i at time t from the phase's start.
+  void At(size_t i, double t, Vector3d* p, Vector3d* v) const {
+    const auto [s, ds] = moves ? law.At(t) : std::pair<double, double>{1.0, 0.0};
+    Vector3d dp;
+    paths[i].Eval(s, p, &dp, nullptr);
+    *v = dp * ds;
+  }
+
+ private:
+  static TimeLaw Bounds(const std::vector<Spline>& paths, double v_max, double a_max, bool* moves) {
+    size_t segments = 1;
+    for (const auto& sp : paths) segments = std::max(segments, sp.y.size() - 1);
+    const int samples = static_cast<int>(segments) * 20;
+    std::vector<double> sd_max(static_cast<size_t>(samples) + 1), sdd_max(sd_max.size());
+    double dp_max = 0;
+    for (int k = 0; k <= samples; ++k) {
+      double dp_k = 0, ddp_k = 0;
+      for (const auto& sp : paths) {
+        Vector3d p, dp, ddp;
+        sp.Eval(static_cast<double>(k) / samples, &p, &dp, &ddp);
+        dp_k = std::max(dp_k, dp.norm());
+        ddp_k = std::max(ddp_k, ddp.norm());
+      }
+      dp_max = std::max(dp_max, dp_k);
+      double v = v_max / std::max(dp_k, 1e-12);
+      if (ddp_k > 0) v = std::min(v, std::sqrt(0.45 * a_max / ddp_k));
+      sd_max[static_cast<size_t>(k)] = v;
+      sdd_max[static_cast<size_t>(k)] = 0.45 * a_max / std::max(dp_k, 1e-12);
+    }
+    *moves = dp_max > 1e-9;
+    return TimeLaw(sd_max, sdd_max);
+  }
+};
+
 }  // namespace
 
 void TrajectoryOptions::Validate() const {
@@ -130,6 +148,7 @@ void TrajectoryOptions::Validate() const {
                singular_threshold, "must be in (0, 1)")
       .Require(output_rate > 0 && output_rate <= control_rate, "output_rate", output_rate,
                "must be in (0, control_rate]")
+      .Require(guard_speed > 0, "guard_speed", guard_speed, "must be > 0 m/s")
       .Require(underactuated_tolerance >= 0, "underactuated_tolerance", underactuated_tolerance,
                "must be >= 0 m")
       .Require(default_joint_velocity >= 0, "default_joint_velocity", default_joint_velocity,
@@ -147,6 +166,8 @@ const char* ToString(TrajectoryStatus s) {
       return "path leaves the workspace";
     case TrajectoryStatus::kNoVelocityLimit:
       return "no velocity limit";
+    case TrajectoryStatus::kUnreachableContact:
+      return "unreachable contact";
   }
   return "?";
 }
@@ -161,7 +182,9 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
                static_cast<int>(mo.final_positions.size()), "must have one entry per finger")
       .Require(mo.positions.size() == nf && mo.normals.size() == nf, "positions",
                static_cast<int>(mo.positions.size()), "must have one trace per finger")
-      .Require(mo.delta_f >= 0, "delta_f", mo.delta_f, "must be >= 0 m");
+      .Require(mo.delta_f >= 0, "delta_f", mo.delta_f, "must be >= 0 m")
+      .Require(mo.guard_overshoot >= 0 && mo.guard_overshoot <= 0.1, "guard_overshoot",
+               mo.guard_overshoot, "must be in [0, 0.1] m");
   for (size_t i = 0; i < nf && i < mo.positions.size(); ++i) {
     mv.Require(mo.positions[i].size() == mo.wrist.size() && mo.normals[i].size() == mo.wrist.size(),
                "positions", static_cast<int>(mo.positions[i].size()),
@@ -188,6 +211,41 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
         return out;
       }
       vel_limit[i][k] = v;
+    }
+  }
+
+  // 0. Each finger's closing at the final wrist pose: the contact, the approach traced back from
+  // it along the outward normal (delta_f) and the guarded close on past it (hand::TraceClosing,
+  // as grasp::HandBarrier::Check does it).
+  std::vector<Vector3d> contact_palm(nf), normal_palm(nf);
+  std::vector<Spline> approach_path, guard_path;
+  {
+    hand::HandData dd(hand);
+    for (size_t i = 0; i < nf; ++i) {
+      const int f = mo.fingers[i];
+      const hand::Finger& finger = hand.fingers[static_cast<size_t>(f)];
+      contact_palm[i] = mo.final_wrist.inverse() * mo.final_positions[i];
+      normal_palm[i] = (mo.final_wrist.linear().transpose() * mo.final_normals[i]).normalized();
+      hand::IkOptions at;
+      at.restarts = 16;
+      at.max_iterations = 100;
+      if (finger.dofs() < 3) at.tolerance = std::max(at.tolerance, o.underactuated_tolerance);
+      // Warm started from the floating target's solution, as the check is.
+      const hand::IkResult fl =
+          hand::SolveIk(hand, dd, f, Vector3d(contact_palm[i] + mo.delta_f * normal_palm[i]),
+                        finger.MidRange(), at);
+      const hand::IkResult ik = hand::SolveIk(hand, dd, f, contact_palm[i], fl.q, at);
+      if (ik.status != hand::IkStatus::kConverged) {
+        out.status = TrajectoryStatus::kUnreachableContact;
+        out.message = "finger " + finger.name + " cannot reach its contact (IK residual " +
+                      core::ToText(ik.residual_m) + " m)";
+        return out;
+      }
+      hand::ClosingPath back = hand::TraceClosing(hand, dd, f, ik.q, normal_palm[i], mo.delta_f);
+      std::reverse(back.tips.begin(), back.tips.end());
+      approach_path.emplace_back(back.tips);
+      guard_path.emplace_back(
+          hand::TraceClosing(hand, dd, f, ik.q, -normal_palm[i], mo.guard_overshoot).tips);
     }
   }
 
@@ -240,8 +298,12 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     wrist_t[v] = T.translation();
     wrist_q[v] = Eigen::Quaterniond(T.linear());
     for (size_t i = 0; i < nf; ++i) {
-      const Vector3d p = last ? mo.final_positions[i] : mo.positions[i][picks[v]];
-      const Vector3d n = (last ? mo.final_normals[i] : mo.normals[i][picks[v]]).normalized();
+      if (last) {
+        via[i][v] = approach_path[i].y.front();  // the approach's start
+        continue;
+      }
+      const Vector3d p = mo.positions[i][picks[v]];
+      const Vector3d n = mo.normals[i][picks[v]].normalized();
       via[i][v] = T.inverse() * Vector3d(p + mo.delta_f * n);
     }
   }
@@ -270,57 +332,27 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     return T;
   };
 
-  // 3. Time laws: the floating path (all fingers on one parameter) and the approach.
-  const int samples = static_cast<int>(std::max<size_t>(N - 1, 1)) * 20;
-  std::vector<double> sd_max(static_cast<size_t>(samples) + 1), sdd_max(sd_max.size());
-  double dp_max = 0;
-  for (int k = 0; k <= samples; ++k) {
-    double dp_k = 0, ddp_k = 0;
-    for (const auto& sp : paths) {
-      Vector3d p, dp, ddp;
-      sp.Eval(static_cast<double>(k) / samples, &p, &dp, &ddp);
-      dp_k = std::max(dp_k, dp.norm());
-      ddp_k = std::max(ddp_k, ddp.norm());
-    }
-    dp_max = std::max(dp_max, dp_k);
-    // |p'| s' <= v_max; |p''| s'^2 <= 0.45 a_max and |p'| s'' <= 0.45 a_max (a tenth of a_max
-    // left for the variation of p' and p'' between the samples).
-    double v = o.max_speed / std::max(dp_k, 1e-12);
-    if (ddp_k > 0) v = std::min(v, std::sqrt(0.45 * o.max_acceleration / ddp_k));
-    sd_max[static_cast<size_t>(k)] = v;
-    sdd_max[static_cast<size_t>(k)] = 0.45 * o.max_acceleration / std::max(dp_k, 1e-12);
-  }
-  const bool moves = dp_max > 1e-9;
-  const TimeLaw floating(sd_max, sdd_max);
-  const double t1 = moves ? floating.duration() : 0.0;
-  const double approach_len = mo.delta_f;
-  const bool approaches = approach_len > 1e-9;
-  const Profile approach(approaches ? o.max_speed / approach_len : 1.0,
-                         approaches ? o.max_acceleration / approach_len : 1.0);
-  const double t2 = approaches ? approach.duration : 0.0;
+  // 3. Time laws: the floating path, the approach and the guarded close, each with every
+  // finger on one parameter.
+  const Phase floating(paths, o.max_speed, o.max_acceleration);
+  const Phase approach(approach_path, o.max_speed, o.max_acceleration);
+  const Phase guard(guard_path, o.guard_speed, o.max_acceleration);
+  const double t1 = floating.duration(), t2 = approach.duration(), t3 = guard.duration();
   out.approach_start_s = t1;
-  out.duration_s = t1 + t2;
-  // Final contacts and inward normals in the final palm frame.
-  std::vector<Vector3d> contact_palm(nf), normal_palm(nf);
-  for (size_t i = 0; i < nf; ++i) {
-    contact_palm[i] = mo.final_wrist.inverse() * mo.final_positions[i];
-    normal_palm[i] = (mo.final_wrist.linear().transpose() * mo.final_normals[i]).normalized();
-  }
+  out.guarded_close_start_s = t1 + t2;
+  out.duration_s = t1 + t2 + t3;
   // Desired palm-frame fingertip position and velocity of finger i at time t; the wrist.
   auto desired = [&](size_t i, double t, Vector3d* p, Vector3d* v) {
     if (t < t1) {
-      const auto [s, ds] = floating.At(t);
-      Vector3d dp;
-      paths[i].Eval(s, p, &dp, nullptr);
-      *v = dp * ds;
+      floating.At(i, t, p, v);
+    } else if (t < t1 + t2 || !guard.moves) {
+      approach.At(i, t - t1, p, v);
     } else {
-      const auto [s, ds] = approaches ? approach.At(t - t1) : std::pair<double, double>{1.0, 0};
-      *p = contact_palm[i] + (1 - s) * approach_len * normal_palm[i];
-      *v = -ds * approach_len * normal_palm[i];
+      guard.At(i, t - t1 - t2, p, v);
     }
   };
   auto wrist_at_time = [&](double t) {
-    return t < t1 ? wrist_at(floating.At(t).first) : mo.final_wrist;
+    return t < t1 ? wrist_at(floating.moves ? floating.law.At(t).first : 1.0) : mo.final_wrist;
   };
 
   // 4. CLIK per finger.
@@ -356,6 +388,7 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
   std::vector<double> sq(nf, 0);
   std::vector<Vector3d> last_v(nf, Vector3d::Zero());
   std::vector<Vector3d> approach_mark(nf, Vector3d::Constant(std::nan("")));
+  std::vector<Vector3d> at_contact(nf, Vector3d::Constant(std::nan("")));
   const double bound = 0.01;  // m: beyond this the path has left what the finger can follow
   auto record = [&](double t) {
     JointPoint jp;
@@ -401,6 +434,7 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
           (p - contact_palm[i]).dot(normal_palm[i]) <= 0.005) {
         approach_mark[i] = p;
       }
+      if (t >= t1 + t2 && std::isnan(at_contact[i].x())) at_contact[i] = p;
       if (step == steps) continue;  // the last step only measures
       // q' = J+ (p'_d + K e), damped near singularities, velocity and position limits.
       const Vector3d v = vd + o.gain * e;
@@ -427,8 +461,9 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
   for (size_t i = 0; i < nf; ++i) {
     auto& tr = out.tracking[i];
     tr.rms_error_m = std::sqrt(sq[i] / samples_n);
-    const Vector3d p_end = hand::FingertipPosition(hand, d, mo.fingers[i], q[i]);
+    const Vector3d p_end = at_contact[i];
     tr.final_to_contact_m = (p_end - contact_palm[i]).norm();
+    tr.overshoot_m = (guard_path[i].y.back() - guard_path[i].y.front()).dot(-normal_palm[i]);
     if (!std::isnan(approach_mark[i].x()) && (p_end - approach_mark[i]).norm() > 1e-6) {
       const double c = (p_end - approach_mark[i]).normalized().dot(-normal_palm[i]);
       tr.approach_angle_deg = Deg(std::acos(std::clamp(c, -1.0, 1.0)));
@@ -464,7 +499,8 @@ void WriteTrajectoryJson(const std::string& path, const Trajectory& t) {
                        {"max_error_m", tr.max_error_m},
                        {"final_error_m", tr.final_error_m},
                        {"final_to_contact_m", tr.final_to_contact_m},
-                       {"approach_angle_deg", tr.approach_angle_deg}});
+                       {"approach_angle_deg", tr.approach_angle_deg},
+                       {"overshoot_m", tr.overshoot_m}});
   }
   const json j = {{"format", "visgrasp.trajectory/1"},
                   {"status", ToString(t.status)},
@@ -475,6 +511,7 @@ void WriteTrajectoryJson(const std::string& path, const Trajectory& t) {
                   {"fingertips", fingers},
                   {"duration_s", t.duration_s},
                   {"approach_start_s", t.approach_start_s},
+                  {"guarded_close_start_s", t.guarded_close_start_s},
                   {"via_points", t.via_points},
                   {"max_tracking_error_m", t.max_tracking_error_m},
                   {"max_velocity_jump_m_s", t.max_velocity_jump}};

@@ -105,6 +105,70 @@ TEST(HandBarrier, AnUnreachableContactIsPulledTowardsTheReachableFingertip) {
   EXPECT_EQ(none.Force(0, far, normal, t1, t2, 0.003), Vector3d::Zero());
 }
 
+// The check traces how each finger closes: from the contact back along the outward normal for
+// delta_f (the approach) and on past it (the guarded close). radial3's fingers have 3 joints:
+// straight lines along the normal.
+TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  hand::HandData d(h);
+  const double delta_f = 0.02;
+  std::vector<Vector3d> contacts, normals;
+  for (int i = 0; i < 3; ++i) {
+    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
+    const Vector3d target =
+        hand::FingertipPosition(h, d, i, f.Lower() + 0.3 * (f.Upper() - f.Lower()));
+    const Vector3d n = (target - h.palm.centre).normalized();
+    contacts.push_back(target - delta_f * n);
+    normals.push_back(n);
+  }
+  HandBarrierOptions o;
+  o.delta_f = delta_f;
+  HandBarrier b(h, 3, o);
+  b.SetPlacement(Identity(3));
+  const HandCheck c = b.Check(contacts, normals);
+  ASSERT_EQ(c.closing.size(), 3u);
+  EXPECT_TRUE(c.closes);
+  for (size_t i = 0; i < 3; ++i) {
+    const FingerClosing& cl = c.closing[i];
+    EXPECT_TRUE(cl.contact_reached) << i;
+    EXPECT_LE(cl.contact_residual_m, 1e-4) << i;
+    EXPECT_NEAR(cl.approach_m, delta_f, 1e-6) << i;  // the floating target is reachable
+    EXPECT_GT(cl.overshoot_m, 0.005) << i;
+    EXPECT_LE(cl.overshoot_m, o.guard_overshoot + 1e-9) << i;
+    EXPECT_LE(cl.approach_angle_deg, 0.1) << i;
+    ASSERT_LT(cl.contact_index, cl.path.size());
+    EXPECT_LE((cl.path[cl.contact_index] - contacts[i]).norm(), 1e-4) << i;
+    // Every point on the normal's line through the contact (to the IK tolerance), in order.
+    double s_prev = 1;
+    for (const Vector3d& p : cl.path) {
+      const double s = (p - contacts[i]).dot(normals[i]);
+      EXPECT_LE(((p - contacts[i]) - s * normals[i]).norm(), 1e-4) << i;
+      EXPECT_LT(s, s_prev) << i;
+      s_prev = s;
+    }
+    EXPECT_NEAR((cl.path.front() - contacts[i]).dot(normals[i]), delta_f, 1e-4) << i;
+    EXPECT_NEAR((cl.path.back() - contacts[i]).dot(-normals[i]), cl.overshoot_m, 1e-4) << i;
+  }
+  // Finger 0's floating target reachable but its contact 30 cm out: reachable, yet the finger
+  // cannot close onto its contact, so the grasp is not executable.
+  HandBarrierOptions deep = o;
+  const Vector3d far(0.35, 0, 0.05);
+  const Vector3d target0 = contacts[0] + delta_f * normals[0];
+  deep.delta_f = (target0 - far).norm();
+  std::vector<Vector3d> c2 = contacts, n2 = normals;
+  c2[0] = far;
+  n2[0] = (target0 - far).normalized();
+  for (size_t i = 1; i < 3; ++i) c2[i] = contacts[i] + (delta_f - deep.delta_f) * normals[i];
+  HandBarrier b2(h, 3, deep);
+  b2.SetPlacement(Identity(3));
+  const HandCheck c3 = b2.Check(c2, n2);
+  EXPECT_TRUE(c3.reachable);
+  EXPECT_FALSE(c3.closing[0].contact_reached);
+  EXPECT_GT(c3.closing[0].contact_residual_m, 0.1);
+  EXPECT_FALSE(c3.closes);
+  EXPECT_FALSE(c3.ok());
+}
+
 TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   HandBarrierOptions o;

@@ -95,6 +95,50 @@ TEST(Trajectory, ShippedHandsTrackTheirPaths) {
   ExpectGoodTrajectory(hand::LoadHandByName("radial4"), 4, 0.02);
 }
 
+// The guarded close: after the approach, each fingertip goes on along the inward normal past
+// its contact (a straight line for these 3- and 4-joint fingers) by the overshoot it can reach,
+// at most guard_overshoot, at no more than the guard speed, and ends there.
+TEST(Trajectory, TheGuardedCloseGoesOnPastTheContactAlongTheNormal) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const GraspMotion m = SyntheticMotion(h, 3, 0.02, 100);
+  TrajectoryOptions o;
+  o.output_rate = o.control_rate;
+  const Trajectory t = PlanTrajectory(h, m, o);
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk) << t.message;
+  EXPECT_GT(t.guarded_close_start_s, t.approach_start_s);
+  EXPECT_GT(t.duration_s, t.guarded_close_start_s);
+  for (size_t i = 0; i < 3; ++i) {
+    const Vector3d c = m.final_positions[i], n = m.final_normals[i].normalized();
+    const double over = t.tracking[i].overshoot_m;
+    EXPECT_GT(over, 0.005) << i;  // these contacts lie well inside the fingers' reach
+    EXPECT_LE(over, m.guard_overshoot + 1e-9) << i;
+    double travelled = -1, vmax = 0;
+    for (size_t k = 0; k < t.points.size(); ++k) {
+      if (t.points[k].time_from_start < t.guarded_close_start_s - 1e-9) continue;
+      const Vector3d& p = t.desired[i][k];
+      const double s = (p - c).dot(-n);
+      EXPECT_LE(((p - c) + s * n).norm(), 1e-5) << i << " at " << k;  // on the line
+      EXPECT_GE(s, travelled - 1e-9);                                 // monotone
+      travelled = s;
+      if (k > 0)
+        vmax = std::max(vmax, (t.desired[i][k] - t.desired[i][k - 1]).norm() * o.control_rate);
+    }
+    EXPECT_NEAR(travelled, over, 1e-4) << i;  // the contact is reached within the IK tolerance
+    EXPECT_LE(vmax, o.guard_speed * 1.02) << i;
+    EXPECT_LE((t.actual[i].back() - t.desired[i].back()).norm(), 0.5e-3) << i;
+  }
+  // No guarded close: the trajectory ends at the contacts.
+  GraspMotion none = m;
+  none.guard_overshoot = 0;
+  const Trajectory tn = PlanTrajectory(h, none, o);
+  ASSERT_EQ(tn.status, TrajectoryStatus::kOk) << tn.message;
+  EXPECT_NEAR(tn.duration_s, tn.guarded_close_start_s, 1e-12);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(tn.tracking[i].overshoot_m, 0.0);
+    EXPECT_LE((tn.actual[i].back() - m.final_positions[i]).norm(), 0.5e-3);
+  }
+}
+
 TEST(Trajectory, AllegroTracksItsPaths) {
   VISGRASP_REQUIRE_SHARED("hands/allegro_hand/allegro_hand_right.urdf");
   const hand::HandModel h =
@@ -145,18 +189,21 @@ TEST(Trajectory, TheTimeLawRespectsSpeedAndAcceleration) {
 
 TEST(Trajectory, BadInputIsAStatusOrANamedError) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
-  // A final contact a metre away: the path leaves the workspace.
+  // A final contact a metre away: the finger cannot close onto it (found before any motion).
   GraspMotion far = SyntheticMotion(h, 3, 0.02, 50);
   far.final_positions[0] += Vector3d(1.0, 0, 0);
   const Trajectory t = PlanTrajectory(h, far, {});
-  EXPECT_EQ(t.status, TrajectoryStatus::kLeavesWorkspace) << t.message;
+  EXPECT_EQ(t.status, TrajectoryStatus::kUnreachableContact) << t.message;
   EXPECT_NE(t.message.find("f0_tip"), std::string::npos) << t.message;
-  // Every point out of reach: no start.
+  EXPECT_TRUE(t.points.empty());
+  // Every point out of reach, the last finger's contact too.
   GraspMotion nowhere = SyntheticMotion(h, 3, 0.02, 5);
-  for (auto& p : nowhere.final_positions) p += Vector3d(0, 0, 1.0);
+  nowhere.final_positions[2] += Vector3d(0, 0, 1.0);
   for (auto& tr : nowhere.positions)
     for (auto& p : tr) p += Vector3d(0, 0, 1.0);
-  EXPECT_EQ(PlanTrajectory(h, nowhere, {}).status, TrajectoryStatus::kUnreachableStart);
+  const Trajectory tn = PlanTrajectory(h, nowhere, {});
+  EXPECT_EQ(tn.status, TrajectoryStatus::kUnreachableContact);
+  EXPECT_NE(tn.message.find("f2_tip"), std::string::npos) << tn.message;
   // A joint without a velocity limit, and no default.
   hand::HandModel slow = h;
   slow.fingers[1].joints[2].velocity = 0;

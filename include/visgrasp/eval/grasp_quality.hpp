@@ -63,5 +63,10 @@ TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
                           const std::vector<Eigen::Vector3d>& start,
                           const std::vector<Eigen::Vector3d>& direction, double max_travel,
                           const QualityOptions& options = {});
+/// The same along a polyline per fingertip (a closing path: the first surface point met from
+/// paths[i][0] on, segment after segment).
+TrueGrasp EvaluateOnTruth(const mesh::TriangleMesh& truth,
+                          const std::vector<std::vector<Eigen::Vector3d>>& paths,
+                          const QualityOptions& options = {});
 
 }  // namespace visgrasp::eval

@@ -43,6 +43,17 @@ struct HandBarrierOptions {
   /// IK tolerance for fingers with fewer than 3 joints (their fingertips reach a surface: an
   /// exact 0.1 mm would almost never hold); m.
   double underactuated_tolerance = 1e-3;
+  /// Guarded closing: how far past the planned contact each finger must be able to keep closing
+  /// along its approach (m); the check traces it (FingerClosing) and the trajectory ends with it.
+  double guard_overshoot = 0.02;
+  /// m: a finger must be able to close at least this far past its contact (an unseen object's
+  /// surface is rarely exactly where the reconstruction puts it) for the grasp to be executable.
+  double min_overshoot = 0.002;
+  /// Ours: the contact's own configuration counts only when the finger also reaches min_overshoot
+  /// past the contact, delta_f + min_overshoot further in along the normal (the approach and the
+  /// guarded close need it; see Force); false: the paper's barrier on the floating target alone
+  /// (--paper).
+  bool reach_contact = true;
 
   void Validate() const;
 };
@@ -57,6 +68,28 @@ struct FingerMargins {
   double finger_distance_m = 0;  ///< smallest distance to the other fingers' capsules
   double table_clearance_m = 0;  ///< lowest link surface above the table (inf without one)
   double margin = 0;             ///< min over the normalised criteria, unclamped above 1
+  /// With a normal (HandBarrierOptions::reach_contact): the finger also reaches min_overshoot past
+  /// the contact, delta_f + min_overshoot in from the floating target (else the margin is 0); the
+  /// IK's residual there and its best fingertip (world).
+  bool contact_reached = true;
+  double contact_residual_m = 0;
+  Eigen::Vector3d contact_tip_world = Eigen::Vector3d::Zero();
+};
+
+/// How a finger closes onto its contact (hand::TraceClosing at the final placement): traced back
+/// from the contact along the outward normal for the approach (up to delta_f) and on along the
+/// inward normal past it for the guarded close (up to guard_overshoot).
+struct FingerClosing {
+  bool contact_reached = false;  ///< IK converged at the contact itself
+  double contact_residual_m = 0;
+  double approach_m = 0;   ///< advance along the normal of the approach (delta_f unless blocked)
+  double overshoot_m = 0;  ///< how far past the contact the finger can close (<= guard)
+  /// Between the fingertip's direction of motion at the contact and the inward normal (0 for a
+  /// finger with 3 or more joints; a finger with fewer closes along its reachable surface).
+  double approach_angle_deg = 0;
+  /// World frame: approach start, ..., the contact (index `contact_index`), ..., overshoot end.
+  std::vector<Eigen::Vector3d> path;
+  size_t contact_index = 0;
 };
 
 /// The kinematic check of a grasp: placement, configurations, margins.
@@ -71,7 +104,11 @@ struct HandCheck {
   bool reachable = false;  ///< every IK converged
   bool within_limits = false;
   bool collision_free = false;  ///< clearances at least the safety distance, links above the table
-  bool ok() const { return reachable && within_limits && collision_free; }
+  std::vector<FingerClosing> closing;  ///< per contact
+  /// Every finger reaches its contact along its whole approach (delta_f, to 1 mm) and can close
+  /// on past it by at least min_overshoot.
+  bool closes = false;
+  bool ok() const { return reachable && within_limits && collision_free && closes; }
 };
 
 class HandBarrier {
@@ -98,9 +135,15 @@ class HandBarrier {
   FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit);
   FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit,
                          const hand::IkOptions& ik);
+  /// The same, and with reach_contact the contact target_world - delta_f * normal_world too.
+  FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit,
+                         const hand::IkOptions& ik, const Eigen::Vector3d* normal_world);
 
   /// \brief The barrier force on contact i (planner units): sum over 8 ring points p_k around
-  /// p in the tangent plane (t1, t2 orthonormal, ring radius r) of g(s_k) (p - p_k) / |p - p_k|.
+  /// p in the tangent plane (t1, t2 orthonormal, ring radius r) of g(s_k) (p - p_k) / |p - p_k|,
+  /// s_k the margin of the floating target p_k + delta_f normal. With reach_contact, a contact
+  /// whose floating target is reached but not the contact itself is pulled (reach_pull) towards
+  /// the fingertip's nearest position to it instead.
   Eigen::Vector3d Force(size_t i, const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
                         const Eigen::Vector3d& t1, const Eigen::Vector3d& t2, double r);
 

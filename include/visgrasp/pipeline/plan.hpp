@@ -102,7 +102,8 @@ struct PlanningResult {
   double planning_ms = 0;                 ///< time spent planning (summed over snapshots)
   double search_ms = 0;  ///< of planning_ms: the search's starts (casting and scoring)
   double wall_ms = 0;
-  double delta_f = 0.02;  ///< m, the floating safety distance the plan was made with
+  double delta_f = 0.02;          ///< m, the floating safety distance the plan was made with
+  double guard_overshoot = 0.02;  ///< m, how far past a contact the guarded close may go
 };
 
 /// \brief Runs the reconstruction from the preshape and the planner from its initial grasp.
@@ -122,9 +123,12 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
 /// the run had no hand (no wrist poses).
 traj::GraspMotion MotionFromPlan(const PlanningResult& result);
 
-/// \brief The planned grasp closed onto the true object: each fingertip from its floating
-/// target (contact + delta_f normal, the plan's delta_f) along the inward reconstructed
-/// normal, at most delta_f + 3 cm, then force closure and epsilon (eval::EvaluateOnTruth).
+/// \brief The planned grasp closed onto the true object as the trajectory's guarded close does
+/// it: with a hand, each fingertip along its closing path (grasp::FingerClosing: from the
+/// approach's start through the planned contact to the overshoot's end); without one, or for a
+/// finger that cannot reach its contact, from the floating target (contact + delta_f normal)
+/// along the inward reconstructed normal for delta_f + guard_overshoot. Then force closure and
+/// epsilon (eval::EvaluateOnTruth); a finger that meets nothing is reported as a miss.
 eval::TrueGrasp EvaluatePlanOnTruth(const PlanningResult& result, const mesh::TriangleMesh& truth,
                                     const eval::QualityOptions& quality = {});
 

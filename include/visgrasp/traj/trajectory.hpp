@@ -2,9 +2,12 @@
 // floating configurations become via points, smoothed by a spatial low-pass filter (one-step
 // delay), joined by a C1 path at the safety distance delta_f along the surface normal that ends
 // exactly at the final floating configuration, then an approach along the inward normal with
-// delta_f ramped to zero. A time law bounds fingertip speed and acceleration; one closed-loop
-// IK controller per finger at 1 kHz (q' = J+ (p'_d + K e), damped near singularities, joint
-// position and velocity limits) tracks the paths while the wrist follows its planned pose.
+// delta_f ramped to zero, then a guarded close on past the contact (up to guard_overshoot; the
+// executor stops each finger on contact). A finger with fewer than 3 joints approaches and closes
+// along the nearest path its reachable surface allows (hand::TraceClosing). A time law bounds
+// fingertip speed and acceleration; one closed-loop IK controller per finger at 1 kHz (q' = J+
+// (p'_d + K e), damped near singularities, joint position and velocity limits) tracks the paths
+// while the wrist follows its planned pose.
 #pragma once
 
 #include <Eigen/Core>
@@ -28,6 +31,9 @@ struct GraspMotion {
   std::vector<Eigen::Vector3d> final_positions, final_normals;
   Eigen::Isometry3d final_wrist = Eigen::Isometry3d::Identity();
   double delta_f = 0.02;  ///< m
+  /// m: the guarded close goes on past each contact along the finger's closing path by up to
+  /// this (grasp::HandBarrierOptions::guard_overshoot); 0: no guarded close.
+  double guard_overshoot = 0.02;
 };
 
 struct TrajectoryOptions {
@@ -40,6 +46,7 @@ struct TrajectoryOptions {
   double damping = 0.01;             ///< lambda_max of the damped pseudo-inverse (m)
   double singular_threshold = 0.02;  ///< inverse condition number below which damping starts
   double output_rate = 100;          ///< Hz of the written points (the last point always)
+  double guard_speed = 0.02;         ///< m/s, fingertip speed of the guarded close
   /// Joint speed for joints whose URDF gives none (0: such a joint is an error).
   double default_joint_velocity = 0;
   /// A finger with fewer than 3 joints reaches a surface, not a volume: its path's first point
@@ -52,9 +59,10 @@ struct TrajectoryOptions {
 
 enum class TrajectoryStatus {
   kOk,
-  kUnreachableStart,  ///< IK fails at the path's first point
-  kLeavesWorkspace,   ///< the tracking error exceeded its bound (the path left the workspace)
-  kNoVelocityLimit,   ///< a joint has no velocity limit and no default was given
+  kUnreachableStart,    ///< IK fails at the path's first point
+  kLeavesWorkspace,     ///< the tracking error exceeded its bound (the path left the workspace)
+  kNoVelocityLimit,     ///< a joint has no velocity limit and no default was given
+  kUnreachableContact,  ///< IK fails at a final contact (the finger cannot close onto it)
 };
 const char* ToString(TrajectoryStatus s);
 
@@ -65,8 +73,12 @@ struct JointPoint {
 
 struct FingerTracking {
   double rms_error_m = 0, max_error_m = 0, final_error_m = 0;
-  double final_to_contact_m = 0;  ///< actual fingertip at the end to the final contact
+  /// The actual fingertip when the approach ends (guarded_close_start_s) to the final contact.
+  double final_to_contact_m = 0;
   double approach_angle_deg = 0;  ///< last 5 mm of the actual approach to the inward normal
+  /// How far past the contact the guarded close's path goes (<= guard_overshoot; less where a
+  /// joint limit stops the finger first).
+  double overshoot_m = 0;
 };
 
 struct Trajectory {
@@ -80,6 +92,9 @@ struct Trajectory {
   std::vector<FingerTracking> tracking;
   double duration_s = 0;
   double approach_start_s = 0;  ///< time at which the approach along the normal starts
+  /// From here each finger closes on past its planned contact (guarded_close: an executor stops
+  /// each finger where it meets the object, e.g. on a force or current threshold).
+  double guarded_close_start_s = 0;
   int via_points = 0;
   int skipped_via_points = 0;  ///< ones out of the hand's reach at their wrist pose
   double max_tracking_error_m = 0;
