@@ -448,6 +448,7 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
     cl.contact_reached = ik.status == hand::IkStatus::kConverged;
     cl.contact_residual_m = ik.residual_m;
     if (cl.contact_reached) {
+      cl.q_contact = ik.q;
       const hand::ClosingPath back =
           hand::TraceClosing(*model_, data_, f, ik.q, n, options_.delta_f);
       const hand::ClosingPath on =

@@ -34,6 +34,7 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
   if (r.true_grasp) {
     row.force_closure = r.true_grasp->quality.force_closure;
     row.epsilon = r.true_grasp->quality.epsilon;
+    for (const bool hit : r.true_grasp->hit) row.closes_on_nothing += hit ? 0 : 1;
   }
   if (r.oracle) {
     row.oracle = true;
@@ -155,21 +156,21 @@ std::string BatchCsv(const std::vector<BatchRow>& rows) {
   std::string csv =
       "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
       "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
-      "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio\n";
+      "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio,closes_on_nothing\n";
   for (const BatchRow& r : rows) {
     if (r.error) {
       csv += r.c.object + "," + r.c.hand + "," + std::to_string(r.c.fingers) + ",\"" + r.status +
-             "\",,,,,,,,0,,,,,\n";
+             "\",,,,,,,,0,,,,,,\n";
       continue;
     }
-    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s\n",
+    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s,%d\n",
                   r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
                   r.reconstruction_steps, r.timing.reconstruction_ms,
                   r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
                   r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
                   r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px, r.true_surface_mean_mm,
                   r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
-                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "");
+                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing);
   }
   return csv;
 }
@@ -185,7 +186,7 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
   md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
   md += oracle ? "---|---|\n" : "\n";
   const std::string empty_oracle = oracle ? " | |" : "";
-  int closures = 0, executable_closures = 0, marginal = 0, half = 0, compared = 0;
+  int closures = 0, executable_closures = 0, marginal = 0, half = 0, compared = 0, nothing = 0;
   std::vector<double> ratios;
   double mu = 0;
   int edges = 0;
@@ -200,6 +201,7 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
     closures += r.force_closure;
     executable_closures += r.force_closure && r.status == "ok";
     marginal += r.force_closure && r.epsilon < 0.01;
+    nothing += r.closes_on_nothing > 0;
     mu = r.mu;
     edges = r.cone_edges;
     md += Format(
@@ -221,9 +223,10 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
   md += Format(
       "\nForce closure on the true object (mu %.2g, %d-edge cones, L1): %d of %zu cases (%.0f %%); "
       "executable end to end (status ok) and force closure: %d of %zu (%.0f %%); force closure "
-      "with epsilon < 0.01: %d.\n",
+      "with epsilon < 0.01: %d; a finger closing on nothing (to the end of its guarded close): "
+      "%d.\n",
       mu, edges, closures, rows.size(), 100.0 * closures / n, executable_closures, rows.size(),
-      100.0 * executable_closures / n, marginal);
+      100.0 * executable_closures / n, marginal, nothing);
   if (!ratios.empty()) {
     std::sort(ratios.begin(), ratios.end());
     const size_t m = ratios.size();

@@ -339,6 +339,7 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   m.final_wrist = r.hand->T_world_palm;
   m.delta_f = r.delta_f;
   m.guard_overshoot = r.guard_overshoot;
+  for (const auto& c : r.hand->closing) m.contact_q.push_back(c.q_contact);
   return m;
 }
 

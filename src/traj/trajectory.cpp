@@ -230,11 +230,16 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       at.restarts = 16;
       at.max_iterations = 100;
       if (finger.dofs() < 3) at.tolerance = std::max(at.tolerance, o.underactuated_tolerance);
-      // Warm started from the floating target's solution, as the check is.
-      const hand::IkResult fl =
-          hand::SolveIk(hand, dd, f, Vector3d(contact_palm[i] + mo.delta_f * normal_palm[i]),
-                        finger.MidRange(), at);
-      const hand::IkResult ik = hand::SolveIk(hand, dd, f, contact_palm[i], fl.q, at);
+      // Warm started from the check's configuration at the contact when given, else from the
+      // floating target's solution, as the check is.
+      const bool given = i < mo.contact_q.size() && mo.contact_q[i].size() == finger.dofs();
+      const Eigen::VectorXd start =
+          given
+              ? mo.contact_q[i]
+              : hand::SolveIk(hand, dd, f, Vector3d(contact_palm[i] + mo.delta_f * normal_palm[i]),
+                              finger.MidRange(), at)
+                    .q;
+      const hand::IkResult ik = hand::SolveIk(hand, dd, f, contact_palm[i], start, at);
       if (ik.status != hand::IkStatus::kConverged) {
         out.status = TrajectoryStatus::kUnreachableContact;
         out.message = "finger " + finger.name + " cannot reach its contact (IK residual " +

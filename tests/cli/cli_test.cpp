@@ -427,8 +427,27 @@ TEST(Cli, EvalWritesATableAndASummary) {
   const std::string md = Slurp(dir + "/e/eval.md");
   EXPECT_NE(md.find("| sphere | radial3 | 3 | ok |"), std::string::npos) << md;
   EXPECT_NE(md.find("1 of 1 cases (100 %)"), std::string::npos) << md;  // the sphere closes
+  // Every finger's guarded close meets the sphere: the last column and the summary say 0.
+  EXPECT_NE(csv.find("closes_on_nothing\n"), std::string::npos) << csv;
+  EXPECT_EQ(csv.substr(csv.size() - 3), ",0\n") << csv;
+  EXPECT_NE(md.find("a finger closing on nothing (to the end of its guarded close): 0."),
+            std::string::npos)
+      << md;
   EXPECT_TRUE(fs::exists(dir + "/e/sphere-radial3-3/result.json"));
   EXPECT_NE(o.out.find("[1/1] sphere, radial3, 3 fingers"), std::string::npos) << o.out;
+}
+
+TEST(Cli, AMinimumOvershootBeyondTheGuardedCloseIsExitTwo) {
+  const std::string dir = testing::TempDir("cli_overshoot");
+  const Outcome o = RunCli(
+      "plan --object sphere --hand radial3 --fingers 3 --guard-overshoot 0.01 "
+      "--min-overshoot 0.02 --out " +
+      dir + "/p");
+  EXPECT_EQ(o.code, 2) << o.out;
+  EXPECT_NE(o.out.find("min_overshoot = 0.02: must be in [0, guard_overshoot] m"),
+            std::string::npos)
+      << o.out;
+  EXPECT_FALSE(fs::exists(dir + "/p/result.json"));
 }
 
 TEST(Cli, EvalBadInputExitsTwoBeforeAnyWork) {

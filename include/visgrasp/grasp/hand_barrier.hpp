@@ -90,6 +90,7 @@ struct FingerClosing {
   /// World frame: approach start, ..., the contact (index `contact_index`), ..., overshoot end.
   std::vector<Eigen::Vector3d> path;
   size_t contact_index = 0;
+  Eigen::VectorXd q_contact;  ///< the finger's configuration at the contact (when reached)
 };
 
 /// The kinematic check of a grasp: placement, configurations, margins.

@@ -172,6 +172,7 @@ struct BatchRow {
   double com_plane_distance_m = 0;
   double polygon_area_m2 = 0;
   bool force_closure = false;  ///< on the true object
+  int closes_on_nothing = 0;   ///< fingers whose guarded close met nothing on the true object
   double epsilon = 0;
   bool oracle = false;       ///< the oracle ran (and epsilon_star is its epsilon)
   double epsilon_star = 0;   ///< the best epsilon of the family on the true object

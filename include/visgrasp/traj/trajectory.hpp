@@ -34,6 +34,10 @@ struct GraspMotion {
   /// m: the guarded close goes on past each contact along the finger's closing path by up to
   /// this (grasp::HandBarrierOptions::guard_overshoot); 0: no guarded close.
   double guard_overshoot = 0.02;
+  /// Optional, per finger: a configuration at (or near) its final contact, the warm start of the
+  /// contact's IK (grasp::FingerClosing::q_contact), so that the trajectory closes along the
+  /// same path as the hand check traced.
+  std::vector<Eigen::VectorXd> contact_q;
 };
 
 struct TrajectoryOptions {
