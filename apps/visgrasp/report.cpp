@@ -80,7 +80,9 @@ void PrintPlan(const pipeline::RunResult& r) {
         kept.quality.epsilon, kept.executable ? "executable" : "NOT executable", pl.attempts.size(),
         pl.attempts.size() == 1 ? "" : "s", kept.plane >= 0 ? "the plane " : "",
         recon::PrincipalPlaneName(kept.plane), kept.offset, kept.k_n,
-        kept.resumed ? " (continued from the first)" : "",
+        kept.polished  ? " (slid into the hand's reach)"
+        : kept.resumed ? " (continued from the first)"
+                       : "",
         kept.robust.sure()       ? "sure"
         : kept.robust.marginal() ? "marginal"
                                  : "not sure (a contact on possibly hull-only volume)",

@@ -306,6 +306,37 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           out.initial_plane = r.attempt.plane;
         }
       }
+      // The best grasp not executable, often by a few millimetres of one finger or by a link
+      // under the table: slid into the hand's reach by the barrier and the reach pulls alone,
+      // from where it ended, and kept if that makes it better.
+      const PlanningAttempt& best = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+      if (hand && o.search.polish_iterations > 0 && !best.executable) {
+        grasp::PlannerOptions po = o.planner;
+        po.k_plane = po.k_cm = po.k_e = po.k_a = po.k_n = 0;
+        po.max_iterations = o.search.polish_iterations;
+        po.max_ik_solves = o.search.refine_ik_solves;
+        grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
+        grasp::PlannerState st = out.state;
+        const grasp::SnapshotPlan plan = grasp::PlanOnSnapshot(fs, st, po, support, &hb);
+        std::optional<grasp::HandCheck> check;
+        const grasp::PlanStatus status = finish(plan, &hb, &check);
+        out.ik_solves += hb.ik_solves();
+        PlanningAttempt polished = judge(plan, status, check);
+        polished.plane = best.plane;
+        polished.offset = best.offset;
+        polished.plane_normal = best.plane_normal;
+        polished.rotation_rad = best.rotation_rad;
+        polished.k_n = 0;
+        polished.polished = true;
+        out.attempts.push_back(polished);
+        if (polished.Better(best)) {
+          out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
+          out.state = std::move(st);
+          out.final_plan = plan;
+          out.status = status;
+          out.hand = check;
+        }
+      }
       out.planning_ms += Ms(a, std::chrono::steady_clock::now());
     }
   }
@@ -325,7 +356,8 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   // to their floating targets at the final wrist pose and approach from there.
   const bool searched = r.chosen_attempt > 0 &&
                         r.chosen_attempt < static_cast<int>(r.attempts.size()) &&
-                        !r.attempts[static_cast<size_t>(r.chosen_attempt)].resumed;
+                        (!r.attempts[static_cast<size_t>(r.chosen_attempt)].resumed ||
+                         r.attempts[static_cast<size_t>(r.chosen_attempt)].polished);
   if (!searched) {
     m.positions = r.state.trace;
     m.normals = r.state.trace_normals;

@@ -6,6 +6,7 @@
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp::grasp {
 namespace {
@@ -167,6 +168,40 @@ TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   EXPECT_GT(c3.closing[0].contact_residual_m, 0.1);
   EXPECT_FALSE(c3.closes);
   EXPECT_FALSE(c3.ok());
+}
+
+// reach_contact: a floating target the finger reaches, but a contact (delta_f further in) it
+// cannot: the contact is pulled, with the reach pull's magnitude, towards the fingertip's nearest
+// position to min_overshoot past it; the paper's barrier (reach_contact off) does not do that.
+TEST(HandBarrier, AContactItsFingerCannotReachIsPulledTowardsWhereItCan) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  hand::HandData d(h);
+  const hand::Finger& f0 = h.fingers[0];
+  const Vector3d target =
+      hand::FingertipPosition(h, d, 0, f0.Lower() + 0.3 * (f0.Upper() - f0.Lower()));
+  const Vector3d far(0.35, 0.0, 0.05);  // beyond radial3's 13 cm reach
+  const Vector3d n = (target - far).normalized();
+  HandBarrierOptions o;
+  o.delta_f = (target - far).norm();
+  o.reach_pull = 7;
+  Vector3d t1, t2;
+  mesh::PlaneBasis(n, &t1, &t2);
+  HandBarrier b(h, 3, o);
+  b.SetPlacement(Identity(3));
+  const FingerMargins m = b.Evaluate(0, target, false, o.ik, &n);
+  EXPECT_TRUE(m.ik_converged);
+  EXPECT_FALSE(m.contact_reached);
+  EXPECT_EQ(m.margin, 0.0);
+  EXPECT_GT(m.contact_residual_m, 0.1);
+  const Vector3d f = b.Force(0, far, n, t1, t2, 0.003);
+  EXPECT_NEAR(f.norm(), 7.0, 1e-9);
+  const Vector3d towards = m.contact_tip_world + o.min_overshoot * n - far;
+  EXPECT_GT(f.normalized().dot(towards.normalized()), 0.999) << f.transpose();
+  o.reach_contact = false;
+  HandBarrier paper(h, 3, o);
+  paper.SetPlacement(Identity(3));
+  EXPECT_TRUE(paper.Evaluate(0, target, false, o.ik, &n).contact_reached);  // not looked at
+  EXPECT_GT((paper.Force(0, far, n, t1, t2, 0.003) - f).norm(), 1.0);
 }
 
 TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {

@@ -39,6 +39,9 @@ struct SearchOptions {
   /// 0.3 s of one core on the five-finger hands; the whole search stays within the 2 s a case
   /// may take.
   int refine_ik_solves = 30000;
+  /// When the kept grasp is not executable: iterations of the barrier and the reach pulls alone
+  /// from it (its own forces off) to slide it into the hand's reach (0: none).
+  int polish_iterations = 200;
   /// The fingertip's scale, m: the normal's variation over this radius narrows the cones.
   double fingertip_radius_m = 0.008;
   /// Rim support of a contact: 1 when its tangent segment is at most `rim_sure_m`, 0 from

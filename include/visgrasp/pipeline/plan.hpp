@@ -73,6 +73,9 @@ struct PlanningAttempt {
   grasp::RobustScore robust;  ///< of the planned grasp on the final reconstruction
   double k_n = 0;             ///< the planner's normal-alignment weight in this attempt
   bool resumed = false;       ///< continued from the first attempt's grasp (else from the plane)
+  /// The kept grasp was not executable: it was moved into the hand's reach by the barrier and
+  /// the reach pulls alone (the grasp's own forces off), from where it ended.
+  bool polished = false;
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
   bool executable = false;      ///< converged or stationary, and the hand check passed
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
