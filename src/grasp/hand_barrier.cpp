@@ -223,8 +223,8 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
                        (clearance - o.safety_distance) / o.collision_reference,
                        m.table_clearance_m / o.table_reference});
   if (!m.ik_converged) m.margin = 0;
-  // The contact itself, delta_f further in, from the floating configuration (a few iterations:
-  // it is 2 cm away). Unreached, the configuration does not count.
+  // min_overshoot past the contact (delta_f + min_overshoot further in), from the floating
+  // configuration, with two restarts. Unreached, the configuration does not count.
   if (normal_world && o.reach_contact && o.delta_f > 0 && m.ik_converged && m.margin > 0) {
     hand::IkOptions co = io;
     co.max_iterations = 60;
@@ -250,27 +250,25 @@ Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
   const double d = options_.delta_f;
   const FingerMargins centre = Evaluate(i, p + d * normal, true, options_.ik, &normal);
   if (centre.margin >= options_.ring_skip_margin) return Vector3d::Zero();
-  // The floating target reached but not the contact: pulled the same way, towards where the
-  // finger's contact can be (the ring stays the paper's, on the floating targets: where every
-  // contact is reached, the barrier is unchanged).
-  if (centre.ik_converged && !centre.contact_reached) {
-    if (options_.reach_pull <= 0) return Vector3d::Zero();
-    const Vector3d towards = centre.contact_tip_world + options_.min_overshoot * normal - p;
-    if (towards.norm() <= 1e-12) return Vector3d::Zero();
+  // The reach pull (ours), with the barrier's cap: towards `towards`, 0 when off or there.
+  auto pull = [&](const Vector3d& towards) -> Vector3d {
+    if (options_.reach_pull <= 0 || towards.norm() <= 1e-12) return Vector3d::Zero();
     return options_.reach_pull * towards.normalized();
-  }
+  };
+  // The floating target reached but not the contact: pulled towards where the finger's contact
+  // can be (the ring stays the paper's, on the floating targets: where every contact is
+  // reached, the barrier is unchanged).
+  if (centre.ik_converged && !centre.contact_reached)
+    return pull(centre.contact_tip_world + options_.min_overshoot * normal - p);
   // A target farther out of reach than the ring radius: every ring point is out of reach too
   // (the IK residual is the distance to the reachable set, up to the solver's tolerance), every
-  // g is g_max and the symmetric ring would sum to zero. Ours: pull the contact, with the
-  // barrier's cap, towards the fingertip's nearest reachable position (the IK's best), so that
-  // a start out of reach can come into reach.
+  // g is g_max and the symmetric ring would sum to zero: the contact is pulled towards the
+  // fingertip's nearest reachable position (the IK's best), so that a start out of reach can
+  // come into reach.
   if (!centre.ik_converged && centre.ik_residual_m > r + options_.ik.tolerance) {
-    if (options_.reach_pull <= 0) return Vector3d::Zero();
     const Vector3d tip = placement_.T_world_palm *
                          hand::FingertipPosition(*model_, data_, placement_.fingers[i], q_[i]);
-    const Vector3d towards = tip - (p + d * normal);
-    if (towards.norm() <= 1e-12) return Vector3d::Zero();
-    return options_.reach_pull * towards.normalized();
+    return pull(tip - (p + d * normal));
   }
   Vector3d force = Vector3d::Zero();
   hand::IkOptions ring = options_.ik;
@@ -449,18 +447,18 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
     cl.contact_residual_m = ik.residual_m;
     if (cl.contact_reached) {
       cl.q_contact = ik.q;
-      const hand::ClosingPath back =
+      const std::vector<Vector3d> back =
           hand::TraceClosing(*model_, data_, f, ik.q, n, options_.delta_f);
-      const hand::ClosingPath on =
+      const std::vector<Vector3d> on =
           hand::TraceClosing(*model_, data_, f, ik.q, -n, options_.guard_overshoot);
-      cl.approach_m = (back.tips.back() - back.tips.front()).dot(n);
-      cl.overshoot_m = (on.tips.back() - on.tips.front()).dot(-n);
-      for (size_t k = back.tips.size(); k-- > 0;) cl.path.push_back(T * back.tips[k]);
+      cl.approach_m = (back.back() - back.front()).dot(n);
+      cl.overshoot_m = (on.back() - on.front()).dot(-n);
+      for (size_t k = back.size(); k-- > 0;) cl.path.push_back(T * back[k]);
       cl.contact_index = cl.path.size() - 1;
-      for (size_t k = 1; k < on.tips.size(); ++k) cl.path.push_back(T * on.tips[k]);
+      for (size_t k = 1; k < on.size(); ++k) cl.path.push_back(T * on[k]);
       // The direction of motion at the contact: over the first millimetre on either side.
-      const Vector3d a = back.tips.size() > 1 ? back.tips[1] : back.tips[0];
-      const Vector3d b = on.tips.size() > 1 ? on.tips[1] : on.tips[0];
+      const Vector3d a = back.size() > 1 ? back[1] : back[0];
+      const Vector3d b = on.size() > 1 ? on[1] : on[0];
       if ((b - a).norm() > 1e-9) {
         cl.approach_angle_deg =
             std::acos(std::clamp((b - a).normalized().dot(-n), -1.0, 1.0)) * 180 / M_PI;

@@ -184,8 +184,10 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
   return best;
 }
 
-ClosingPath TraceClosing(const HandModel& model, HandData& d, int fi, const Eigen::VectorXd& q0,
-                         const Eigen::Vector3d& direction, double length, double step) {
+std::vector<Eigen::Vector3d> TraceClosing(const HandModel& model, HandData& d, int fi,
+                                          const Eigen::VectorXd& q0,
+                                          const Eigen::Vector3d& direction, double length,
+                                          double step) {
   VISGRASP_ASSERT(step > 0 && length >= 0);
   const Finger& f = FingerOf(model, fi);
   CheckSize(f, q0);
@@ -194,11 +196,9 @@ ClosingPath TraceClosing(const HandModel& model, HandData& d, int fi, const Eige
   o.tolerance = 1e-6;
   o.max_iterations = 20;
   o.restarts = 0;
-  ClosingPath path;
   Eigen::VectorXd q = q0.cwiseMax(f.Lower()).cwiseMin(f.Upper());
   Eigen::Vector3d p = FingertipPosition(model, d, fi, q);
-  path.tips.push_back(p);
-  path.q.push_back(q);
+  std::vector<Eigen::Vector3d> tips{p};
   // A finger with 3 or more joints follows the line or stops where it cannot (a limit).
   const bool full = f.dofs() >= 3;
   double advanced = 0;
@@ -207,18 +207,13 @@ ClosingPath TraceClosing(const HandModel& model, HandData& d, int fi, const Eige
     const IkResult r = SolveIk(model, d, fi, p + h * u, q, o);
     const Eigen::Vector3d pn = FingertipPosition(model, d, fi, r.q);
     const double a = (pn - p).dot(u);
-    if (a < 0.25 * h || (full && r.residual_m > 1e-5)) {
-      path.blocked = true;
-      break;
-    }
-    path.length_m += (pn - p).norm();
+    if (a < 0.25 * h || (full && r.residual_m > 1e-5)) break;
     advanced += a;
     p = pn;
     q = r.q;
-    path.tips.push_back(p);
-    path.q.push_back(q);
+    tips.push_back(p);
   }
-  return path;
+  return tips;
 }
 
 Eigen::VectorXd DampedLeastSquaresStep(Eigen::Matrix<double, 3, Eigen::Dynamic> J,

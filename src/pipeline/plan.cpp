@@ -351,13 +351,12 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   }
   traj::GraspMotion m;
   m.fingers = r.hand->fingers;
-  // A grasp refined from one of the search's starts: its trace is the search on the final
-  // surface, not a motion (it may run through places the hand cannot follow); the fingers go
+  // A grasp refined from one of the search's starts, or polished: its trace is the search on the
+  // final surface, not a motion (it may run through places the hand cannot follow); the fingers go
   // to their floating targets at the final wrist pose and approach from there.
   const bool searched = r.chosen_attempt > 0 &&
                         r.chosen_attempt < static_cast<int>(r.attempts.size()) &&
-                        (!r.attempts[static_cast<size_t>(r.chosen_attempt)].resumed ||
-                         r.attempts[static_cast<size_t>(r.chosen_attempt)].polished);
+                        !r.attempts[static_cast<size_t>(r.chosen_attempt)].resumed;
   if (!searched) {
     m.positions = r.state.trace;
     m.normals = r.state.trace_normals;

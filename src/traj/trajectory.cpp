@@ -246,11 +246,12 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
                       core::ToText(ik.residual_m) + " m)";
         return out;
       }
-      hand::ClosingPath back = hand::TraceClosing(hand, dd, f, ik.q, normal_palm[i], mo.delta_f);
-      std::reverse(back.tips.begin(), back.tips.end());
-      approach_path.emplace_back(back.tips);
+      std::vector<Vector3d> back =
+          hand::TraceClosing(hand, dd, f, ik.q, normal_palm[i], mo.delta_f);
+      std::reverse(back.begin(), back.end());
+      approach_path.emplace_back(back);
       guard_path.emplace_back(
-          hand::TraceClosing(hand, dd, f, ik.q, -normal_palm[i], mo.guard_overshoot).tips);
+          hand::TraceClosing(hand, dd, f, ik.q, -normal_palm[i], mo.guard_overshoot));
     }
   }
 

@@ -136,7 +136,8 @@ class HandBarrier {
   FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit);
   FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit,
                          const hand::IkOptions& ik);
-  /// The same, and with reach_contact the contact target_world - delta_f * normal_world too.
+  /// The same, and with reach_contact the point min_overshoot past the contact too,
+  /// target_world - (delta_f + min_overshoot) * normal_world (FingerMargins::contact_reached).
   FingerMargins Evaluate(size_t i, const Eigen::Vector3d& target_world, bool commit,
                          const hand::IkOptions& ik, const Eigen::Vector3d* normal_world);
 

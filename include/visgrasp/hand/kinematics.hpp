@@ -50,22 +50,18 @@ struct IkResult {
 IkResult SolveIk(const HandModel& model, HandData& data, int f, const Eigen::Vector3d& target_palm,
                  const Eigen::VectorXd& q0, const IkOptions& options = {});
 
-/// The path along which a finger closes (DESIGN.md "Closing"), palm frame.
-struct ClosingPath {
-  std::vector<Eigen::Vector3d> tips;  ///< tips[0] = FK(q0), then one point per step
-  std::vector<Eigen::VectorXd> q;     ///< the configuration at each point
-  double length_m = 0;                ///< arc length of `tips`
-  bool blocked = false;               ///< stopped before the requested length (a joint limit)
-};
-/// \brief From configuration `q0`, moves the fingertip along the unit `direction` (palm frame)
-/// in steps of `step` m up to `length` m of advance along it: each step's target is the current
-/// fingertip plus step * direction, reached by the damped least squares of SolveIk from the
-/// previous configuration. A finger with 3 or more joints follows the straight line; one with
-/// fewer follows the nearest path its reachable surface allows. The path stops early
-/// (`blocked`) where a step advances along `direction` by less than a quarter of a step, or, for
-/// a finger with 3 or more joints, where it leaves the line by more than 0.01 mm.
-ClosingPath TraceClosing(const HandModel& model, HandData& data, int f, const Eigen::VectorXd& q0,
-                         const Eigen::Vector3d& direction, double length, double step = 1e-3);
+/// \brief The path along which a finger closes (DESIGN.md "Closing"): the fingertips, palm
+/// frame, FK(q0) first, then one per step. From configuration `q0`, moves the fingertip along the
+/// unit `direction` (palm frame) in steps of `step` m up to `length` m of advance along it: each
+/// step's target is the current fingertip plus step * direction, reached by the damped least
+/// squares of SolveIk from the previous configuration. A finger with 3 or more joints follows the
+/// straight line; one with fewer follows the nearest path its reachable surface allows. The path
+/// stops early (a joint limit) where a step advances along `direction` by less than a quarter of a
+/// step, or, for a finger with 3 or more joints, where it leaves the line by more than 0.01 mm.
+std::vector<Eigen::Vector3d> TraceClosing(const HandModel& model, HandData& data, int f,
+                                          const Eigen::VectorXd& q0,
+                                          const Eigen::Vector3d& direction, double length,
+                                          double step = 1e-3);
 
 /// sigma_min / sigma_max of the 3 x n fingertip Jacobian (0 when singular; for n < 3 uses the
 /// n singular values).
