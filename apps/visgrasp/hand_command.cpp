@@ -1,6 +1,7 @@
 // visgrasp hand: print a hand's fingers, joints, limits and workspace; --fk / --ik evaluate one
 // finger.
 #include <cstdio>
+#include <map>
 #include <memory>
 
 #include "commands.hpp"
@@ -93,6 +94,16 @@ void RunHand(const HandFlags& f) {
                   poly.thumb >= 0 ? "; opposed thumb " : "",
                   poly.thumb >= 0 ? h.fingers[static_cast<size_t>(poly.thumb)].name.c_str() : "");
     }
+  }
+  {
+    // Per pair of fingers: their capsule pairs that overlap in every configuration.
+    std::map<std::pair<int, int>, int> touching;
+    for (const hand::CapsulePair& p : h.touching_pairs) ++touching[{p.finger_a, p.finger_b}];
+    for (const auto& [fingers, count] : touching)
+      std::printf(
+          "fingers %d and %d: %d capsule pair%s overlapping in every configuration (not a "
+          "collision)\n",
+          fingers.first, fingers.second, count, count == 1 ? "" : "s");
   }
   for (size_t i = 0; i < h.size(); ++i) {
     const hand::Finger& fi = h.fingers[i];

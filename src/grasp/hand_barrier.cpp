@@ -60,7 +60,8 @@ HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrie
     for (size_t a = 0; a < n; ++a)
       for (size_t b = 0; b < n; ++b) {
         if (a == b || polygon_.points.size() != n) continue;
-        const double clearance = hand::FingerFingerDistance(caps[a], caps[b]);
+        const double clearance = hand::FingerFingerDistance(model, polygon_fingers_[a], caps[a],
+                                                            polygon_fingers_[b], caps[b]);
         chords_[a][b] =
             (polygon_.points[a] - polygon_.points[b]).norm() + std::max(0.0, wanted - clearance);
       }
@@ -215,7 +216,8 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   for (size_t j = 0; j < caps_.size(); ++j) {
     if (j != i && !caps_[j].empty())
       m.finger_distance_m =
-          std::min(m.finger_distance_m, hand::FingerFingerDistance(caps, caps_[j]));
+          std::min(m.finger_distance_m,
+                   hand::FingerFingerDistance(*model_, f, caps, placement_.fingers[j], caps_[j]));
   }
   m.table_clearance_m = LinkTableClearance(caps);
   const double clearance = std::min(m.palm_distance_m, m.finger_distance_m);

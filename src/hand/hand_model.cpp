@@ -285,27 +285,34 @@ double PalmBoxDistance(const PalmBox& box, const Eigen::Vector3d& p) {
 // palm box at every sampled configuration of its finger (the corners of its joint box, its
 // mid-range and interior points) is part of the palm's structure (a metacarpal, a knuckle in
 // the palm), not a collision the barrier could avoid.
+// The sampled configurations of a finger: the corners of its joint box (up to 8 joints), and
+// two sets of interior points (the diagonal and a shifted one).
+std::vector<Eigen::VectorXd> JointSamples(const Finger& f) {
+  const int n = f.dofs();
+  const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
+  std::vector<Eigen::VectorXd> samples;
+  if (n <= 8)
+    for (int mask = 0; mask < (1 << n); ++mask) {
+      Eigen::VectorXd q = lo;
+      for (int k = 0; k < n; ++k)
+        if (mask & (1 << k)) q[k] = hi[k];
+      samples.push_back(q);
+    }
+  for (int s = 1; s <= 8; ++s) {
+    const double t = s / 9.0;
+    Eigen::VectorXd q = lo + t * (hi - lo), r = q;
+    for (int k = 0; k < n; ++k) r[k] = lo[k] + std::fmod(t + 0.618 * k, 1.0) * (hi[k] - lo[k]);
+    samples.push_back(q);
+    samples.push_back(r);
+  }
+  return samples;
+}
+
 void MarkPalmAttachedCapsules(HandModel& model, HandData& data) {
   if (!model.palm.valid) return;
   for (int fi = 0; fi < static_cast<int>(model.fingers.size()); ++fi) {
     Finger& f = model.fingers[static_cast<size_t>(fi)];
-    const int n = f.dofs();
-    const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
-    std::vector<Eigen::VectorXd> samples;
-    if (n <= 8)
-      for (int mask = 0; mask < (1 << n); ++mask) {
-        Eigen::VectorXd q = lo;
-        for (int k = 0; k < n; ++k)
-          if (mask & (1 << k)) q[k] = hi[k];
-        samples.push_back(q);
-      }
-    for (int s = 1; s <= 8; ++s) {  // the diagonal and a shifted one: interior points
-      const double t = s / 9.0;
-      Eigen::VectorXd q = lo + t * (hi - lo), r = q;
-      for (int k = 0; k < n; ++k) r[k] = lo[k] + std::fmod(t + 0.618 * k, 1.0) * (hi[k] - lo[k]);
-      samples.push_back(q);
-      samples.push_back(r);
-    }
+    const std::vector<Eigen::VectorXd> samples = JointSamples(f);
     std::vector<bool> always(f.capsules.size(), true);
     for (const auto& q : samples) {
       FingertipPosition(model, data, fi, q);  // fills data.frames
@@ -323,7 +330,53 @@ void MarkPalmAttachedCapsules(HandModel& model, HandData& data) {
   }
 }
 
+// MoveIt's "always in collision" rule for two fingers: a pair of their capsules that overlaps in
+// every pair of the fingers' sampled configurations (two knuckle plates side by side, say) is
+// part of the hand's build, not a collision the planner could avoid.
+void MarkTouchingCapsulePairs(HandModel& model, HandData& data) {
+  model.touching_pairs.clear();
+  const int nf = static_cast<int>(model.fingers.size());
+  std::vector<std::vector<std::vector<PlacedCapsule>>> placed(static_cast<size_t>(nf));
+  for (int fi = 0; fi < nf; ++fi)
+    for (const auto& q : JointSamples(model.fingers[static_cast<size_t>(fi)]))
+      placed[static_cast<size_t>(fi)].push_back(PlaceCapsules(model, data, fi, q));
+  for (int a = 0; a < nf; ++a) {
+    for (int b = a + 1; b < nf; ++b) {
+      const size_t na = model.fingers[static_cast<size_t>(a)].capsules.size();
+      const size_t nb = model.fingers[static_cast<size_t>(b)].capsules.size();
+      std::vector<bool> always(na * nb, true);
+      size_t left = na * nb;
+      for (const auto& ca : placed[static_cast<size_t>(a)]) {
+        for (const auto& cb : placed[static_cast<size_t>(b)]) {
+          for (size_t i = 0; i < na && left > 0; ++i)
+            for (size_t j = 0; j < nb; ++j)
+              if (always[i * nb + j] && SegmentDistance(ca[i].a, ca[i].b, cb[j].a, cb[j].b) -
+                                                ca[i].radius - cb[j].radius >=
+                                            0) {
+                always[i * nb + j] = false;
+                --left;
+              }
+        }
+      }
+      for (size_t i = 0; i < na; ++i)
+        for (size_t j = 0; j < nb; ++j)
+          if (always[i * nb + j])
+            model.touching_pairs.push_back({a, static_cast<int>(i), b, static_cast<int>(j)});
+    }
+  }
+}
+
 }  // namespace
+
+bool HandModel::Touching(int fa, int ca, int fb, int cb) const {
+  if (fa > fb) {
+    std::swap(fa, fb);
+    std::swap(ca, cb);
+  }
+  for (const CapsulePair& p : touching_pairs)
+    if (p.finger_a == fa && p.capsule_a == ca && p.finger_b == fb && p.capsule_b == cb) return true;
+  return false;
+}
 
 Eigen::VectorXd Finger::Lower() const {
   Eigen::VectorXd v(dofs());
@@ -554,6 +607,7 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
   }
   HandData data(model);
   MarkPalmAttachedCapsules(model, data);
+  MarkTouchingCapsulePairs(model, data);
   // The palm normal: from the palm centre towards the fingertips at mid-range.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int i = 0; i < static_cast<int>(model.fingers.size()); ++i) {

@@ -329,6 +329,20 @@ double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
   return best;
 }
 
+double FingerFingerDistance(const HandModel& model, int fa, const std::vector<PlacedCapsule>& a,
+                            int fb, const std::vector<PlacedCapsule>& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < a.size(); ++i)
+    for (size_t j = 0; j < b.size(); ++j) {
+      if (!model.touching_pairs.empty() &&
+          model.Touching(fa, static_cast<int>(i), fb, static_cast<int>(j)))
+        continue;
+      best = std::min(best,
+                      SegmentDistance(a[i].a, a[i].b, b[j].a, b[j].b) - a[i].radius - b[j].radius);
+    }
+  return best;
+}
+
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger) {
   if (!model.palm.valid) return std::numeric_limits<double>::infinity();
   double best = std::numeric_limits<double>::infinity();

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 #include <set>
 
@@ -241,6 +242,57 @@ TEST(HandModel, ShadowIsAsymmetricWithAThumbAndItsKnucklesAreAttached) {
     EXPECT_GT(FingerPalmDistance(h, caps), 0.0) << h.fingers[static_cast<size_t>(f)].tip_link;
   }
   EXPECT_GT(attached, 0);
+}
+
+// Side by side fingers whose knuckle plates overlap in every configuration (the Ability hand's
+// 2 mm plates at +-7 mm, 19 mm apart): those capsule pairs are the hand's build, not a collision,
+// and the model's finger-finger distance skips them; fingers apart have no such pair, nor do the
+// shipped hands.
+TEST(HandModel, CapsulePairsTouchingInEveryConfigurationAreNotACollision) {
+  VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
+  const HandModel h = LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
+  auto finger = [&](const std::string& tip) {
+    for (size_t f = 0; f < h.size(); ++f)
+      if (h.fingers[f].tip_link == tip) return static_cast<int>(f);
+    return -1;
+  };
+  const int index = finger("index_tip"), middle = finger("middle_tip"), pinky = finger("pinky_tip");
+  ASSERT_GE(index, 0);
+  ASSERT_GE(middle, 0);
+  ASSERT_GE(pinky, 0);
+  int index_middle = 0, index_pinky = 0;
+  HandData data(h);
+  for (const CapsulePair& p : h.touching_pairs) {
+    EXPECT_LT(p.finger_a, p.finger_b);
+    const std::set<int> pair{p.finger_a, p.finger_b};
+    index_middle += pair == std::set<int>{index, middle};
+    index_pinky += pair == std::set<int>{index, pinky};
+    // Overlapping at mid-range, as everywhere.
+    const auto a =
+        PlaceCapsules(h, data, p.finger_a, h.fingers[static_cast<size_t>(p.finger_a)].MidRange());
+    const auto b =
+        PlaceCapsules(h, data, p.finger_b, h.fingers[static_cast<size_t>(p.finger_b)].MidRange());
+    const auto& ca = a[static_cast<size_t>(p.capsule_a)];
+    const auto& cb = b[static_cast<size_t>(p.capsule_b)];
+    EXPECT_LT(SegmentDistance(ca.a, ca.b, cb.a, cb.b) - ca.radius - cb.radius, 0.0);
+    EXPECT_TRUE(h.Touching(p.finger_b, p.capsule_b, p.finger_a, p.capsule_a));
+  }
+  EXPECT_GE(index_middle, 1);
+  EXPECT_EQ(index_pinky, 0);
+  // Every remaining pair of the two fingers at mid-range, and no more: the model's distance is
+  // the smallest over the pairs that are not touching ones.
+  const auto a = PlaceCapsules(h, data, index, h.fingers[static_cast<size_t>(index)].MidRange());
+  const auto b = PlaceCapsules(h, data, middle, h.fingers[static_cast<size_t>(middle)].MidRange());
+  double expected = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < a.size(); ++i)
+    for (size_t j = 0; j < b.size(); ++j)
+      if (!h.Touching(index, static_cast<int>(i), middle, static_cast<int>(j)))
+        expected = std::min(
+            expected, SegmentDistance(a[i].a, a[i].b, b[j].a, b[j].b) - a[i].radius - b[j].radius);
+  EXPECT_DOUBLE_EQ(FingerFingerDistance(h, index, a, middle, b), expected);
+  EXPECT_GE(FingerFingerDistance(h, index, a, middle, b), FingerFingerDistance(a, b));
+  for (const std::string name : {"radial3", "radial4"})
+    EXPECT_TRUE(LoadHandByName(name).touching_pairs.empty()) << name;
 }
 
 // The radial hands are symmetric: the paper's regular polygon, no thumb, the palm box's centre.

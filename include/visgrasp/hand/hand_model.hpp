@@ -96,6 +96,13 @@ struct LeafReport {
   std::string reason;
 };
 
+/// Two capsules of two fingers (finger, index in Finger::capsules; finger_a < finger_b) that
+/// overlap in every pair of the fingers' sampled configurations: MoveIt's "always in collision"
+/// pair, not a collision (FingerFingerDistance with the model skips it).
+struct CapsulePair {
+  int finger_a = 0, capsule_a = 0, finger_b = 0, capsule_b = 0;
+};
+
 /// \brief A hand: palm frame = the palm link's frame; fingers in URDF order of their tips.
 struct HandModel {
   std::string name;
@@ -111,8 +118,11 @@ struct HandModel {
   /// The palm's outward normal (towards the fingers' workspace), palm frame: the mean direction
   /// from the palm centre to the fingertips at mid-range.
   Eigen::Vector3d palm_normal = Eigen::Vector3d::UnitZ();
+  std::vector<CapsulePair> touching_pairs;
 
   size_t size() const { return fingers.size(); }
+  /// Capsule ca of finger fa and capsule cb of finger fb are a touching pair (either order).
+  bool Touching(int fa, int ca, int fb, int cb) const;
 };
 
 /// \brief Parses a URDF file (urdfdom) into a HandModel (our own converter; KDL chains are built

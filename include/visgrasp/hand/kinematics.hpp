@@ -100,6 +100,10 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data,
 /// Smallest surface distance between two fingers' capsules (negative when they overlap), m.
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
                             const std::vector<PlacedCapsule>& b);
+/// The same for fingers fa and fb of `model` (their capsules from PlaceCapsules, in order),
+/// without the pairs that touch in every configuration (HandModel::touching_pairs).
+double FingerFingerDistance(const HandModel& model, int fa, const std::vector<PlacedCapsule>& a,
+                            int fb, const std::vector<PlacedCapsule>& b);
 /// Smallest distance between a finger's capsules and the palm, except the capsules attached to it
 /// (of link 0 or 1, with an end within radius + 2 mm of the palm box, or palm_attached).
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger);
