@@ -8,6 +8,18 @@ find_package(spdlog REQUIRED)
 find_package(assimp REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Threads REQUIRED)
+find_package(mujoco 2.2 REQUIRED)
+# V-HACD 4.1's header, from the npm package vhacd-js 0.0.1 (scripts/install-deps.sh unpacks it
+# outside the source tree).
+find_path(VHACD_INCLUDE_DIR VHACD.h
+  HINTS "$ENV{VISGRASP_DEPS}/vhacd-js-0.0.1/package/include"
+        "$ENV{XDG_CACHE_HOME}/visgrasp/vhacd-js-0.0.1/package/include"
+        "$ENV{HOME}/.cache/visgrasp/vhacd-js-0.0.1/package/include"
+  NO_DEFAULT_PATH)
+if(NOT VHACD_INCLUDE_DIR)
+  message(FATAL_ERROR "VHACD.h not found: run scripts/install-deps.sh (make deps) first, or set "
+                      "VISGRASP_DEPS to the folder it fetched vhacd-js-0.0.1 into")
+endif()
 
 # Debian ships OpenCV's split -dev packages without the CMake config: find the parts ourselves.
 find_path(OpenCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)

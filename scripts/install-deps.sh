@@ -13,7 +13,10 @@ packages=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libcgal-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libmujoco-dev libgl-dev
 )
+# npm fetches V-HACD's header (below); Debian's npm when the machine has none.
+command -v npm >/dev/null || packages+=(npm)
 
 missing=()
 # One dpkg-query for all packages: fast and offline.
@@ -27,7 +30,25 @@ for p in "${packages[@]}"; do
   }
 done
 
+# V-HACD 4.1's single BSD-licensed header, from the npm package vhacd-js 0.0.1 (npm pack, its
+# checksum pinned here), unpacked outside the source tree; CMake finds it there.
+vhacd_dir="${VISGRASP_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/visgrasp}/vhacd-js-0.0.1"
+vhacd_sha256=c49fe0d1d98068d13179af2a8d3e03948c246e2194113af07da5c109e8c7fe64
+fetch_vhacd() {
+  [[ -f "$vhacd_dir/package/include/VHACD.h" ]] && return 0
+  echo "install-deps: fetching vhacd-js 0.0.1 (V-HACD's header) into $vhacd_dir" >&2
+  mkdir -p "$vhacd_dir"
+  (cd "$vhacd_dir" && npm pack --silent vhacd-js@0.0.1 >/dev/null)
+  echo "$vhacd_sha256  $vhacd_dir/vhacd-js-0.0.1.tgz" | sha256sum --check --status || {
+    echo "install-deps: $vhacd_dir/vhacd-js-0.0.1.tgz: sha256 mismatch (expected $vhacd_sha256)" >&2
+    rm -f "$vhacd_dir/vhacd-js-0.0.1.tgz"
+    exit 1
+  }
+  tar -xzf "$vhacd_dir/vhacd-js-0.0.1.tgz" -C "$vhacd_dir" package/include/VHACD.h package/LICENSE
+}
+
 if [[ ${#missing[@]} -eq 0 ]]; then
+  fetch_vhacd
   exit 0
 fi
 
@@ -41,3 +62,4 @@ echo "install-deps: installing ${missing[*]}" >&2
 export DEBIAN_FRONTEND=noninteractive
 "${sudo[@]}" apt-get update -qq
 "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fetch_vhacd

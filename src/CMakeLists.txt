@@ -29,6 +29,9 @@ add_library(visgrasp SHARED
   eval/reconstruction.cpp
   eval/grasp_quality.cpp
   eval/oracle.cpp
+  physics/decompose.cpp
+  physics/simulate.cpp
+  physics/vhacd.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
 target_include_directories(visgrasp PUBLIC
@@ -44,7 +47,7 @@ target_link_libraries(visgrasp
   PRIVATE opencv::core opencv::imgproc opencv::imgcodecs
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
           assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM
-          PkgConfig::KDL)
+          PkgConfig::KDL mujoco::mujoco)
 # The shipped data: beside the installed library (share/visgrasp), else the source tree's.
 file(RELATIVE_PATH VISGRASP_LIB_TO_DATA "/${CMAKE_INSTALL_LIBDIR}" "/${CMAKE_INSTALL_DATADIR}/visgrasp")
 file(RELATIVE_PATH VISGRASP_PC_TO_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
@@ -52,6 +55,10 @@ target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT
   VISGRASP_RELATIVE_DATA_DIR="${VISGRASP_LIB_TO_DATA}")
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
 set_source_files_properties(mesh/implicit.cpp mesh/distance.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")
+# V-HACD's header: its own code, built without our warnings or the sanitizers (its arithmetic is
+# its own business; the sanitizer jobs check ours).
+target_include_directories(visgrasp SYSTEM PRIVATE ${VHACD_INCLUDE_DIR})
+set_source_files_properties(physics/vhacd.cpp PROPERTIES COMPILE_OPTIONS "-w;-fno-sanitize=all")
 
 # cmake --install: the library, its public headers, the CMake package (find_package(visgrasp)
 # gives visgrasp::visgrasp and finds Eigen and Threads), a relocatable visgrasp.pc and the

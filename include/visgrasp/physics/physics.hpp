@@ -1,0 +1,97 @@
+// Physics validation of a planned grasp (DESIGN.md "Physics"): does it hold the object? MuJoCo
+// (Debian's 2.2.2) simulates the object, as a convex decomposition (V-HACD 4.1), held by
+// fingertip spheres on position servos: the grasp is approached along each contact's inward
+// normal, squeezed, then disturbed along +-x, +-y, +-z, each from the same squeezed state, as the
+// field's benchmarks (BODex, DexGraspNet) do.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "visgrasp/mesh/mesh.hpp"
+
+namespace visgrasp::physics {
+
+/// The object as convex pieces (V-HACD), each a set of hull vertices (world frame).
+struct ConvexDecomposition {
+  std::vector<std::vector<Eigen::Vector3d>> hulls;
+  /// How far the hulls stand out of the mesh, m: the distance to it of their face centres that
+  /// lie outside it (0 inside), area-weighted mean and largest. A single hull fills every cavity.
+  double mean_distance_m = 0, max_distance_m = 0;
+  double time_ms = 0;  ///< of the decomposition (0 when it came from the cache)
+  bool cached = false;
+};
+
+struct DecompositionOptions {
+  int max_hulls = 16;
+  int resolution = 100000;  ///< voxels
+  int max_vertices_per_hull = 64;
+  void Validate() const;
+};
+
+/// \brief V-HACD's decomposition of a closed mesh, cached in the process by the mesh's content
+/// (vertices, triangles) and the options, so that a batch decomposes each object once.
+/// Thread-safe. Throws core::Error for an empty mesh or a failed decomposition.
+ConvexDecomposition Decompose(const mesh::TriangleMesh& mesh,
+                              const DecompositionOptions& options = {});
+
+enum class HandModelKind { kFingertips, kFull };
+const char* ToString(HandModelKind k);
+
+struct PhysicsOptions {
+  HandModelKind model = HandModelKind::kFingertips;
+  double mass_kg = 0.1;        ///< of the object
+  double mu = 0.5;             ///< sliding friction, every contact
+  double torsional_m = 0.005;  ///< torsional friction (condim 4), m
+  double timestep_s = 0.002;
+  double tip_radius_m = 0.008;  ///< the fingertip spheres
+  double approach_m = 0.02;     ///< pregrasp: this far out along each contact's normal
+  double approach_s = 0.3;      ///< time of the approach to the contacts
+  double squeeze_n = 3.0;       ///< per finger, ramped over squeeze_s
+  double squeeze_s = 0.3;
+  double settle_s = 0.2;       ///< after the squeeze, before the disturbances
+  double servo_kp = 1000;      ///< N/m, the fingertip position servos
+  double disturbance_n = 1.0;  ///< force on the object's centre of mass along each axis
+  double disturbance_s = 1.0;
+  double max_translation_m = 0.02;   ///< held: the object moves less than this ...
+  double max_rotation_deg = 15;      ///< ... and turns less than this, in every direction
+  double max_penetration_m = 0.003;  ///< an initial penetration above this is a failure
+  DecompositionOptions decomposition;
+  void Validate() const;
+};
+
+struct DirectionResult {
+  std::string axis;  ///< "+x", "-x", ...
+  double translation_m = 0, rotation_deg = 0;
+  bool held = false;
+};
+
+enum class PhysicsVerdict { kHeld, kDropped, kPenetration, kDiverged };
+const char* ToString(PhysicsVerdict v);
+
+struct PhysicsResult {
+  PhysicsVerdict verdict = PhysicsVerdict::kDropped;
+  bool success() const { return verdict == PhysicsVerdict::kHeld; }
+  std::string reason;  ///< for a failure: which direction, how far; the penetration; the warning
+  HandModelKind model = HandModelKind::kFingertips;
+  double mu = 0.5, mass_kg = 0.1;
+  std::vector<DirectionResult> directions;
+  double initial_penetration_m = 0;  ///< the largest, fingertip spheres at the planned grasp
+  /// Of the object during the approach and squeeze (a grasp that pushes it away), m.
+  double squeeze_translation_m = 0;
+  int hulls = 0;
+  double hull_mean_distance_m = 0;
+  double sim_time_ms = 0;  ///< the simulations (the decomposition not included)
+  double decomposition_ms = 0;
+};
+
+/// \brief Simulates fingertip contacts (world positions on `object` and outward normals) holding
+/// `object` (a closed mesh, world frame, z up; gravity is off). Bad options or input throw
+/// core::Error; a MuJoCo error is a core::Error, never an exit. Deterministic.
+PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object,
+                            const std::vector<Eigen::Vector3d>& contacts,
+                            const std::vector<Eigen::Vector3d>& normals,
+                            const PhysicsOptions& options = {});
+
+}  // namespace visgrasp::physics

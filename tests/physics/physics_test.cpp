@@ -1,0 +1,147 @@
+#include "visgrasp/physics/physics.hpp"
+
+#include <gtest/gtest.h>
+
+#include "test_support.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/scene/objects.hpp"
+
+namespace visgrasp::physics {
+namespace {
+
+using Eigen::Vector3d;
+
+// A closed box, half extents `h`, centred at `c`, outward triangles.
+mesh::TriangleMesh Box(const Vector3d& h, const Vector3d& c) {
+  mesh::TriangleMesh m;
+  for (int k = 0; k < 8; ++k)
+    m.vertices.push_back(
+        c + Vector3d(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(), k & 4 ? h.z() : -h.z()));
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    m.triangles.emplace_back(f[0], f[1], f[2]);
+    m.triangles.emplace_back(f[0], f[2], f[3]);
+  }
+  return m;
+}
+
+const Vector3d kCentre(0, 0, 0.03);
+const Vector3d kHalf(0.03, 0.03, 0.03);
+
+// Two fingertips pressing opposite faces of a 6 cm box through its centre: 3 N each with mu 0.5
+// resist 3 N along the faces (more than the 1 N disturbance) and the squeeze itself along the
+// line; the box moves well under the 2 cm limit in all six directions.
+TEST(Physics, AnAntipodalGraspOfABoxHolds) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const PhysicsResult r =
+      SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()});
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kHeld) << r.reason;
+  ASSERT_EQ(r.directions.size(), 6u);
+  for (const auto& d : r.directions) {
+    EXPECT_TRUE(d.held) << d.axis;
+    EXPECT_LT(d.translation_m, 0.005) << d.axis;
+    EXPECT_LT(d.rotation_deg, 5.0) << d.axis;
+  }
+  EXPECT_LE(r.initial_penetration_m, 1e-3);
+  EXPECT_EQ(r.hulls, 1);  // a box is convex
+  EXPECT_LE(r.hull_mean_distance_m, 1e-3);
+  EXPECT_DOUBLE_EQ(r.mu, 0.5);
+  EXPECT_DOUBLE_EQ(r.mass_kg, 0.1);
+}
+
+// Every fingertip on one face pushes the box away: it leaves in some direction.
+TEST(Physics, FingersAllOnOneSideDoNotHold) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const std::vector<Vector3d> contacts = {kCentre + Vector3d(0.03, 0.015, 0),
+                                          kCentre + Vector3d(0.03, -0.015, 0.01),
+                                          kCentre + Vector3d(0.03, 0, -0.015)};
+  const PhysicsResult r = SimulateGrasp(box, contacts, std::vector<Vector3d>(3, Vector3d::UnitX()));
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kDropped);
+  EXPECT_FALSE(r.reason.empty());
+  bool lost = false;
+  for (const auto& d : r.directions) lost = lost || !d.held;
+  EXPECT_TRUE(lost);
+}
+
+// Without friction an antipodal pair cannot resist a force along the faces.
+TEST(Physics, WithoutFrictionTheBoxSlipsOut) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  PhysicsOptions o;
+  o.mu = 0;
+  o.torsional_m = 0;
+  const PhysicsResult r =
+      SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()}, o);
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kDropped);
+  for (const auto& d : r.directions)
+    if (d.axis == "+y" || d.axis == "-z") EXPECT_FALSE(d.held) << d.axis;
+}
+
+// Contacts 1 cm inside the box: the fingertip spheres start 1 cm deep, over the 3 mm limit.
+TEST(Physics, ContactsInsideTheObjectFailOnPenetration) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const PhysicsResult r =
+      SimulateGrasp(box, {kCentre + Vector3d(0.02, 0, 0), kCentre - Vector3d(0.02, 0, 0)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()});
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kPenetration);
+  EXPECT_NEAR(r.initial_penetration_m, 0.01, 1.5e-3);
+  EXPECT_TRUE(r.directions.empty());
+}
+
+TEST(Physics, TheSameInputGivesTheSameVerdictAndNumbers) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0.01, 0),
+                                   kCentre - Vector3d(0.03, 0, 0.005)};
+  const std::vector<Vector3d> n = {Vector3d::UnitX(), -Vector3d::UnitX()};
+  const PhysicsResult a = SimulateGrasp(box, c, n), b = SimulateGrasp(box, c, n);
+  EXPECT_EQ(a.verdict, b.verdict);
+  ASSERT_EQ(a.directions.size(), b.directions.size());
+  for (size_t k = 0; k < a.directions.size(); ++k) {
+    EXPECT_EQ(a.directions[k].translation_m, b.directions[k].translation_m);
+    EXPECT_EQ(a.directions[k].rotation_deg, b.directions[k].rotation_deg);
+  }
+  EXPECT_EQ(a.squeeze_translation_m, b.squeeze_translation_m);
+}
+
+// A torus is not convex: V-HACD's pieces follow it (mean vertex distance under 2 mm), where one
+// hull would fill its hole; the second call comes from the cache.
+TEST(Physics, ATorusIsDecomposedIntoPiecesThatFollowIt) {
+  const scene::Object torus = scene::MakeProceduralObject("torus");
+  DecompositionOptions o;
+  o.resolution = 20000;  // coarser than the default: a test's time
+  const ConvexDecomposition d = Decompose(torus.mesh, o);
+  EXPECT_GT(d.hulls.size(), 4u);
+  EXPECT_LE(d.hulls.size(), static_cast<size_t>(o.max_hulls));
+  EXPECT_LT(d.mean_distance_m, 2e-3);
+  EXPECT_FALSE(d.cached);
+  const ConvexDecomposition again = Decompose(torus.mesh, o);
+  EXPECT_TRUE(again.cached);
+  EXPECT_EQ(again.hulls.size(), d.hulls.size());
+  DecompositionOptions one = o;
+  one.max_hulls = 1;
+  const ConvexDecomposition single = Decompose(torus.mesh, one);
+  EXPECT_EQ(single.hulls.size(), 1u);
+  EXPECT_GT(single.mean_distance_m, 2 * d.mean_distance_m);
+  EXPECT_GT(single.max_distance_m, d.max_distance_m);
+}
+
+TEST(Physics, BadInputIsNamed) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {}), core::ErrorKind::kInvalidInput,
+                        "SimulateGrasp.normals = 0: must be one per contact");
+  PhysicsOptions full;
+  full.model = HandModelKind::kFull;
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, full),
+                        core::ErrorKind::kInvalidInput, "not implemented yet");
+  PhysicsOptions heavy;
+  heavy.mass_kg = -1;
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, heavy),
+                        core::ErrorKind::kInvalidInput, "PhysicsOptions.mass_kg = -1: must be > 0");
+  VISGRASP_EXPECT_ERROR(Decompose(mesh::TriangleMesh{}), core::ErrorKind::kInvalidInput,
+                        "nothing to decompose");
+}
+
+}  // namespace
+}  // namespace visgrasp::physics
