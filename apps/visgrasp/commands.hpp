@@ -29,5 +29,7 @@ std::vector<Command> AddStageCommands(CLI::App& app, const Globals& g);
 Command AddHandCommand(CLI::App& app, const Globals& g);
 // eval_command.cpp
 Command AddEvalCommand(CLI::App& app, const Globals& g);
+// simulate_command.cpp
+Command AddSimulateCommand(CLI::App& app, const Globals& g);
 
 }  // namespace visgrasp::cli

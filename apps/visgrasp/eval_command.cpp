@@ -28,6 +28,8 @@ struct EvalFlags {
   double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
   int threads = 0;
   bool no_oracle = false;
+  bool physics = false;
+  physics::PhysicsOptions physics_options;
   std::string out;
 };
 
@@ -87,6 +89,8 @@ int RunEval(const EvalFlags& ef, const Globals& g) {
   f.no_figures = true;
   pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
   options.oracle = !ef.no_oracle;
+  options.physics = ef.physics;
+  options.physics_options = ef.physics_options;
   options.planning.barrier.guard_overshoot = ef.guard_overshoot;
   options.planning.barrier.min_overshoot = ef.min_overshoot;
   pipeline::BatchOptions batch;
@@ -156,6 +160,10 @@ Command AddEvalCommand(CLI::App& app, const Globals& g) {
   cmd->add_flag("--no-oracle", f->no_oracle,
                 "skip the oracle (the best equilateral grasp on the true mesh, epsilon*) and the "
                 "epsilon / epsilon* columns");
+  cmd->add_flag("--physics", f->physics,
+                "simulate each case's grasp in MuJoCo (docs/physics.md): a physics column and the "
+                "summary's physics success rate");
+  AddPhysicsOptions(cmd, f->physics_options);
   cmd->add_option("--out", f->out, "output folder")->required();
   cmd->footer("Options can also come from a YAML file: visgrasp eval --config FILE.");
   return {cmd, [f, &g] { return RunEval(*f, g); }};

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   for (auto& c : cli::AddStageCommands(app, globals)) commands.push_back(std::move(c));
   commands.push_back(cli::AddHandCommand(app, globals));
   commands.push_back(cli::AddEvalCommand(app, globals));
+  commands.push_back(cli::AddSimulateCommand(app, globals));
 
   // Single-valued options take the last value given.
   for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))

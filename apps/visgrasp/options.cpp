@@ -207,4 +207,26 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   return o;
 }
 
+void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
+  cmd->add_option("--object-mass", o.mass_kg, "the object's mass in the simulation, kg")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--physics-mu", o.mu, "friction coefficient of every simulated contact")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--squeeze", o.squeeze_n, "squeeze per fingertip, N")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option_function<std::string>(
+         "--hand-model",
+         [&o](const std::string& v) {
+           o.model =
+               v == "full" ? physics::HandModelKind::kFull : physics::HandModelKind::kFingertips;
+         },
+         "fingertips (spheres on position servos) or full (the URDF hand: not implemented yet, "
+         "refused)")
+      ->check(CLI::IsMember({"fingertips", "full"}))
+      ->default_str("fingertips");
+}
+
 }  // namespace visgrasp::cli

@@ -49,5 +49,7 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o);
 void AddReconOptions(CLI::App* cmd, StageFlags& f);
 void AddPlanOptions(CLI::App* cmd, StageFlags& f);
 void AddTrajOptions(CLI::App* cmd, traj::TrajectoryOptions& o);
+/// The simulator's options (--object-mass, --physics-mu, --hand-model), for run, eval, simulate.
+void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o);
 
 }  // namespace visgrasp::cli

@@ -106,6 +106,20 @@ void PrintPlan(const pipeline::RunResult& r) {
         hits.c_str(), g.quality.force_closure ? "force closure" : "NO force closure",
         g.quality.epsilon, g.options.mu, g.options.cone_edges, 1e3 * g.rho_m);
   }
+  if (r.physics) {
+    const physics::PhysicsResult& p = *r.physics;
+    double worst_mm = 0, worst_deg = 0;
+    for (const auto& d : p.directions) {
+      worst_mm = std::max(worst_mm, 1e3 * d.translation_m);
+      worst_deg = std::max(worst_deg, d.rotation_deg);
+    }
+    std::printf(
+        "physics (%s, %s, mu %.2g, %.3g kg, %d hulls): %s%s%s; worst of the six disturbances "
+        "%.1f mm, %.1f deg; %.0f ms\n",
+        physics::ToString(p.model), r.physics_object.c_str(), p.mu, p.mass_kg, p.hulls,
+        physics::ToString(p.verdict), p.reason.empty() ? "" : ": ", p.reason.c_str(), worst_mm,
+        worst_deg, p.sim_time_ms + p.decomposition_ms);
+  }
 }
 
 void PrintTrajectory(const pipeline::RunResult& r) {

@@ -96,6 +96,9 @@ std::vector<Command> AddStageCommands(CLI::App& app, const Globals& g) {
   run->add_flag("--oracle", rn->options.oracle,
                 "with a known object: also the oracle, the best equilateral grasp on the true "
                 "mesh (evaluation.oracle in result.json: epsilon*, epsilon / epsilon*)");
+  run->add_flag("--physics", rn->options.physics,
+                "simulate the grasp in MuJoCo (docs/physics.md): result.json's physics block");
+  AddPhysicsOptions(run, rn->options.physics_options);
   commands.push_back({run, [rn, &g] { return RunStage(*rn, Stage::kTrajectory, g); }});
 
   auto demo_out = std::make_shared<std::string>("out/demo");

@@ -4,6 +4,7 @@
 #include <map>
 #include <mutex>
 
+#include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/mesh/distance.hpp"
 #include "visgrasp/physics/physics.hpp"
@@ -23,7 +24,37 @@ uint64_t Fingerprint(const mesh::TriangleMesh& m, const DecompositionOptions& o)
   add(&o.max_hulls, sizeof o.max_hulls);
   add(&o.resolution, sizeof o.resolution);
   add(&o.max_vertices_per_hull, sizeof o.max_vertices_per_hull);
+  add(&o.convex_fraction, sizeof o.convex_fraction);
   return h;
+}
+
+// The convex hull of the mesh's vertices (qhull): its vertices and volume; empty when degenerate.
+std::vector<Eigen::Vector3d> ConvexHull(const mesh::TriangleMesh& m, double* volume) {
+  std::vector<coordT> coords;
+  for (const auto& v : m.vertices) coords.insert(coords.end(), {v.x(), v.y(), v.z()});
+  internal::Qhull q(3, coords, "Qt");
+  *volume = 0;
+  std::vector<Eigen::Vector3d> out;
+  if (!q.ok()) return out;
+  qhT* qh = q.qh();
+  Eigen::Vector3d inner = Eigen::Vector3d::Zero();
+  for (const auto& v : m.vertices) inner += v;
+  inner /= static_cast<double>(m.vertices.size());
+  // Triangulated (Qt) facets: the volume as tetrahedra from a point inside.
+  facetT* facet;
+  FORALLfacets {
+    Eigen::Vector3d p[3];
+    int k = 0;
+    vertexT *vertex, **vertexp;
+    FOREACHvertex_(facet->vertices) {
+      if (k < 3) p[k] = Eigen::Vector3d(vertex->point[0], vertex->point[1], vertex->point[2]);
+      ++k;
+    }
+    if (k == 3) *volume += std::abs((p[0] - inner).dot((p[1] - inner).cross(p[2] - inner))) / 6;
+  }
+  vertexT* vertex;
+  FORALLvertices { out.emplace_back(vertex->point[0], vertex->point[1], vertex->point[2]); }
+  return out;
 }
 
 std::mutex cache_mutex;
@@ -69,14 +100,27 @@ ConvexDecomposition Decompose(const mesh::TriangleMesh& m, const DecompositionOp
   triangles.reserve(3 * m.triangles.size());
   for (const auto& t : m.triangles)
     for (int k = 0; k < 3; ++k) triangles.push_back(static_cast<uint32_t>(t[k]));
+  // A (nearly) convex object is its own hull: V-HACD would only carve its voxels into pieces.
+  double hull_volume = 0;
+  std::vector<Eigen::Vector3d> hull = ConvexHull(m, &hull_volume);
+  const double volume = std::abs(mesh::Volume(m));
+  ConvexDecomposition d;
+  std::vector<std::pair<Eigen::Vector3d, double>> faces;  // the hulls' face centres and areas
+  if (hull.size() >= 4 && volume >= o.convex_fraction * hull_volume) {
+    d.hulls.push_back(std::move(hull));
+    d.convex = true;
+    d.time_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    Cache().emplace(key, d);
+    return d;
+  }
   VHACD::IVHACD::Parameters p;
   p.m_maxConvexHulls = static_cast<uint32_t>(o.max_hulls);
   p.m_resolution = static_cast<uint32_t>(o.resolution);
   p.m_maxNumVerticesPerCH = static_cast<uint32_t>(o.max_vertices_per_hull);
   p.m_asyncACD = false;
   VHACD::IVHACD* vhacd = VHACD::CreateVHACD();
-  ConvexDecomposition d;
-  std::vector<std::pair<Eigen::Vector3d, double>> faces;  // the hulls' face centres and areas
   const bool ok = vhacd->Compute(points.data(), static_cast<uint32_t>(m.vertices.size()),
                                  triangles.data(), static_cast<uint32_t>(m.triangles.size()), p);
   if (ok) {

@@ -262,6 +262,11 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   Eigen::Quaterniond q0;
   object_pose(&p0, &q0);
   r.squeeze_translation_m = (p0 - p_start).norm();
+  if (r.squeeze_translation_m >= o.max_translation_m) {
+    return fail(PhysicsVerdict::kDropped,
+                "closing and squeezing push the object " + core::ToText(r.squeeze_translation_m) +
+                    " m away (limit " + core::ToText(o.max_translation_m) + " m)");
+  }
   // The squeezed state, restored before each disturbance.
   const std::vector<double> qpos(d->qpos, d->qpos + m->nq), qvel(d->qvel, d->qvel + m->nv),
       act(d->act, d->act + m->na), ctrl(d->ctrl, d->ctrl + m->nu);
@@ -292,9 +297,9 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     object_pose(&p, &q);
     DirectionResult dr;
     dr.axis = names[a];
-    // From the object's pose before the approach: a grasp that pushes it away does not hold it.
-    dr.translation_m = (p - p_start).norm();
-    dr.rotation_deg = q_start.angularDistance(q) * 180 / M_PI;
+    // From the squeezed state's pose.
+    dr.translation_m = (p - p0).norm();
+    dr.rotation_deg = q0.angularDistance(q) * 180 / M_PI;
     dr.held = dr.translation_m < o.max_translation_m && dr.rotation_deg < o.max_rotation_deg;
     if (!dr.held && held) {
       worst = std::string("along ") + names[a] + " the object moves " +

@@ -41,6 +41,11 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
     row.epsilon_star = r.oracle->grasp.quality.epsilon;
     row.epsilon_ratio = row.epsilon_star > 0 ? row.epsilon / row.epsilon_star : 0.0;
   }
+  if (r.physics) {
+    row.physics = true;
+    row.physics_held = r.physics->success();
+    row.physics_verdict = physics::ToString(r.physics->verdict);
+  }
   row.mu = r.options.planning.quality.mu;
   row.cone_edges = r.options.planning.quality.cone_edges;
   if (r.reconstruction_accuracy) {
@@ -156,36 +161,45 @@ std::string BatchCsv(const std::vector<BatchRow>& rows) {
   std::string csv =
       "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
       "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
-      "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio,closes_on_nothing\n";
+      "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio,closes_on_nothing,"
+      "physics\n";
   for (const BatchRow& r : rows) {
     if (r.error) {
       csv += r.c.object + "," + r.c.hand + "," + std::to_string(r.c.fingers) + ",\"" + r.status +
-             "\",,,,,,,,0,,,,,,\n";
+             "\",,,,,,,,0,,,,,,,\n";
       continue;
     }
-    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s,%d\n",
-                  r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
-                  r.reconstruction_steps, r.timing.reconstruction_ms,
-                  r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
-                  r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
-                  r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px, r.true_surface_mean_mm,
-                  r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
-                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing);
+    csv += Format(
+        "%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s,%d,%s\n",
+        r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
+        r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
+        r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
+        1e4 * r.polygon_area_m2, r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px,
+        r.true_surface_mean_mm, r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
+        r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing,
+        r.physics_verdict.c_str());
   }
   return csv;
 }
 
 std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
-  bool oracle = false;
-  for (const BatchRow& r : rows) oracle = oracle || r.oracle;
+  bool oracle = false, physics = false;
+  for (const BatchRow& r : rows) {
+    oracle = oracle || r.oracle;
+    physics = physics || r.physics;
+  }
   std::string md =
       "| object | hand | n_f | status | steps | reconstruction (ms) | plan wall (ms) | "
       "trajectory (ms) | equilateral (deg) | com to plane (mm) | force closure | epsilon | hull "
       "(px) | true surface (mm) |";
-  md += oracle ? " epsilon* | epsilon / epsilon* |\n" : "\n";
+  md += oracle ? " epsilon* | epsilon / epsilon* |" : "";
+  md += physics ? " physics |\n" : "\n";
   md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
-  md += oracle ? "---|---|\n" : "\n";
+  md += oracle ? "---|---|" : "";
+  md += physics ? "---|\n" : "\n";
   const std::string empty_oracle = oracle ? " | |" : "";
+  const std::string empty_physics = physics ? " |" : "";
+  int simulated = 0, held = 0, sure = 0, sure_held = 0;
   int closures = 0, executable_closures = 0, marginal = 0, half = 0, compared = 0, nothing = 0;
   std::vector<double> ratios;
   double mu = 0;
@@ -194,7 +208,7 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
     const std::string object = fs::path(r.c.object).filename().string();
     if (r.error) {
       md += "| " + object + " | " + r.c.hand + " | " + std::to_string(r.c.fingers) + " | " +
-            r.status + " | | | | | | | no | | | |" + empty_oracle + "\n";
+            r.status + " | | | | | | | no | | | |" + empty_oracle + empty_physics + "\n";
       if (oracle) ratios.push_back(0.0), ++compared;
       continue;
     }
@@ -211,13 +225,24 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
         r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
         r.force_closure ? "yes" : "no", r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
     if (r.oracle) {
-      md += Format(" %.4f | %.2f |\n", r.epsilon_star, r.epsilon_ratio);
+      md += Format(" %.4f | %.2f |", r.epsilon_star, r.epsilon_ratio);
       ratios.push_back(r.epsilon_ratio);
       half += r.epsilon_ratio >= 0.5;
       ++compared;
     } else {
-      md += empty_oracle + "\n";
+      md += empty_oracle;
     }
+    if (r.physics) {
+      md += " " + r.physics_verdict + " |";
+      ++simulated;
+      held += r.physics_held;
+      const bool firm = r.force_closure && r.epsilon >= 0.02;
+      sure += firm;
+      sure_held += firm && r.physics_held;
+    } else {
+      md += empty_physics;
+    }
+    md += "\n";
   }
   const double n = std::max<double>(1.0, static_cast<double>(rows.size()));
   md += Format(
@@ -227,6 +252,13 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
       "%d.\n",
       mu, edges, closures, rows.size(), 100.0 * closures / n, executable_closures, rows.size(),
       100.0 * executable_closures / n, marginal, nothing);
+  if (simulated > 0) {
+    md += Format(
+        "Physics (MuJoCo, fingertip spheres, docs/physics.md): held in %d of %d cases (%.0f %%); "
+        "of the force-closure cases with epsilon >= 0.02, %d of %d (%.0f %%).\n",
+        held, simulated, 100.0 * held / simulated, sure_held, sure,
+        100.0 * sure_held / std::max(1, sure));
+  }
   if (!ratios.empty()) {
     std::sort(ratios.begin(), ratios.end());
     const size_t m = ratios.size();

@@ -72,6 +72,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
     timing["planning_search_starts"] = r.planning->search_ms;
   }
   if (r.trajectory) timing["trajectory"] = t.trajectory_ms;
+  if (r.physics) timing["physics"] = t.physics_ms;
   j["timing_ms"] = timing;
   json files = json::object();
   for (const auto& [k, v] : files_written) files[k] = v;
@@ -285,6 +286,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
         {"candidates", o.candidates},
         {"contacts", contacts}};
   }
+  if (r.physics) j["physics"] = json::parse(PhysicsJson(*r.physics, r.physics_object));
   if (r.trajectory) {
     const auto& t = *r.trajectory;
     json tracking = json::array();
@@ -320,6 +322,30 @@ void CreateFolder(const fs::path& dir) {
 }
 
 }  // namespace
+
+std::string PhysicsJson(const physics::PhysicsResult& p, const std::string& object) {
+  json directions = json::array();
+  for (const auto& d : p.directions)
+    directions.push_back({{"axis", d.axis},
+                          {"translation_m", d.translation_m},
+                          {"rotation_deg", d.rotation_deg},
+                          {"held", d.held}});
+  const json j = {{"success", p.success()},
+                  {"verdict", physics::ToString(p.verdict)},
+                  {"reason", p.reason},
+                  {"object", object},
+                  {"model", physics::ToString(p.model)},
+                  {"mu", p.mu},
+                  {"mass_kg", p.mass_kg},
+                  {"directions", directions},
+                  {"initial_penetration_m", p.initial_penetration_m},
+                  {"squeeze_translation_m", p.squeeze_translation_m},
+                  {"hulls", p.hulls},
+                  {"hull_mean_distance_m", p.hull_mean_distance_m},
+                  {"sim_time_ms", p.sim_time_ms},
+                  {"decomposition_ms", p.decomposition_ms}};
+  return j.dump();
+}
 
 std::string ResultJson(const RunResult& r) { return ResultToJson(r, RunFiles(r)).dump(2) + "\n"; }
 

@@ -133,6 +133,7 @@ void DrawFigures(RunResult& r, const hand::HandModel* hand) {
   g.caption = caption;
   r.figures["fig_grasp.png"] = viz::GraspFigure(cam, rec.Mesh(), truth, g);
   if (!r.overlays.empty()) r.figures["fig_silhouettes.png"] = viz::ContactSheet(r.overlays);
+  if (r.physics) r.figures["fig_physics.png"] = viz::PhysicsFigure(*r.physics);
 }
 
 }  // namespace
@@ -202,6 +203,30 @@ void RunOptions::Validate() const {
         .Throw();
   }
   if (last_stage >= Stage::kTrajectory) trajectory.Validate();
+  if (physics) {
+    physics_options.Validate();
+    core::Validator("RunOptions")
+        .Require(last_stage >= Stage::kPlan, "physics", "true", "needs a plan (the plan stage)")
+        .Throw();
+  }
+}
+
+physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
+                                        const std::vector<Eigen::Vector3d>& contacts,
+                                        const std::vector<Eigen::Vector3d>& normals,
+                                        const std::vector<bool>& hit,
+                                        const physics::PhysicsOptions& o) {
+  for (size_t i = 0; i < hit.size(); ++i) {
+    if (hit[i]) continue;
+    physics::PhysicsResult r;
+    r.verdict = physics::PhysicsVerdict::kDropped;
+    r.model = o.model;
+    r.mu = o.mu;
+    r.mass_kg = o.mass_kg;
+    r.reason = "finger " + std::to_string(i) + " closes on nothing: no simulation";
+    return r;
+  }
+  return physics::SimulateGrasp(object, contacts, normals, o);
 }
 
 RunResult Run(const Scene& scene, const RunOptions& options) {
@@ -316,6 +341,20 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
       r.oracle = eval::BestEquilateralGrasp(*truth, views.support_plane, oo);
     }
     r.timing.evaluation_ms += MsSince(t);
+  }
+  if (options.physics && !r.planning->final_plan.positions.empty()) {
+    const auto t = Clock::now();
+    if (truth && r.true_grasp) {
+      const eval::TrueGrasp& g = *r.true_grasp;
+      r.physics = SimulateContacts(*truth, g.positions, g.normals, g.hit, options.physics_options);
+      r.physics_object = "true object";
+    } else {
+      const grasp::SnapshotPlan& p = r.planning->final_plan;
+      r.physics = SimulateContacts(r.reconstruction->Mesh(), p.positions, p.normals, {},
+                                   options.physics_options);
+      r.physics_object = "reconstruction";
+    }
+    r.timing.physics_ms = MsSince(t);
   }
   SetReconstructionStatus(r);
   if (r.status != RunStatus::kCancelled) SetPlanStatus(r, *hand);

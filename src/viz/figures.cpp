@@ -176,4 +176,41 @@ core::Image ContactSheet(const std::vector<core::Image>& tiles, int columns, int
   return FromMat(sheet);
 }
 
+core::Image PhysicsFigure(const physics::PhysicsResult& r) {
+  const int w = 720, h = 360, top = 50, bottom = 300;
+  cv::Mat img(h, w, CV_8UC3, cv::Scalar(250, 250, 250));
+  std::string title = std::string("physics (") + physics::ToString(r.model) + ", mu " +
+                      core::ToText(r.mu) + ", " + core::ToText(r.mass_kg) +
+                      " kg): " + physics::ToString(r.verdict);
+  Label(img, title, cv::Point(12, 24), 0.55);
+  // Two panels: translation (limit 20 mm) and rotation (limit 15 deg), each scaled to 1.5 times
+  // its limit or to the largest value.
+  const double limits[2] = {1e3 * 0.02, 15.0};
+  const char* units[2] = {"translation (mm)", "rotation (deg)"};
+  for (int panel = 0; panel < 2; ++panel) {
+    const int x0 = 40 + panel * 350, x1 = x0 + 300;
+    double top_value = 1.5 * limits[panel];
+    for (const auto& d : r.directions)
+      top_value = std::max(top_value, panel == 0 ? 1e3 * d.translation_m : d.rotation_deg);
+    auto y_of = [&](double v) {
+      return static_cast<int>(std::lround(bottom - (bottom - top) * v / top_value));
+    };
+    cv::line(img, cv::Point(x0, bottom), cv::Point(x1, bottom), cv::Scalar(60, 60, 60), 1);
+    cv::line(img, cv::Point(x0, y_of(limits[panel])), cv::Point(x1, y_of(limits[panel])),
+             cv::Scalar(220, 40, 40), 1, cv::LINE_AA);
+    Label(img, std::string(units[panel]) + ", limit " + core::ToText(limits[panel]),
+          cv::Point(x0, bottom + 45), 0.45);
+    for (size_t k = 0; k < r.directions.size(); ++k) {
+      const auto& d = r.directions[k];
+      const double v = panel == 0 ? 1e3 * d.translation_m : d.rotation_deg;
+      const int bx = x0 + 10 + static_cast<int>(k) * 48;
+      cv::rectangle(img, cv::Point(bx, y_of(v)), cv::Point(bx + 30, bottom),
+                    d.held ? cv::Scalar(40, 120, 170) : cv::Scalar(200, 40, 40), cv::FILLED);
+      Label(img, d.axis, cv::Point(bx + 2, bottom + 20), 0.45);
+    }
+  }
+  if (r.directions.empty()) Label(img, r.reason.substr(0, 90), cv::Point(12, 180), 0.45);
+  return FromMat(img);
+}
+
 }  // namespace visgrasp::viz

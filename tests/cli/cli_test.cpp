@@ -428,13 +428,91 @@ TEST(Cli, EvalWritesATableAndASummary) {
   EXPECT_NE(md.find("| sphere | radial3 | 3 | ok |"), std::string::npos) << md;
   EXPECT_NE(md.find("1 of 1 cases (100 %)"), std::string::npos) << md;  // the sphere closes
   // Every finger's guarded close meets the sphere: the last column and the summary say 0.
-  EXPECT_NE(csv.find("closes_on_nothing\n"), std::string::npos) << csv;
-  EXPECT_EQ(csv.substr(csv.size() - 3), ",0\n") << csv;
+  EXPECT_NE(csv.find("closes_on_nothing,physics\n"), std::string::npos) << csv;
+  EXPECT_EQ(csv.substr(csv.size() - 4), ",0,\n") << csv;  // no simulation without --physics
   EXPECT_NE(md.find("a finger closing on nothing (to the end of its guarded close): 0."),
             std::string::npos)
       << md;
   EXPECT_TRUE(fs::exists(dir + "/e/sphere-radial3-3/result.json"));
   EXPECT_NE(o.out.find("[1/1] sphere, radial3, 3 fingers"), std::string::npos) << o.out;
+}
+
+// run --physics simulates the grasp on the true sphere (result.json's physics block, the
+// figure); simulate on the folder gives the same verdict from its files and writes physics.json;
+// eval --physics adds the column and the summary's rate.
+TEST(Cli, PhysicsSaysWhetherTheGraspHolds) {
+  const std::string dir = testing::TempDir("cli_physics");
+  const Outcome o = RunCli(
+      "run --object sphere --num-views 8 --hand radial3 --fingers 3 "
+      "--physics --out " +
+      dir + "/r");
+  ASSERT_EQ(o.code, 0) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/r/result.json"));
+  const nlohmann::json& p = r["physics"];
+  EXPECT_EQ(p["success"], true) << p.dump();
+  EXPECT_EQ(p["object"], "true object");
+  EXPECT_EQ(p["model"], "fingertips");
+  EXPECT_EQ(p["mu"], 0.5);
+  EXPECT_EQ(p["mass_kg"], 0.1);
+  ASSERT_EQ(p["directions"].size(), 6u);
+  for (const auto& d : p["directions"]) {
+    EXPECT_LT(d["translation_m"].get<double>(), 0.02) << d.dump();
+    EXPECT_LT(d["rotation_deg"].get<double>(), 15.0) << d.dump();
+  }
+  EXPECT_LE(p["initial_penetration_m"].get<double>(), 0.003);
+  EXPECT_TRUE(r["timing_ms"].contains("physics"));
+  EXPECT_TRUE(fs::exists(dir + "/r/fig_physics.png"));
+  EXPECT_NE(o.out.find("physics (fingertips, true object, mu 0.5, 0.1 kg"), std::string::npos)
+      << o.out;
+  const Outcome s = RunCli("simulate " + dir + "/r");
+  ASSERT_EQ(s.code, 0) << s.out;
+  const nlohmann::json q = nlohmann::json::parse(Slurp(dir + "/r/physics.json"));
+  EXPECT_EQ(q["success"], true);
+  EXPECT_EQ(q["verdict"], "held");
+  // The mesh read back from object.ply (single precision) moves the numbers by a hair only.
+  for (size_t k = 0; k < 6; ++k)
+    EXPECT_NEAR(q["directions"][k]["translation_m"].get<double>(),
+                p["directions"][k]["translation_m"].get<double>(), 1e-3);
+  const Outcome e =
+      RunCli("eval --objects sphere --hands radial3 --no-oracle --physics --out " + dir + "/e");
+  ASSERT_EQ(e.code, 0) << e.out;
+  const std::string csv = Slurp(dir + "/e/eval.csv");
+  EXPECT_EQ(csv.substr(csv.size() - 6), ",held\n") << csv;
+  EXPECT_NE(Slurp(dir + "/e/eval.md").find("held in 1 of 1 cases (100 %)"), std::string::npos);
+}
+
+TEST(Cli, SimulateBadInputExitsTwoNamingTheFile) {
+  const std::string dir = testing::TempDir("cli_simulate_bad");
+  Outcome o = RunCli("simulate " + dir + "/none");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find(dir + "/none/result.json: no such file"), std::string::npos) << o.out;
+  EXPECT_EQ(Lines(o.out), 1) << o.out;
+  fs::create_directories(dir + "/bad");
+  std::ofstream(dir + "/bad/result.json") << "{ not json";
+  o = RunCli("simulate " + dir + "/bad");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find(dir + "/bad/result.json: json"), std::string::npos) << o.out;
+  std::ofstream(dir + "/bad/result.json") << R"({"format": "visgrasp.result/1"})";
+  o = RunCli("simulate " + dir + "/bad");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find("grasp = missing: the run has no planned grasp"), std::string::npos)
+      << o.out;
+  std::ofstream(dir + "/bad/result.json")
+      << R"({"grasp": {"contacts": [{"position": [0, 0], "normal": [1, 0, 0]}]}})";
+  o = RunCli("simulate " + dir + "/bad");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find("contacts[0].position = [0,0]: expected [x, y, z]"), std::string::npos)
+      << o.out;
+  std::ofstream(dir + "/bad/result.json")
+      << R"({"grasp": {"contacts": [{"position": [0, 0, 0], "normal": [1, 0, 0]}]}})";
+  o = RunCli("simulate " + dir + "/bad");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find(dir + "/bad/reconstruction.ply: no such file"), std::string::npos) << o.out;
+  o = RunCli("simulate " + dir + "/bad --hand-model full");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.out.find("the full hand model is not implemented yet"), std::string::npos) << o.out;
+  o = RunCli("simulate " + dir + "/bad --object-mass -1");
+  EXPECT_EQ(o.code, 2) << o.out;
 }
 
 TEST(Cli, AMinimumOvershootBeyondTheGuardedCloseIsExitTwo) {

@@ -76,7 +76,9 @@ TEST(Physics, WithoutFrictionTheBoxSlipsOut) {
                     {Vector3d::UnitX(), -Vector3d::UnitX()}, o);
   EXPECT_EQ(r.verdict, PhysicsVerdict::kDropped);
   for (const auto& d : r.directions)
-    if (d.axis == "+y" || d.axis == "-z") EXPECT_FALSE(d.held) << d.axis;
+    if (d.axis == "+y" || d.axis == "-z") {
+      EXPECT_FALSE(d.held) << d.axis;
+    }
 }
 
 // Contacts 1 cm inside the box: the fingertip spheres start 1 cm deep, over the 3 mm limit.

@@ -21,16 +21,21 @@ struct ConvexDecomposition {
   double mean_distance_m = 0, max_distance_m = 0;
   double time_ms = 0;  ///< of the decomposition (0 when it came from the cache)
   bool cached = false;
+  bool convex = false;  ///< the mesh filled its convex hull (DecompositionOptions::convex_fraction)
 };
 
 struct DecompositionOptions {
   int max_hulls = 16;
   int resolution = 100000;  ///< voxels
   int max_vertices_per_hull = 64;
+  /// A mesh whose volume is at least this fraction of its convex hull's is that hull (one
+  /// piece, no V-HACD: a box, a can, a bottle without its neck's waist).
+  double convex_fraction = 0.97;
   void Validate() const;
 };
 
-/// \brief V-HACD's decomposition of a closed mesh, cached in the process by the mesh's content
+/// \brief The convex pieces of a closed mesh: its convex hull when it fills it, else V-HACD's
+/// decomposition. Cached in the process by the mesh's content
 /// (vertices, triangles) and the options, so that a batch decomposes each object once.
 /// Thread-safe. Throws core::Error for an empty mesh or a failed decomposition.
 ConvexDecomposition Decompose(const mesh::TriangleMesh& mesh,
@@ -63,6 +68,7 @@ struct PhysicsOptions {
 
 struct DirectionResult {
   std::string axis;  ///< "+x", "-x", ...
+  /// Of the object at the end of the disturbance, from its squeezed pose.
   double translation_m = 0, rotation_deg = 0;
   bool held = false;
 };
@@ -78,7 +84,8 @@ struct PhysicsResult {
   double mu = 0.5, mass_kg = 0.1;
   std::vector<DirectionResult> directions;
   double initial_penetration_m = 0;  ///< the largest, fingertip spheres at the planned grasp
-  /// Of the object during the approach and squeeze (a grasp that pushes it away), m.
+  /// Of the object during the approach and squeeze, m: from max_translation_m on the grasp
+  /// pushes the object away and is not held (no disturbance is tried).
   double squeeze_translation_m = 0;
   int hulls = 0;
   double hull_mean_distance_m = 0;

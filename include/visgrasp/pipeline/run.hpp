@@ -16,6 +16,7 @@
 #include "visgrasp/eval/oracle.hpp"
 #include "visgrasp/eval/reconstruction.hpp"
 #include "visgrasp/hand/hand_model.hpp"
+#include "visgrasp/physics/physics.hpp"
 #include "visgrasp/pipeline/plan.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -76,6 +77,11 @@ struct RunOptions {
   /// 0.1-0.5 s per case.
   bool oracle = false;
   eval::OracleOptions oracle_options;
+  /// Simulate the grasp (physics/physics.hpp, docs/physics.md): on the true object when the
+  /// scene has it, at the contacts where the fingers close onto it, else on the reconstruction
+  /// at the planned contacts. Needs a plan.
+  bool physics = false;
+  physics::PhysicsOptions physics_options;
   OutputOptions outputs;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
@@ -95,6 +101,7 @@ struct RunTimings {
   double trajectory_ms = 0;
   double evaluation_ms = 0;  ///< reconstruction accuracy and the grasp on the true object
   double figures_ms = 0;
+  double physics_ms = 0;  ///< the simulations and the object's decomposition
   double total_ms = 0;
 };
 
@@ -116,8 +123,10 @@ struct RunResult {
   std::optional<PlanningResult> planning;  ///< its reconstruction is moved to `reconstruction`
   std::string hand_name;                   ///< the hand that planned, when a plan ran
   std::optional<traj::Trajectory> trajectory;
-  std::optional<eval::TrueGrasp> true_grasp;   ///< the grasp closed onto the true object
-  std::optional<eval::OracleGrasp> oracle;     ///< with options.oracle and the truth
+  std::optional<eval::TrueGrasp> true_grasp;      ///< the grasp closed onto the true object
+  std::optional<eval::OracleGrasp> oracle;        ///< with options.oracle and the truth
+  std::optional<physics::PhysicsResult> physics;  ///< with options.physics and a plan
+  std::string physics_object;  ///< what was simulated: "true object" or "reconstruction"
   std::optional<mesh::TriangleMesh> object;    ///< the true object, world frame, when known
   std::vector<core::Image> overlays;           ///< per view, with outputs.silhouette_overlays
   std::map<std::string, core::Image> figures;  ///< file name -> figure, with outputs.figures
@@ -144,6 +153,18 @@ void WriteRunDirectory(const std::string& dir, const RunResult& result);
 /// result.json's content (format "visgrasp.result/1", docs/results.md) with the files that
 /// `WriteRunDirectory` writes, as JSON text.
 std::string ResultJson(const RunResult& result);
+
+/// \brief The grasp at `contacts` (outward `normals`) on `object` in the physics simulator; a
+/// contact whose finger met nothing (`hit[i]` false; `hit` may be empty: all met) makes the
+/// grasp not held without a simulation (the reason names the finger).
+physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
+                                        const std::vector<Eigen::Vector3d>& contacts,
+                                        const std::vector<Eigen::Vector3d>& normals,
+                                        const std::vector<bool>& hit,
+                                        const physics::PhysicsOptions& options);
+
+/// result.json's "physics" block (and physics.json's content, with `object`).
+std::string PhysicsJson(const physics::PhysicsResult& r, const std::string& object);
 
 /// Writes a scene's views (views.yaml, images/, masks/) and, when known, object.ply.
 void WriteScene(const std::string& dir, const Scene& scene);
@@ -181,6 +202,9 @@ struct BatchRow {
   double true_surface_mean_mm = 0;
   double mu = 0;
   int cone_edges = 0;
+  bool physics = false;       ///< the simulation ran (options.physics and a plan)
+  bool physics_held = false;  ///< its verdict
+  std::string physics_verdict;
 };
 
 struct BatchOptions {

@@ -12,6 +12,7 @@
 #include "visgrasp/camera/camera.hpp"
 #include "visgrasp/core/image.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/physics/physics.hpp"
 #include "visgrasp/recon/surface.hpp"
 
 namespace visgrasp::viz {
@@ -46,5 +47,10 @@ core::Image GraspFigure(const camera::Camera& camera, const mesh::TriangleMesh& 
 /// `tile_width` pixels.
 core::Image ContactSheet(const std::vector<core::Image>& tiles, int columns = 4,
                          int tile_width = 320);
+
+/// The object's displacement under each disturbance of a physics run (physics/physics.hpp):
+/// per direction its translation (mm) and rotation (deg) as bars, the limits as lines, the
+/// verdict as the title.
+core::Image PhysicsFigure(const physics::PhysicsResult& result);
 
 }  // namespace visgrasp::viz

@@ -1,0 +1,121 @@
+// visgrasp simulate RUN_DIR: the run folder's grasp in the physics simulator (docs/physics.md),
+// written to RUN_DIR/physics.json; exit 0 when the grasp holds, 1 when it does not, 2 for bad
+// input.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "options.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/core/image.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/run.hpp"
+#include "visgrasp/viz/figures.hpp"
+
+namespace visgrasp::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct SimulateFlags {
+  std::string dir;
+  physics::PhysicsOptions options;
+};
+
+Eigen::Vector3d Vec3(const json& v, const std::string& file, const std::string& field) {
+  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
+    throw core::Error(core::ErrorKind::kParse, file, field, v.dump(), "expected [x, y, z]");
+  return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
+int RunSimulate(const SimulateFlags& f, const Globals& g) {
+  f.options.Validate();
+  const std::string path = (fs::path(f.dir) / "result.json").string();
+  std::ifstream in(path);
+  if (!in) core::ThrowIo(path, "no such file (the folder of a plan or run)");
+  json j;
+  try {
+    in >> j;
+  } catch (const json::exception& e) {
+    core::ThrowParse(path, "json", e.what());
+  }
+  // On the true object where the run closed the fingers onto it, else on the reconstruction at
+  // the planned contacts.
+  const json* contacts = nullptr;
+  std::string object, mesh_file;
+  const bool truth = j.contains("evaluation") && j["evaluation"].contains("true_object") &&
+                     fs::exists(fs::path(f.dir) / "object.ply");
+  if (truth) {
+    contacts = &j["evaluation"]["true_object"]["contacts"];
+    object = "true object";
+    mesh_file = (fs::path(f.dir) / "object.ply").string();
+  } else {
+    if (!j.contains("grasp") || !j["grasp"].contains("contacts"))
+      throw core::Error(core::ErrorKind::kParse, path, "grasp", "missing",
+                        "the run has no planned grasp (visgrasp plan or run)");
+    contacts = &j["grasp"]["contacts"];
+    object = "reconstruction";
+    mesh_file = (fs::path(f.dir) / "reconstruction.ply").string();
+  }
+  if (!contacts->is_array() || contacts->empty())
+    throw core::Error(core::ErrorKind::kParse, path,
+                      truth ? "evaluation.true_object.contacts" : "grasp.contacts",
+                      contacts->dump(), "expected a list of contacts");
+  std::vector<Eigen::Vector3d> positions, normals;
+  std::vector<bool> hit;
+  for (size_t i = 0; i < contacts->size(); ++i) {
+    const json& c = (*contacts)[i];
+    const std::string field = "contacts[" + std::to_string(i) + "]";
+    if (!c.is_object() || !c.contains("position") || !c.contains("normal"))
+      throw core::Error(core::ErrorKind::kParse, path, field, c.dump(),
+                        "expected {position, normal}");
+    positions.push_back(Vec3(c["position"], path, field + ".position"));
+    normals.push_back(Vec3(c["normal"], path, field + ".normal"));
+    hit.push_back(!c.contains("hit") || c["hit"].get<bool>());
+  }
+  if (!fs::exists(mesh_file)) core::ThrowIo(mesh_file, "no such file (the object to simulate)");
+  const mesh::TriangleMesh mesh = mesh::LoadMesh(mesh_file);
+  const physics::PhysicsResult r =
+      pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
+  const std::string out = (fs::path(f.dir) / "physics.json").string();
+  {
+    std::ofstream o(out);
+    if (!o) core::ThrowIo(out, "cannot open for writing");
+    o << json::parse(pipeline::PhysicsJson(r, object)).dump(2) << "\n";
+    if (!o) core::ThrowIo(out, "write failed");
+  }
+  const std::string figure = (fs::path(f.dir) / "fig_physics.png").string();
+  core::WriteImage(figure, viz::PhysicsFigure(r));
+  if (!g.quiet) {
+    std::printf("physics (%s, %s, mu %.2g, %.3g kg, %d hull%s %.1f mm out of it): %s%s%s\n",
+                physics::ToString(r.model), object.c_str(), r.mu, r.mass_kg, r.hulls,
+                r.hulls == 1 ? "" : "s", 1e3 * r.hull_mean_distance_m, physics::ToString(r.verdict),
+                r.reason.empty() ? "" : ": ", r.reason.c_str());
+    for (const auto& d : r.directions)
+      std::printf("  force along %s: moves %.1f mm, turns %.1f deg: %s\n", d.axis.c_str(),
+                  1e3 * d.translation_m, d.rotation_deg, d.held ? "held" : "NOT held");
+    std::printf("wrote %s and %s (%.0f ms of simulation, %.0f ms of decomposition)\n", out.c_str(),
+                figure.c_str(), r.sim_time_ms, r.decomposition_ms);
+  }
+  return r.success() ? 0 : 1;
+}
+
+}  // namespace
+
+Command AddSimulateCommand(CLI::App& app, const Globals& g) {
+  auto f = std::make_shared<SimulateFlags>();
+  auto* cmd = app.add_subcommand(
+      "simulate",
+      "a run folder's grasp in the MuJoCo simulator (docs/physics.md): on object.ply at the "
+      "contacts where the fingers closed onto it, else on reconstruction.ply at the planned "
+      "contacts; writes RUN_DIR/physics.json; exit 0 held, 1 not held, 2 bad input");
+  cmd->add_option("RUN_DIR", f->dir, "the folder of a plan or run (its result.json)")->required();
+  AddPhysicsOptions(cmd, f->options);
+  return {cmd, [f, &g] { return RunSimulate(*f, g); }};
+}
+
+}  // namespace visgrasp::cli
