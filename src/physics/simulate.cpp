@@ -183,7 +183,13 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     const int f = mj_findFileVFS(vfs.get(), "visgrasp.xml");
     std::memcpy(vfs->filedata[f], xml.data(), xml.size());
     char error[1000] = "";
-    model.reset(mj_loadXML("visgrasp.xml", vfs.get(), error, sizeof error));
+    {
+      // MuJoCo's XML compiler keeps its last model in a global: one load at a time (a batch
+      // simulates its cases in several threads).
+      static std::mutex load_mutex;
+      std::lock_guard<std::mutex> lock(load_mutex);
+      model.reset(mj_loadXML("visgrasp.xml", vfs.get(), error, sizeof error));
+    }
     mj_deleteVFS(vfs.get());
     if (!model) {
       throw core::Error(core::ErrorKind::kInvalidInput, "", "mujoco", "model", error);
