@@ -267,6 +267,23 @@ void WriteObj(const std::string& path, const TriangleMesh& mesh) {
   if (!f) core::ThrowIo(path, "write failed");
 }
 
+bool Contains(const TriangleMesh& m, const Eigen::Vector3d& p) {
+  // Three skew rays vote: a ray through an edge or a vertex can miscount, three rarely all do.
+  const Eigen::Vector3d rays[3] = {Eigen::Vector3d(0.3137, 0.1741, 0.9334).normalized(),
+                                   Eigen::Vector3d(-0.6411, 0.4423, 0.6271).normalized(),
+                                   Eigen::Vector3d(0.2213, -0.8519, -0.4747).normalized()};
+  int votes = 0;
+  for (const Eigen::Vector3d& ray : rays) {
+    int crossings = 0;
+    for (const auto& t : m.triangles)
+      crossings += RayTriangleDistance(p, ray, m.vertices[static_cast<size_t>(t[0])],
+                                       m.vertices[static_cast<size_t>(t[1])],
+                                       m.vertices[static_cast<size_t>(t[2])]) >= 0;
+    votes += crossings % 2;
+  }
+  return votes >= 2;
+}
+
 RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                 double max_distance) {
   RayHit best;

@@ -148,18 +148,9 @@ ConvexDecomposition Decompose(const mesh::TriangleMesh& m, const DecompositionOp
   // over the face centres outside the mesh; a piece's faces inside the object are no error, a
   // single hull's faces across a cavity are).
   const mesh::MeshDistance distance(m);
-  const Eigen::Vector3d ray = Eigen::Vector3d(0.31, 0.17, 0.93).normalized();
-  auto inside = [&](const Eigen::Vector3d& x) {  // parity of the crossings along a skew ray
-    int crossings = 0;
-    for (const auto& t : m.triangles)
-      crossings += mesh::RayTriangleDistance(x, ray, m.vertices[static_cast<size_t>(t[0])],
-                                             m.vertices[static_cast<size_t>(t[1])],
-                                             m.vertices[static_cast<size_t>(t[2])]) >= 0;
-    return crossings % 2 == 1;
-  };
   double area = 0;
   for (const auto& [x, a] : faces) {
-    const double e = inside(x) ? 0.0 : distance.Distance(x);
+    const double e = mesh::Contains(m, x) ? 0.0 : distance.Distance(x);
     d.mean_distance_m += a * e;
     d.max_distance_m = std::max(d.max_distance_m, e);
     area += a;

@@ -10,6 +10,7 @@
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/core/log.hpp"
+#include "visgrasp/mesh/distance.hpp"
 #include "visgrasp/physics/physics.hpp"
 
 namespace visgrasp::physics {
@@ -200,8 +201,7 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   mjData* d = data.get();
   const int object_body = mj_name2id(m, mjOBJ_BODY, "object");
   const int object_qpos = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "object")];
-  // Fingertip i's slide joints are joints 1 + 3 i .. 3 + 3 i, actuators 3 i .. 3 i + 2.
-  auto tip_qpos = [&](size_t i, int k) { return m->jnt_qposadr[1 + 3 * static_cast<int>(i) + k]; };
+  // Fingertip i's servos are actuators 3 i .. 3 i + 2.
   auto set_targets = [&](const std::vector<Vector3d>& world) {
     for (size_t i = 0; i < n; ++i)
       for (int k = 0; k < 3; ++k)
@@ -225,16 +225,17 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     return r;
   };
 
-  // The initial penetration: the spheres at the planned grasp, the object at rest.
-  mj_resetData(m, d);
-  for (size_t i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) d->qpos[tip_qpos(i, k)] = grasp[i][k] - pregrasp[i][k];
-  mj_forward(m, d);
-  for (int c = 0; c < d->ncon; ++c) {
-    const mjContact& con = d->contact[c];
-    const bool object1 = m->geom_bodyid[con.geom1] == object_body;
-    const bool object2 = m->geom_bodyid[con.geom2] == object_body;
-    if (object1 != object2) r.initial_penetration_m = std::max(r.initial_penetration_m, -con.dist);
+  // The initial penetration: the spheres at the planned grasp against the object's mesh itself
+  // (its convex pieces stand out of it by up to millimetres where it is not convex; the
+  // approach, from 2 cm out, meets them there).
+  {
+    const mesh::MeshDistance distance(object);
+    for (size_t i = 0; i < n; ++i) {
+      const double e = distance.Distance(grasp[i]);
+      const double depth =
+          mesh::Contains(object, grasp[i]) ? o.tip_radius_m + e : o.tip_radius_m - e;
+      r.initial_penetration_m = std::max(r.initial_penetration_m, depth);
+    }
   }
   if (r.initial_penetration_m > o.max_penetration_m) {
     return fail(PhysicsVerdict::kPenetration,

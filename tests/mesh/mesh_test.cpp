@@ -32,6 +32,16 @@ TEST(Mesh, BoxVolumeCentreAreaExact) {
   EXPECT_NEAR(Volume(flipped), -0.006, 1e-15);
 }
 
+// Inside a closed box, and not outside it or just beyond a face.
+TEST(Mesh, ContainsTellsInsideFromOutside) {
+  const TriangleMesh m = BoxMesh(0.1, 0.2, 0.3);
+  EXPECT_TRUE(Contains(m, {0.05, 0.1, 0.15}));
+  EXPECT_TRUE(Contains(m, {0.001, 0.199, 0.299}));
+  EXPECT_FALSE(Contains(m, {0.05, 0.1, 0.301}));
+  EXPECT_FALSE(Contains(m, {-0.001, 0.1, 0.15}));
+  EXPECT_FALSE(Contains(m, {0.5, 0.5, 0.5}));
+}
+
 TEST(Mesh, RescaleOntoTable) {
   TriangleMesh m = BoxMesh(4, 2, 1);
   Translate(m, {10, -3, 5});

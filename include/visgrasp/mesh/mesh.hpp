@@ -54,6 +54,9 @@ double SurfaceArea(const TriangleMesh& mesh);
 /// \brief Signed enclosed volume by the divergence theorem (positive for an outward-oriented
 /// closed surface), m³. Meaningful for closed surfaces only.
 double Volume(const TriangleMesh& mesh);
+/// Whether `p` is inside a closed mesh: the parity of its crossings along three fixed skew rays,
+/// by majority (brute force over the triangles).
+bool Contains(const TriangleMesh& mesh, const Eigen::Vector3d& p);
 /// Centre of mass of the enclosed solid of uniform density (closed surfaces only).
 Eigen::Vector3d SolidCentreOfMass(const TriangleMesh& mesh);
 
