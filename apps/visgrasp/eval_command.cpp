@@ -33,13 +33,6 @@ struct EvalFlags {
   std::string out;
 };
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!f) core::ThrowIo(path, "cannot open for writing");
-  f << text;
-  if (!f) core::ThrowIo(path, "write failed");
-}
-
 // The object list with the development set's names expanded: dev:N (the first N generated
 // objects), dev-tuning:N and dev-held-out:N (the first N of each half).
 std::vector<std::string> ExpandObjects(const std::vector<std::string>& objects) {

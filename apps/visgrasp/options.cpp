@@ -1,5 +1,8 @@
 #include "options.hpp"
 
+#include <fstream>
+
+#include "visgrasp/core/error.hpp"
 #include "visgrasp/scene/objects.hpp"
 
 namespace visgrasp::cli {
@@ -205,6 +208,13 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   o.planning.every_snapshot = !newest;
   o.planning.search.enabled = !no_fallback && !paper;
   return o;
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f) core::ThrowIo(path, "cannot open for writing");
+  f << text;
+  if (!f) core::ThrowIo(path, "write failed");
 }
 
 void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {

@@ -49,6 +49,9 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o);
 void AddReconOptions(CLI::App* cmd, StageFlags& f);
 void AddPlanOptions(CLI::App* cmd, StageFlags& f);
 void AddTrajOptions(CLI::App* cmd, traj::TrajectoryOptions& o);
+/// Writes `text` to `path`; throws core::Error (I/O) naming the file.
+void WriteText(const std::string& path, const std::string& text);
+
 /// The simulator's options (--object-mass, --physics-mu, --hand-model), for run, eval, simulate.
 void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o);
 

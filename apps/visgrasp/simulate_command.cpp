@@ -82,12 +82,7 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
   const physics::PhysicsResult r =
       pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
   const std::string out = (fs::path(f.dir) / "physics.json").string();
-  {
-    std::ofstream o(out);
-    if (!o) core::ThrowIo(out, "cannot open for writing");
-    o << json::parse(pipeline::PhysicsJson(r, object)).dump(2) << "\n";
-    if (!o) core::ThrowIo(out, "write failed");
-  }
+  WriteText(out, json::parse(pipeline::PhysicsJson(r, object)).dump(2) + "\n");
   const std::string figure = (fs::path(f.dir) / "fig_physics.png").string();
   core::WriteImage(figure, viz::PhysicsFigure(r));
   if (!g.quiet) {
