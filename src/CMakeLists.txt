@@ -30,6 +30,8 @@ add_library(visgrasp SHARED
   eval/grasp_quality.cpp
   eval/oracle.cpp
   physics/decompose.cpp
+  physics/hand_sim.cpp
+  physics/mujoco_model.cpp
   physics/simulate.cpp
   physics/vhacd.cpp
 )

@@ -16,6 +16,7 @@ set(VISGRASP_TESTS
   grasp/planner_test.cpp
   grasp/hand_barrier_test.cpp
   physics/physics_test.cpp
+  physics/hand_physics_test.cpp
   traj/trajectory_test.cpp
   eval/grasp_quality_test.cpp
   eval/oracle_test.cpp

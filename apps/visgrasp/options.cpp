@@ -233,8 +233,8 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
            o.model =
                v == "full" ? physics::HandModelKind::kFull : physics::HandModelKind::kFingertips;
          },
-         "fingertips (spheres on position servos) or full (the URDF hand: not implemented yet, "
-         "refused)")
+         "fingertips (spheres on position servos at the contacts) or full (the URDF hand's "
+         "collision geometry on joint servos, palm welded at the planned wrist)")
       ->check(CLI::IsMember({"fingertips", "full"}))
       ->default_str("fingertips");
 }

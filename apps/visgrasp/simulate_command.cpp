@@ -23,6 +23,7 @@ using nlohmann::json;
 
 struct SimulateFlags {
   std::string dir;
+  std::string hand;  // the full hand model's hand; empty: the one result.json names
   physics::PhysicsOptions options;
 };
 
@@ -30,6 +31,76 @@ Eigen::Vector3d Vec3(const json& v, const std::string& file, const std::string& 
   if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
     throw core::Error(core::ErrorKind::kParse, file, field, v.dump(), "expected [x, y, z]");
   return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
+const json& Field(const json& j, const std::string& key, const std::string& file,
+                  const std::string& field) {
+  if (!j.is_object() || !j.contains(key))
+    throw core::Error(core::ErrorKind::kParse, file, field, "missing",
+                      "the full hand model needs the plan's hand check (visgrasp plan or run)");
+  return j[key];
+}
+
+// The plan's kinematic check as result.json records it (grasp.wrist_pose, grasp.hand.fingers).
+grasp::HandCheck ReadHandCheck(const json& j, const std::string& path, const hand::HandModel& hand,
+                               std::vector<Eigen::Vector3d>* normals) {
+  grasp::HandCheck c;
+  const json& g = Field(j, "grasp", path, "grasp");
+  const json& wrist = Field(g, "wrist_pose", path, "grasp.wrist_pose");
+  const json& rot = Field(wrist, "rotation_xyzw", path, "grasp.wrist_pose.rotation_xyzw");
+  if (!rot.is_array() || rot.size() != 4 || !rot[0].is_number() || !rot[1].is_number() ||
+      !rot[2].is_number() || !rot[3].is_number())
+    throw core::Error(core::ErrorKind::kParse, path, "grasp.wrist_pose.rotation_xyzw", rot.dump(),
+                      "expected [x, y, z, w]");
+  const Eigen::Quaterniond q(rot[3].get<double>(), rot[0].get<double>(), rot[1].get<double>(),
+                             rot[2].get<double>());
+  if (!(q.norm() > 1e-9))
+    throw core::Error(core::ErrorKind::kParse, path, "grasp.wrist_pose.rotation_xyzw", rot.dump(),
+                      "not a rotation");
+  c.T_world_palm.linear() = q.normalized().toRotationMatrix();
+  c.T_world_palm.translation() =
+      Vec3(Field(wrist, "translation", path, "grasp.wrist_pose.translation"), path,
+           "grasp.wrist_pose.translation");
+  const json& fingers =
+      Field(Field(g, "hand", path, "grasp.hand"), "fingers", path, "grasp.hand.fingers");
+  const json& contacts = Field(g, "contacts", path, "grasp.contacts");
+  if (!fingers.is_array() || !contacts.is_array() || fingers.size() != contacts.size())
+    throw core::Error(core::ErrorKind::kParse, path, "grasp.hand.fingers",
+                      fingers.dump().substr(0, 80), "expected one per contact");
+  for (size_t i = 0; i < fingers.size(); ++i) {
+    const std::string field = "grasp.hand.fingers[" + std::to_string(i) + "]";
+    const json& f = fingers[i];
+    const json& fi = Field(f, "finger", path, field + ".finger");
+    if (!fi.is_number_integer() || fi.get<int>() < 0 ||
+        fi.get<int>() >= static_cast<int>(hand.size()))
+      throw core::Error(core::ErrorKind::kParse, path, field + ".finger", fi.dump(),
+                        "not a finger of " + hand.source);
+    c.fingers.push_back(fi.get<int>());
+    const json& cl = f.is_object() && f.contains("closing") ? f["closing"] : json();
+    grasp::FingerClosing closing;
+    closing.contact_reached = cl.is_object() && cl.value("contact_reached", false);
+    if (closing.contact_reached) {
+      for (const auto& p : Field(cl, "path", path, field + ".closing.path"))
+        closing.path.push_back(Vec3(p, path, field + ".closing.path"));
+      closing.contact_index =
+          Field(cl, "contact_index", path, field + ".closing.contact_index").get<size_t>();
+      const json& qc = Field(cl, "q_contact", path, field + ".closing.q_contact");
+      const int dofs = hand.fingers[static_cast<size_t>(c.fingers.back())].dofs();
+      if (!qc.is_array() || static_cast<int>(qc.size()) != dofs ||
+          closing.contact_index >= closing.path.size())
+        throw core::Error(
+            core::ErrorKind::kParse, path, field + ".closing.q_contact", qc.dump(),
+            "expected " + std::to_string(dofs) + " joint values and a contact on the path");
+      closing.q_contact.resize(dofs);
+      for (int k = 0; k < dofs; ++k)
+        closing.q_contact[k] = qc[static_cast<size_t>(k)].get<double>();
+    }
+    c.closing.push_back(closing);
+    normals->push_back(
+        Vec3(Field(contacts[i], "normal", path, "grasp.contacts[" + std::to_string(i) + "].normal"),
+             path, "grasp.contacts[" + std::to_string(i) + "].normal"));
+  }
+  return c;
 }
 
 int RunSimulate(const SimulateFlags& f, const Globals& g) {
@@ -79,8 +150,23 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
   }
   if (!fs::exists(mesh_file)) core::ThrowIo(mesh_file, "no such file (the object to simulate)");
   const mesh::TriangleMesh mesh = mesh::LoadMesh(mesh_file);
-  const physics::PhysicsResult r =
-      pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
+  physics::PhysicsResult r;
+  if (f.options.model == physics::HandModelKind::kFull) {
+    std::string name = f.hand;
+    if (name.empty()) {
+      const json& h = Field(Field(j, "grasp", path, "grasp"), "hand", path, "grasp.hand");
+      if (!h.contains("urdf") || !h["urdf"].is_string())
+        throw core::Error(core::ErrorKind::kParse, path, "grasp.hand.urdf", "missing",
+                          "give the hand with --hand");
+      name = h["urdf"].get<std::string>();
+    }
+    const hand::HandModel hand = hand::LoadHandByName(name);
+    std::vector<Eigen::Vector3d> planned_normals;
+    const grasp::HandCheck check = ReadHandCheck(j, path, hand, &planned_normals);
+    r = pipeline::SimulateHand(mesh, hand, check, planned_normals, f.options);
+  } else {
+    r = pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
+  }
   const std::string out = (fs::path(f.dir) / "physics.json").string();
   WriteText(out, json::parse(pipeline::PhysicsJson(r, object)).dump(2) + "\n");
   const std::string figure = (fs::path(f.dir) / "fig_physics.png").string();
@@ -109,6 +195,9 @@ Command AddSimulateCommand(CLI::App& app, const Globals& g) {
       "contacts where the fingers closed onto it, else on reconstruction.ply at the planned "
       "contacts; writes RUN_DIR/physics.json; exit 0 held, 1 not held, 2 bad input");
   cmd->add_option("RUN_DIR", f->dir, "the folder of a plan or run (its result.json)")->required();
+  cmd->add_option("--hand", f->hand,
+                  "with --hand-model full: the hand (shipped name or URDF; default: the one the "
+                  "run's result.json names)");
   AddPhysicsOptions(cmd, f->options);
   return {cmd, [f, &g] { return RunSimulate(*f, g); }};
 }

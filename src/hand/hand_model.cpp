@@ -12,6 +12,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
 #include "visgrasp/mesh/mesh.hpp"
@@ -85,7 +86,21 @@ struct LinkGeometry {
   std::vector<Eigen::Vector3d> sphere_centres;
   std::vector<Eigen::Vector3d> solid_centres;  // boxes, cylinders, meshes
   std::vector<Eigen::Vector3d> box_corners;    // for the palm box
+  std::vector<CollisionShape> shapes;          // in the link frame (link index set later)
 };
+
+// The vertices of the convex hull of a mesh (qhull); the mesh's own vertices when degenerate.
+std::vector<Eigen::Vector3d> HullVertices(const std::vector<Eigen::Vector3d>& points) {
+  std::vector<coordT> coords;
+  for (const auto& v : points) coords.insert(coords.end(), {v.x(), v.y(), v.z()});
+  internal::Qhull q(3, coords, "Qt");
+  if (!q.ok()) return points;
+  std::vector<Eigen::Vector3d> out;
+  qhT* qh = q.qh();
+  vertexT* vertex;
+  FORALLvertices { out.emplace_back(vertex->point[0], vertex->point[1], vertex->point[2]); }
+  return out;
+}
 
 LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& urdf_dir) {
   LinkGeometry g;
@@ -97,6 +112,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         const auto* s = dynamic_cast<const urdf::Sphere*>(col->geometry.get());
         g.capsules.push_back({0, T.translation(), T.translation(), s->radius});
         g.sphere_centres.push_back(T.translation());
+        g.shapes.push_back(
+            {CollisionShape::Kind::kSphere, -1, T, Eigen::Vector3d(s->radius, 0, 0), {}, ""});
         for (int k = 0; k < 8; ++k)
           g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? s->radius : -s->radius,
                                                       k & 2 ? s->radius : -s->radius,
@@ -108,6 +125,12 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.capsules.push_back({0, T * Eigen::Vector3d(0, 0, -c->length / 2),
                               T * Eigen::Vector3d(0, 0, c->length / 2), c->radius});
         g.solid_centres.push_back(T.translation());
+        g.shapes.push_back({CollisionShape::Kind::kCylinder,
+                            -1,
+                            T,
+                            Eigen::Vector3d(c->radius, c->length, 0),
+                            {},
+                            ""});
         for (int k = 0; k < 8; ++k)
           g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? c->radius : -c->radius,
                                                       k & 2 ? c->radius : -c->radius,
@@ -125,6 +148,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         e[axis] = half;
         g.capsules.push_back({0, T * (-e), T * e, r});
         g.solid_centres.push_back(T.translation());
+        g.shapes.push_back({CollisionShape::Kind::kBox, -1, T, d, {}, ""});
         for (int k = 0; k < 8; ++k)
           g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2,
                                                       k & 2 ? d.y() / 2 : -d.y() / 2,
@@ -152,6 +176,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
           g.capsules.push_back({0, T * (box.Centre() - e), T * (box.Centre() + e), r});
           // A round mesh (all sides within 20 %) counts as a sphere for the fingertip point.
           if (s.minCoeff() > 0.8 * s.maxCoeff()) g.sphere_centres.push_back(c);
+          g.shapes.push_back(
+              {CollisionShape::Kind::kMesh, -1, T, s, HullVertices(tm.vertices), path});
           for (int k = 0; k < 8; ++k)
             g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? box.max.x() : box.min.x(),
                                                         k & 2 ? box.max.y() : box.min.y(),
@@ -547,6 +573,10 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
             palm_links_done.end()) {
           palm_links_done.push_back(path[k]->name);
           for (const auto& c : g.box_corners) palm_corners.push_back(off * c);
+          for (CollisionShape sh : g.shapes) {
+            sh.origin = off * sh.origin;
+            model.palm_shapes.push_back(std::move(sh));
+          }
         }
         continue;
       }
@@ -555,6 +585,11 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
         c.a = off * c.a;
         c.b = off * c.b;
         f.capsules.push_back(c);
+      }
+      for (CollisionShape sh : g.shapes) {
+        sh.link = idx;
+        sh.origin = off * sh.origin;
+        f.shapes.push_back(std::move(sh));
       }
       if (path[k]->name == tip->name) {
         // Tip point, in the tip link frame.

@@ -51,4 +51,14 @@ Eigen::Vector3d MeshDistance::Closest(const Eigen::Vector3d& p) const {
   return {q.x(), q.y(), q.z()};
 }
 
+bool MeshDistance::Contains(const Eigen::Vector3d& p) const {
+  int votes = 0;
+  const K::Point_3 o(p.x(), p.y(), p.z());
+  for (const Eigen::Vector3d& d : kInsideRays) {
+    const K::Ray_3 ray(o, K::Vector_3(d.x(), d.y(), d.z()));
+    votes += static_cast<int>(impl_->tree.number_of_intersected_primitives(ray) % 2);
+  }
+  return votes >= 2;
+}
+
 }  // namespace visgrasp::mesh

@@ -269,11 +269,8 @@ void WriteObj(const std::string& path, const TriangleMesh& mesh) {
 
 bool Contains(const TriangleMesh& m, const Eigen::Vector3d& p) {
   // Three skew rays vote: a ray through an edge or a vertex can miscount, three rarely all do.
-  const Eigen::Vector3d rays[3] = {Eigen::Vector3d(0.3137, 0.1741, 0.9334).normalized(),
-                                   Eigen::Vector3d(-0.6411, 0.4423, 0.6271).normalized(),
-                                   Eigen::Vector3d(0.2213, -0.8519, -0.4747).normalized()};
   int votes = 0;
-  for (const Eigen::Vector3d& ray : rays) {
+  for (const Eigen::Vector3d& ray : kInsideRays) {
     int crossings = 0;
     for (const auto& t : m.triangles)
       crossings += RayTriangleDistance(p, ray, m.vertices[static_cast<size_t>(t[0])],

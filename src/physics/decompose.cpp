@@ -150,7 +150,7 @@ ConvexDecomposition Decompose(const mesh::TriangleMesh& m, const DecompositionOp
   const mesh::MeshDistance distance(m);
   double area = 0;
   for (const auto& [x, a] : faces) {
-    const double e = mesh::Contains(m, x) ? 0.0 : distance.Distance(x);
+    const double e = distance.Contains(x) ? 0.0 : distance.Distance(x);
     d.mean_distance_m += a * e;
     d.max_distance_m = std::max(d.max_distance_m, e);
     area += a;

@@ -27,7 +27,9 @@ json Closing(const grasp::FingerClosing& c) {
           {"overshoot_m", c.overshoot_m},
           {"approach_angle_deg", c.approach_angle_deg},
           {"path", path},
-          {"contact_index", c.contact_index}};
+          {"contact_index", c.contact_index},
+          {"q_contact",
+           std::vector<double>(c.q_contact.data(), c.q_contact.data() + c.q_contact.size())}};
 }
 
 // The role -> file name table of a run folder: what WriteRunDirectory writes.
@@ -238,7 +240,14 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
              {"margin", m.margin},
              {"closing", i < h.closing.size() ? Closing(h.closing[i]) : json(nullptr)}});
       }
+      // The hand as given (a shipped name, or the URDF's absolute path): visgrasp simulate
+      // --hand-model full loads it again.
+      std::error_code ec;
+      const std::string urdf = fs::is_regular_file(r.options.hand, ec)
+                                   ? fs::absolute(r.options.hand, ec).lexically_normal().string()
+                                   : r.options.hand;
       g["hand"] = {{"name", h.hand},
+                   {"urdf", urdf},
                    {"standoff_m", h.standoff_m},
                    {"fingers", fingers},
                    {"min_finger_distance_m", h.min_finger_distance_m},
@@ -330,20 +339,24 @@ std::string PhysicsJson(const physics::PhysicsResult& p, const std::string& obje
                           {"translation_m", d.translation_m},
                           {"rotation_deg", d.rotation_deg},
                           {"held", d.held}});
-  const json j = {{"success", p.success()},
-                  {"verdict", physics::ToString(p.verdict)},
-                  {"reason", p.reason},
-                  {"object", object},
-                  {"model", physics::ToString(p.model)},
-                  {"mu", p.mu},
-                  {"mass_kg", p.mass_kg},
-                  {"directions", directions},
-                  {"initial_penetration_m", p.initial_penetration_m},
-                  {"squeeze_translation_m", p.squeeze_translation_m},
-                  {"hulls", p.hulls},
-                  {"hull_mean_distance_m", p.hull_mean_distance_m},
-                  {"sim_time_ms", p.sim_time_ms},
-                  {"decomposition_ms", p.decomposition_ms}};
+  json j = {{"success", p.success()},
+            {"verdict", physics::ToString(p.verdict)},
+            {"reason", p.reason},
+            {"object", object},
+            {"model", physics::ToString(p.model)},
+            {"mu", p.mu},
+            {"mass_kg", p.mass_kg},
+            {"directions", directions},
+            {"initial_penetration_m", p.initial_penetration_m},
+            {"squeeze_translation_m", p.squeeze_translation_m},
+            {"hulls", p.hulls},
+            {"hull_mean_distance_m", p.hull_mean_distance_m},
+            {"sim_time_ms", p.sim_time_ms},
+            {"decomposition_ms", p.decomposition_ms}};
+  if (p.model == physics::HandModelKind::kFull) {
+    j["touched"] = p.touched_links;
+    j["unused_fingers"] = p.unused_fingers;
+  }
   return j.dump();
 }
 

@@ -229,6 +229,31 @@ physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
   return physics::SimulateGrasp(object, contacts, normals, o);
 }
 
+physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand::HandModel& hand,
+                                    const grasp::HandCheck& check,
+                                    const std::vector<Eigen::Vector3d>& normals,
+                                    const physics::PhysicsOptions& o) {
+  physics::HandGrasp g;
+  g.T_world_palm = check.T_world_palm;
+  for (size_t i = 0; i < check.fingers.size(); ++i) {
+    const bool reached = i < check.closing.size() && check.closing[i].contact_reached &&
+                         !check.closing[i].path.empty();
+    if (!reached || i >= normals.size()) {
+      physics::PhysicsResult r;
+      r.verdict = physics::PhysicsVerdict::kDropped;
+      r.model = physics::HandModelKind::kFull;
+      r.mu = o.mu;
+      r.mass_kg = o.mass_kg;
+      r.reason = "finger " + hand.fingers[static_cast<size_t>(check.fingers[i])].name +
+                 " cannot reach its contact: no simulation";
+      return r;
+    }
+    const grasp::FingerClosing& c = check.closing[i];
+    g.fingers.push_back({check.fingers[i], c.q_contact, c.path, c.contact_index, normals[i]});
+  }
+  return physics::SimulateHandGrasp(object, hand, g, o);
+}
+
 RunResult Run(const Scene& scene, const RunOptions& options) {
   options.Validate();
   if (options.last_stage < Stage::kPlan) return Run(scene, nullptr, options);
@@ -344,15 +369,22 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   }
   if (options.physics && !r.planning->final_plan.positions.empty()) {
     const auto t = Clock::now();
-    if (truth && r.true_grasp) {
+    const grasp::SnapshotPlan& p = r.planning->final_plan;
+    const bool on_truth = truth && r.true_grasp;
+    const mesh::TriangleMesh& object = on_truth ? *truth : r.reconstruction->Mesh();
+    r.physics_object = on_truth ? "true object" : "reconstruction";
+    if (options.physics_options.model == physics::HandModelKind::kFull) {
+      if (!r.planning->hand) {
+        throw core::Error(core::ErrorKind::kInvalidInput, "", "hand-model", "full",
+                          "the plan has no hand check to simulate");
+      }
+      r.physics =
+          SimulateHand(object, *hand, *r.planning->hand, p.normals, options.physics_options);
+    } else if (on_truth) {
       const eval::TrueGrasp& g = *r.true_grasp;
       r.physics = SimulateContacts(*truth, g.positions, g.normals, g.hit, options.physics_options);
-      r.physics_object = "true object";
     } else {
-      const grasp::SnapshotPlan& p = r.planning->final_plan;
-      r.physics = SimulateContacts(r.reconstruction->Mesh(), p.positions, p.normals, {},
-                                   options.physics_options);
-      r.physics_object = "reconstruction";
+      r.physics = SimulateContacts(object, p.positions, p.normals, {}, options.physics_options);
     }
     r.timing.physics_ms = MsSince(t);
   }

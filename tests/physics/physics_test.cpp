@@ -133,10 +133,6 @@ TEST(Physics, BadInputIsNamed) {
   const mesh::TriangleMesh box = Box(kHalf, kCentre);
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {}), core::ErrorKind::kInvalidInput,
                         "SimulateGrasp.normals = 0: must be one per contact");
-  PhysicsOptions full;
-  full.model = HandModelKind::kFull;
-  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, full),
-                        core::ErrorKind::kInvalidInput, "not implemented yet");
   PhysicsOptions heavy;
   heavy.mass_kg = -1;
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, heavy),

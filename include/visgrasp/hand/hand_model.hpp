@@ -41,6 +41,20 @@ struct Capsule {
   bool palm_attached = false;
 };
 
+/// A piece of the URDF's collision geometry, kept as it is (the capsules above approximate it for
+/// the planner; the physics simulator's full hand model uses these).
+struct CollisionShape {
+  enum class Kind { kSphere, kCylinder, kBox, kMesh };
+  Kind kind = Kind::kSphere;
+  int link = -1;  ///< finger link index (as Capsule::link); -1 on the palm
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  ///< in the link (or palm) frame
+  /// Sphere: radius; cylinder: radius, length (along z); box: full sizes x, y, z.
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();
+  /// A mesh: the vertices of its convex hull (scaled; frame `origin`), as the simulator collides.
+  std::vector<Eigen::Vector3d> hull;
+  std::string file;  ///< a mesh's file
+};
+
 /// A finger: the movable joints from the palm to the tip link, the tip point in the tip link.
 struct Finger {
   std::string name;  ///< the tip link's name
@@ -51,6 +65,7 @@ struct Finger {
       Eigen::Isometry3d::Identity();                    ///< last joint frame -> tip link frame
   Eigen::Vector3d tip_point = Eigen::Vector3d::Zero();  ///< fingertip, tip link frame
   std::vector<Capsule> capsules;
+  std::vector<CollisionShape> shapes;  ///< the URDF's collision geometry of the finger's links
   /// The finger's base point in the palm frame (the first joint's origin).
   Eigen::Vector3d base_palm = Eigen::Vector3d::Zero();
 
@@ -115,6 +130,7 @@ struct HandModel {
   /// HandOptions::finger_tips given: those, "named").
   std::vector<LeafReport> leaves;
   PalmBox palm;
+  std::vector<CollisionShape> palm_shapes;  ///< the URDF's collision geometry of the palm (frame)
   /// The palm's outward normal (towards the fingers' workspace), palm frame: the mean direction
   /// from the palm centre to the fingertips at mid-range.
   Eigen::Vector3d palm_normal = Eigen::Vector3d::UnitZ();

@@ -20,6 +20,8 @@ class MeshDistance {
   double Distance(const Eigen::Vector3d& p) const;
   /// The surface point nearest to `p`.
   Eigen::Vector3d Closest(const Eigen::Vector3d& p) const;
+  /// `p` lies inside the (closed) mesh: mesh::Contains's three skew rays, through the tree.
+  bool Contains(const Eigen::Vector3d& p) const;
 
  private:
   struct Impl;

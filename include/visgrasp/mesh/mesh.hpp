@@ -48,6 +48,12 @@ size_t MergeDuplicateVertices(TriangleMesh& mesh, double tolerance = 0.0);
 /// Area-weighted vertex normals (unit length).
 void ComputeVertexNormals(TriangleMesh& mesh);
 
+/// The three skew unit rays whose majority vote of crossing parity decides Contains.
+inline const Eigen::Vector3d kInsideRays[3] = {
+    Eigen::Vector3d(0.3137, 0.1741, 0.9334).normalized(),
+    Eigen::Vector3d(-0.6411, 0.4423, 0.6271).normalized(),
+    Eigen::Vector3d(0.2213, -0.8519, -0.4747).normalized()};
+
 Box BoundingBox(const TriangleMesh& mesh);
 /// Total triangle area, m².
 double SurfaceArea(const TriangleMesh& mesh);

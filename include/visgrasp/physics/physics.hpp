@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp::physics {
@@ -55,8 +56,10 @@ struct PhysicsOptions {
   double approach_s = 0.3;      ///< time of the approach to the contacts
   double squeeze_n = 3.0;       ///< per finger, ramped over squeeze_s
   double squeeze_s = 0.3;
-  double settle_s = 0.2;       ///< after the squeeze, before the disturbances
-  double servo_kp = 1000;      ///< N/m, the fingertip position servos
+  double settle_s = 0.2;  ///< after the squeeze, before the disturbances
+  /// N/m, the fingertip position servos; the full hand's joint servos have this stiffness at
+  /// the fingertip (kp = servo_kp * the tip's distance from the joint axis squared).
+  double servo_kp = 1000;
   double disturbance_n = 1.0;  ///< force on the object's centre of mass along each axis
   double disturbance_s = 1.0;
   double max_translation_m = 0.02;   ///< held: the object moves less than this ...
@@ -89,6 +92,10 @@ struct PhysicsResult {
   double squeeze_translation_m = 0;
   int hulls = 0;
   double hull_mean_distance_m = 0;
+  /// Full hand model: per finger used, where it met the object while closing ("" when it closed
+  /// on nothing) and the posture of the fingers the grasp does not use.
+  std::vector<std::string> touched_links;
+  std::string unused_fingers;
   double sim_time_ms = 0;  ///< the simulations (the decomposition not included)
   double decomposition_ms = 0;
 };
@@ -100,5 +107,31 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object,
                             const std::vector<Eigen::Vector3d>& contacts,
                             const std::vector<Eigen::Vector3d>& normals,
                             const PhysicsOptions& options = {});
+
+/// One finger of a planned hand grasp, for the full hand model.
+struct FingerGrasp {
+  int finger = 0;             ///< index into HandModel::fingers
+  Eigen::VectorXd q_contact;  ///< its independent joints at the planned contact
+  /// The fingertip path (world): approach start, ..., the contact (contact_index), ..., the end
+  /// of the close past it (grasp::FingerClosing::path).
+  std::vector<Eigen::Vector3d> path;
+  size_t contact_index = 0;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< outward, world, at the contact
+};
+
+struct HandGrasp {
+  Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
+  std::vector<FingerGrasp> fingers;
+};
+
+/// \brief The whole hand (its URDF collision geometry, a position servo per independent joint,
+/// mimic joints as equality constraints, joint damping and armature) with its palm welded at the
+/// planned wrist pose: each used finger follows its planned path from the approach start and
+/// stops where any of its links meets the object (the guarded close of the trajectory), then
+/// squeezes with squeeze_n at its fingertip along the contact's inward normal; the fingers the
+/// grasp does not use are parked at the posture farthest from the object. Then the disturbances,
+/// as SimulateGrasp. Links of the hand do not collide with each other (the planner checks that).
+PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::HandModel& hand,
+                                const HandGrasp& grasp, const PhysicsOptions& options = {});
 
 }  // namespace visgrasp::physics

@@ -163,6 +163,14 @@ physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
                                         const std::vector<bool>& hit,
                                         const physics::PhysicsOptions& options);
 
+/// \brief The planned hand grasp (its kinematic check: wrist pose, fingers, closing paths) with
+/// the full hand model on `object`, squeezing along the planned outward `normals`. A finger
+/// that cannot reach its contact makes the grasp not held without a simulation.
+physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand::HandModel& hand,
+                                    const grasp::HandCheck& check,
+                                    const std::vector<Eigen::Vector3d>& normals,
+                                    const physics::PhysicsOptions& options);
+
 /// result.json's "physics" block (and physics.json's content, with `object`).
 std::string PhysicsJson(const physics::PhysicsResult& r, const std::string& object);
 
