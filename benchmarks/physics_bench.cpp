@@ -1,9 +1,14 @@
 // Physics validation (docs/physics.md): one grasp in MuJoCo with the fingertip model (target
 // 100 ms: the approach, the squeeze and six 1 s disturbances at 2 ms steps), the object's pieces
-// from the cache; and the decomposition of a non-convex object (V-HACD, done once per object).
+// from the cache; the same with the full hand model (target 500 ms); and the decomposition of a
+// non-convex object (V-HACD, done once per object).
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+
+#include "visgrasp/grasp/hand_barrier.hpp"
 #include "visgrasp/physics/physics.hpp"
+#include "visgrasp/pipeline/run.hpp"
 #include "visgrasp/scene/objects.hpp"
 
 using namespace visgrasp;
@@ -42,3 +47,34 @@ static void BM_DecomposeTorus(benchmark::State& state) {
   state.SetLabel("V-HACD 4.1, 16 pieces at most, 100000 voxels");
 }
 BENCHMARK(BM_DecomposeTorus)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The full hand model: a shipped hand (radial3, radial4) around the upright cylinder, its
+// fingers n contacts evenly around it at 60 % of its height, placed and checked by the planner's
+// hand check; the guarded close, the squeeze and six 1 s disturbances (target 500 ms).
+static void BM_SimulateHand(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const hand::HandModel h = hand::LoadHandByName(n == 3 ? "radial3" : "radial4");
+  const scene::Object can = scene::MakeProceduralObject("cylinder");
+  const mesh::Box box = mesh::BoundingBox(can.mesh);
+  const double r = 0.25 * (box.Size().x() + box.Size().y());
+  const Eigen::Vector3d centre(0, 0, box.min.z() + 0.6 * box.Size().z());
+  std::vector<Eigen::Vector3d> contacts, normals;
+  for (int k = 0; k < n; ++k) {
+    const double a = 2 * M_PI * k / n;
+    normals.emplace_back(std::cos(a), std::sin(a), 0);
+    contacts.push_back(centre + r * normals.back());
+  }
+  grasp::HandBarrier barrier(h, n);
+  barrier.Place(contacts, normals, Eigen::Vector3d::UnitZ(), centre, true);
+  const grasp::HandCheck check = barrier.Check(contacts, normals);
+  physics::Decompose(can.mesh);  // the cache, as in a batch
+  std::string verdict;
+  for (auto _ : state) {
+    const physics::PhysicsResult res =
+        pipeline::SimulateHand(can.mesh, h, check, normals, physics::PhysicsOptions{});
+    verdict = physics::ToString(res.verdict);
+    benchmark::DoNotOptimize(res.directions.data());
+  }
+  state.SetLabel(h.name + " on the cylinder, " + std::to_string(n) + " fingers: " + verdict);
+}
+BENCHMARK(BM_SimulateHand)->Arg(3)->Arg(4)->Unit(benchmark::kMillisecond);

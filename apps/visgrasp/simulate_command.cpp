@@ -6,6 +6,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "commands.hpp"
 #include "options.hpp"
@@ -148,25 +149,33 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
     normals.push_back(Vec3(c["normal"], path, field + ".normal"));
     hit.push_back(!c.contains("hit") || c["hit"].get<bool>());
   }
-  if (!fs::exists(mesh_file)) core::ThrowIo(mesh_file, "no such file (the object to simulate)");
-  const mesh::TriangleMesh mesh = mesh::LoadMesh(mesh_file);
-  physics::PhysicsResult r;
+  // The full hand model's hand and the plan's check, read before the mesh (bad JSON first).
+  std::optional<hand::HandModel> hand;
+  grasp::HandCheck check;
+  std::vector<Eigen::Vector3d> planned_normals;
   if (f.options.model == physics::HandModelKind::kFull) {
     std::string name = f.hand;
+    const json& planned = Field(Field(j, "grasp", path, "grasp"), "hand", path, "grasp.hand");
     if (name.empty()) {
-      const json& h = Field(Field(j, "grasp", path, "grasp"), "hand", path, "grasp.hand");
-      if (!h.contains("urdf") || !h["urdf"].is_string())
+      if (!planned.contains("urdf") || !planned["urdf"].is_string())
         throw core::Error(core::ErrorKind::kParse, path, "grasp.hand.urdf", "missing",
                           "give the hand with --hand");
-      name = h["urdf"].get<std::string>();
+      name = planned["urdf"].get<std::string>();
     }
-    const hand::HandModel hand = hand::LoadHandByName(name);
-    std::vector<Eigen::Vector3d> planned_normals;
-    const grasp::HandCheck check = ReadHandCheck(j, path, hand, &planned_normals);
-    r = pipeline::SimulateHand(mesh, hand, check, planned_normals, f.options);
-  } else {
-    r = pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
+    hand = hand::LoadHandByName(name);
+    if (planned.contains("name") && planned["name"].is_string() &&
+        planned["name"].get<std::string>() != hand->name)
+      throw core::Error(
+          core::ErrorKind::kInvalidInput, path, "grasp.hand.name",
+          planned["name"].get<std::string>(),
+          "the run was planned with another hand than " + name + " (" + hand->name + ")");
+    check = ReadHandCheck(j, path, *hand, &planned_normals);
   }
+  if (!fs::exists(mesh_file)) core::ThrowIo(mesh_file, "no such file (the object to simulate)");
+  const mesh::TriangleMesh mesh = mesh::LoadMesh(mesh_file);
+  const physics::PhysicsResult r =
+      hand ? pipeline::SimulateHand(mesh, *hand, check, planned_normals, f.options)
+           : pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
   const std::string out = (fs::path(f.dir) / "physics.json").string();
   WriteText(out, json::parse(pipeline::PhysicsJson(r, object)).dump(2) + "\n");
   const std::string figure = (fs::path(f.dir) / "fig_physics.png").string();
@@ -176,6 +185,11 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
                 physics::ToString(r.model), object.c_str(), r.mu, r.mass_kg, r.hulls,
                 r.hulls == 1 ? "" : "s", 1e3 * r.hull_mean_distance_m, physics::ToString(r.verdict),
                 r.reason.empty() ? "" : ": ", r.reason.c_str());
+    for (size_t i = 0; i < r.touched_links.size(); ++i)
+      std::printf("  finger %zu met the object with %s\n", i,
+                  r.touched_links[i].empty() ? "nothing" : r.touched_links[i].c_str());
+    if (!r.unused_fingers.empty())
+      std::printf("  unused fingers parked: %s\n", r.unused_fingers.c_str());
     for (const auto& d : r.directions)
       std::printf("  force along %s: moves %.1f mm, turns %.1f deg: %s\n", d.axis.c_str(),
                   1e3 * d.translation_m, d.rotation_deg, d.held ? "held" : "NOT held");

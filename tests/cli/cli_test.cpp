@@ -473,6 +473,22 @@ TEST(Cli, PhysicsSaysWhetherTheGraspHolds) {
   for (size_t k = 0; k < 6; ++k)
     EXPECT_NEAR(q["directions"][k]["translation_m"].get<double>(),
                 p["directions"][k]["translation_m"].get<double>(), 1e-3);
+  // The whole hand: its URDF geometry closing along the planned paths onto the sphere.
+  const Outcome full = RunCli("simulate " + dir + "/r --hand-model full");
+  ASSERT_EQ(full.code, 0) << full.out;
+  const nlohmann::json h = nlohmann::json::parse(Slurp(dir + "/r/physics.json"));
+  EXPECT_EQ(h["model"], "full");
+  EXPECT_EQ(h["verdict"], "held") << h.dump();
+  ASSERT_EQ(h["touched"].size(), 3u);
+  for (const auto& t : h["touched"]) EXPECT_NE(t.get<std::string>(), "");
+  EXPECT_NE(full.out.find("finger 0 met the object with the link after joint"), std::string::npos)
+      << full.out;
+  // Another hand than the one the run planned with is refused.
+  const Outcome other = RunCli("simulate " + dir + "/r --hand-model full --hand radial4");
+  EXPECT_EQ(other.code, 2);
+  EXPECT_NE(other.out.find("grasp.hand.name = radial3: the run was planned with another hand"),
+            std::string::npos)
+      << other.out;
   const Outcome e =
       RunCli("eval --objects sphere --hands radial3 --no-oracle --physics --out " + dir + "/e");
   ASSERT_EQ(e.code, 0) << e.out;
@@ -510,7 +526,9 @@ TEST(Cli, SimulateBadInputExitsTwoNamingTheFile) {
   EXPECT_NE(o.out.find(dir + "/bad/reconstruction.ply: no such file"), std::string::npos) << o.out;
   o = RunCli("simulate " + dir + "/bad --hand-model full");
   EXPECT_EQ(o.code, 2);
-  EXPECT_NE(o.out.find("the full hand model is not implemented yet"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("grasp.hand = missing: the full hand model needs the plan's hand check"),
+            std::string::npos)
+      << o.out;
   o = RunCli("simulate " + dir + "/bad --object-mass -1");
   EXPECT_EQ(o.code, 2) << o.out;
 }

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
@@ -11,16 +13,39 @@
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/physics/physics.hpp"
 #include "visgrasp/pipeline/run.hpp"
-#include "visgrasp/scene/objects.hpp"
 
 namespace visgrasp::physics {
 namespace {
 
 using Eigen::Vector3d;
 
+// A closed upright prism of 48 sides (a can): radius r, height h, on z = 0, outward triangles.
+mesh::TriangleMesh Can(double r, double h) {
+  mesh::TriangleMesh m;
+  const int n = 48;
+  for (int k = 0; k < n; ++k) {
+    const double a = 2 * M_PI * k / n;
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), 0);
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), h);
+  }
+  m.vertices.emplace_back(0, 0, 0);
+  m.vertices.emplace_back(0, 0, h);
+  const int bottom = 2 * n, top = 2 * n + 1;
+  for (int k = 0; k < n; ++k) {
+    const int a0 = 2 * k, a1 = 2 * k + 1, b0 = 2 * ((k + 1) % n), b1 = b0 + 1;
+    m.triangles.emplace_back(a0, b0, b1);
+    m.triangles.emplace_back(a0, b1, a1);
+    m.triangles.emplace_back(bottom, b0, a0);
+    m.triangles.emplace_back(top, a1, b1);
+  }
+  return m;
+}
+
 struct CanGrasp {
   hand::HandModel hand;
-  scene::Object can;
+  struct {
+    mesh::TriangleMesh mesh;
+  } can;
   grasp::HandCheck check;
   std::vector<Vector3d> normals;
   double radius = 0;
@@ -28,10 +53,10 @@ struct CanGrasp {
 
 // Three contacts 120 deg apart around the can at 60 % of its height, inward normals through its
 // axis: a grasp that holds in every direction (three 3 N squeezes, mu 0.5, against 1 N).
-CanGrasp Grasp() {
+CanGrasp Grasp(const hand::HandModel& h = hand::LoadHandByName("radial3")) {
   CanGrasp g;
-  g.hand = hand::LoadHandByName("radial3");
-  g.can = scene::MakeProceduralObject("cylinder");
+  g.hand = h;
+  g.can.mesh = Can(0.03, 0.1);
   const mesh::Box box = mesh::BoundingBox(g.can.mesh);
   g.radius = 0.25 * (box.Size().x() + box.Size().y());
   const Vector3d centre(0, 0, box.min.z() + 0.6 * box.Size().z());
@@ -113,6 +138,31 @@ TEST(HandPhysics, TheSameGraspTwiceGivesTheSameNumbers) {
     EXPECT_EQ(a.directions[k].translation_m, b.directions[k].translation_m);
     EXPECT_EQ(a.directions[k].rotation_deg, b.directions[k].rotation_deg);
   }
+}
+
+// radial3 with each distal joint coupled to the middle one (q3 = 0.8 q2 + 0.1, as a tendon does):
+// the coupling is an equality constraint in the simulation, and the hand still holds the can.
+TEST(HandPhysics, AHandWithMimicJointsHoldsTheCanToo) {
+  const std::string source = hand::LoadHandByName("radial3").source;
+  std::ifstream in(source);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string urdf = text.str();
+  for (const char* f : {"f0", "f1", "f2"}) {
+    const std::string limit = "<limit lower=\"0.0\" upper=\"1.2\" effort=\"2\" velocity=\"3\"/>";
+    const std::string joint = std::string("<joint name=\"") + f + "_flexion3\"";
+    const size_t at = urdf.find(limit, urdf.find(joint));
+    ASSERT_NE(at, std::string::npos);
+    urdf.insert(at + limit.size(), std::string("<mimic joint=\"") + f +
+                                       "_flexion2\" multiplier=\"0.8\" offset=\"0.1\"/>");
+  }
+  const hand::HandModel h = hand::LoadHandFromString(urdf, source);
+  ASSERT_EQ(h.fingers[0].dofs(), 3);
+  const CanGrasp g = Grasp(h);
+  ASSERT_TRUE(g.check.ok());
+  const PhysicsResult r = pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, {});
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kHeld) << r.reason;
+  for (const auto& d : r.directions) EXPECT_LT(d.translation_m, 0.005) << d.axis;
 }
 
 TEST(HandPhysics, BadInputIsNamed) {
