@@ -31,6 +31,7 @@ add_library(visgrasp SHARED
   eval/oracle.cpp
   physics/decompose.cpp
   physics/hand_sim.cpp
+  physics/squeeze.cpp
   physics/mujoco_model.cpp
   physics/simulate.cpp
   physics/vhacd.cpp

@@ -224,9 +224,16 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
   cmd->add_option("--physics-mu", o.mu, "friction coefficient of every simulated contact")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--squeeze", o.squeeze_n, "squeeze per fingertip, N")
+  cmd->add_option("--squeeze", o.squeeze_n, "squeeze per fingertip (on average), N")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option_function<std::string>(
+         "--squeeze-forces",
+         [&o](const std::string& v) { o.balanced_squeeze = v == "balanced"; },
+         "balanced (internal forces that balance in force and torque inside half the friction "
+         "cones, else equal) or equal (the same force along every contact normal)")
+      ->check(CLI::IsMember({"balanced", "equal"}))
+      ->default_str("balanced");
   cmd->add_option_function<std::string>(
          "--hand-model",
          [&o](const std::string& v) {

@@ -190,6 +190,7 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
                   r.touched_links[i].empty() ? "nothing" : r.touched_links[i].c_str());
     if (!r.unused_fingers.empty())
       std::printf("  unused fingers parked: %s\n", r.unused_fingers.c_str());
+    if (!r.squeeze.empty()) std::printf("  squeeze: %s\n", r.squeeze.c_str());
     for (const auto& d : r.directions)
       std::printf("  force along %s: moves %.1f mm, turns %.1f deg: %s\n", d.axis.c_str(),
                   1e3 * d.translation_m, d.rotation_deg, d.held ? "held" : "NOT held");

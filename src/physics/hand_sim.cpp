@@ -505,12 +505,18 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   }
   // The squeeze: squeeze_n at each fingertip along its contact's inward normal, as joint targets
   // past the held configuration (tau = J^T f over the servo stiffness), ramped; then a settle.
-  std::vector<VectorXd> offset(static_cast<size_t>(nf));
+  std::vector<Vector3d> contacts, normals;
   for (const FingerGrasp& g : grasp.fingers) {
+    contacts.push_back(g.path[g.contact_index]);
+    normals.push_back(g.normal.normalized());
+  }
+  const std::vector<Vector3d> force = SqueezeForces(contacts, normals, o, r);
+  std::vector<VectorXd> offset(static_cast<size_t>(nf));
+  for (size_t c = 0; c < grasp.fingers.size(); ++c) {
+    const FingerGrasp& g = grasp.fingers[c];
     const VectorXd& q = hold[static_cast<size_t>(g.finger)];
     hand::FingertipJacobian(hand, data, g.finger, q);
-    const Vector3d f_palm = -o.squeeze_n * (T_palm_world.linear() * g.normal.normalized());
-    const VectorXd tau = data.J.transpose() * f_palm;
+    const VectorXd tau = data.J.transpose() * (T_palm_world.linear() * force[c]);
     VectorXd dq(tau.size());
     const auto& act = built.actuator[static_cast<size_t>(g.finger)];
     for (int i = 0; i < tau.size(); ++i)

@@ -173,6 +173,21 @@ void Disturb(const mjModel* m, mjData* d, const ObjectHandle& object, const Phys
   r.reason = worst;
 }
 
+std::vector<Eigen::Vector3d> SqueezeForces(const std::vector<Eigen::Vector3d>& contacts,
+                                           const std::vector<Eigen::Vector3d>& normals,
+                                           const PhysicsOptions& o, PhysicsResult& r) {
+  if (o.balanced_squeeze) {
+    if (auto f = BalancedSqueeze(contacts, normals, o.balance_mu_fraction * o.mu, o.squeeze_n)) {
+      r.squeeze = "balanced";
+      return *f;
+    }
+  }
+  r.squeeze = o.balanced_squeeze ? "equal (no balanced forces inside the cones)" : "equal";
+  std::vector<Eigen::Vector3d> f;
+  for (const auto& n : normals) f.push_back(-o.squeeze_n * n.normalized());
+  return f;
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -59,6 +59,12 @@ bool Diverged(const mjModel* m, const mjData* d);
 void Disturb(const mjModel* m, mjData* d, const ObjectHandle& object, const PhysicsOptions& o,
              PhysicsResult& r);
 
+/// The squeeze's inward forces, one per contact (BalancedSqueeze, else squeeze_n along each
+/// normal); sets r.squeeze.
+std::vector<Eigen::Vector3d> SqueezeForces(const std::vector<Eigen::Vector3d>& contacts,
+                                           const std::vector<Eigen::Vector3d>& normals,
+                                           const PhysicsOptions& o, PhysicsResult& r);
+
 double MsSince(std::chrono::steady_clock::time_point t0);
 
 }  // namespace visgrasp::physics::internal

@@ -74,6 +74,9 @@ void PhysicsOptions::Validate() const {
       .Require(positive(squeeze_s), "squeeze_s", squeeze_s, "must be > 0")
       .Require(std::isfinite(settle_s) && settle_s >= 0, "settle_s", settle_s, "must be >= 0")
       .Require(positive(servo_kp), "servo_kp", servo_kp, "must be > 0")
+      .Require(std::isfinite(balance_mu_fraction) && balance_mu_fraction >= 0 &&
+                   balance_mu_fraction <= 1,
+               "balance_mu_fraction", balance_mu_fraction, "must be in [0, 1]")
       .Require(std::isfinite(disturbance_n) && disturbance_n >= 0, "disturbance_n", disturbance_n,
                "must be >= 0")
       .Require(positive(disturbance_s), "disturbance_s", disturbance_s, "must be > 0")
@@ -155,14 +158,15 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   Eigen::Quaterniond q_start;
   object_handle.Pose(d, &p_start, &q_start);
   const double dt = m->opt.timestep;
+  const std::vector<Vector3d> force = SqueezeForces(contacts, unit, o, r);
   std::vector<Vector3d> target(n);
   for (double t = 0; t < o.approach_s + o.squeeze_s + o.settle_s; t += dt) {
     for (size_t i = 0; i < n; ++i) {
       if (t < o.approach_s) {
         target[i] = pregrasp[i] + (t / o.approach_s) * (grasp[i] - pregrasp[i]);
       } else {
-        const double f = o.squeeze_n * std::min(1.0, (t - o.approach_s) / o.squeeze_s);
-        target[i] = grasp[i] - (f / o.servo_kp) * unit[i];
+        const double ramp = std::min(1.0, (t - o.approach_s) / o.squeeze_s);
+        target[i] = grasp[i] + (ramp / o.servo_kp) * force[i];
       }
     }
     set_targets(target);

@@ -8,12 +8,9 @@
 #include <mutex>
 
 extern "C" {
-// setoper.h must come before cdd.h (kept apart so include sorting leaves the order alone).
-#include <cdd/setoper.h>
-
-#include <cdd/cdd.h>
 }
 
+#include "internal/cdd.hpp"
 #include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
 
@@ -22,11 +19,6 @@ namespace {
 
 using core::ToText;
 using Eigen::Vector3d;
-
-std::mutex& CddMutex() {
-  static std::mutex m;  // cddlib keeps global state
-  return m;
-}
 
 void Dedupe(std::vector<Vector3d>& pts, double tol) {
   std::vector<Vector3d> out;
@@ -130,9 +122,7 @@ std::vector<Vector3d> PolyhedronVertices(const HalfSpaces& h, const std::string&
                        "fewer than 4 bounding planes: the views cannot bound the object");
   }
   if (!NormalsPositivelySpan(h.A)) ThrowUnbounded(source, "the planes leave a direction open");
-  std::lock_guard<std::mutex> lock(CddMutex());
-  static std::once_flag once;
-  std::call_once(once, [] { dd_set_global_constants(); });
+  std::lock_guard<std::mutex> lock(internal::CddMutex());
   // cdd's H-representation: rows [b  -A] meaning b - A x >= 0. Work relative to a local origin
   // (the mean plane offset point) to keep the numbers well scaled.
   const dd_rowrange m = static_cast<dd_rowrange>(h.rows());

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,7 +55,11 @@ struct PhysicsOptions {
   double tip_radius_m = 0.008;  ///< the fingertip spheres
   double approach_m = 0.02;     ///< pregrasp: this far out along each contact's normal
   double approach_s = 0.3;      ///< time of the approach to the contacts
-  double squeeze_n = 3.0;       ///< per finger, ramped over squeeze_s
+  double squeeze_n = 3.0;       ///< per finger on average, ramped over squeeze_s
+  /// The squeeze's forces balance (BalancedSqueeze, inside cones of balance_mu_fraction * mu);
+  /// false, or when no balanced set exists: squeeze_n along each contact's normal.
+  bool balanced_squeeze = true;
+  double balance_mu_fraction = 0.5;
   double squeeze_s = 0.3;
   double settle_s = 0.2;  ///< after the squeeze, before the disturbances
   /// N/m, the fingertip position servos; the full hand's joint servos have this stiffness at
@@ -90,6 +95,7 @@ struct PhysicsResult {
   /// Of the object during the approach and squeeze, m: from max_translation_m on the grasp
   /// pushes the object away and is not held (no disturbance is tried).
   double squeeze_translation_m = 0;
+  std::string squeeze;  ///< "balanced" or "equal" (and why)
   int hulls = 0;
   double hull_mean_distance_m = 0;
   /// Full hand model: per finger used, where it met the object while closing ("" when it closed
@@ -107,6 +113,15 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object,
                             const std::vector<Eigen::Vector3d>& contacts,
                             const std::vector<Eigen::Vector3d>& normals,
                             const PhysicsOptions& options = {});
+
+/// \brief Internal forces of a grasp (a grasp force optimisation): inward contact forces, inside
+/// friction cones of `mu` (8 edges), that balance in force and torque, each with a normal part
+/// of at least 1, the least in total (a linear program, cddlib), scaled to `mean_force` normal
+/// force per contact on average. Empty when no such set exists (the contacts cannot squeeze the
+/// object without pushing it: not force closure with `mu`). `normals` outward.
+std::optional<std::vector<Eigen::Vector3d>> BalancedSqueeze(
+    const std::vector<Eigen::Vector3d>& contacts, const std::vector<Eigen::Vector3d>& normals,
+    double mu, double mean_force);
 
 /// One finger of a planned hand grasp, for the full hand model.
 struct FingerGrasp {
