@@ -349,6 +349,7 @@ std::string PhysicsJson(const physics::PhysicsResult& p, const std::string& obje
             {"directions", directions},
             {"initial_penetration_m", p.initial_penetration_m},
             {"squeeze_translation_m", p.squeeze_translation_m},
+            {"squeeze", p.squeeze},
             {"hulls", p.hulls},
             {"hull_mean_distance_m", p.hull_mean_distance_m},
             {"sim_time_ms", p.sim_time_ms},
