@@ -9,9 +9,34 @@
 #include <optional>
 #include <string>
 
+#include <cmath>
+
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp::testing {
+
+/// A closed upright prism of `sides` sides (a can): radius r, height h, standing on z = z0,
+/// outward triangles.
+inline mesh::TriangleMesh Prism(double r, double h, double z0 = 0, int sides = 48) {
+  mesh::TriangleMesh m;
+  for (int k = 0; k < sides; ++k) {
+    const double a = 2 * M_PI * k / sides;
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), z0);
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), z0 + h);
+  }
+  m.vertices.emplace_back(0, 0, z0);
+  m.vertices.emplace_back(0, 0, z0 + h);
+  const int bottom = 2 * sides, top = 2 * sides + 1;
+  for (int k = 0; k < sides; ++k) {
+    const int a0 = 2 * k, a1 = 2 * k + 1, b0 = 2 * ((k + 1) % sides), b1 = b0 + 1;
+    m.triangles.emplace_back(a0, b0, b1);
+    m.triangles.emplace_back(a0, b1, a1);
+    m.triangles.emplace_back(bottom, b0, a0);
+    m.triangles.emplace_back(top, a1, b1);
+  }
+  return m;
+}
 
 inline std::string SharedData(const std::string& rel) {
   return (std::filesystem::path(VISGRASP_SHARED_DATA) / rel).string();

@@ -62,12 +62,17 @@ void PrintPlan(const pipeline::RunResult& r) {
       std::snprintf(table, sizeof table, "links %.1f mm above the table",
                     1e3 * h.min_table_clearance_m);
     }
+    char object[96] = "clear of the object at the approach";
+    if (h.object_penetration_m > 0) {
+      std::snprintf(object, sizeof object, "%s %.1f mm inside the object at the approach",
+                    h.object_penetration_part.c_str(), 1e3 * h.object_penetration_m);
+    }
     std::printf(
-        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, %s; "
-        "%d IK solves\n",
+        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, %s, "
+        "%s; %d IK solves\n",
         h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
         1e3 * worst, h.within_limits ? "inside the joint limits" : "OUTSIDE the joint limits",
-        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, table, pl.ik_solves);
+        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, table, object, pl.ik_solves);
   }
   if (!pl.attempts.empty()) {
     const pipeline::PlanningAttempt& kept = pl.attempts[static_cast<size_t>(pl.chosen_attempt)];

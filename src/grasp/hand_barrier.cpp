@@ -401,7 +401,8 @@ void HandBarrier::SetPlacement(const hand::Placement& p) {
 }
 
 HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
-                             const std::vector<Vector3d>& normals) {
+                             const std::vector<Vector3d>& normals,
+                             const mesh::MeshDistance* object) {
   VISGRASP_ASSERT(placed_);
   HandCheck c;
   c.hand = model_->name;
@@ -470,9 +471,56 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
                cl.overshoot_m >= options_.min_overshoot - 1e-4;
     c.closing.push_back(std::move(cl));
   }
+  if (object) {
+    // The hand at the approach start against the object: points along each capsule's axis (its
+    // depth: radius plus how far the axis is inside, or radius minus how far outside) and on the
+    // palm box's surface (a 5 mm grid).
+    auto depth_of = [&](const Vector3d& p, double radius) {
+      const double d = object->Distance(p);
+      return object->Contains(p) ? radius + d : radius - d;
+    };
+    auto note = [&](double depth, const std::string& part) {
+      if (depth > c.object_penetration_m) {
+        c.object_penetration_m = depth;
+        c.object_penetration_part = part;
+      }
+    };
+    for (size_t i = 0; i < c.closing.size(); ++i) {
+      const FingerClosing& cl = c.closing[i];
+      if (!cl.contact_reached || cl.path.empty()) continue;
+      const int f = placement_.fingers[i];
+      const hand::IkResult start =
+          hand::SolveIk(*model_, data_, f, T.inverse() * cl.path.front(), cl.q_contact, full);
+      ++ik_solves_;
+      for (const auto& cap : hand::PlaceCapsules(*model_, data_, f, start.q)) {
+        if (cap.palm_attached) continue;
+        const Vector3d a = T * cap.a, b = T * cap.b;
+        const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
+        for (int k = 0; k <= steps; ++k)
+          note(depth_of(a + (b - a) * (static_cast<double>(k) / steps), cap.radius),
+               model_->fingers[static_cast<size_t>(f)].name);
+      }
+    }
+    if (model_->palm.valid) {
+      const Vector3d h = model_->palm.half_extents;
+      int n[3];
+      for (int a = 0; a < 3; ++a) n[a] = std::max(1, static_cast<int>(std::ceil(2 * h[a] / 0.005)));
+      for (int x = 0; x <= n[0]; ++x)
+        for (int y = 0; y <= n[1]; ++y)
+          for (int z = 0; z <= n[2]; ++z) {
+            if (x != 0 && x != n[0] && y != 0 && y != n[1] && z != 0 && z != n[2]) continue;
+            const Vector3d local = model_->palm.centre + Vector3d(-h.x() + 2 * h.x() * x / n[0],
+                                                                  -h.y() + 2 * h.y() * y / n[1],
+                                                                  -h.z() + 2 * h.z() * z / n[2]);
+            const Vector3d p = T * local;
+            if (object->Contains(p)) note(object->Distance(p), "palm");
+          }
+    }
+  }
   c.collision_free = c.min_finger_distance_m >= options_.safety_distance &&
                      c.min_palm_distance_m >= options_.safety_distance &&
-                     c.min_table_clearance_m >= 0;
+                     c.min_table_clearance_m >= 0 &&
+                     c.object_penetration_m <= options_.max_object_penetration;
   return c;
 }
 

@@ -52,6 +52,10 @@ Eigen::Vector3d MeshDistance::Closest(const Eigen::Vector3d& p) const {
 }
 
 bool MeshDistance::Contains(const Eigen::Vector3d& p) const {
+  const CGAL::Bbox_3 box = impl_->tree.bbox();
+  if (p.x() < box.xmin() || p.x() > box.xmax() || p.y() < box.ymin() || p.y() > box.ymax() ||
+      p.z() < box.zmin() || p.z() > box.zmax())
+    return false;
   int votes = 0;
   const K::Point_3 o(p.x(), p.y(), p.z());
   for (const Eigen::Vector3d& d : kInsideRays) {

@@ -366,19 +366,26 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   for (size_t k = 0; k < parked.size(); ++k) r.unused_fingers += (k ? ", " : "") + parked[k];
 
   // The initial penetration: the hand's geometry at the approach start against the mesh.
+  std::string deepest;
   {
     std::vector<Vector3d> pts;
     for (const auto& s : hand.palm_shapes)
       for (const auto& p : ShapePoints(s)) pts.push_back(grasp.T_world_palm * p);
-    for (int f = 0; f < nf; ++f) {
-      const auto fp = finger_points(f, q_start[static_cast<size_t>(f)]);
-      pts.insert(pts.end(), fp.begin(), fp.end());
-    }
     r.initial_penetration_m = Depth(object, distance, pts, box);
+    if (r.initial_penetration_m > 0) deepest = "the palm";
+    for (int f = 0; f < nf; ++f) {
+      const double depth =
+          Depth(object, distance, finger_points(f, q_start[static_cast<size_t>(f)]), box);
+      if (depth > r.initial_penetration_m) {
+        r.initial_penetration_m = depth;
+        deepest = "finger " + hand.fingers[static_cast<size_t>(f)].name +
+                  (used[static_cast<size_t>(f)] < 0 ? " (unused)" : "");
+      }
+    }
   }
   if (r.initial_penetration_m > o.max_penetration_m) {
     return fail(PhysicsVerdict::kPenetration,
-                "the hand starts " + core::ToText(r.initial_penetration_m) +
+                deepest + " starts " + core::ToText(r.initial_penetration_m) +
                     " m inside the object at the approach (more than " +
                     core::ToText(o.max_penetration_m) + " m)");
   }

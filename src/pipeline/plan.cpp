@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <memory>
 #include <thread>
 
 #include "visgrasp/core/error.hpp"
@@ -135,11 +136,17 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction_wait_ms = buffer.WaitMs();
     out.reconstruction_ms = out.reconstruction.stats.time_ms - out.reconstruction_wait_ms;
   }
+  // The final surface's distance queries: the hand check tests the hand against it.
+  std::unique_ptr<mesh::MeshDistance> final_distance;
+  if (final_surface && hand) {
+    final_distance = std::make_unique<mesh::MeshDistance>(
+        recon::GridMesh(final_surface->grid, final_surface->positions));
+  }
   auto finish = [&](const grasp::SnapshotPlan& plan, grasp::HandBarrier* hb,
                     std::optional<grasp::HandCheck>* check) {
     grasp::PlanStatus status = plan.status;
     if (!hb || !hb->placed()) return status;
-    *check = hb->Check(plan.positions, plan.normals);
+    *check = hb->Check(plan.positions, plan.normals, final_distance.get());
     const bool unreachable =
         status == grasp::PlanStatus::kUnreachable || status == grasp::PlanStatus::kNoReachableStart;
     if (unreachable && (*check)->reachable) {  // the final check's restarts found a solution

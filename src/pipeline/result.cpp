@@ -255,6 +255,8 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"min_table_clearance_m", h.min_table_clearance_m},
                    {"reachable", h.reachable},
                    {"within_limits", h.within_limits},
+                   {"object_penetration_m", h.object_penetration_m},
+                   {"object_penetration_part", h.object_penetration_part},
                    {"collision_free", h.collision_free},
                    {"closes", h.closes},
                    {"ik_solves", pl.ik_solves}};

@@ -51,10 +51,15 @@ void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
     case grasp::PlanStatus::kStationary:
       if (pr.hand && !pr.hand->ok()) {
         r.status = RunStatus::kNoGrasp;
-        r.message = "no grasp found: the hand " + hand_name +
-                    (pr.hand->within_limits ? "" : " leaves its joint limits") +
-                    (pr.hand->collision_free ? "" : " collides (fingers, palm or table)") +
-                    ClosingShortfall(*pr.hand, hand);
+        r.message =
+            "no grasp found: the hand " + hand_name +
+            (pr.hand->within_limits ? "" : " leaves its joint limits") +
+            (pr.hand->collision_free ? ""
+             : pr.hand->object_penetration_m > r.options.planning.barrier.max_object_penetration
+                 ? " goes into the object (" + pr.hand->object_penetration_part + ", " +
+                       core::ToText(pr.hand->object_penetration_m) + " m deep at the approach)"
+                 : " collides (fingers, palm or table)") +
+            ClosingShortfall(*pr.hand, hand);
       }
       return;
     case grasp::PlanStatus::kStepCap:

@@ -6,6 +6,7 @@
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/mesh/distance.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp::grasp {
@@ -17,6 +18,38 @@ hand::Placement Identity(int n_f) {
   hand::Placement p;
   for (int i = 0; i < n_f; ++i) p.fingers.push_back(i);
   return p;  // palm frame = world frame
+}
+
+// The hand check against the object: radial3 around a can (three contacts 120 deg apart at
+// 60 % of its height) is clear of it at the approach start; a can 12 cm taller puts its top
+// where the palm is.
+TEST(HandBarrier, TheCheckFindsTheHandInsideTheObject) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const double r = 0.03, height = 0.1;
+  const Vector3d centre(0, 0, 0.6 * height);
+  std::vector<Vector3d> positions, normals;
+  for (int k = 0; k < 3; ++k) {
+    const double a = 2 * M_PI * k / 3;
+    normals.emplace_back(std::cos(a), std::sin(a), 0);
+    positions.push_back(centre + r * normals.back());
+  }
+  HandBarrier b(h, 3);
+  b.Place(positions, normals, Vector3d::UnitZ(), centre, true);
+  const mesh::MeshDistance can(testing::Prism(r, height));
+  const HandCheck clear = b.Check(positions, normals, &can);
+  EXPECT_TRUE(clear.ok());
+  EXPECT_LE(clear.object_penetration_m, 0.003);
+  // The palm's underside is the standoff above the grasp plane: a can reaching 12 cm higher
+  // holds the palm's box inside it, as deep as it reaches above the palm's underside (at most
+  // the palm box's own thickness, 2 cm, or the capsules' radii when a finger is deeper).
+  const mesh::MeshDistance tall(testing::Prism(r, height + 0.12));
+  const HandCheck inside = b.Check(positions, normals, &tall);
+  EXPECT_FALSE(inside.collision_free);
+  EXPECT_FALSE(inside.ok());
+  EXPECT_GT(inside.object_penetration_m, 0.003);
+  EXPECT_FALSE(inside.object_penetration_part.empty());
+  // Without an object nothing is measured.
+  EXPECT_EQ(b.Check(positions, normals).object_penetration_m, 0.0);
 }
 
 TEST(HandBarrier, BarrierFunction) {

@@ -19,28 +19,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// A closed upright prism of 48 sides (a can): radius r, height h, on z = 0, outward triangles.
-mesh::TriangleMesh Can(double r, double h) {
-  mesh::TriangleMesh m;
-  const int n = 48;
-  for (int k = 0; k < n; ++k) {
-    const double a = 2 * M_PI * k / n;
-    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), 0);
-    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), h);
-  }
-  m.vertices.emplace_back(0, 0, 0);
-  m.vertices.emplace_back(0, 0, h);
-  const int bottom = 2 * n, top = 2 * n + 1;
-  for (int k = 0; k < n; ++k) {
-    const int a0 = 2 * k, a1 = 2 * k + 1, b0 = 2 * ((k + 1) % n), b1 = b0 + 1;
-    m.triangles.emplace_back(a0, b0, b1);
-    m.triangles.emplace_back(a0, b1, a1);
-    m.triangles.emplace_back(bottom, b0, a0);
-    m.triangles.emplace_back(top, a1, b1);
-  }
-  return m;
-}
-
 struct CanGrasp {
   hand::HandModel hand;
   struct {
@@ -56,7 +34,7 @@ struct CanGrasp {
 CanGrasp Grasp(const hand::HandModel& h = hand::LoadHandByName("radial3")) {
   CanGrasp g;
   g.hand = h;
-  g.can.mesh = Can(0.03, 0.1);
+  g.can.mesh = testing::Prism(0.03, 0.1);
   const mesh::Box box = mesh::BoundingBox(g.can.mesh);
   g.radius = 0.25 * (box.Size().x() + box.Size().y());
   const Vector3d centre(0, 0, box.min.z() + 0.6 * box.Size().z());

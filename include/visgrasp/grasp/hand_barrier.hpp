@@ -14,6 +14,7 @@
 
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/mesh/distance.hpp"
 
 namespace visgrasp::grasp {
 
@@ -49,6 +50,10 @@ struct HandBarrierOptions {
   /// m: a finger must be able to close at least this far past its contact (an unseen object's
   /// surface is rarely exactly where the reconstruction puts it) for the grasp to be executable.
   double min_overshoot = 0.002;
+  /// The hand's links and palm at the approach start may lie at most this deep inside the
+  /// object (the reconstruction) for the grasp to be collision-free (HandCheck::
+  /// object_penetration_m): the physics simulator's initial-penetration limit.
+  double max_object_penetration = 0.003;
   /// Ours: the contact's own configuration counts only when the finger also reaches min_overshoot
   /// past the contact, delta_f + min_overshoot further in along the normal (the approach and the
   /// guarded close need it; see Force); false: the paper's barrier on the floating target alone
@@ -104,7 +109,13 @@ struct HandCheck {
   double min_finger_distance_m = 0, min_palm_distance_m = 0, min_table_clearance_m = 0;
   bool reachable = false;  ///< every IK converged
   bool within_limits = false;
-  bool collision_free = false;  ///< clearances at least the safety distance, links above the table
+  /// How deep the hand's capsules and palm box lie inside the object at the approach start (every
+  /// finger at its path's first point), m; 0 without an object to check against.
+  double object_penetration_m = 0;
+  std::string object_penetration_part;  ///< "palm", or the finger's name
+  /// Clearances at least the safety distance, links above the table, and at the approach start
+  /// no deeper in the object than max_object_penetration.
+  bool collision_free = false;
   std::vector<FingerClosing> closing;  ///< per contact
   /// Every finger reaches its contact along its whole approach (delta_f, to 1 mm) and can close
   /// on past it by at least min_overshoot.
@@ -153,8 +164,11 @@ class HandBarrier {
   double Barrier(double margin) const;
 
   /// The check of the final grasp at the current placement.
+  /// With `object` (the reconstruction's distance queries), also the hand against it at the
+  /// approach start.
   HandCheck Check(const std::vector<Eigen::Vector3d>& positions,
-                  const std::vector<Eigen::Vector3d>& normals);
+                  const std::vector<Eigen::Vector3d>& normals,
+                  const mesh::MeshDistance* object = nullptr);
 
   /// The hand is not radially symmetric (hand::HandPolygon): the planner pulls the contacts
   /// towards its own fingertip polygon instead of the regular one.
