@@ -45,6 +45,7 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
     row.physics = true;
     row.physics_held = r.physics->success();
     row.physics_verdict = physics::ToString(r.physics->verdict);
+    row.physics_model = physics::ToString(r.physics->model);
   }
   row.mu = r.options.planning.quality.mu;
   row.cone_edges = r.options.planning.quality.cone_edges;
@@ -200,6 +201,7 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
   const std::string empty_oracle = oracle ? " | |" : "";
   const std::string empty_physics = physics ? " |" : "";
   int simulated = 0, held = 0, sure = 0, sure_held = 0;
+  std::string model = "fingertip spheres";
   int closures = 0, executable_closures = 0, marginal = 0, half = 0, compared = 0, nothing = 0;
   std::vector<double> ratios;
   double mu = 0;
@@ -235,6 +237,7 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
     if (r.physics) {
       md += " " + r.physics_verdict + " |";
       ++simulated;
+      if (r.physics_model == "full") model = "the whole URDF hand";
       held += r.physics_held;
       const bool firm = r.force_closure && r.epsilon >= 0.02;
       sure += firm;
@@ -254,9 +257,9 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
       100.0 * executable_closures / n, marginal, nothing);
   if (simulated > 0) {
     md += Format(
-        "Physics (MuJoCo, fingertip spheres, docs/physics.md): held in %d of %d cases (%.0f %%); "
+        "Physics (MuJoCo, %s, docs/physics.md): held in %d of %d cases (%.0f %%); "
         "of the force-closure cases with epsilon >= 0.02, %d of %d (%.0f %%).\n",
-        held, simulated, 100.0 * held / simulated, sure_held, sure,
+        model.c_str(), held, simulated, 100.0 * held / simulated, sure_held, sure,
         100.0 * sure_held / std::max(1, sure));
   }
   if (!ratios.empty()) {

@@ -213,6 +213,7 @@ struct BatchRow {
   bool physics = false;       ///< the simulation ran (options.physics and a plan)
   bool physics_held = false;  ///< its verdict
   std::string physics_verdict;
+  std::string physics_model;  ///< fingertips, full
 };
 
 struct BatchOptions {
