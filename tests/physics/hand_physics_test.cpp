@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
@@ -141,6 +142,35 @@ TEST(HandPhysics, AHandWithMimicJointsHoldsTheCanToo) {
   const PhysicsResult r = pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, {});
   EXPECT_EQ(r.verdict, PhysicsVerdict::kHeld) << r.reason;
   for (const auto& d : r.directions) EXPECT_LT(d.translation_m, 0.005) << d.axis;
+}
+
+// A batch simulates its cases in several threads: the MuJoCo compiler's lock, the decomposition
+// cache, cddlib's lock (the balanced squeeze) and the mesh queries must let two run at once and
+// give each the numbers it gets alone.
+TEST(PhysicsThreads, TwoSimulationsAtOnceGiveTheSerialNumbers) {
+  const CanGrasp g = Grasp();
+  const mesh::TriangleMesh prism = testing::Prism(0.025, 0.08, 0, 7);  // heptagonal
+  const std::vector<Vector3d> contacts = {Vector3d(0.025, 0, 0.04), Vector3d(-0.0125, 0.0217, 0.04),
+                                          Vector3d(-0.0125, -0.0217, 0.04)};
+  std::vector<Vector3d> normals;
+  for (const auto& c : contacts) normals.push_back(Vector3d(c.x(), c.y(), 0).normalized());
+  const PhysicsResult hand_alone =
+      pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, {});
+  const PhysicsResult tips_alone = SimulateGrasp(prism, contacts, normals);
+  PhysicsResult hand_threaded, tips_threaded;
+  std::thread a(
+      [&] { hand_threaded = pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, {}); });
+  std::thread b([&] { tips_threaded = SimulateGrasp(prism, contacts, normals); });
+  a.join();
+  b.join();
+  EXPECT_EQ(hand_threaded.verdict, hand_alone.verdict);
+  EXPECT_EQ(tips_threaded.verdict, tips_alone.verdict);
+  ASSERT_EQ(hand_threaded.directions.size(), hand_alone.directions.size());
+  for (size_t k = 0; k < hand_alone.directions.size(); ++k)
+    EXPECT_EQ(hand_threaded.directions[k].translation_m, hand_alone.directions[k].translation_m);
+  ASSERT_EQ(tips_threaded.directions.size(), tips_alone.directions.size());
+  for (size_t k = 0; k < tips_alone.directions.size(); ++k)
+    EXPECT_EQ(tips_threaded.directions[k].translation_m, tips_alone.directions[k].translation_m);
 }
 
 TEST(HandPhysics, BadInputIsNamed) {
