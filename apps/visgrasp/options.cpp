@@ -228,8 +228,7 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option_function<std::string>(
-         "--squeeze-forces",
-         [&o](const std::string& v) { o.balanced_squeeze = v == "balanced"; },
+         "--squeeze-forces", [&o](const std::string& v) { o.balanced_squeeze = v == "balanced"; },
          "balanced (internal forces that balance in force and torque inside half the friction "
          "cones, else equal) or equal (the same force along every contact normal)")
       ->check(CLI::IsMember({"balanced", "equal"}))

@@ -4,10 +4,12 @@
 
 #include <mutex>
 
+extern "C" {
 // setoper.h must come before cdd.h (kept apart so include sorting leaves the order alone).
 #include <cdd/setoper.h>
 
 #include <cdd/cdd.h>
+}
 
 namespace visgrasp::internal {
 

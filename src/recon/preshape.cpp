@@ -7,9 +7,6 @@
 #include <limits>
 #include <mutex>
 
-extern "C" {
-}
-
 #include "internal/cdd.hpp"
 #include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
