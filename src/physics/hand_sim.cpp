@@ -259,13 +259,10 @@ std::vector<VectorXd> PathConfigurations(const hand::HandModel& hand, hand::Hand
 }
 
 // The deepest a set of world points lies inside the object's mesh (0 when none is inside).
-double Depth(const mesh::TriangleMesh& object, const mesh::MeshDistance& distance,
-             const std::vector<Vector3d>& points, const mesh::Box& box) {
+double Depth(const mesh::MeshDistance& distance, const std::vector<Vector3d>& points) {
   double depth = 0;
-  for (const auto& p : points) {
-    if ((p.array() < box.min.array()).any() || (p.array() > box.max.array()).any()) continue;
+  for (const auto& p : points)
     if (distance.Contains(p)) depth = std::max(depth, distance.Distance(p));
-  }
   return depth;
 }
 
@@ -315,7 +312,6 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   hand::HandData data(hand);
   const Isometry3d T_palm_world = grasp.T_world_palm.inverse();
   const mesh::MeshDistance distance(object);
-  const mesh::Box box = mesh::BoundingBox(object);
   // The world points of a finger's shapes at q.
   auto finger_points = [&](int f, const VectorXd& q) {
     hand::FingertipPosition(hand, data, f, q);
@@ -371,11 +367,10 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
     std::vector<Vector3d> pts;
     for (const auto& s : hand.palm_shapes)
       for (const auto& p : ShapePoints(s)) pts.push_back(grasp.T_world_palm * p);
-    r.initial_penetration_m = Depth(object, distance, pts, box);
+    r.initial_penetration_m = Depth(distance, pts);
     if (r.initial_penetration_m > 0) deepest = "the palm";
     for (int f = 0; f < nf; ++f) {
-      const double depth =
-          Depth(object, distance, finger_points(f, q_start[static_cast<size_t>(f)]), box);
+      const double depth = Depth(distance, finger_points(f, q_start[static_cast<size_t>(f)]));
       if (depth > r.initial_penetration_m) {
         r.initial_penetration_m = depth;
         deepest = "finger " + hand.fingers[static_cast<size_t>(f)].name +
