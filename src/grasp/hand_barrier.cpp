@@ -502,19 +502,10 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
       }
     }
     if (model_->palm.valid) {
-      const Vector3d h = model_->palm.half_extents;
-      int n[3];
-      for (int a = 0; a < 3; ++a) n[a] = std::max(1, static_cast<int>(std::ceil(2 * h[a] / 0.005)));
-      for (int x = 0; x <= n[0]; ++x)
-        for (int y = 0; y <= n[1]; ++y)
-          for (int z = 0; z <= n[2]; ++z) {
-            if (x != 0 && x != n[0] && y != 0 && y != n[1] && z != 0 && z != n[2]) continue;
-            const Vector3d local = model_->palm.centre + Vector3d(-h.x() + 2 * h.x() * x / n[0],
-                                                                  -h.y() + 2 * h.y() * y / n[1],
-                                                                  -h.z() + 2 * h.z() * z / n[2]);
-            const Vector3d p = T * local;
-            if (object->Contains(p)) note(object->Distance(p), "palm");
-          }
+      for (const Vector3d& local : mesh::BoxSurfacePoints(model_->palm.half_extents, 0.005)) {
+        const Vector3d p = T * (model_->palm.centre + local);
+        if (object->Contains(p)) note(object->Distance(p), "palm");
+      }
     }
   }
   c.collision_free = c.min_finger_distance_m >= options_.safety_distance &&

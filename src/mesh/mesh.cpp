@@ -124,6 +124,20 @@ void ComputeVertexNormals(TriangleMesh& mesh) {
   }
 }
 
+std::vector<Eigen::Vector3d> BoxSurfacePoints(const Eigen::Vector3d& h, double spacing) {
+  int n[3];
+  for (int a = 0; a < 3; ++a) n[a] = std::max(1, static_cast<int>(std::ceil(2 * h[a] / spacing)));
+  std::vector<Eigen::Vector3d> out;
+  for (int x = 0; x <= n[0]; ++x)
+    for (int y = 0; y <= n[1]; ++y)
+      for (int z = 0; z <= n[2]; ++z) {
+        if (x != 0 && x != n[0] && y != 0 && y != n[1] && z != 0 && z != n[2]) continue;
+        out.emplace_back(-h.x() + 2 * h.x() * x / n[0], -h.y() + 2 * h.y() * y / n[1],
+                         -h.z() + 2 * h.z() * z / n[2]);
+      }
+  return out;
+}
+
 Box BoundingBox(const TriangleMesh& mesh) {
   Box box;
   if (mesh.vertices.empty()) return box;

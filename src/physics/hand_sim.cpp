@@ -44,19 +44,9 @@ std::vector<Vector3d> ShapePoints(const CollisionShape& s, double spacing = 0.00
     case CollisionShape::Kind::kMesh:
       local = s.hull;
       break;
-    case CollisionShape::Kind::kBox: {
-      const Vector3d h = 0.5 * s.size;
-      const int n[3] = {steps(s.size.x()), steps(s.size.y()), steps(s.size.z())};
-      for (int i = 0; i <= n[0]; ++i)
-        for (int j = 0; j <= n[1]; ++j)
-          for (int k = 0; k <= n[2]; ++k) {
-            const bool surface = i == 0 || i == n[0] || j == 0 || j == n[1] || k == 0 || k == n[2];
-            if (!surface) continue;
-            local.emplace_back(-h.x() + s.size.x() * i / n[0], -h.y() + s.size.y() * j / n[1],
-                               -h.z() + s.size.z() * k / n[2]);
-          }
+    case CollisionShape::Kind::kBox:
+      local = mesh::BoxSurfacePoints(0.5 * s.size, spacing);
       break;
-    }
     case CollisionShape::Kind::kSphere: {
       const double r = s.size.x();
       const int rings = steps(M_PI * r);
@@ -293,14 +283,8 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   v.Require(grasp.T_world_palm.matrix().allFinite(), "T_world_palm", "", "must be finite");
   v.Throw();
 
-  PhysicsResult r;
-  r.model = HandModelKind::kFull;
-  r.mu = o.mu;
-  r.mass_kg = o.mass_kg;
-  const ConvexDecomposition parts = Decompose(object, o.decomposition);
-  r.hulls = static_cast<int>(parts.hulls.size());
-  r.hull_mean_distance_m = parts.mean_distance_m;
-  r.decomposition_ms = parts.time_ms;
+  ConvexDecomposition parts;
+  PhysicsResult r = StartResult(object, HandModelKind::kFull, o, &parts);
   const auto t0 = std::chrono::steady_clock::now();
   auto fail = [&](PhysicsVerdict verdict, std::string reason) {
     r.verdict = verdict;
@@ -534,16 +518,7 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
     if (Diverged(m, d))
       return fail(PhysicsVerdict::kDiverged, "the simulation diverged while squeezing");
   }
-  Vector3d p0;
-  Eigen::Quaterniond q0;
-  object_handle.Pose(d, &p0, &q0);
-  r.squeeze_translation_m = (p0 - p_start).norm();
-  if (r.squeeze_translation_m >= o.max_translation_m) {
-    return fail(PhysicsVerdict::kDropped,
-                "closing and squeezing push the object " + core::ToText(r.squeeze_translation_m) +
-                    " m away (limit " + core::ToText(o.max_translation_m) + " m)");
-  }
-  Disturb(m, d, object_handle, o, r);
+  FromSqueezed(m, d, object_handle, p_start, o, r);
   r.sim_time_ms = MsSince(t0);
   return r;
 }

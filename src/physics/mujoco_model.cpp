@@ -188,6 +188,34 @@ std::vector<Eigen::Vector3d> SqueezeForces(const std::vector<Eigen::Vector3d>& c
   return f;
 }
 
+PhysicsResult StartResult(const mesh::TriangleMesh& object, HandModelKind model,
+                          const PhysicsOptions& o, ConvexDecomposition* parts) {
+  PhysicsResult r;
+  r.model = model;
+  r.mu = o.mu;
+  r.mass_kg = o.mass_kg;
+  *parts = Decompose(object, o.decomposition);
+  r.hulls = static_cast<int>(parts->hulls.size());
+  r.hull_mean_distance_m = parts->mean_distance_m;
+  r.decomposition_ms = parts->time_ms;
+  return r;
+}
+
+void FromSqueezed(const mjModel* m, mjData* d, const ObjectHandle& object,
+                  const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r) {
+  Eigen::Vector3d p0;
+  Eigen::Quaterniond q0;
+  object.Pose(d, &p0, &q0);
+  r.squeeze_translation_m = (p0 - p_start).norm();
+  if (r.squeeze_translation_m >= o.max_translation_m) {
+    r.verdict = PhysicsVerdict::kDropped;
+    r.reason = "closing and squeezing push the object " + core::ToText(r.squeeze_translation_m) +
+               " m away (limit " + core::ToText(o.max_translation_m) + " m)";
+    return;
+  }
+  Disturb(m, d, object, o, r);
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -52,6 +52,15 @@ struct ObjectHandle {
 
 bool Diverged(const mjModel* m, const mjData* d);
 
+/// A result with the options' figures and the object's pieces (Decompose, into `parts`).
+PhysicsResult StartResult(const mesh::TriangleMesh& object, HandModelKind model,
+                          const PhysicsOptions& o, ConvexDecomposition* parts);
+
+/// \brief After the close and the squeeze: how far they pushed the object from `p_start`
+/// (dropped from max_translation_m on, no disturbance tried), else Disturb.
+void FromSqueezed(const mjModel* m, mjData* d, const ObjectHandle& object,
+                  const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r);
+
 /// \brief From the squeezed state in `d` (kept: restored before each direction), a force of
 /// disturbance_n on the object along +x, -x, +y, -y, +z, -z for disturbance_s each; fills
 /// r.directions and the verdict (held, dropped with the first failing direction, or diverged).

@@ -98,14 +98,8 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     v.Require(contacts[i].allFinite() && normals[i].allFinite() && normals[i].norm() > 1e-9,
               "contacts", i, "must be finite, with a nonzero normal");
   v.Throw();
-  PhysicsResult r;
-  r.model = HandModelKind::kFingertips;
-  r.mu = o.mu;
-  r.mass_kg = o.mass_kg;
-  const ConvexDecomposition parts = Decompose(object, o.decomposition);
-  r.hulls = static_cast<int>(parts.hulls.size());
-  r.hull_mean_distance_m = parts.mean_distance_m;
-  r.decomposition_ms = parts.time_ms;
+  ConvexDecomposition parts;
+  PhysicsResult r = StartResult(object, HandModelKind::kFingertips, o, &parts);
   const auto t0 = std::chrono::steady_clock::now();
 
   const size_t n = contacts.size();
@@ -174,16 +168,7 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     if (Diverged(m, d))
       return fail(PhysicsVerdict::kDiverged, "the simulation diverged while closing");
   }
-  Vector3d p0;
-  Eigen::Quaterniond q0;
-  object_handle.Pose(d, &p0, &q0);
-  r.squeeze_translation_m = (p0 - p_start).norm();
-  if (r.squeeze_translation_m >= o.max_translation_m) {
-    return fail(PhysicsVerdict::kDropped,
-                "closing and squeezing push the object " + core::ToText(r.squeeze_translation_m) +
-                    " m away (limit " + core::ToText(o.max_translation_m) + " m)");
-  }
-  Disturb(m, d, object_handle, o, r);
+  FromSqueezed(m, d, object_handle, p_start, o, r);
   r.sim_time_ms = MsSince(t0);
   return r;
 }

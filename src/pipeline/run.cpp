@@ -216,6 +216,22 @@ void RunOptions::Validate() const {
   }
 }
 
+namespace {
+
+// A grasp that cannot be simulated (a finger meets nothing or cannot reach): not held, why.
+physics::PhysicsResult NotSimulated(physics::HandModelKind model, const physics::PhysicsOptions& o,
+                                    std::string reason) {
+  physics::PhysicsResult r;
+  r.verdict = physics::PhysicsVerdict::kDropped;
+  r.model = model;
+  r.mu = o.mu;
+  r.mass_kg = o.mass_kg;
+  r.reason = std::move(reason) + ": no simulation";
+  return r;
+}
+
+}  // namespace
+
 physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
                                         const std::vector<Eigen::Vector3d>& contacts,
                                         const std::vector<Eigen::Vector3d>& normals,
@@ -223,13 +239,8 @@ physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
                                         const physics::PhysicsOptions& o) {
   for (size_t i = 0; i < hit.size(); ++i) {
     if (hit[i]) continue;
-    physics::PhysicsResult r;
-    r.verdict = physics::PhysicsVerdict::kDropped;
-    r.model = o.model;
-    r.mu = o.mu;
-    r.mass_kg = o.mass_kg;
-    r.reason = "finger " + std::to_string(i) + " closes on nothing: no simulation";
-    return r;
+    return NotSimulated(physics::HandModelKind::kFingertips, o,
+                        "finger " + std::to_string(i) + " closes on nothing");
   }
   return physics::SimulateGrasp(object, contacts, normals, o);
 }
@@ -244,14 +255,9 @@ physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand
     const bool reached = i < check.closing.size() && check.closing[i].contact_reached &&
                          !check.closing[i].path.empty();
     if (!reached || i >= normals.size()) {
-      physics::PhysicsResult r;
-      r.verdict = physics::PhysicsVerdict::kDropped;
-      r.model = physics::HandModelKind::kFull;
-      r.mu = o.mu;
-      r.mass_kg = o.mass_kg;
-      r.reason = "finger " + hand.fingers[static_cast<size_t>(check.fingers[i])].name +
-                 " cannot reach its contact: no simulation";
-      return r;
+      return NotSimulated(physics::HandModelKind::kFull, o,
+                          "finger " + hand.fingers[static_cast<size_t>(check.fingers[i])].name +
+                              " cannot reach its contact");
     }
     const grasp::FingerClosing& c = check.closing[i];
     g.fingers.push_back({check.fingers[i], c.q_contact, c.path, c.contact_index, normals[i]});

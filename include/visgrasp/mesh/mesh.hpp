@@ -55,6 +55,9 @@ inline const Eigen::Vector3d kInsideRays[3] = {
     Eigen::Vector3d(0.2213, -0.8519, -0.4747).normalized()};
 
 Box BoundingBox(const TriangleMesh& mesh);
+/// Points on the surface of a box centred at the origin with these half extents, on a grid of
+/// about `spacing` along each side (corners and edges included).
+std::vector<Eigen::Vector3d> BoxSurfacePoints(const Eigen::Vector3d& half_extents, double spacing);
 /// Total triangle area, m².
 double SurfaceArea(const TriangleMesh& mesh);
 /// \brief Signed enclosed volume by the divergence theorem (positive for an outward-oriented
