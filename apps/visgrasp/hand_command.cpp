@@ -117,9 +117,9 @@ void RunHand(const HandFlags& f) {
     const hand::Workspace w = hand::FingerWorkspace(h, static_cast<int>(i), 5);
     std::printf(
         "finger %zu: %s, %zu joints (%d independent), base %.4f %.4f %.4f, tip point %.4f %.4f "
-        "%.4f\n",
+        "%.4f, tip radius %.4f m\n",
         i, fi.name.c_str(), fi.joints.size(), fi.dofs(), fi.base_palm.x(), fi.base_palm.y(),
-        fi.base_palm.z(), fi.tip_point.x(), fi.tip_point.y(), fi.tip_point.z());
+        fi.base_palm.z(), fi.tip_point.x(), fi.tip_point.y(), fi.tip_point.z(), fi.tip_radius);
     for (const auto& j : fi.joints) {
       std::printf("  %-24s %-10s [%8.4f, %8.4f] velocity %.3g%s\n", j.name.c_str(),
                   j.type == hand::JointType::kPrismatic ? "prismatic" : "revolute", j.lower,

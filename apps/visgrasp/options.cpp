@@ -229,8 +229,9 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option_function<std::string>(
          "--squeeze-forces", [&o](const std::string& v) { o.balanced_squeeze = v == "balanced"; },
-         "balanced (internal forces that balance in force and torque inside half the friction "
-         "cones, else equal) or equal (the same force along every contact normal)")
+         "balanced (internal forces that balance in force and torque inside the narrowest of "
+         "half, three quarters or all of the friction cones that has them, else equal) or equal "
+         "(the same force along every contact normal)")
       ->check(CLI::IsMember({"balanced", "equal"}))
       ->default_str("balanced");
   cmd->add_option_function<std::string>(
@@ -243,6 +244,9 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o) {
          "collision geometry on joint servos, palm welded at the planned wrist)")
       ->check(CLI::IsMember({"fingertips", "full"}))
       ->default_str("fingertips");
+  cmd->add_flag("--shake", o.shake,
+                "after the pushes, a lift-and-shake with gravity on (a 10 cm lift in 0.5 s, then "
+                "2 cm at 2 Hz along x, y and z); the grasp must hold through it too");
 }
 
 }  // namespace visgrasp::cli

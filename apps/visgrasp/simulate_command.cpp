@@ -1,6 +1,7 @@
 // visgrasp simulate RUN_DIR: the run folder's grasp in the physics simulator (docs/physics.md),
 // written to RUN_DIR/physics.json; exit 0 when the grasp holds, 1 when it does not, 2 for bad
 // input.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -149,6 +150,20 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
     normals.push_back(Vec3(c["normal"], path, field + ".normal"));
     hit.push_back(!c.contains("hit") || c["hit"].get<bool>());
   }
+  // The fingertip spheres: each finger's tip radius as the plan recorded it (else the default).
+  std::vector<double> tip_radii;
+  if (j.contains("grasp") && j["grasp"].contains("hand") && j["grasp"]["hand"].contains("fingers")) {
+    const json& fingers = j["grasp"]["hand"]["fingers"];
+    for (size_t i = 0; fingers.is_array() && fingers.size() == positions.size() && i < fingers.size();
+         ++i) {
+      const json& r = fingers[i].is_object() ? fingers[i].value("tip_radius_m", json()) : json();
+      if (!r.is_number() || !std::isfinite(r.get<double>()) || r.get<double>() < 0)
+        throw core::Error(core::ErrorKind::kParse, path,
+                          "grasp.hand.fingers[" + std::to_string(i) + "].tip_radius_m", r.dump(),
+                          "expected a radius >= 0 m");
+      tip_radii.push_back(r.get<double>());
+    }
+  }
   // The full hand model's hand and the plan's check, read before the mesh (bad JSON first).
   std::optional<hand::HandModel> hand;
   grasp::HandCheck check;
@@ -175,7 +190,7 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
   const mesh::TriangleMesh mesh = mesh::LoadMesh(mesh_file);
   const physics::PhysicsResult r =
       hand ? pipeline::SimulateHand(mesh, *hand, check, planned_normals, f.options)
-           : pipeline::SimulateContacts(mesh, positions, normals, hit, f.options);
+           : pipeline::SimulateContacts(mesh, positions, normals, hit, f.options, tip_radii);
   const std::string out = (fs::path(f.dir) / "physics.json").string();
   WriteText(out, json::parse(pipeline::PhysicsJson(r, object)).dump(2) + "\n");
   const std::string figure = (fs::path(f.dir) / "fig_physics.png").string();

@@ -409,6 +409,7 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
   c.T_world_palm = placement_.T_world_palm;
   c.standoff_m = placement_.standoff_m;
   c.fingers = placement_.fingers;
+  for (int f : c.fingers) c.tip_radii.push_back(model_->fingers[static_cast<size_t>(f)].tip_radius);
   std::vector<Vector3d> targets(positions.size());
   for (size_t i = 0; i < positions.size(); ++i)
     targets[i] = positions[i] + options_.delta_f * normals[i];

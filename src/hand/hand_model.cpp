@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -85,6 +86,9 @@ struct LinkGeometry {
   std::vector<Capsule> capsules;  // in the link frame (link index set later)
   std::vector<Eigen::Vector3d> sphere_centres;
   std::vector<Eigen::Vector3d> solid_centres;  // boxes, cylinders, meshes
+  // Half the thickness of each shape above (sphere: its radius; cylinder: its radius; box and
+  // mesh: half their smallest side), the fingertip's radius when the tip point is its centre.
+  std::vector<double> sphere_radii, solid_radii;
   std::vector<Eigen::Vector3d> box_corners;    // for the palm box
   std::vector<CollisionShape> shapes;          // in the link frame (link index set later)
 };
@@ -112,6 +116,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         const auto* s = dynamic_cast<const urdf::Sphere*>(col->geometry.get());
         g.capsules.push_back({0, T.translation(), T.translation(), s->radius});
         g.sphere_centres.push_back(T.translation());
+        g.sphere_radii.push_back(s->radius);
         g.shapes.push_back(
             {CollisionShape::Kind::kSphere, -1, T, Eigen::Vector3d(s->radius, 0, 0), {}, ""});
         for (int k = 0; k < 8; ++k)
@@ -125,6 +130,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.capsules.push_back({0, T * Eigen::Vector3d(0, 0, -c->length / 2),
                               T * Eigen::Vector3d(0, 0, c->length / 2), c->radius});
         g.solid_centres.push_back(T.translation());
+        g.solid_radii.push_back(c->radius);
         g.shapes.push_back({CollisionShape::Kind::kCylinder,
                             -1,
                             T,
@@ -148,6 +154,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         e[axis] = half;
         g.capsules.push_back({0, T * (-e), T * e, r});
         g.solid_centres.push_back(T.translation());
+        g.solid_radii.push_back(0.5 * d.minCoeff());
         g.shapes.push_back({CollisionShape::Kind::kBox, -1, T, d, {}, ""});
         for (int k = 0; k < 8; ++k)
           g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2,
@@ -168,6 +175,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
           const Eigen::Vector3d c = T * box.Centre();
           g.solid_centres.push_back(c);
           const Eigen::Vector3d s = box.Size();
+          g.solid_radii.push_back(0.5 * s.minCoeff());
           int axis = 0;
           s.maxCoeff(&axis);
           const double r = 0.5 * std::max(s[(axis + 1) % 3], s[(axis + 2) % 3]);
@@ -175,7 +183,10 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
           e[axis] = std::max(0.0, 0.5 * s[axis] - r);
           g.capsules.push_back({0, T * (box.Centre() - e), T * (box.Centre() + e), r});
           // A round mesh (all sides within 20 %) counts as a sphere for the fingertip point.
-          if (s.minCoeff() > 0.8 * s.maxCoeff()) g.sphere_centres.push_back(c);
+          if (s.minCoeff() > 0.8 * s.maxCoeff()) {
+            g.sphere_centres.push_back(c);
+            g.sphere_radii.push_back(s.sum() / 6);
+          }
           g.shapes.push_back(
               {CollisionShape::Kind::kMesh, -1, T, s, HullVertices(tm.vertices), path});
           for (int k = 0; k < 8; ++k)
@@ -600,11 +611,14 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
         if (o.tip_point != TipPoint::kLinkOrigin) {
           if (!g.sphere_centres.empty()) {
             f.tip_point = g.sphere_centres.front();
+            f.tip_radius = g.sphere_radii.front();
           } else if (o.tip_point == TipPoint::kAuto && !g.solid_centres.empty()) {
-            f.tip_point = g.solid_centres.front();
-            for (const auto& c : g.solid_centres) {
-              if (c.norm() > f.tip_point.norm()) f.tip_point = c;
+            size_t best = 0;
+            for (size_t c = 1; c < g.solid_centres.size(); ++c) {
+              if (g.solid_centres[c].norm() > g.solid_centres[best].norm()) best = c;
             }
+            f.tip_point = g.solid_centres[best];
+            f.tip_radius = g.solid_radii[best];
           }
         }
       }
@@ -621,6 +635,28 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
           {static_cast<int>(m), Eigen::Vector3d::Zero(), end, o.default_capsule_radius});
     }
     if (f.joints.empty()) continue;
+    // A tip link without geometry (a frame at the end of the distal phalanx): the tip's radius
+    // is the thickness of the last link's shape nearest to the tip point.
+    if (f.tip_radius == 0 && o.tip_point != TipPoint::kLinkOrigin) {
+      const int last = static_cast<int>(f.joints.size()) - 1;
+      const Eigen::Vector3d tip = f.tip_origin * f.tip_point;
+      double best = std::numeric_limits<double>::infinity();
+      for (const CollisionShape& sh : f.shapes) {
+        if (sh.link != last) continue;
+        Eigen::Vector3d centre = sh.origin.translation();
+        if (sh.kind == CollisionShape::Kind::kMesh && !sh.hull.empty()) {
+          Eigen::Vector3d lo = sh.hull[0], hi = sh.hull[0];
+          for (const auto& v : sh.hull) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+          centre = sh.origin * (0.5 * (lo + hi));
+        }
+        const double d = (centre - tip).norm();
+        if (d >= best) continue;
+        best = d;
+        f.tip_radius = sh.kind == CollisionShape::Kind::kSphere || sh.kind == CollisionShape::Kind::kCylinder
+                           ? sh.size.x()
+                           : 0.5 * sh.size.minCoeff();
+      }
+    }
     f.base_palm = f.joints.front().origin.translation();
     model.fingers.push_back(std::move(f));
   }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <iomanip>
 #include <mutex>
 #include <sstream>
@@ -177,9 +178,15 @@ std::vector<Eigen::Vector3d> SqueezeForces(const std::vector<Eigen::Vector3d>& c
                                            const std::vector<Eigen::Vector3d>& normals,
                                            const PhysicsOptions& o, PhysicsResult& r) {
   if (o.balanced_squeeze) {
-    if (auto f = BalancedSqueeze(contacts, normals, o.balance_mu_fraction * o.mu, o.squeeze_n)) {
-      r.squeeze = "balanced";
-      return *f;
+    // The narrowest cones that admit a balanced set: the fraction, halfway to the whole cone,
+    // the whole cone.
+    const double fractions[3] = {o.balance_mu_fraction, 0.5 * (1 + o.balance_mu_fraction), 1.0};
+    for (int k = 0; k < 3; ++k) {
+      if (k > 0 && fractions[k] <= fractions[k - 1]) continue;
+      if (auto f = BalancedSqueeze(contacts, normals, fractions[k] * o.mu, o.squeeze_n)) {
+        r.squeeze = "balanced (cones of " + core::ToText(fractions[k]) + " mu)";
+        return *f;
+      }
     }
   }
   r.squeeze = o.balanced_squeeze ? "equal (no balanced forces inside the cones)" : "equal";
@@ -201,7 +208,77 @@ PhysicsResult StartResult(const mesh::TriangleMesh& object, HandModelKind model,
   return r;
 }
 
-void FromSqueezed(const mjModel* m, mjData* d, const ObjectHandle& object,
+void Shake(mjModel* m, mjData* d, const ObjectHandle& object, const PhysicsOptions& o,
+           PhysicsResult& r) {
+  Eigen::Vector3d p0;
+  Eigen::Quaterniond q0;
+  object.Pose(d, &p0, &q0);
+  const double dt = m->opt.timestep;
+  const Eigen::Vector3d g(0, 0, -o.gravity_mps2);
+  const double w = 2 * M_PI * o.shake_hz;
+  const double lift_a = 4 * o.lift_m / (o.lift_s * o.lift_s);  // up half the time, down half
+  ShakeResult& s = r.shake.emplace();
+  // The hand's acceleration at time t of a phase; in the hand's frame the object feels gravity
+  // minus it (the palm and the fingers' servos are that frame).
+  struct Phase {
+    std::string name;
+    double duration;
+    std::function<Eigen::Vector3d(double)> hand_acceleration;
+    double gravity_ramp = 0;  // gravity's share rises from 0 to 1 over this time
+  };
+  const double T_settle = 0.2;
+  std::vector<Phase> phases;
+  phases.push_back({"hanging", 2 * T_settle, [](double) { return Eigen::Vector3d::Zero(); },
+                    T_settle});
+  phases.push_back({"lift", o.lift_s, [&](double t) {
+                      return Eigen::Vector3d(0, 0, t < o.lift_s / 2 ? lift_a : -lift_a);
+                    }});
+  const char* axes[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    phases.push_back({std::string("shake along ") + axes[a], o.shake_periods / o.shake_hz,
+                      [&, a](double t) {
+                        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+                        acc[a] = -o.shake_amplitude_m * w * w * std::sin(w * t);
+                        return acc;
+                      }});
+  }
+  for (const Phase& ph : phases) {
+    for (double t = 0; t < ph.duration; t += dt) {
+      const double share = ph.gravity_ramp > 0 ? std::min(1.0, t / ph.gravity_ramp) : 1.0;
+      const Eigen::Vector3d field = share * g - ph.hand_acceleration(t);
+      for (int k = 0; k < 3; ++k) m->opt.gravity[k] = field[k];
+      mj_step(m, d);
+      if (Diverged(m, d)) {
+        for (int k = 0; k < 3; ++k) m->opt.gravity[k] = 0;
+        r.verdict = PhysicsVerdict::kDiverged;
+        r.reason = "the simulation diverged in the " + ph.name;
+        return;
+      }
+      Eigen::Vector3d p;
+      Eigen::Quaterniond q;
+      object.Pose(d, &p, &q);
+      const double moved = (p - p0).norm(), turned = q0.angularDistance(q) * 180 / M_PI;
+      if (moved > s.translation_m || turned > s.rotation_deg) {
+        if (!(moved < o.max_translation_m && turned < o.max_rotation_deg) && s.held) {
+          s.held = false;
+          s.failed_in = ph.name;
+        }
+        s.translation_m = std::max(s.translation_m, moved);
+        s.rotation_deg = std::max(s.rotation_deg, turned);
+      }
+    }
+  }
+  for (int k = 0; k < 3; ++k) m->opt.gravity[k] = 0;
+  if (!s.held && r.verdict == PhysicsVerdict::kHeld) {
+    r.verdict = PhysicsVerdict::kDropped;
+    r.reason = "in the " + s.failed_in + " (gravity on) the object moves " +
+               core::ToText(s.translation_m) + " m and turns " + core::ToText(s.rotation_deg) +
+               " deg (limits " + core::ToText(o.max_translation_m) + " m, " +
+               core::ToText(o.max_rotation_deg) + " deg)";
+  }
+}
+
+void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object,
                   const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r) {
   Eigen::Vector3d p0;
   Eigen::Quaterniond q0;
@@ -213,7 +290,25 @@ void FromSqueezed(const mjModel* m, mjData* d, const ObjectHandle& object,
                " m away (limit " + core::ToText(o.max_translation_m) + " m)";
     return;
   }
+  if (!o.shake) {
+    Disturb(m, d, object, o, r);
+    return;
+  }
+  // The disturbances restore the squeezed state before each direction; the shake starts from
+  // it too.
+  const std::vector<double> qpos(d->qpos, d->qpos + m->nq), qvel(d->qvel, d->qvel + m->nv),
+      act(d->act, d->act + m->na), ctrl(d->ctrl, d->ctrl + m->nu);
+  const double time = d->time;
   Disturb(m, d, object, o, r);
+  if (r.verdict == PhysicsVerdict::kDiverged) return;
+  mj_resetData(m, d);
+  std::copy(qpos.begin(), qpos.end(), d->qpos);
+  std::copy(qvel.begin(), qvel.end(), d->qvel);
+  std::copy(act.begin(), act.end(), d->act);
+  std::copy(ctrl.begin(), ctrl.end(), d->ctrl);
+  d->time = time;
+  mj_forward(m, d);
+  Shake(m, d, object, o, r);
 }
 
 double MsSince(std::chrono::steady_clock::time_point t0) {

@@ -58,8 +58,15 @@ PhysicsResult StartResult(const mesh::TriangleMesh& object, HandModelKind model,
 
 /// \brief After the close and the squeeze: how far they pushed the object from `p_start`
 /// (dropped from max_translation_m on, no disturbance tried), else Disturb.
-void FromSqueezed(const mjModel* m, mjData* d, const ObjectHandle& object,
+void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object,
                   const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r);
+
+/// \brief The lift-and-shake (PhysicsOptions::shake) from the squeezed state in `d`: gravity
+/// on, a lift and a shake along x, y and z, simulated in the hand's frame (the palm and the
+/// fingers' servos stay put and the field on every body is gravity minus the hand's
+/// acceleration). Fills r.shake; a grasp held so far that fails it is dropped. Leaves gravity off.
+void Shake(mjModel* m, mjData* d, const ObjectHandle& object, const PhysicsOptions& o,
+           PhysicsResult& r);
 
 /// \brief From the squeezed state in `d` (kept: restored before each direction), a force of
 /// disturbance_n on the object along +x, -x, +y, -y, +z, -z for disturbance_s each; fills

@@ -16,7 +16,8 @@ using namespace internal;  // NOLINT: the module's own helpers
 // The MJCF of the object (its convex pieces, a free body with the given mass) and one fingertip
 // sphere per contact on three slide joints with position servos, its body at the pregrasp.
 std::string ModelXml(const mesh::TriangleMesh& object, const ConvexDecomposition& parts,
-                     const std::vector<Vector3d>& pregrasp, const PhysicsOptions& o) {
+                     const std::vector<Vector3d>& pregrasp, const std::vector<double>& radii,
+                     const PhysicsOptions& o) {
   std::ostringstream x;
   x << Header(parts, o) << "  <worldbody>\n" << ObjectBody(object, parts, o);
   for (size_t i = 0; i < pregrasp.size(); ++i) {
@@ -25,7 +26,7 @@ std::string ModelXml(const mesh::TriangleMesh& object, const ConvexDecomposition
     for (int k = 0; k < 3; ++k)
       x << "      <joint name=\"tip" << i << "_" << k << "\" type=\"slide\" axis=\"" << axes[k]
         << "\" damping=\"10\" armature=\"0.01\"/>\n";
-    x << "      <geom type=\"sphere\" size=\"" << Num(o.tip_radius_m) << "\" mass=\"0.05\"/>\n"
+    x << "      <geom type=\"sphere\" size=\"" << Num(radii[i]) << "\" mass=\"0.05\"/>\n"
       << "    </body>\n";
   }
   x << "  </worldbody>\n  <actuator>\n";
@@ -84,11 +85,21 @@ void PhysicsOptions::Validate() const {
       .Require(positive(max_rotation_deg), "max_rotation_deg", max_rotation_deg, "must be > 0")
       .Require(std::isfinite(max_penetration_m) && max_penetration_m >= 0, "max_penetration_m",
                max_penetration_m, "must be >= 0")
+      .Require(std::isfinite(gravity_mps2) && gravity_mps2 >= 0, "gravity_mps2", gravity_mps2,
+               "must be >= 0")
+      .Require(std::isfinite(lift_m) && lift_m >= 0, "lift_m", lift_m, "must be >= 0")
+      .Require(positive(lift_s), "lift_s", lift_s, "must be > 0")
+      .Require(std::isfinite(shake_amplitude_m) && shake_amplitude_m >= 0, "shake_amplitude_m",
+               shake_amplitude_m, "must be >= 0")
+      .Require(positive(shake_hz), "shake_hz", shake_hz, "must be > 0")
+      .Require(positive(shake_periods) && shake_periods / shake_hz <= 60, "shake_periods",
+               shake_periods, "must be > 0 (and at most 60 s of shaking)")
       .Throw();
 }
 
 PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<Vector3d>& contacts,
-                            const std::vector<Vector3d>& normals, const PhysicsOptions& o) {
+                            const std::vector<Vector3d>& normals, const PhysicsOptions& o,
+                            const std::vector<double>& tip_radii) {
   o.Validate();
   core::Validator v("SimulateGrasp");
   v.Require(!contacts.empty(), "contacts", contacts.size(), "must not be empty")
@@ -97,19 +108,26 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   for (size_t i = 0; i < contacts.size() && i < normals.size(); ++i)
     v.Require(contacts[i].allFinite() && normals[i].allFinite() && normals[i].norm() > 1e-9,
               "contacts", i, "must be finite, with a nonzero normal");
+  v.Require(tip_radii.empty() || tip_radii.size() == contacts.size(), "tip_radii", tip_radii.size(),
+            "must be empty or one per contact");
+  for (size_t i = 0; i < tip_radii.size(); ++i)
+    v.Require(std::isfinite(tip_radii[i]) && tip_radii[i] > 0, "tip_radii", tip_radii[i],
+              "must be > 0 m");
   v.Throw();
   ConvexDecomposition parts;
   PhysicsResult r = StartResult(object, HandModelKind::kFingertips, o, &parts);
   const auto t0 = std::chrono::steady_clock::now();
 
   const size_t n = contacts.size();
+  r.tip_radii_m = tip_radii.empty() ? std::vector<double>(n, o.tip_radius_m) : tip_radii;
+  const std::vector<double>& radius = r.tip_radii_m;
   std::vector<Vector3d> unit(n), grasp(n), pregrasp(n);
   for (size_t i = 0; i < n; ++i) {
     unit[i] = normals[i].normalized();
-    grasp[i] = contacts[i] + o.tip_radius_m * unit[i];  // the sphere touching at the contact
+    grasp[i] = contacts[i] + radius[i] * unit[i];  // the sphere touching at the contact
     pregrasp[i] = grasp[i] + o.approach_m * unit[i];
   }
-  const ModelPtr model = LoadModel(ModelXml(object, parts, pregrasp, o));
+  const ModelPtr model = LoadModel(ModelXml(object, parts, pregrasp, radius, o));
   mjModel* m = model.get();
   const DataPtr data(mj_makeData(m));
   mjData* d = data.get();
@@ -134,7 +152,7 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
     const mesh::MeshDistance distance(object);
     for (size_t i = 0; i < n; ++i) {
       const double e = distance.Distance(grasp[i]);
-      const double depth = distance.Contains(grasp[i]) ? o.tip_radius_m + e : o.tip_radius_m - e;
+      const double depth = distance.Contains(grasp[i]) ? radius[i] + e : radius[i] - e;
       r.initial_penetration_m = std::max(r.initial_penetration_m, depth);
     }
   }

@@ -229,6 +229,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
         const auto& m = h.margins[i];
         fingers.push_back(
             {{"finger", h.fingers[i]},
+             {"tip_radius_m", i < h.tip_radii.size() ? h.tip_radii[i] : 0.0},
              {"joint_positions", std::vector<double>(h.q[i].data(), h.q[i].data() + h.q[i].size())},
              {"ik_converged", m.ik_converged},
              {"ik_residual_m", m.ik_residual_m},
@@ -356,6 +357,12 @@ std::string PhysicsJson(const physics::PhysicsResult& p, const std::string& obje
             {"hull_mean_distance_m", p.hull_mean_distance_m},
             {"sim_time_ms", p.sim_time_ms},
             {"decomposition_ms", p.decomposition_ms}};
+  if (p.model == physics::HandModelKind::kFingertips) j["tip_radii_m"] = p.tip_radii_m;
+  j["shake"] = p.shake ? json{{"held", p.shake->held},
+                              {"translation_m", p.shake->translation_m},
+                              {"rotation_deg", p.shake->rotation_deg},
+                              {"failed_in", p.shake->failed_in}}
+                       : json(nullptr);
   if (p.model == physics::HandModelKind::kFull) {
     j["touched"] = p.touched_links;
     j["unused_fingers"] = p.unused_fingers;

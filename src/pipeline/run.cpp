@@ -236,13 +236,16 @@ physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
                                         const std::vector<Eigen::Vector3d>& contacts,
                                         const std::vector<Eigen::Vector3d>& normals,
                                         const std::vector<bool>& hit,
-                                        const physics::PhysicsOptions& o) {
+                                        const physics::PhysicsOptions& o,
+                                        const std::vector<double>& tip_radii) {
   for (size_t i = 0; i < hit.size(); ++i) {
     if (hit[i]) continue;
     return NotSimulated(physics::HandModelKind::kFingertips, o,
                         "finger " + std::to_string(i) + " closes on nothing");
   }
-  return physics::SimulateGrasp(object, contacts, normals, o);
+  std::vector<double> radii = tip_radii;
+  for (double& r : radii) r = r > 0 ? r : o.tip_radius_m;
+  return physics::SimulateGrasp(object, contacts, normals, o, radii);
 }
 
 physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand::HandModel& hand,
@@ -384,6 +387,10 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     const bool on_truth = truth && r.true_grasp;
     const mesh::TriangleMesh& object = on_truth ? *truth : r.reconstruction->Mesh();
     r.physics_object = on_truth ? "true object" : "reconstruction";
+    const std::vector<double> tip_radii =
+        r.planning->hand && r.planning->hand->tip_radii.size() == p.positions.size()
+            ? r.planning->hand->tip_radii
+            : std::vector<double>{};
     if (options.physics_options.model == physics::HandModelKind::kFull) {
       if (!r.planning->hand) {
         throw core::Error(core::ErrorKind::kInvalidInput, "", "hand-model", "full",
@@ -393,9 +400,11 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
           SimulateHand(object, *hand, *r.planning->hand, p.normals, options.physics_options);
     } else if (on_truth) {
       const eval::TrueGrasp& g = *r.true_grasp;
-      r.physics = SimulateContacts(*truth, g.positions, g.normals, g.hit, options.physics_options);
+      r.physics = SimulateContacts(*truth, g.positions, g.normals, g.hit, options.physics_options,
+                                   tip_radii);
     } else {
-      r.physics = SimulateContacts(object, p.positions, p.normals, {}, options.physics_options);
+      r.physics =
+          SimulateContacts(object, p.positions, p.normals, {}, options.physics_options, tip_radii);
     }
     r.timing.physics_ms = MsSince(t);
   }

@@ -33,6 +33,7 @@ TEST(HandModel, ShippedRadialHandsLoad) {
                   std::remainder(2 * M_PI * i / n, 2 * M_PI), 1e-9);
       // The tip is the centre of the tip link's collision sphere (its origin here).
       EXPECT_LT(f.tip_point.norm(), 1e-12);
+      EXPECT_DOUBLE_EQ(f.tip_radius, 0.009);  // the sphere's radius in the URDF
     }
     EXPECT_NEAR(h.palm_normal.z(), 1.0, 1e-9);  // fingers rise from the palm along +z
     EXPECT_TRUE(h.palm.valid);
@@ -74,6 +75,8 @@ TEST(HandModel, BarrettHasThreeFingersAndEightJoints) {
   EXPECT_DOUBLE_EQ(h.fingers[0].joints[1].lower, -2.44);
   // The distal links have no sphere: the tip is the collision box centre farthest out.
   EXPECT_GT(h.fingers[0].tip_point.norm(), 0.04);
+  // Its radius is half that box's smallest side (0.012 x 0.012 x 0.02 m in the file).
+  for (const auto& f : h.fingers) EXPECT_DOUBLE_EQ(f.tip_radius, 0.006) << f.name;
 }
 
 // The Shadow hand's URDF hangs the palm from a forearm through two wrist joints, and has an

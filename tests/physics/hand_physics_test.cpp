@@ -55,8 +55,9 @@ CanGrasp Grasp(const hand::HandModel& h = hand::LoadHandByName("radial3")) {
 TEST(HandPhysics, TheWholeHandHoldsACanItsCheckSaysItCanGrasp) {
   const CanGrasp g = Grasp();
   ASSERT_TRUE(g.check.ok());
-  const PhysicsResult r =
-      pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, PhysicsOptions{});
+  PhysicsOptions o;
+  o.shake = true;  // and the lift-and-shake: gravity and the shake load it with 1.3 N at most
+  const PhysicsResult r = pipeline::SimulateHand(g.can.mesh, g.hand, g.check, g.normals, o);
   EXPECT_EQ(r.model, HandModelKind::kFull);
   EXPECT_EQ(r.verdict, PhysicsVerdict::kHeld) << r.reason;
   ASSERT_EQ(r.directions.size(), 6u);
@@ -72,6 +73,10 @@ TEST(HandPhysics, TheWholeHandHoldsACanItsCheckSaysItCanGrasp) {
     EXPECT_NE(t.find("the link after joint"), std::string::npos);
   EXPECT_LE(r.initial_penetration_m, 1e-3);
   EXPECT_LT(r.squeeze_translation_m, 0.005);
+  ASSERT_TRUE(r.shake.has_value());
+  EXPECT_TRUE(r.shake->held) << r.shake->failed_in;
+  EXPECT_LT(r.shake->translation_m, 0.005);
+  EXPECT_LT(r.shake->rotation_deg, 5.0);
 }
 
 TEST(HandPhysics, WithoutFrictionTheCanSlipsOut) {

@@ -92,6 +92,50 @@ TEST(Physics, ContactsInsideTheObjectFailOnPenetration) {
   EXPECT_TRUE(r.directions.empty());
 }
 
+// Each fingertip is a sphere of its own radius: placed touching at its contact (its centre one
+// radius out along the normal), neither starts inside the box, and the radii are reported.
+TEST(Physics, EachFingertipHasItsOwnRadius) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const PhysicsResult r =
+      SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()}, {}, {0.004, 0.012});
+  EXPECT_EQ(r.verdict, PhysicsVerdict::kHeld) << r.reason;
+  EXPECT_EQ(r.tip_radii_m, (std::vector<double>{0.004, 0.012}));
+  EXPECT_LE(r.initial_penetration_m, 1e-3);
+  const PhysicsResult d = SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()});
+  EXPECT_EQ(d.tip_radii_m, std::vector<double>{PhysicsOptions{}.tip_radius_m});
+}
+
+// The lift-and-shake in the hand's frame. 0.1 kg: gravity and the shake's 3.2 m/s^2 load the
+// grip with 1.3 N at most, under the 3 N that two 3 N squeezes with mu 0.5 resist: it holds,
+// sagging by millimetres. 1 kg: 9.8 N of weight is over those 3 N, and the box slides out while
+// hanging, though it resisted pushes of 0.1 N.
+TEST(Physics, TheLiftAndShakeHoldsALightBoxAndDropsAHeavyOne) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)};
+  const std::vector<Vector3d> n = {Vector3d::UnitX(), -Vector3d::UnitX()};
+  PhysicsOptions o;
+  o.shake = true;
+  const PhysicsResult light = SimulateGrasp(box, c, n, o);
+  EXPECT_EQ(light.verdict, PhysicsVerdict::kHeld) << light.reason;
+  ASSERT_TRUE(light.shake.has_value());
+  EXPECT_TRUE(light.shake->held);
+  EXPECT_LT(light.shake->translation_m, 0.005);
+  EXPECT_LT(light.shake->rotation_deg, 5.0);
+  o.mass_kg = 1;
+  o.disturbance_n = 0.1;
+  const PhysicsResult heavy = SimulateGrasp(box, c, n, o);
+  EXPECT_EQ(heavy.verdict, PhysicsVerdict::kDropped);
+  ASSERT_EQ(heavy.directions.size(), 6u);
+  for (const auto& d : heavy.directions) EXPECT_TRUE(d.held) << d.axis;
+  ASSERT_TRUE(heavy.shake.has_value());
+  EXPECT_FALSE(heavy.shake->held);
+  EXPECT_EQ(heavy.shake->failed_in, "hanging");
+  EXPECT_GE(heavy.shake->translation_m, o.max_translation_m);
+  EXPECT_NE(heavy.reason.find("hanging"), std::string::npos) << heavy.reason;
+  EXPECT_FALSE(SimulateGrasp(box, c, n).shake.has_value());  // off by default
+}
+
 TEST(Physics, TheSameInputGivesTheSameVerdictAndNumbers) {
   const mesh::TriangleMesh box = Box(kHalf, kCentre);
   const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0.01, 0),
@@ -137,6 +181,12 @@ TEST(Physics, BadInputIsNamed) {
   heavy.mass_kg = -1;
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, heavy),
                         core::ErrorKind::kInvalidInput, "PhysicsOptions.mass_kg = -1: must be > 0");
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, {}, {0.0}),
+                        core::ErrorKind::kInvalidInput, "SimulateGrasp.tip_radii = 0: must be > 0 m");
+  PhysicsOptions shake;
+  shake.shake_hz = 0;
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, shake),
+                        core::ErrorKind::kInvalidInput, "PhysicsOptions.shake_hz = 0: must be > 0");
   VISGRASP_EXPECT_ERROR(Decompose(mesh::TriangleMesh{}), core::ErrorKind::kInvalidInput,
                         "nothing to decompose");
 }

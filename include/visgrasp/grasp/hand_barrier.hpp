@@ -104,6 +104,7 @@ struct HandCheck {
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   double standoff_m = 0;
   std::vector<int> fingers;  ///< finger index per contact
+  std::vector<double> tip_radii;  ///< per contact, its finger's hand::Finger::tip_radius (m)
   std::vector<Eigen::VectorXd> q;
   std::vector<FingerMargins> margins;
   double min_finger_distance_m = 0, min_palm_distance_m = 0, min_table_clearance_m = 0;

@@ -64,6 +64,12 @@ struct Finger {
   Eigen::Isometry3d tip_origin =
       Eigen::Isometry3d::Identity();                    ///< last joint frame -> tip link frame
   Eigen::Vector3d tip_point = Eigen::Vector3d::Zero();  ///< fingertip, tip link frame
+  /// The fingertip's radius, m: the collision sphere's radius when the tip point is a sphere's
+  /// centre, else the radius of the cylinder or half the smallest side of the box or mesh it is
+  /// the centre of; for a tip link without geometry (a frame at the end of the finger), that of
+  /// the last link's shape nearest to the tip point. 0 when there is none (the physics
+  /// simulator's fingertip model then uses its default).
+  double tip_radius = 0;
   std::vector<Capsule> capsules;
   std::vector<CollisionShape> shapes;  ///< the URDF's collision geometry of the finger's links
   /// The finger's base point in the palm frame (the first joint's origin).

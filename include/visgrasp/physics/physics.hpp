@@ -52,7 +52,7 @@ struct PhysicsOptions {
   double mu = 0.5;             ///< sliding friction, every contact
   double torsional_m = 0.005;  ///< torsional friction (condim 4), m
   double timestep_s = 0.002;
-  double tip_radius_m = 0.008;  ///< the fingertip spheres
+  double tip_radius_m = 0.008;  ///< the fingertip spheres, when the hand's are not given
   double approach_m = 0.02;     ///< pregrasp: this far out along each contact's normal
   double approach_s = 0.3;      ///< time of the approach to the contacts
   double squeeze_n = 3.0;       ///< per finger on average, ramped over squeeze_s
@@ -70,8 +70,28 @@ struct PhysicsOptions {
   double max_translation_m = 0.02;   ///< held: the object moves less than this ...
   double max_rotation_deg = 15;      ///< ... and turns less than this, in every direction
   double max_penetration_m = 0.003;  ///< an initial penetration above this is a failure
+  /// The optional lift-and-shake, after the disturbances from the squeezed state: gravity on
+  /// (ramped in over 0.2 s, then 0.2 s hanging), a lift of lift_m over lift_s (accelerating up
+  /// half the time, braking the other half), then the hand shaken sinusoidally along x, y and z
+  /// in turn (shake_amplitude_m, shake_hz, shake_periods each). Held when the object never
+  /// moves max_translation_m or turns max_rotation_deg from its squeezed pose in the hand.
+  bool shake = false;
+  double gravity_mps2 = 9.81;
+  double lift_m = 0.1;
+  double lift_s = 0.5;
+  double shake_amplitude_m = 0.02;
+  double shake_hz = 2;
+  double shake_periods = 2;
   DecompositionOptions decomposition;
   void Validate() const;
+};
+
+/// The lift-and-shake's outcome (PhysicsOptions::shake).
+struct ShakeResult {
+  bool held = true;
+  /// The most the object moved and turned in the hand from its squeezed pose, over every phase.
+  double translation_m = 0, rotation_deg = 0;
+  std::string failed_in;  ///< the first phase that moved it past the limits ("" when held)
 };
 
 struct DirectionResult {
@@ -91,7 +111,9 @@ struct PhysicsResult {
   HandModelKind model = HandModelKind::kFingertips;
   double mu = 0.5, mass_kg = 0.1;
   std::vector<DirectionResult> directions;
+  std::optional<ShakeResult> shake;  ///< with PhysicsOptions::shake, when it ran
   double initial_penetration_m = 0;  ///< the largest, fingertip spheres at the planned grasp
+  std::vector<double> tip_radii_m;   ///< fingertip model: the spheres' radii, per contact
   /// Of the object during the approach and squeeze, m: from max_translation_m on the grasp
   /// pushes the object away and is not held (no disturbance is tried).
   double squeeze_translation_m = 0;
@@ -108,11 +130,13 @@ struct PhysicsResult {
 
 /// \brief Simulates fingertip contacts (world positions on `object` and outward normals) holding
 /// `object` (a closed mesh, world frame, z up; gravity is off). Bad options or input throw
-/// core::Error; a MuJoCo error is a core::Error, never an exit. Deterministic.
+/// core::Error; a MuJoCo error is a core::Error, never an exit. Deterministic. `tip_radii`: the
+/// sphere of each contact's fingertip (hand::Finger::tip_radius); empty: options.tip_radius_m.
 PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object,
                             const std::vector<Eigen::Vector3d>& contacts,
                             const std::vector<Eigen::Vector3d>& normals,
-                            const PhysicsOptions& options = {});
+                            const PhysicsOptions& options = {},
+                            const std::vector<double>& tip_radii = {});
 
 /// \brief Internal forces of a grasp (a grasp force optimisation): inward contact forces, inside
 /// friction cones of `mu` (8 edges), that balance in force and torque, each with a normal part

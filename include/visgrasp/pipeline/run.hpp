@@ -156,12 +156,15 @@ std::string ResultJson(const RunResult& result);
 
 /// \brief The grasp at `contacts` (outward `normals`) on `object` in the physics simulator; a
 /// contact whose finger met nothing (`hit[i]` false; `hit` may be empty: all met) makes the
-/// grasp not held without a simulation (the reason names the finger).
+/// grasp not held without a simulation (the reason names the finger). `tip_radii`: each
+/// contact's fingertip sphere (the hand's hand::Finger::tip_radius; 0 or empty:
+/// options.tip_radius_m).
 physics::PhysicsResult SimulateContacts(const mesh::TriangleMesh& object,
                                         const std::vector<Eigen::Vector3d>& contacts,
                                         const std::vector<Eigen::Vector3d>& normals,
                                         const std::vector<bool>& hit,
-                                        const physics::PhysicsOptions& options);
+                                        const physics::PhysicsOptions& options,
+                                        const std::vector<double>& tip_radii = {});
 
 /// \brief The planned hand grasp (its kinematic check: wrist pose, fingers, closing paths) with
 /// the full hand model on `object`, squeezing along the planned outward `normals`. A finger
