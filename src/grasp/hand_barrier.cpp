@@ -499,13 +499,23 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
         const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
         for (int k = 0; k <= steps; ++k)
           note(depth_of(a + (b - a) * (static_cast<double>(k) / steps), cap.radius),
-               model_->fingers[static_cast<size_t>(f)].name);
+               model_->fingers[static_cast<size_t>(f)].name + " at the approach start");
       }
+    }
+    // Each fingertip touching at its contact (a sphere of the tip's radius, its centre one
+    // radius out along the normal): where the surface is concave at the tip's scale it cuts
+    // into the neighbouring surface, and the finger cannot touch there.
+    for (size_t i = 0; i < positions.size() && i < c.tip_radii.size(); ++i) {
+      const double r = c.tip_radii[i];
+      if (!(r > 0) || !(normals[i].norm() > 0)) continue;
+      note(depth_of(positions[i] + r * normals[i].normalized(), r),
+           "the tip of " + model_->fingers[static_cast<size_t>(c.fingers[i])].name +
+               " at its contact");
     }
     if (model_->palm.valid) {
       for (const Vector3d& local : mesh::BoxSurfacePoints(model_->palm.half_extents, 0.005)) {
         const Vector3d p = T * (model_->palm.centre + local);
-        if (object->Contains(p)) note(object->Distance(p), "palm");
+        if (object->Contains(p)) note(object->Distance(p), "palm at the approach start");
       }
     }
   }

@@ -57,7 +57,7 @@ void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
             (pr.hand->collision_free ? ""
              : pr.hand->object_penetration_m > r.options.planning.barrier.max_object_penetration
                  ? " goes into the object (" + pr.hand->object_penetration_part + ", " +
-                       core::ToText(pr.hand->object_penetration_m) + " m deep at the approach)"
+                       core::ToText(pr.hand->object_penetration_m) + " m deep)"
                  : " collides (fingers, palm or table)") +
             ClosingShortfall(*pr.hand, hand);
       }

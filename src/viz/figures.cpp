@@ -186,11 +186,15 @@ core::Image PhysicsFigure(const physics::PhysicsResult& r) {
   // Two panels: translation (limit 20 mm) and rotation (limit 15 deg), each scaled to 1.5 times
   // its limit or to the largest value.
   const double limits[2] = {1e3 * 0.02, 15.0};
+  // One bar per push direction, and the lift-and-shake's largest motion when it ran.
+  std::vector<physics::DirectionResult> bars = r.directions;
+  if (r.shake) bars.push_back({"shake", r.shake->translation_m, r.shake->rotation_deg, r.shake->held});
+  const int step = bars.size() > 6 ? 290 / static_cast<int>(bars.size()) : 48;
   const char* units[2] = {"translation (mm)", "rotation (deg)"};
   for (int panel = 0; panel < 2; ++panel) {
     const int x0 = 40 + panel * 350, x1 = x0 + 300;
     double top_value = 1.5 * limits[panel];
-    for (const auto& d : r.directions)
+    for (const auto& d : bars)
       top_value = std::max(top_value, panel == 0 ? 1e3 * d.translation_m : d.rotation_deg);
     auto y_of = [&](double v) {
       return static_cast<int>(std::lround(bottom - (bottom - top) * v / top_value));
@@ -200,10 +204,10 @@ core::Image PhysicsFigure(const physics::PhysicsResult& r) {
              cv::Scalar(220, 40, 40), 1, cv::LINE_AA);
     Label(img, std::string(units[panel]) + ", limit " + core::ToText(limits[panel]),
           cv::Point(x0, bottom + 45), 0.45);
-    for (size_t k = 0; k < r.directions.size(); ++k) {
-      const auto& d = r.directions[k];
+    for (size_t k = 0; k < bars.size(); ++k) {
+      const auto& d = bars[k];
       const double v = panel == 0 ? 1e3 * d.translation_m : d.rotation_deg;
-      const int bx = x0 + 10 + static_cast<int>(k) * 48;
+      const int bx = x0 + 10 + static_cast<int>(k) * step;
       cv::rectangle(img, cv::Point(bx, y_of(v)), cv::Point(bx + 30, bottom),
                     d.held ? cv::Scalar(40, 120, 170) : cv::Scalar(200, 40, 40), cv::FILLED);
       Label(img, d.axis, cv::Point(bx + 2, bottom + 20), 0.45);

@@ -52,6 +52,45 @@ TEST(HandBarrier, TheCheckFindsTheHandInsideTheObject) {
   EXPECT_EQ(b.Check(positions, normals).object_penetration_m, 0.0);
 }
 
+// A 5 mm bump on the can 2 mm beside the first contact: radial3's 9 mm tip sphere touching at
+// that contact (its centre 9 mm out) comes within sqrt(2^2 + 4^2) = 4.5 mm of the bump's corner,
+// 4.5 mm deep, so the finger cannot touch there; at the approach start (2 cm out) the hand is
+// clear of it.
+TEST(HandBarrier, AFingertipThatDoesNotFitAtItsContactIsACollision) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  ASSERT_DOUBLE_EQ(h.fingers[0].tip_radius, 0.009);
+  const double r = 0.03, height = 0.1;
+  const Vector3d centre(0, 0, 0.6 * height);
+  std::vector<Vector3d> positions, normals;
+  for (int k = 0; k < 3; ++k) {
+    const double a = 2 * M_PI * k / 3;
+    normals.emplace_back(std::cos(a), std::sin(a), 0);
+    positions.push_back(centre + r * normals.back());
+  }
+  HandBarrier b(h, 3);
+  b.Place(positions, normals, Vector3d::UnitZ(), centre, true);
+  mesh::TriangleMesh bumped = testing::Prism(r, height);
+  const Vector3d lo(r + 0.0005, 0.002, centre.z() - 0.004), hi(r + 0.005, 0.012, centre.z() + 0.004);
+  const int base = static_cast<int>(bumped.vertices.size());
+  for (int k = 0; k < 8; ++k)
+    bumped.vertices.emplace_back(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(),
+                                 k & 4 ? hi.z() : lo.z());
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    bumped.triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
+    bumped.triangles.emplace_back(base + f[0], base + f[2], base + f[3]);
+  }
+  const mesh::MeshDistance distance(bumped);
+  const HandCheck c = b.Check(positions, normals, &distance);
+  EXPECT_FALSE(c.collision_free);
+  EXPECT_NEAR(c.object_penetration_m, 0.009 - std::sqrt(0.002 * 0.002 + 0.004 * 0.004), 5e-4);
+  ASSERT_EQ(c.tip_radii.size(), 3u);
+  EXPECT_EQ(c.object_penetration_part,
+            "the tip of " + h.fingers[static_cast<size_t>(c.fingers[0])].name + " at its contact");
+  EXPECT_DOUBLE_EQ(c.tip_radii[0], 0.009);
+}
+
 TEST(HandBarrier, BarrierFunction) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   HandBarrierOptions o;

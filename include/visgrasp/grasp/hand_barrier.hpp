@@ -113,7 +113,9 @@ struct HandCheck {
   /// How deep the hand's capsules and palm box lie inside the object at the approach start (every
   /// finger at its path's first point), m; 0 without an object to check against.
   double object_penetration_m = 0;
-  std::string object_penetration_part;  ///< "palm", or the finger's name
+  /// Where: "palm at the approach start", "<finger> at the approach start", or "the tip of
+  /// <finger> at its contact" (its tip sphere touching there cuts into the neighbouring surface).
+  std::string object_penetration_part;
   /// Clearances at least the safety distance, links above the table, and at the approach start
   /// no deeper in the object than max_object_penetration.
   bool collision_free = false;
