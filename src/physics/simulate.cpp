@@ -1,6 +1,7 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <string>
 
 #include "mujoco_model.hpp"
 #include "visgrasp/core/error.hpp"
@@ -71,6 +72,8 @@ void PhysicsOptions::Validate() const {
       .Require(positive(tip_radius_m), "tip_radius_m", tip_radius_m, "must be > 0")
       .Require(positive(approach_m), "approach_m", approach_m, "must be > 0")
       .Require(positive(approach_s), "approach_s", approach_s, "must be > 0")
+      .Require(std::isfinite(close_overshoot_m) && close_overshoot_m >= 0, "close_overshoot_m",
+               close_overshoot_m, "must be >= 0")
       .Require(std::isfinite(squeeze_n) && squeeze_n >= 0, "squeeze_n", squeeze_n, "must be >= 0")
       .Require(positive(squeeze_s), "squeeze_s", squeeze_s, "must be > 0")
       .Require(std::isfinite(settle_s) && settle_s >= 0, "settle_s", settle_s, "must be >= 0")
@@ -162,29 +165,62 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
                     " m inside the object (more than " + core::ToText(o.max_penetration_m) + " m)");
   }
 
-  // Pregrasp -> grasp along each normal, then the squeeze (targets past the contacts by the
-  // servo offset of the ramped force), then a settle.
+  // The guarded close, as the full hand's: each sphere's target moves from the pregrasp along
+  // its inward normal at approach_m / approach_s, past the planned grasp by up to
+  // close_overshoot_m; a sphere stops where it touches the object and holds there. Then the
+  // squeeze (targets past the held positions by the servo offset of the ramped force) and a
+  // settle.
   mj_resetData(m, d);
   mj_forward(m, d);
   Vector3d p_start;
   Eigen::Quaterniond q_start;
   object_handle.Pose(d, &p_start, &q_start);
   const double dt = m->opt.timestep;
-  const std::vector<Vector3d> force = SqueezeForces(contacts, unit, o, r);
-  std::vector<Vector3d> target(n);
-  for (double t = 0; t < o.approach_s + o.squeeze_s + o.settle_s; t += dt) {
-    for (size_t i = 0; i < n; ++i) {
-      if (t < o.approach_s) {
-        target[i] = pregrasp[i] + (t / o.approach_s) * (grasp[i] - pregrasp[i]);
-      } else {
-        const double ramp = std::min(1.0, (t - o.approach_s) / o.squeeze_s);
-        target[i] = grasp[i] + (ramp / o.servo_kp) * force[i];
+  std::vector<int> body(n);
+  for (size_t i = 0; i < n; ++i)
+    body[i] = mj_name2id(m, mjOBJ_BODY, ("tip" + std::to_string(i)).c_str());
+  const double speed = o.approach_m / o.approach_s;
+  const double travel = o.approach_m + o.close_overshoot_m;
+  std::vector<Vector3d> target = pregrasp, hold(n);
+  std::vector<bool> touched(n, false);
+  size_t closed = 0;
+  for (double t = 0; closed < n; t += dt) {
+    for (int c = 0; c < d->ncon; ++c) {
+      const mjContact& con = d->contact[c];
+      const int b1 = m->geom_bodyid[con.geom1], b2 = m->geom_bodyid[con.geom2];
+      const int other = b1 == object_handle.body ? b2 : b2 == object_handle.body ? b1 : -1;
+      if (other < 0 || con.dist > 0) continue;
+      for (size_t i = 0; i < n; ++i) {
+        if (body[i] != other || touched[i]) continue;
+        touched[i] = true;
+        hold[i] = Vector3d(d->xpos[3 * other], d->xpos[3 * other + 1], d->xpos[3 * other + 2]);
+        target[i] = hold[i];
+        ++closed;
       }
     }
+    const double s = std::min(travel, speed * t);
+    for (size_t i = 0; i < n; ++i)
+      if (!touched[i]) target[i] = pregrasp[i] - s * unit[i];
+    if (speed * t > travel + 0.005) break;  // 5 mm of lag for the servos to catch up
     set_targets(target);
     mj_step(m, d);
     if (Diverged(m, d))
       return fail(PhysicsVerdict::kDiverged, "the simulation diverged while closing");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (touched[i]) continue;
+    return fail(PhysicsVerdict::kDropped,
+                "fingertip " + std::to_string(i) + " closes " + core::ToText(o.close_overshoot_m) +
+                    " m past its contact without touching the object");
+  }
+  const std::vector<Vector3d> force = SqueezeForces(contacts, unit, o, r);
+  for (double t = 0; t < o.squeeze_s + o.settle_s; t += dt) {
+    const double ramp = std::min(1.0, t / o.squeeze_s);
+    for (size_t i = 0; i < n; ++i) target[i] = hold[i] + (ramp / o.servo_kp) * force[i];
+    set_targets(target);
+    mj_step(m, d);
+    if (Diverged(m, d))
+      return fail(PhysicsVerdict::kDiverged, "the simulation diverged while squeezing");
   }
   FromSqueezed(m, d, object_handle, p_start, o, r);
   r.sim_time_ms = MsSince(t0);

@@ -136,6 +136,24 @@ TEST(Physics, TheLiftAndShakeHoldsALightBoxAndDropsAHeavyOne) {
   EXPECT_FALSE(SimulateGrasp(box, c, n).shake.has_value());  // off by default
 }
 
+// The guarded close: contacts planned 1 cm out from the faces (the reconstruction a little
+// off the true object) are met 1 cm past the planned grasp, within the 2 cm overshoot, and the
+// grasp holds; a fingertip whose line passes 2 cm over the box closes on nothing.
+TEST(Physics, TheFingertipsCloseUntilTheyTouch) {
+  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const PhysicsResult out =
+      SimulateGrasp(box, {kCentre + Vector3d(0.04, 0, 0), kCentre - Vector3d(0.04, 0, 0)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()});
+  EXPECT_EQ(out.verdict, PhysicsVerdict::kHeld) << out.reason;
+  EXPECT_LT(out.squeeze_translation_m, 0.002);
+  const PhysicsResult over = SimulateGrasp(
+      box, {kCentre + Vector3d(0.03, 0, 0), kCentre + Vector3d(-0.03, 0, 0.05)},
+      {Vector3d::UnitX(), -Vector3d::UnitX()});
+  EXPECT_EQ(over.verdict, PhysicsVerdict::kDropped);
+  EXPECT_NE(over.reason.find("fingertip 1 closes"), std::string::npos) << over.reason;
+  EXPECT_TRUE(over.directions.empty());
+}
+
 TEST(Physics, TheSameInputGivesTheSameVerdictAndNumbers) {
   const mesh::TriangleMesh box = Box(kHalf, kCentre);
   const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0.01, 0),

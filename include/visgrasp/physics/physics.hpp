@@ -54,7 +54,10 @@ struct PhysicsOptions {
   double timestep_s = 0.002;
   double tip_radius_m = 0.008;  ///< the fingertip spheres, when the hand's are not given
   double approach_m = 0.02;     ///< pregrasp: this far out along each contact's normal
-  double approach_s = 0.3;      ///< time of the approach to the contacts
+  double approach_s = 0.3;      ///< time of the approach to the contacts (sets the speed)
+  /// Fingertip model: the guarded close goes on past the planned grasp along the inward normal
+  /// by up to this until the sphere touches (the full hand follows its planned path's close).
+  double close_overshoot_m = 0.02;
   double squeeze_n = 3.0;       ///< per finger on average, ramped over squeeze_s
   /// The squeeze's forces balance (BalancedSqueeze, inside cones of balance_mu_fraction * mu);
   /// false, or when no balanced set exists: squeeze_n along each contact's normal.
