@@ -10,6 +10,14 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(VISGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VISGRASP_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
 set(VISGRASP_SANITIZE "" CACHE STRING "Sanitizers: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
+# The Python package (pybind11): not with the sanitizers (an instrumented module needs the
+# sanitizer's runtime preloaded into the interpreter).
+if(VISGRASP_SANITIZE STREQUAL "")
+  set(VISGRASP_PYTHON_DEFAULT ON)
+else()
+  set(VISGRASP_PYTHON_DEFAULT OFF)
+endif()
+option(VISGRASP_BUILD_PYTHON "Build the Python package (python/)" ${VISGRASP_PYTHON_DEFAULT})
 
 if(VISGRASP_SANITIZE STREQUAL "address")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -32,6 +40,9 @@ set(VISGRASP_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder
 
 add_subdirectory(src)
 add_subdirectory(apps/visgrasp)
+if(VISGRASP_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(VISGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -25,6 +25,8 @@ test: release
 
 bench: release
 	@build/release/bin/visgrasp_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+	@if [ -d build/release/python/visgrasp ]; then \
+	  PYTHONPATH=build/release/python /usr/bin/python3 benchmarks/python_overhead.py; fi
 
 build/sanitize/CMakeCache.txt: | deps
 	@cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=address \

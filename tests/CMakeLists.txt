@@ -55,3 +55,11 @@ if(VISGRASP_SANITIZE STREQUAL "")
             -DCXX=${CMAKE_CXX_COMPILER} -P ${PROJECT_SOURCE_DIR}/tests/cmake_export/run.cmake)
   set_tests_properties(Install.ConsumerBuildsWithFindPackageAndPkgConfig PROPERTIES TIMEOUT 300)
 endif()
+
+# The Python package (python/, docs/python.md), with pytest.
+if(VISGRASP_BUILD_PYTHON)
+  add_test(NAME Python.pytest
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;VISGRASP_CLI=$<TARGET_FILE:visgrasp_cli>")
+endif()

@@ -210,6 +210,37 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   return o;
 }
 
+void AddStageOptions(CLI::App* cmd, StageFlags& f, pipeline::Stage stage) {
+  using pipeline::Stage;
+  cmd->add_option("--views", f.scene.source.views_dir,
+                  "folder with views.yaml, or a Middlebury folder");
+  AddObjectOptions(cmd, f.scene, false);
+  AddSilhouetteOptions(cmd, f.options.silhouettes);
+  if (stage >= Stage::kReconstruction) {
+    AddReconOptions(cmd, f);
+    cmd->add_flag(
+        "--no-dense-hull", [&f](std::int64_t) { f.options.accuracy.carve_hull = false; },
+        "skip the dense visual hull carved for the accuracy figures (most of a run's time: "
+        "0.4 s on the default scene); result.json then has no evaluation.reconstruction."
+        "dense_hull");
+  }
+  if (stage >= Stage::kPlan) AddPlanOptions(cmd, f);
+  if (stage >= Stage::kTrajectory) AddTrajOptions(cmd, f.options.trajectory);
+  cmd->add_option("--fingers", f.options.preshape.fingers, "number of fingers n_f")
+      ->capture_default_str();
+}
+
+void AddRunOnlyOptions(CLI::App* run, StageFlags& f) {
+  run->add_flag("--no-figures", f.no_figures,
+                "skip fig_evolution.png, fig_grasp.png and fig_silhouettes.png");
+  run->add_flag("--oracle", f.options.oracle,
+                "with a known object: also the oracle, the best equilateral grasp on the true "
+                "mesh (evaluation.oracle in result.json: epsilon*, epsilon / epsilon*)");
+  run->add_flag("--physics", f.options.physics,
+                "simulate the grasp in MuJoCo (docs/physics.md): result.json's physics block");
+  AddPhysicsOptions(run, f.options.physics_options);
+}
+
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");

@@ -55,4 +55,10 @@ void WriteText(const std::string& path, const std::string& text);
 /// The simulator's options (--object-mass, --physics-mu, --hand-model), for run, eval, simulate.
 void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o);
 
+/// The options of a stage command whose last stage is `stage` (the views or the object, the
+/// silhouettes, and the stages' own), without --out.
+void AddStageOptions(CLI::App* cmd, StageFlags& f, pipeline::Stage stage);
+/// The options only `run` has: --no-figures, --oracle, --physics and the physics options.
+void AddRunOnlyOptions(CLI::App* run, StageFlags& f);
+
 }  // namespace visgrasp::cli

@@ -152,10 +152,11 @@ int RunSimulate(const SimulateFlags& f, const Globals& g) {
   }
   // The fingertip spheres: each finger's tip radius as the plan recorded it (else the default).
   std::vector<double> tip_radii;
-  if (j.contains("grasp") && j["grasp"].contains("hand") && j["grasp"]["hand"].contains("fingers")) {
+  if (j.contains("grasp") && j["grasp"].contains("hand") &&
+      j["grasp"]["hand"].contains("fingers")) {
     const json& fingers = j["grasp"]["hand"]["fingers"];
-    for (size_t i = 0; fingers.is_array() && fingers.size() == positions.size() && i < fingers.size();
-         ++i) {
+    for (size_t i = 0;
+         fingers.is_array() && fingers.size() == positions.size() && i < fingers.size(); ++i) {
       const json& r = fingers[i].is_object() ? fingers[i].value("tip_radius_m", json()) : json();
       if (!r.is_number() || !std::isfinite(r.get<double>()) || r.get<double>() < 0)
         throw core::Error(core::ErrorKind::kParse, path,

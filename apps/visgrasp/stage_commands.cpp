@@ -31,22 +31,7 @@ int RunStage(const StageFlags& f, Stage stage, const Globals& g) {
 CLI::App* AddStage(CLI::App& app, const std::string& name, const std::string& help, StageFlags& f,
                    Stage stage) {
   auto* cmd = app.add_subcommand(name, help);
-  cmd->add_option("--views", f.scene.source.views_dir,
-                  "folder with views.yaml, or a Middlebury folder");
-  AddObjectOptions(cmd, f.scene, false);
-  AddSilhouetteOptions(cmd, f.options.silhouettes);
-  if (stage >= Stage::kReconstruction) {
-    AddReconOptions(cmd, f);
-    cmd->add_flag(
-        "--no-dense-hull", [&f](std::int64_t) { f.options.accuracy.carve_hull = false; },
-        "skip the dense visual hull carved for the accuracy figures (most of a run's time: "
-        "0.4 s on the default scene); result.json then has no evaluation.reconstruction."
-        "dense_hull");
-  }
-  if (stage >= Stage::kPlan) AddPlanOptions(cmd, f);
-  if (stage >= Stage::kTrajectory) AddTrajOptions(cmd, f.options.trajectory);
-  cmd->add_option("--fingers", f.options.preshape.fingers, "number of fingers n_f")
-      ->capture_default_str();
+  AddStageOptions(cmd, f, stage);
   cmd->add_option("--out", f.out, "output folder")->required();
   cmd->footer("Options can also come from a YAML file: visgrasp " + name +
               " --config FILE (option names without dashes; flags override; docs/cli.md).");
@@ -91,14 +76,7 @@ std::vector<Command> AddStageCommands(CLI::App& app, const Globals& g) {
                        "trajectories tracked by CLIK: writes the files of plan, trajectory.json, "
                        "trajectory.csv, the figures and result.json",
                        *rn, Stage::kTrajectory);
-  run->add_flag("--no-figures", rn->no_figures,
-                "skip fig_evolution.png, fig_grasp.png and fig_silhouettes.png");
-  run->add_flag("--oracle", rn->options.oracle,
-                "with a known object: also the oracle, the best equilateral grasp on the true "
-                "mesh (evaluation.oracle in result.json: epsilon*, epsilon / epsilon*)");
-  run->add_flag("--physics", rn->options.physics,
-                "simulate the grasp in MuJoCo (docs/physics.md): result.json's physics block");
-  AddPhysicsOptions(run, rn->options.physics_options);
+  AddRunOnlyOptions(run, *rn);
   commands.push_back({run, [rn, &g] { return RunStage(*rn, Stage::kTrajectory, g); }});
 
   auto demo_out = std::make_shared<std::string>("out/demo");

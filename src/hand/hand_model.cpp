@@ -89,8 +89,8 @@ struct LinkGeometry {
   // Half the thickness of each shape above (sphere: its radius; cylinder: its radius; box and
   // mesh: half their smallest side), the fingertip's radius when the tip point is its centre.
   std::vector<double> sphere_radii, solid_radii;
-  std::vector<Eigen::Vector3d> box_corners;    // for the palm box
-  std::vector<CollisionShape> shapes;          // in the link frame (link index set later)
+  std::vector<Eigen::Vector3d> box_corners;  // for the palm box
+  std::vector<CollisionShape> shapes;        // in the link frame (link index set later)
 };
 
 // The vertices of the convex hull of a mesh (qhull); the mesh's own vertices when degenerate.
@@ -652,9 +652,10 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
         const double d = (centre - tip).norm();
         if (d >= best) continue;
         best = d;
-        f.tip_radius = sh.kind == CollisionShape::Kind::kSphere || sh.kind == CollisionShape::Kind::kCylinder
-                           ? sh.size.x()
-                           : 0.5 * sh.size.minCoeff();
+        f.tip_radius =
+            sh.kind == CollisionShape::Kind::kSphere || sh.kind == CollisionShape::Kind::kCylinder
+                ? sh.size.x()
+                : 0.5 * sh.size.minCoeff();
       }
     }
     f.base_palm = f.joints.front().origin.translation();

@@ -228,19 +228,19 @@ void Shake(mjModel* m, mjData* d, const ObjectHandle& object, const PhysicsOptio
   };
   const double T_settle = 0.2;
   std::vector<Phase> phases;
-  phases.push_back({"hanging", 2 * T_settle, [](double) { return Eigen::Vector3d::Zero(); },
-                    T_settle});
+  phases.push_back(
+      {"hanging", 2 * T_settle, [](double) { return Eigen::Vector3d::Zero(); }, T_settle});
   phases.push_back({"lift", o.lift_s, [&](double t) {
                       return Eigen::Vector3d(0, 0, t < o.lift_s / 2 ? lift_a : -lift_a);
                     }});
   const char* axes[3] = {"x", "y", "z"};
   for (int a = 0; a < 3; ++a) {
-    phases.push_back({std::string("shake along ") + axes[a], o.shake_periods / o.shake_hz,
-                      [&, a](double t) {
-                        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-                        acc[a] = -o.shake_amplitude_m * w * w * std::sin(w * t);
-                        return acc;
-                      }});
+    phases.push_back(
+        {std::string("shake along ") + axes[a], o.shake_periods / o.shake_hz, [&, a](double t) {
+           Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+           acc[a] = -o.shake_amplitude_m * w * w * std::sin(w * t);
+           return acc;
+         }});
   }
   for (const Phase& ph : phases) {
     for (double t = 0; t < ph.duration; t += dt) {
@@ -278,8 +278,8 @@ void Shake(mjModel* m, mjData* d, const ObjectHandle& object, const PhysicsOptio
   }
 }
 
-void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object,
-                  const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r) {
+void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object, const Eigen::Vector3d& p_start,
+                  const PhysicsOptions& o, PhysicsResult& r) {
   Eigen::Vector3d p0;
   Eigen::Quaterniond q0;
   object.Pose(d, &p0, &q0);

@@ -58,8 +58,8 @@ PhysicsResult StartResult(const mesh::TriangleMesh& object, HandModelKind model,
 
 /// \brief After the close and the squeeze: how far they pushed the object from `p_start`
 /// (dropped from max_translation_m on, no disturbance tried), else Disturb.
-void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object,
-                  const Eigen::Vector3d& p_start, const PhysicsOptions& o, PhysicsResult& r);
+void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object, const Eigen::Vector3d& p_start,
+                  const PhysicsOptions& o, PhysicsResult& r);
 
 /// \brief The lift-and-shake (PhysicsOptions::shake) from the squeezed state in `d`: gravity
 /// on, a lift and a shake along x, y and z, simulated in the hand's frame (the palm and the

@@ -209,9 +209,9 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   }
   for (size_t i = 0; i < n; ++i) {
     if (touched[i]) continue;
-    return fail(PhysicsVerdict::kDropped,
-                "fingertip " + std::to_string(i) + " closes " + core::ToText(o.close_overshoot_m) +
-                    " m past its contact without touching the object");
+    return fail(PhysicsVerdict::kDropped, "fingertip " + std::to_string(i) + " closes " +
+                                              core::ToText(o.close_overshoot_m) +
+                                              " m past its contact without touching the object");
   }
   const std::vector<Vector3d> force = SqueezeForces(contacts, unit, o, r);
   for (double t = 0; t < o.squeeze_s + o.settle_s; t += dt) {

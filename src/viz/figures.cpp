@@ -188,7 +188,8 @@ core::Image PhysicsFigure(const physics::PhysicsResult& r) {
   const double limits[2] = {1e3 * 0.02, 15.0};
   // One bar per push direction, and the lift-and-shake's largest motion when it ran.
   std::vector<physics::DirectionResult> bars = r.directions;
-  if (r.shake) bars.push_back({"shake", r.shake->translation_m, r.shake->rotation_deg, r.shake->held});
+  if (r.shake)
+    bars.push_back({"shake", r.shake->translation_m, r.shake->rotation_deg, r.shake->held});
   const int step = bars.size() > 6 ? 290 / static_cast<int>(bars.size()) : 48;
   const char* units[2] = {"translation (mm)", "rotation (deg)"};
   for (int panel = 0; panel < 2; ++panel) {

@@ -70,7 +70,8 @@ TEST(HandBarrier, AFingertipThatDoesNotFitAtItsContactIsACollision) {
   HandBarrier b(h, 3);
   b.Place(positions, normals, Vector3d::UnitZ(), centre, true);
   mesh::TriangleMesh bumped = testing::Prism(r, height);
-  const Vector3d lo(r + 0.0005, 0.002, centre.z() - 0.004), hi(r + 0.005, 0.012, centre.z() + 0.004);
+  const Vector3d lo(r + 0.0005, 0.002, centre.z() - 0.004),
+      hi(r + 0.005, 0.012, centre.z() + 0.004);
   const int base = static_cast<int>(bumped.vertices.size());
   for (int k = 0; k < 8; ++k)
     bumped.vertices.emplace_back(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(),

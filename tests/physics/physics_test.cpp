@@ -146,9 +146,9 @@ TEST(Physics, TheFingertipsCloseUntilTheyTouch) {
                     {Vector3d::UnitX(), -Vector3d::UnitX()});
   EXPECT_EQ(out.verdict, PhysicsVerdict::kHeld) << out.reason;
   EXPECT_LT(out.squeeze_translation_m, 0.002);
-  const PhysicsResult over = SimulateGrasp(
-      box, {kCentre + Vector3d(0.03, 0, 0), kCentre + Vector3d(-0.03, 0, 0.05)},
-      {Vector3d::UnitX(), -Vector3d::UnitX()});
+  const PhysicsResult over =
+      SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre + Vector3d(-0.03, 0, 0.05)},
+                    {Vector3d::UnitX(), -Vector3d::UnitX()});
   EXPECT_EQ(over.verdict, PhysicsVerdict::kDropped);
   EXPECT_NE(over.reason.find("fingertip 1 closes"), std::string::npos) << over.reason;
   EXPECT_TRUE(over.directions.empty());
@@ -200,7 +200,8 @@ TEST(Physics, BadInputIsNamed) {
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, heavy),
                         core::ErrorKind::kInvalidInput, "PhysicsOptions.mass_kg = -1: must be > 0");
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, {}, {0.0}),
-                        core::ErrorKind::kInvalidInput, "SimulateGrasp.tip_radii = 0: must be > 0 m");
+                        core::ErrorKind::kInvalidInput,
+                        "SimulateGrasp.tip_radii = 0: must be > 0 m");
   PhysicsOptions shake;
   shake.shake_hz = 0;
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, shake),

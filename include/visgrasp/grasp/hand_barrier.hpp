@@ -103,7 +103,7 @@ struct HandCheck {
   std::string hand;
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   double standoff_m = 0;
-  std::vector<int> fingers;  ///< finger index per contact
+  std::vector<int> fingers;       ///< finger index per contact
   std::vector<double> tip_radii;  ///< per contact, its finger's hand::Finger::tip_radius (m)
   std::vector<Eigen::VectorXd> q;
   std::vector<FingerMargins> margins;

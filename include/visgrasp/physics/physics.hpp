@@ -58,7 +58,7 @@ struct PhysicsOptions {
   /// Fingertip model: the guarded close goes on past the planned grasp along the inward normal
   /// by up to this until the sphere touches (the full hand follows its planned path's close).
   double close_overshoot_m = 0.02;
-  double squeeze_n = 3.0;       ///< per finger on average, ramped over squeeze_s
+  double squeeze_n = 3.0;  ///< per finger on average, ramped over squeeze_s
   /// The squeeze's forces balance (BalancedSqueeze, inside cones of balance_mu_fraction * mu);
   /// false, or when no balanced set exists: squeeze_n along each contact's normal.
   bool balanced_squeeze = true;
