@@ -17,7 +17,7 @@ set_target_properties(_visgrasp PROPERTIES
   INSTALL_RPATH "$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
 
 # The pure-Python files, copied beside the module at build time.
-set(VISGRASP_PY_SOURCES visgrasp/__init__.py)
+set(VISGRASP_PY_SOURCES visgrasp/__init__.py visgrasp/batch.py)
 set(copied)
 foreach(f ${VISGRASP_PY_SOURCES})
   add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/python/${f}
@@ -31,4 +31,5 @@ add_custom_target(visgrasp_python ALL DEPENDS ${copied} _visgrasp)
 # PREFIX /usr, on Debian's python3 path; else PYTHONPATH=PREFIX/lib/python3/dist-packages).
 set(VISGRASP_PYTHON_INSTALL_DIR "lib/python3/dist-packages/visgrasp")
 install(TARGETS _visgrasp LIBRARY DESTINATION ${VISGRASP_PYTHON_INSTALL_DIR})
-install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/visgrasp/__init__.py DESTINATION ${VISGRASP_PYTHON_INSTALL_DIR})
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/visgrasp/__init__.py ${CMAKE_CURRENT_SOURCE_DIR}/visgrasp/batch.py
+  DESTINATION ${VISGRASP_PYTHON_INSTALL_DIR})

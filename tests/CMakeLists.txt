@@ -59,7 +59,8 @@ endif()
 # The Python package (python/, docs/python.md), with pytest.
 if(VISGRASP_BUILD_PYTHON)
   add_test(NAME Python.pytest
-    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning
+      ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;VISGRASP_CLI=$<TARGET_FILE:visgrasp_cli>")
 endif()

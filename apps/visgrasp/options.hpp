@@ -58,6 +58,33 @@ void AddPhysicsOptions(CLI::App* cmd, physics::PhysicsOptions& o);
 /// The options of a stage command whose last stage is `stage` (the views or the object, the
 /// silhouettes, and the stages' own), without --out.
 void AddStageOptions(CLI::App* cmd, StageFlags& f, pipeline::Stage stage);
+
+/// `visgrasp eval`'s options (docs/cli.md), shared with the Python batch runner.
+struct EvalFlags {
+  std::vector<std::string> objects{"sphere", "ellipsoid", "box", "cylinder", "bottle", "teddy"};
+  std::vector<std::string> hands{"radial3", "radial4"};
+  std::vector<int> fingers;  ///< empty: each hand's own finger count
+  double k_n = grasp::PlannerOptions{}.k_n;
+  double guard_overshoot = grasp::HandBarrierOptions{}.guard_overshoot;
+  double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
+  int threads = 0;
+  bool no_oracle = false;
+  bool physics = false;
+  physics::PhysicsOptions physics_options;
+  std::string out;
+};
+
+/// eval's options (without --out).
+void AddEvalOptions(CLI::App* cmd, EvalFlags& f);
+/// The cases: objects (dev:N and its halves expanded) x hands x finger counts (each hand's own
+/// when none are given; counts above a hand's fingers skipped). Loads every hand (bad input
+/// throws before any work).
+std::vector<pipeline::BatchCase> EvalCases(const EvalFlags& f);
+/// The run options of every case (no figures; the oracle, physics and closing options).
+pipeline::RunOptions EvalRunOptions(const EvalFlags& f);
+/// The camera rig and shading of every case.
+pipeline::SceneSource EvalScene();
+
 /// The options only `run` has: --no-figures, --oracle, --physics and the physics options.
 void AddRunOnlyOptions(CLI::App* run, StageFlags& f);
 

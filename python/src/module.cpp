@@ -251,6 +251,68 @@ py::dict ResultArrays(const pipeline::RunResult& r) {
   return d;
 }
 
+// eval's options from its CLI arguments (without --out).
+cli::EvalFlags EvalFlagsFrom(const std::vector<std::string>& args) {
+  CLI::App app("eval");
+  cli::EvalFlags flags;
+  cli::AddEvalOptions(&app, flags);
+  Parse(app, args);
+  return flags;
+}
+
+// A BatchRow as a tuple (pickling: rows travel from the batch's workers to its driver).
+py::tuple RowState(const pipeline::BatchRow& r) {
+  const pipeline::RunTimings& t = r.timing;
+  return py::make_tuple(
+      py::make_tuple(r.c.object, r.c.hand, r.c.fingers), r.error, r.status, r.reconstruction_steps,
+      py::make_tuple(t.silhouettes_ms, t.preshape_ms, t.reconstruction_ms, t.planning_ms,
+                     t.reconstruction_and_planning_wall_ms, t.trajectory_ms, t.evaluation_ms,
+                     t.figures_ms, t.physics_ms, t.total_ms),
+      py::make_tuple(r.equilateral_error_deg, r.com_plane_distance_m, r.polygon_area_m2,
+                     r.force_closure, r.closes_on_nothing, r.epsilon, r.oracle, r.epsilon_star,
+                     r.epsilon_ratio, r.hull_mean_px, r.true_surface_mean_mm, r.mu, r.cone_edges),
+      py::make_tuple(r.physics, r.physics_held, r.physics_verdict, r.physics_model));
+}
+
+pipeline::BatchRow RowFromState(const py::tuple& s) {
+  if (s.size() != 7) throw py::value_error("not a visgrasp batch row");
+  pipeline::BatchRow r;
+  const py::tuple c = s[0], t = s[4], q = s[5], ph = s[6];
+  r.c = {c[0].cast<std::string>(), c[1].cast<std::string>(), c[2].cast<int>()};
+  r.error = s[1].cast<bool>();
+  r.status = s[2].cast<std::string>();
+  r.reconstruction_steps = s[3].cast<int>();
+  double* times[] = {&r.timing.silhouettes_ms,
+                     &r.timing.preshape_ms,
+                     &r.timing.reconstruction_ms,
+                     &r.timing.planning_ms,
+                     &r.timing.reconstruction_and_planning_wall_ms,
+                     &r.timing.trajectory_ms,
+                     &r.timing.evaluation_ms,
+                     &r.timing.figures_ms,
+                     &r.timing.physics_ms,
+                     &r.timing.total_ms};
+  for (size_t k = 0; k < 10; ++k) *times[k] = t[k].cast<double>();
+  r.equilateral_error_deg = q[0].cast<double>();
+  r.com_plane_distance_m = q[1].cast<double>();
+  r.polygon_area_m2 = q[2].cast<double>();
+  r.force_closure = q[3].cast<bool>();
+  r.closes_on_nothing = q[4].cast<int>();
+  r.epsilon = q[5].cast<double>();
+  r.oracle = q[6].cast<bool>();
+  r.epsilon_star = q[7].cast<double>();
+  r.epsilon_ratio = q[8].cast<double>();
+  r.hull_mean_px = q[9].cast<double>();
+  r.true_surface_mean_mm = q[10].cast<double>();
+  r.mu = q[11].cast<double>();
+  r.cone_edges = q[12].cast<int>();
+  r.physics = ph[0].cast<bool>();
+  r.physics_held = ph[1].cast<bool>();
+  r.physics_verdict = ph[2].cast<std::string>();
+  r.physics_model = ph[3].cast<std::string>();
+  return r;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_visgrasp, m) {
@@ -375,6 +437,54 @@ PYBIND11_MODULE(_visgrasp, m) {
           },
           py::arg("dir"));
 
+  py::class_<pipeline::BatchRow>(m, "BatchRow")
+      .def_property_readonly("object", [](const pipeline::BatchRow& r) { return r.c.object; })
+      .def_property_readonly("hand", [](const pipeline::BatchRow& r) { return r.c.hand; })
+      .def_property_readonly("fingers", [](const pipeline::BatchRow& r) { return r.c.fingers; })
+      .def_property_readonly("name", [](const pipeline::BatchRow& r) { return r.c.Name(); })
+      .def_readonly("status", &pipeline::BatchRow::status)
+      .def_readonly("error", &pipeline::BatchRow::error)
+      .def_readonly("force_closure", &pipeline::BatchRow::force_closure)
+      .def_readonly("epsilon", &pipeline::BatchRow::epsilon)
+      .def(py::pickle(&RowState, &RowFromState));
+  m.def(
+      "eval_cases",
+      [](const std::vector<std::string>& args) {
+        const cli::EvalFlags f = EvalFlagsFrom(args);
+        std::vector<py::tuple> out;
+        for (const auto& c : Guarded([&] { return cli::EvalCases(f); }))
+          out.push_back(py::make_tuple(c.object, c.hand, c.fingers));
+        return out;
+      },
+      py::arg("args"),
+      "visgrasp eval's cases (object, hand, fingers) for its arguments (without --out)");
+  m.def(
+      "eval_case",
+      [](const std::vector<std::string>& args, const std::string& object, const std::string& hand,
+         int fingers, const std::string& out_dir) {
+        const cli::EvalFlags f = EvalFlagsFrom(args);
+        const pipeline::RunOptions options = Guarded([&] { return cli::EvalRunOptions(f); });
+        pipeline::BatchOptions batch;
+        batch.threads = 1;
+        batch.scene = cli::EvalScene();
+        if (!out_dir.empty())
+          batch.on_result = [&](size_t, const pipeline::BatchCase& c, pipeline::RunResult& r) {
+            pipeline::WriteRunDirectory(out_dir + "/" + c.Name(), r);
+          };
+        py::gil_scoped_release release;
+        return Guarded([&] {
+          return pipeline::RunBatch({{object, hand, fingers}}, options, batch).front();
+        });
+      },
+      py::arg("args"), py::arg("object"), py::arg("hand"), py::arg("fingers"),
+      py::arg("out_dir") = "",
+      "one case as visgrasp eval runs it (its folder written under out_dir): its row");
+  m.def(
+      "batch_tables",
+      [](const std::vector<pipeline::BatchRow>& rows) {
+        return py::make_tuple(pipeline::BatchCsv(rows), pipeline::BatchMarkdown(rows));
+      },
+      py::arg("rows"), "eval.csv's and eval.md's text for the rows, in their order");
   m.def(
       "run",
       [](const PyScene& scene, const PyHand* hand, const std::vector<std::string>& args) {

@@ -1,0 +1,35 @@
+"""The Dask batch runner against visgrasp eval on the same cases (docs/python.md)."""
+import csv
+import io
+import os
+import subprocess
+
+import pytest
+
+distributed = pytest.importorskip("distributed", reason="python3-distributed is not installed")
+
+import visgrasp.batch  # noqa: E402
+
+CLI = os.environ.get("VISGRASP_CLI", "visgrasp")
+ARGS = ["--objects", "box,sphere", "--hands", "radial3", "--no-oracle"]
+TIMES = {"reconstruction_ms", "plan_wall_ms", "trajectory_ms"}  # wall times differ per run
+
+
+def rows(text):
+    return [{k: v for k, v in r.items() if k not in TIMES} for r in csv.DictReader(io.StringIO(text))]
+
+
+def test_a_two_worker_batch_gives_the_rows_of_visgrasp_eval(tmp_path):
+    subprocess.run([CLI, "-q", "eval"] + ARGS + ["--threads", "1", "--out", str(tmp_path / "eval")],
+                   check=True)
+    expected = (tmp_path / "eval" / "eval.csv").read_text()
+    got, md = visgrasp.batch.run_batch(ARGS, str(tmp_path / "dask"), workers=2, progress=False)
+    assert len(got) == 2 and [r.name for r in got] == ["box-radial3-3", "sphere-radial3-3"]
+    assert rows((tmp_path / "dask" / "eval.csv").read_text()) == rows(expected)
+    assert "box" in md and (tmp_path / "dask" / "box-radial3-3" / "result.json").exists()
+
+
+def test_bad_eval_options_fail_before_any_work(tmp_path):
+    with pytest.raises(OSError, match=r"no_such_hand"):
+        visgrasp.batch.run_batch(["--hands", "no_such_hand"], str(tmp_path / "x"), progress=False)
+    assert visgrasp.batch.main(["--out", str(tmp_path / "y"), "--kn", "abc", "-q"]) == 2
