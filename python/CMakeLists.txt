@@ -8,7 +8,8 @@ set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 CONFIG REQUIRED)
 
 set(VISGRASP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/visgrasp)
-pybind11_add_module(_visgrasp src/module.cpp)
+# NO_EXTRAS: no link-time optimisation (it would double the build time of a thin wrapper).
+pybind11_add_module(_visgrasp NO_EXTRAS src/module.cpp)
 target_link_libraries(_visgrasp PRIVATE visgrasp_cli_options visgrasp::visgrasp)
 target_compile_options(_visgrasp PRIVATE -Wall -Wextra)
 set_target_properties(_visgrasp PROPERTIES
