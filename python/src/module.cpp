@@ -486,6 +486,30 @@ PYBIND11_MODULE(_visgrasp, m) {
       },
       py::arg("rows"), "eval.csv's and eval.md's text for the rows, in their order");
   m.def(
+      "simulate",
+      [](const pipeline::RunResult& r, const PyHand* hand, const std::vector<std::string>& args) {
+        CLI::App app("simulate");
+        physics::PhysicsOptions o;
+        cli::AddPhysicsOptions(&app, o);
+        Parse(app, args);
+        Guarded([&] {
+          o.Validate();
+          return 0;
+        });
+        std::optional<hand::HandModel> loaded;
+        if (hand == nullptr)
+          loaded = Guarded([&] { return hand::LoadHandByName(r.options.hand, r.options.hand_options); });
+        const hand::HandModel& h = hand ? hand->model : *loaded;
+        py::gil_scoped_release release;
+        return Guarded([&] {
+          std::string object;
+          const physics::PhysicsResult p = pipeline::SimulateRun(r, h, o, &object);
+          return pipeline::PhysicsJson(p, object);
+        });
+      },
+      py::arg("result"), py::arg("hand"), py::arg("args"),
+      "a run's grasp in MuJoCo (physics.json's content as JSON text); the GIL is released");
+  m.def(
       "run",
       [](const PyScene& scene, const PyHand* hand, const std::vector<std::string>& args) {
         const pipeline::RunOptions o = RunOptionsFrom(args);

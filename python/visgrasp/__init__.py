@@ -19,7 +19,8 @@ import numpy as _np
 
 from . import _visgrasp
 
-__all__ = ["Hand", "Result", "Scene", "View", "ViewSet", "load_views", "render_object", "run"]
+__all__ = ["Hand", "Result", "Scene", "View", "ViewSet", "load_views", "render_object", "run",
+           "simulate"]
 
 Scene = _visgrasp.Scene
 
@@ -168,3 +169,19 @@ def run(scene, hand="radial3", fingers=3, **options):
     name = hand.name_or_urdf if isinstance(hand, Hand) else str(hand)
     args = ["--hand", name, "--fingers", str(int(fingers))] + _args(options)
     return Result(_visgrasp.run(scene, native_hand, args))
+
+
+def simulate(result, hand=None, **options):
+    """The grasp of a finished run in MuJoCo, as ``visgrasp simulate`` and ``run --physics`` do
+    (docs/physics.md): on the true object where the run knows it, else on the reconstruction.
+    Keywords as the CLI's physics options (``hand_model="full"``, ``object_mass=0.2``,
+    ``physics_mu=0.8``, ``squeeze=5``, ``shake=True``, ...). Returns physics.json's content as a
+    dict (``success``, ``verdict``, ``reason``, ``directions``, ...). ``hand``: the run's hand
+    by default (a Hand is faster: not loaded again)."""
+    if result._native is None:
+        raise RuntimeError("this result came through pickle and no longer has its meshes: "
+                           "simulate it before pickling it")
+    native_hand = hand._hand if isinstance(hand, Hand) else (
+        None if hand is None else Hand(hand)._hand)
+    return _json.loads(_visgrasp.simulate(result._native, native_hand, _args(options)))
+

@@ -268,6 +268,33 @@ physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand
   return physics::SimulateHandGrasp(object, hand, g, o);
 }
 
+physics::PhysicsResult SimulateRun(const RunResult& r, const hand::HandModel& hand,
+                                   const physics::PhysicsOptions& o, std::string* simulated) {
+  if (!r.planning || r.planning->final_plan.positions.empty() || !r.reconstruction)
+    throw core::Error(core::ErrorKind::kInvalidInput, "", "run", r.StatusLine(),
+                      "the run has no planned grasp to simulate");
+  const grasp::SnapshotPlan& p = r.planning->final_plan;
+  const bool on_truth = r.object && r.true_grasp;
+  const mesh::TriangleMesh& object = on_truth ? *r.object : r.reconstruction->Mesh();
+  if (simulated) *simulated = on_truth ? "true object" : "reconstruction";
+  const std::vector<double> tip_radii =
+      r.planning->hand && r.planning->hand->tip_radii.size() == p.positions.size()
+          ? r.planning->hand->tip_radii
+          : std::vector<double>{};
+  if (o.model == physics::HandModelKind::kFull) {
+    if (!r.planning->hand) {
+      throw core::Error(core::ErrorKind::kInvalidInput, "", "hand-model", "full",
+                        "the plan has no hand check to simulate");
+    }
+    return SimulateHand(object, hand, *r.planning->hand, p.normals, o);
+  }
+  if (on_truth) {
+    const eval::TrueGrasp& g = *r.true_grasp;
+    return SimulateContacts(object, g.positions, g.normals, g.hit, o, tip_radii);
+  }
+  return SimulateContacts(object, p.positions, p.normals, {}, o, tip_radii);
+}
+
 RunResult Run(const Scene& scene, const RunOptions& options) {
   options.Validate();
   if (options.last_stage < Stage::kPlan) return Run(scene, nullptr, options);
@@ -383,29 +410,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   }
   if (options.physics && !r.planning->final_plan.positions.empty()) {
     const auto t = Clock::now();
-    const grasp::SnapshotPlan& p = r.planning->final_plan;
-    const bool on_truth = truth && r.true_grasp;
-    const mesh::TriangleMesh& object = on_truth ? *truth : r.reconstruction->Mesh();
-    r.physics_object = on_truth ? "true object" : "reconstruction";
-    const std::vector<double> tip_radii =
-        r.planning->hand && r.planning->hand->tip_radii.size() == p.positions.size()
-            ? r.planning->hand->tip_radii
-            : std::vector<double>{};
-    if (options.physics_options.model == physics::HandModelKind::kFull) {
-      if (!r.planning->hand) {
-        throw core::Error(core::ErrorKind::kInvalidInput, "", "hand-model", "full",
-                          "the plan has no hand check to simulate");
-      }
-      r.physics =
-          SimulateHand(object, *hand, *r.planning->hand, p.normals, options.physics_options);
-    } else if (on_truth) {
-      const eval::TrueGrasp& g = *r.true_grasp;
-      r.physics = SimulateContacts(*truth, g.positions, g.normals, g.hit, options.physics_options,
-                                   tip_radii);
-    } else {
-      r.physics =
-          SimulateContacts(object, p.positions, p.normals, {}, options.physics_options, tip_radii);
-    }
+    r.physics = SimulateRun(r, *hand, options.physics_options, &r.physics_object);
     r.timing.physics_ms = MsSince(t);
   }
   SetReconstructionStatus(r);

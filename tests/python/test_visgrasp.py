@@ -136,3 +136,19 @@ def test_a_hands_fk_and_ik_agree():
     with pytest.raises(OSError, match=r"no_such_hand.urdf"):
         visgrasp.Hand("no_such_hand.urdf")
     assert pickle.loads(pickle.dumps(h)).fingers == h.fingers
+
+
+def test_simulate_gives_run_physics_verdict(box, box_result):
+    with_physics = visgrasp.run(box, hand="radial3", fingers=3, physics=True, **FAST)
+    expected = with_physics.to_dict()["physics"]
+    got = visgrasp.simulate(box_result)
+    for key in ("success", "verdict", "object", "model", "directions", "squeeze", "tip_radii_m"):
+        assert got[key] == expected[key], key
+    assert got["object"] == "true object" and got["mu"] == 0.5
+    heavy = visgrasp.simulate(box_result, object_mass=2.0, shake=True)
+    assert heavy["mass_kg"] == 2.0 and heavy["shake"] is not None
+    with pytest.raises(ValueError, match=r"--object-mass"):
+        visgrasp.simulate(box_result, object_mass=-1)
+    with pytest.raises(RuntimeError, match=r"before pickling"):
+        visgrasp.simulate(pickle.loads(pickle.dumps(box_result)))
+

@@ -174,6 +174,15 @@ physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand
                                     const std::vector<Eigen::Vector3d>& normals,
                                     const physics::PhysicsOptions& options);
 
+/// \brief A finished run's grasp in the physics simulator, as `run --physics` simulates it: on
+/// the true object (r.object) where the fingers were closed onto it, else the planned contacts
+/// on the reconstruction; `o.model` full needs the plan's hand check and `hand` (the run's).
+/// `simulated` (may be null) receives "true object" or "reconstruction". Throws core::Error
+/// when the run has no planned grasp.
+physics::PhysicsResult SimulateRun(const RunResult& r, const hand::HandModel& hand,
+                                   const physics::PhysicsOptions& o,
+                                   std::string* simulated = nullptr);
+
 /// result.json's "physics" block (and physics.json's content, with `object`).
 std::string PhysicsJson(const physics::PhysicsResult& r, const std::string& object);
 
