@@ -498,7 +498,8 @@ PYBIND11_MODULE(_visgrasp, m) {
         });
         std::optional<hand::HandModel> loaded;
         if (hand == nullptr)
-          loaded = Guarded([&] { return hand::LoadHandByName(r.options.hand, r.options.hand_options); });
+          loaded =
+              Guarded([&] { return hand::LoadHandByName(r.options.hand, r.options.hand_options); });
         const hand::HandModel& h = hand ? hand->model : *loaded;
         py::gil_scoped_release release;
         return Guarded([&] {
