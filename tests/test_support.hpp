@@ -16,6 +16,21 @@
 
 namespace visgrasp::testing {
 
+/// A closed axis-aligned box, half extents `h`, centred at `c`, outward triangles.
+inline mesh::TriangleMesh BoxMesh(const Eigen::Vector3d& h, const Eigen::Vector3d& c) {
+  mesh::TriangleMesh m;
+  for (int k = 0; k < 8; ++k)
+    m.vertices.push_back(c + Eigen::Vector3d(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(),
+                                             k & 4 ? h.z() : -h.z()));
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    m.triangles.emplace_back(f[0], f[1], f[2]);
+    m.triangles.emplace_back(f[0], f[2], f[3]);
+  }
+  return m;
+}
+
 /// A closed upright prism of `sides` sides (a can): radius r, height h, standing on z = z0,
 /// outward triangles.
 inline mesh::TriangleMesh Prism(double r, double h, double z0 = 0, int sides = 48) {

@@ -217,6 +217,14 @@ struct PyHand {
   hand::HandModel model;
 };
 
+// The given hand, else the options' hand loaded into `loaded`.
+const hand::HandModel& HandOrLoad(const PyHand* hand, const pipeline::RunOptions& o,
+                                  std::optional<hand::HandModel>* loaded) {
+  if (hand != nullptr) return hand->model;
+  *loaded = Guarded([&] { return hand::LoadHandByName(o.hand, o.hand_options); });
+  return **loaded;
+}
+
 py::dict ResultArrays(const pipeline::RunResult& r) {
   py::dict d;
   if (r.planning && !r.planning->final_plan.positions.empty()) {
@@ -497,10 +505,7 @@ PYBIND11_MODULE(_visgrasp, m) {
           return 0;
         });
         std::optional<hand::HandModel> loaded;
-        if (hand == nullptr)
-          loaded =
-              Guarded([&] { return hand::LoadHandByName(r.options.hand, r.options.hand_options); });
-        const hand::HandModel& h = hand ? hand->model : *loaded;
+        const hand::HandModel& h = HandOrLoad(hand, r.options, &loaded);
         py::gil_scoped_release release;
         return Guarded([&] {
           std::string object;
@@ -515,9 +520,7 @@ PYBIND11_MODULE(_visgrasp, m) {
       [](const PyScene& scene, const PyHand* hand, const std::vector<std::string>& args) {
         const pipeline::RunOptions o = RunOptionsFrom(args);
         std::optional<hand::HandModel> loaded;
-        if (hand == nullptr)
-          loaded = Guarded([&] { return hand::LoadHandByName(o.hand, o.hand_options); });
-        const hand::HandModel& h = hand ? hand->model : *loaded;
+        const hand::HandModel& h = HandOrLoad(hand, o, &loaded);
         py::gil_scoped_release release;
         return Guarded([&] { return pipeline::Run(scene.scene, &h, o); });
       },

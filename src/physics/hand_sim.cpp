@@ -448,11 +448,7 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   const double close_limit_s = 2.0 * static_cast<double>(longest) / points_per_step * dt + 0.5;
   for (double t = 0; t < close_limit_s; t += dt) {
     // Which fingers touch the object now.
-    for (int c = 0; c < d->ncon; ++c) {
-      const mjContact& con = d->contact[c];
-      const int b1 = m->geom_bodyid[con.geom1], b2 = m->geom_bodyid[con.geom2];
-      const int other = b1 == object_handle.body ? b2 : b2 == object_handle.body ? b1 : -1;
-      if (other < 0 || con.dist > 0) continue;
+    for (const int other : object_handle.TouchingBodies(m, d)) {
       const int f = body_finger[static_cast<size_t>(other)];
       if (f < 0 || done[static_cast<size_t>(f)]) continue;
       touched[static_cast<size_t>(f)] = done[static_cast<size_t>(f)] = true;

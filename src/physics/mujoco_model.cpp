@@ -115,6 +115,43 @@ void ObjectHandle::Pose(const mjData* d, Eigen::Vector3d* p, Eigen::Quaterniond*
   *q = Eigen::Quaterniond(x[3], x[4], x[5], x[6]);
 }
 
+std::vector<int> ObjectHandle::TouchingBodies(const mjModel* m, const mjData* d) const {
+  std::vector<int> out;
+  for (int c = 0; c < d->ncon; ++c) {
+    const mjContact& con = d->contact[c];
+    const int b1 = m->geom_bodyid[con.geom1], b2 = m->geom_bodyid[con.geom2];
+    const int other = b1 == body ? b2 : b2 == body ? b1 : -1;
+    if (other >= 0 && con.dist <= 0) out.push_back(other);
+  }
+  return out;
+}
+
+namespace {
+
+// A simulation's state (positions, velocities, actuator states, controls, time), to run several
+// experiments from one squeezed state.
+struct SimState {
+  std::vector<double> qpos, qvel, act, ctrl;
+  double time = 0;
+  SimState(const mjModel* m, const mjData* d)
+      : qpos(d->qpos, d->qpos + m->nq),
+        qvel(d->qvel, d->qvel + m->nv),
+        act(d->act, d->act + m->na),
+        ctrl(d->ctrl, d->ctrl + m->nu),
+        time(d->time) {}
+  void Restore(const mjModel* m, mjData* d) const {
+    mj_resetData(m, d);
+    std::copy(qpos.begin(), qpos.end(), d->qpos);
+    std::copy(qvel.begin(), qvel.end(), d->qvel);
+    std::copy(act.begin(), act.end(), d->act);
+    std::copy(ctrl.begin(), ctrl.end(), d->ctrl);
+    d->time = time;
+    mj_forward(m, d);
+  }
+};
+
+}  // namespace
+
 bool Diverged(const mjModel* m, const mjData* d) {
   for (int k = 0; k < m->nq; ++k)
     if (!std::isfinite(d->qpos[k])) return true;
@@ -126,21 +163,13 @@ void Disturb(const mjModel* m, mjData* d, const ObjectHandle& object, const Phys
   Eigen::Vector3d p0;
   Eigen::Quaterniond q0;
   object.Pose(d, &p0, &q0);
-  const std::vector<double> qpos(d->qpos, d->qpos + m->nq), qvel(d->qvel, d->qvel + m->nv),
-      act(d->act, d->act + m->na), ctrl(d->ctrl, d->ctrl + m->nu);
-  const double time = d->time;
+  const SimState squeezed(m, d);
   const double dt = m->opt.timestep;
   const char* names[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
   bool held = true;
   std::string worst;
   for (int a = 0; a < 6; ++a) {
-    mj_resetData(m, d);
-    std::copy(qpos.begin(), qpos.end(), d->qpos);
-    std::copy(qvel.begin(), qvel.end(), d->qvel);
-    std::copy(act.begin(), act.end(), d->act);
-    std::copy(ctrl.begin(), ctrl.end(), d->ctrl);
-    d->time = time;
-    mj_forward(m, d);
+    squeezed.Restore(m, d);
     Eigen::Vector3d axis = Eigen::Vector3d::Zero();
     axis[a / 2] = a % 2 == 0 ? 1.0 : -1.0;
     for (double t = 0; t < o.disturbance_s; t += dt) {
@@ -296,18 +325,10 @@ void FromSqueezed(mjModel* m, mjData* d, const ObjectHandle& object, const Eigen
   }
   // The disturbances restore the squeezed state before each direction; the shake starts from
   // it too.
-  const std::vector<double> qpos(d->qpos, d->qpos + m->nq), qvel(d->qvel, d->qvel + m->nv),
-      act(d->act, d->act + m->na), ctrl(d->ctrl, d->ctrl + m->nu);
-  const double time = d->time;
+  const SimState squeezed(m, d);
   Disturb(m, d, object, o, r);
   if (r.verdict == PhysicsVerdict::kDiverged) return;
-  mj_resetData(m, d);
-  std::copy(qpos.begin(), qpos.end(), d->qpos);
-  std::copy(qvel.begin(), qvel.end(), d->qvel);
-  std::copy(act.begin(), act.end(), d->act);
-  std::copy(ctrl.begin(), ctrl.end(), d->ctrl);
-  d->time = time;
-  mj_forward(m, d);
+  squeezed.Restore(m, d);
   Shake(m, d, object, o, r);
 }
 

@@ -48,6 +48,9 @@ struct ObjectHandle {
   int body = -1, qpos = -1;
   ObjectHandle(const mjModel* m);
   void Pose(const mjData* d, Eigen::Vector3d* p, Eigen::Quaterniond* q) const;
+  /// The bodies whose geoms touch the object now (a contact at distance <= 0), one entry per
+  /// contact.
+  std::vector<int> TouchingBodies(const mjModel* m, const mjData* d) const;
 };
 
 bool Diverged(const mjModel* m, const mjData* d);

@@ -185,11 +185,7 @@ PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<
   std::vector<bool> touched(n, false);
   size_t closed = 0;
   for (double t = 0; closed < n; t += dt) {
-    for (int c = 0; c < d->ncon; ++c) {
-      const mjContact& con = d->contact[c];
-      const int b1 = m->geom_bodyid[con.geom1], b2 = m->geom_bodyid[con.geom2];
-      const int other = b1 == object_handle.body ? b2 : b2 == object_handle.body ? b1 : -1;
-      if (other < 0 || con.dist > 0) continue;
+    for (const int other : object_handle.TouchingBodies(m, d)) {
       for (size_t i = 0; i < n; ++i) {
         if (body[i] != other || touched[i]) continue;
         touched[i] = true;

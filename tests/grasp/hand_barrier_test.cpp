@@ -20,6 +20,17 @@ hand::Placement Identity(int n_f) {
   return p;  // palm frame = world frame
 }
 
+// Three contacts 120 deg apart on a can of radius r, in the horizontal plane through `centre`,
+// outward normals.
+void CanContacts(double r, const Vector3d& centre, std::vector<Vector3d>* positions,
+                 std::vector<Vector3d>* normals) {
+  for (int k = 0; k < 3; ++k) {
+    const double a = 2 * M_PI * k / 3;
+    normals->emplace_back(std::cos(a), std::sin(a), 0);
+    positions->push_back(centre + r * normals->back());
+  }
+}
+
 // The hand check against the object: radial3 around a can (three contacts 120 deg apart at
 // 60 % of its height) is clear of it at the approach start; a can 12 cm taller puts its top
 // where the palm is.
@@ -28,11 +39,7 @@ TEST(HandBarrier, TheCheckFindsTheHandInsideTheObject) {
   const double r = 0.03, height = 0.1;
   const Vector3d centre(0, 0, 0.6 * height);
   std::vector<Vector3d> positions, normals;
-  for (int k = 0; k < 3; ++k) {
-    const double a = 2 * M_PI * k / 3;
-    normals.emplace_back(std::cos(a), std::sin(a), 0);
-    positions.push_back(centre + r * normals.back());
-  }
+  CanContacts(r, centre, &positions, &normals);
   HandBarrier b(h, 3);
   b.Place(positions, normals, Vector3d::UnitZ(), centre, true);
   const mesh::MeshDistance can(testing::Prism(r, height));
@@ -62,26 +69,16 @@ TEST(HandBarrier, AFingertipThatDoesNotFitAtItsContactIsACollision) {
   const double r = 0.03, height = 0.1;
   const Vector3d centre(0, 0, 0.6 * height);
   std::vector<Vector3d> positions, normals;
-  for (int k = 0; k < 3; ++k) {
-    const double a = 2 * M_PI * k / 3;
-    normals.emplace_back(std::cos(a), std::sin(a), 0);
-    positions.push_back(centre + r * normals.back());
-  }
+  CanContacts(r, centre, &positions, &normals);
   HandBarrier b(h, 3);
   b.Place(positions, normals, Vector3d::UnitZ(), centre, true);
   mesh::TriangleMesh bumped = testing::Prism(r, height);
-  const Vector3d lo(r + 0.0005, 0.002, centre.z() - 0.004),
-      hi(r + 0.005, 0.012, centre.z() + 0.004);
+  const mesh::TriangleMesh bump =
+      testing::BoxMesh(Vector3d(0.00225, 0.005, 0.004), Vector3d(r + 0.00275, 0.007, centre.z()));
   const int base = static_cast<int>(bumped.vertices.size());
-  for (int k = 0; k < 8; ++k)
-    bumped.vertices.emplace_back(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(),
-                                 k & 4 ? hi.z() : lo.z());
-  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : faces) {
-    bumped.triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
-    bumped.triangles.emplace_back(base + f[0], base + f[2], base + f[3]);
-  }
+  bumped.vertices.insert(bumped.vertices.end(), bump.vertices.begin(), bump.vertices.end());
+  for (const auto& t : bump.triangles)
+    bumped.triangles.push_back(t + Eigen::Vector3i::Constant(base));
   const mesh::MeshDistance distance(bumped);
   const HandCheck c = b.Check(positions, normals, &distance);
   EXPECT_FALSE(c.collision_free);

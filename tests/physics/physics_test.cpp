@@ -11,21 +11,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// A closed box, half extents `h`, centred at `c`, outward triangles.
-mesh::TriangleMesh Box(const Vector3d& h, const Vector3d& c) {
-  mesh::TriangleMesh m;
-  for (int k = 0; k < 8; ++k)
-    m.vertices.push_back(
-        c + Vector3d(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(), k & 4 ? h.z() : -h.z()));
-  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : faces) {
-    m.triangles.emplace_back(f[0], f[1], f[2]);
-    m.triangles.emplace_back(f[0], f[2], f[3]);
-  }
-  return m;
-}
-
 const Vector3d kCentre(0, 0, 0.03);
 const Vector3d kHalf(0.03, 0.03, 0.03);
 
@@ -33,7 +18,7 @@ const Vector3d kHalf(0.03, 0.03, 0.03);
 // resist 3 N along the faces (more than the 1 N disturbance) and the squeeze itself along the
 // line; the box moves well under the 2 cm limit in all six directions.
 TEST(Physics, AnAntipodalGraspOfABoxHolds) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const PhysicsResult r =
       SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)},
                     {Vector3d::UnitX(), -Vector3d::UnitX()});
@@ -53,7 +38,7 @@ TEST(Physics, AnAntipodalGraspOfABoxHolds) {
 
 // Every fingertip on one face pushes the box away: it leaves in some direction.
 TEST(Physics, FingersAllOnOneSideDoNotHold) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const std::vector<Vector3d> contacts = {kCentre + Vector3d(0.03, 0.015, 0),
                                           kCentre + Vector3d(0.03, -0.015, 0.01),
                                           kCentre + Vector3d(0.03, 0, -0.015)};
@@ -67,7 +52,7 @@ TEST(Physics, FingersAllOnOneSideDoNotHold) {
 
 // Without friction an antipodal pair cannot resist a force along the faces.
 TEST(Physics, WithoutFrictionTheBoxSlipsOut) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   PhysicsOptions o;
   o.mu = 0;
   o.torsional_m = 0;
@@ -83,7 +68,7 @@ TEST(Physics, WithoutFrictionTheBoxSlipsOut) {
 
 // Contacts 1 cm inside the box: the fingertip spheres start 1 cm deep, over the 3 mm limit.
 TEST(Physics, ContactsInsideTheObjectFailOnPenetration) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const PhysicsResult r =
       SimulateGrasp(box, {kCentre + Vector3d(0.02, 0, 0), kCentre - Vector3d(0.02, 0, 0)},
                     {Vector3d::UnitX(), -Vector3d::UnitX()});
@@ -95,7 +80,7 @@ TEST(Physics, ContactsInsideTheObjectFailOnPenetration) {
 // Each fingertip is a sphere of its own radius: placed touching at its contact (its centre one
 // radius out along the normal), neither starts inside the box, and the radii are reported.
 TEST(Physics, EachFingertipHasItsOwnRadius) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const PhysicsResult r =
       SimulateGrasp(box, {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)},
                     {Vector3d::UnitX(), -Vector3d::UnitX()}, {}, {0.004, 0.012});
@@ -111,7 +96,7 @@ TEST(Physics, EachFingertipHasItsOwnRadius) {
 // sagging by millimetres. 1 kg: 9.8 N of weight is over those 3 N, and the box slides out while
 // hanging, though it resisted pushes of 0.1 N.
 TEST(Physics, TheLiftAndShakeHoldsALightBoxAndDropsAHeavyOne) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0, 0), kCentre - Vector3d(0.03, 0, 0)};
   const std::vector<Vector3d> n = {Vector3d::UnitX(), -Vector3d::UnitX()};
   PhysicsOptions o;
@@ -140,7 +125,7 @@ TEST(Physics, TheLiftAndShakeHoldsALightBoxAndDropsAHeavyOne) {
 // off the true object) are met 1 cm past the planned grasp, within the 2 cm overshoot, and the
 // grasp holds; a fingertip whose line passes 2 cm over the box closes on nothing.
 TEST(Physics, TheFingertipsCloseUntilTheyTouch) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const PhysicsResult out =
       SimulateGrasp(box, {kCentre + Vector3d(0.04, 0, 0), kCentre - Vector3d(0.04, 0, 0)},
                     {Vector3d::UnitX(), -Vector3d::UnitX()});
@@ -155,7 +140,7 @@ TEST(Physics, TheFingertipsCloseUntilTheyTouch) {
 }
 
 TEST(Physics, TheSameInputGivesTheSameVerdictAndNumbers) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   const std::vector<Vector3d> c = {kCentre + Vector3d(0.03, 0.01, 0),
                                    kCentre - Vector3d(0.03, 0, 0.005)};
   const std::vector<Vector3d> n = {Vector3d::UnitX(), -Vector3d::UnitX()};
@@ -192,7 +177,7 @@ TEST(Physics, ATorusIsDecomposedIntoPiecesThatFollowIt) {
 }
 
 TEST(Physics, BadInputIsNamed) {
-  const mesh::TriangleMesh box = Box(kHalf, kCentre);
+  const mesh::TriangleMesh box = testing::BoxMesh(kHalf, kCentre);
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {}), core::ErrorKind::kInvalidInput,
                         "SimulateGrasp.normals = 0: must be one per contact");
   PhysicsOptions heavy;
