@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <cmath>
 
@@ -96,12 +97,21 @@ inline void ExpectError(const core::Error& error, const std::string& substring,
 #define VISGRASP_EXPECT_THROW_MESSAGE(statement, substring) \
   VISGRASP_EXPECT_ERROR(statement, std::nullopt, substring)
 
-/// A fresh, empty temporary folder for one test.
+/// A fresh, empty temporary folder for one test; removed when the test program exits.
 inline std::string TempDir(const std::string& name) {
+  struct Cleanup {
+    std::vector<std::filesystem::path> dirs;
+    ~Cleanup() {
+      std::error_code ec;
+      for (const auto& d : dirs) std::filesystem::remove_all(d, ec);
+    }
+  };
+  static Cleanup cleanup;
   auto dir = std::filesystem::temp_directory_path() /
              ("visgrasp_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  cleanup.dirs.push_back(dir);
   return dir.string();
 }
 

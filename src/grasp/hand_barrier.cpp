@@ -417,6 +417,23 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
   hand::IkOptions full = options_.ik;
   full.restarts = 8;
   full.max_iterations = 60;
+  const Eigen::Isometry3d& T = placement_.T_world_palm;
+  // A finger with fewer than 3 joints cannot move along the normal: its floating target is
+  // where its own path to the contact starts, traced back from the contact by delta_f of
+  // advance along the normal (the closing below follows the same path).
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const int f = placement_.fingers[i];
+    if (model_->fingers[static_cast<size_t>(f)].dofs() >= 3) continue;
+    hand::IkOptions at = full;
+    at.tolerance = std::max(at.tolerance, options_.underactuated_tolerance);
+    const hand::IkResult ik =
+        hand::SolveIk(*model_, data_, f, T.inverse() * positions[i], q_[i], at);
+    ++ik_solves_;
+    if (ik.status != hand::IkStatus::kConverged) continue;
+    const Vector3d n = (T.linear().transpose() * normals[i]).normalized();
+    targets[i] = T * hand::TraceClosing(*model_, data_, f, ik.q, n, options_.delta_f).back();
+    q_[i] = ik.q;
+  }
   for (size_t i = 0; i < targets.size(); ++i) Evaluate(i, targets[i], true, full);
   c.reachable = c.within_limits = true;
   c.min_finger_distance_m = c.min_palm_distance_m = c.min_table_clearance_m = kInf;
@@ -436,7 +453,6 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
   // Guarded closing: the contact itself, the approach traced back from it along the normal and
   // the close on past it, at this placement.
   c.closes = true;
-  const Eigen::Isometry3d& T = placement_.T_world_palm;
   for (size_t i = 0; i < targets.size(); ++i) {
     const int f = placement_.fingers[i];
     const hand::Finger& fi = model_->fingers[static_cast<size_t>(f)];

@@ -5,6 +5,7 @@
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -106,6 +107,31 @@ std::vector<Eigen::Vector3d> HullVertices(const std::vector<Eigen::Vector3d>& po
   return out;
 }
 
+// The capsule of a mesh (its hull's vertices, link frame by T): along the points' principal
+// axis, its radius half the larger of their extents across it (in the principal frame, so that
+// a curved or slanted link is not fitted by its axis-aligned box).
+Capsule FitCapsule(const std::vector<Eigen::Vector3d>& points, const Eigen::Isometry3d& T) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(std::max<size_t>(1, points.size()));
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const Eigen::Matrix3d E = es.eigenvectors();  // columns: ascending variance
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& p : points) {
+    const Eigen::Vector3d x = E.transpose() * (p - mean);
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  if (points.empty()) lo = hi = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d size = hi - lo, centre = mean + E * (0.5 * (lo + hi));
+  const double r = 0.5 * std::max(size[0], size[1]);
+  const Eigen::Vector3d e = E.col(2) * std::max(0.0, 0.5 * size[2] - r);
+  return {0, T * (centre - e), T * (centre + e), r};
+}
+
 LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& urdf_dir) {
   LinkGeometry g;
   for (const auto& col : link->collision_array) {
@@ -176,19 +202,14 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
           g.solid_centres.push_back(c);
           const Eigen::Vector3d s = box.Size();
           g.solid_radii.push_back(0.5 * s.minCoeff());
-          int axis = 0;
-          s.maxCoeff(&axis);
-          const double r = 0.5 * std::max(s[(axis + 1) % 3], s[(axis + 2) % 3]);
-          Eigen::Vector3d e = Eigen::Vector3d::Zero();
-          e[axis] = std::max(0.0, 0.5 * s[axis] - r);
-          g.capsules.push_back({0, T * (box.Centre() - e), T * (box.Centre() + e), r});
+          const std::vector<Eigen::Vector3d> hull = HullVertices(tm.vertices);
+          g.capsules.push_back(FitCapsule(hull, T));
           // A round mesh (all sides within 20 %) counts as a sphere for the fingertip point.
           if (s.minCoeff() > 0.8 * s.maxCoeff()) {
             g.sphere_centres.push_back(c);
             g.sphere_radii.push_back(s.sum() / 6);
           }
-          g.shapes.push_back(
-              {CollisionShape::Kind::kMesh, -1, T, s, HullVertices(tm.vertices), path});
+          g.shapes.push_back({CollisionShape::Kind::kMesh, -1, T, s, hull, path});
           for (int k = 0; k < 8; ++k)
             g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? box.max.x() : box.min.x(),
                                                         k & 2 ? box.max.y() : box.min.y(),
@@ -403,7 +424,93 @@ void MarkTouchingCapsulePairs(HandModel& model, HandData& data) {
   }
 }
 
+// The points of a finger's collision geometry (palm frame) at the configuration of the last
+// FingertipPosition call on `data`: the shapes' hull vertices, box corners and the ends of the
+// spheres' and capsules' diameters along `e`.
+std::vector<Eigen::Vector3d> GeometryPoints(const Finger& f, const HandData& data,
+                                            const Eigen::Vector3d& e) {
+  std::vector<Eigen::Vector3d> out;
+  bool exact = !f.shapes.empty();
+  for (const CollisionShape& sh : f.shapes) {
+    const Eigen::Isometry3d T = data.frames[static_cast<size_t>(sh.link)] * sh.origin;
+    if (sh.kind == CollisionShape::Kind::kMesh) {
+      for (const auto& v : sh.hull) out.push_back(T * v);
+    } else if (sh.kind == CollisionShape::Kind::kBox) {
+      for (int k = 0; k < 8; ++k)
+        out.push_back(T * Eigen::Vector3d((k & 1 ? 0.5 : -0.5) * sh.size.x(),
+                                          (k & 2 ? 0.5 : -0.5) * sh.size.y(),
+                                          (k & 4 ? 0.5 : -0.5) * sh.size.z()));
+    } else if (sh.kind == CollisionShape::Kind::kSphere) {
+      for (const double s : {-sh.size.x(), sh.size.x()}) out.push_back(T.translation() + s * e);
+    } else {
+      exact = false;  // a cylinder: its capsule below
+    }
+  }
+  if (exact) return out;
+  out.clear();
+  for (const Capsule& c : f.capsules) {
+    const Eigen::Isometry3d& T = data.frames[static_cast<size_t>(c.link)];
+    for (const Eigen::Vector3d& p : {T * c.a, T * c.b})
+      for (const double s : {-c.radius, c.radius}) out.push_back(p + s * e);
+  }
+  return out;
+}
+
+// The fingers that never touch (separate_fingers): each turns about one axis only (all its
+// joints parallel to within 1 degree), the two axes within 10 degrees of each other, and over
+// every sampled configuration (JointSamples) their geometry projected on the mean axis stays in
+// two slabs at least 1 mm apart.
+void MarkSeparateFingers(HandModel& model, HandData& data) {
+  model.separate_fingers.clear();
+  const int nf = static_cast<int>(model.fingers.size());
+  std::vector<Eigen::Vector3d> axis(static_cast<size_t>(nf), Eigen::Vector3d::Zero());
+  for (int fi = 0; fi < nf; ++fi) {
+    const Finger& f = model.fingers[static_cast<size_t>(fi)];
+    FingertipPosition(model, data, fi, f.MidRange());
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    bool parallel = true;
+    for (size_t j = 0; j < f.joints.size() && parallel; ++j) {
+      const Eigen::Vector3d a = (data.frames[j].linear() * f.joints[j].axis).normalized();
+      if (f.joints[j].type == JointType::kPrismatic) parallel = false;
+      if (e.isZero()) e = a;
+      parallel = parallel && std::abs(a.dot(e)) > std::cos(M_PI / 180);
+    }
+    if (parallel) axis[static_cast<size_t>(fi)] = e;
+  }
+  for (int a = 0; a < nf; ++a) {
+    for (int b = a + 1; b < nf; ++b) {
+      const Eigen::Vector3d& ea = axis[static_cast<size_t>(a)];
+      Eigen::Vector3d eb = axis[static_cast<size_t>(b)];
+      if (ea.isZero() || eb.isZero() || std::abs(ea.dot(eb)) < std::cos(M_PI / 18)) continue;
+      if (ea.dot(eb) < 0) eb = -eb;
+      const Eigen::Vector3d e = (ea + eb).normalized();
+      auto interval = [&](int fi) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        const Finger& f = model.fingers[static_cast<size_t>(fi)];
+        for (const auto& q : JointSamples(f)) {
+          FingertipPosition(model, data, fi, q);
+          for (const auto& p : GeometryPoints(f, data, e)) {
+            lo = std::min(lo, e.dot(p));
+            hi = std::max(hi, e.dot(p));
+          }
+        }
+        return std::pair{lo, hi};
+      };
+      const auto [lo_a, hi_a] = interval(a);
+      const auto [lo_b, hi_b] = interval(b);
+      if (hi_a + 0.001 < lo_b || hi_b + 0.001 < lo_a) model.separate_fingers.emplace_back(a, b);
+    }
+  }
+}
+
 }  // namespace
+
+bool HandModel::Separate(int fa, int fb) const {
+  if (fa > fb) std::swap(fa, fb);
+  for (const auto& [a, b] : separate_fingers)
+    if (a == fa && b == fb) return true;
+  return false;
+}
 
 bool HandModel::Touching(int fa, int ca, int fb, int cb) const {
   if (fa > fb) {
@@ -680,6 +787,7 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
   HandData data(model);
   MarkPalmAttachedCapsules(model, data);
   MarkTouchingCapsulePairs(model, data);
+  MarkSeparateFingers(model, data);
   // The palm normal: from the palm centre towards the fingertips at mid-range.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int i = 0; i < static_cast<int>(model.fingers.size()); ++i) {

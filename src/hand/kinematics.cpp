@@ -332,6 +332,7 @@ double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
 double FingerFingerDistance(const HandModel& model, int fa, const std::vector<PlacedCapsule>& a,
                             int fb, const std::vector<PlacedCapsule>& b) {
   double best = std::numeric_limits<double>::infinity();
+  if (model.Separate(fa, fb)) return best;
   for (size_t i = 0; i < a.size(); ++i)
     for (size_t j = 0; j < b.size(); ++j) {
       if (!model.touching_pairs.empty() &&

@@ -240,6 +240,67 @@ TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   EXPECT_FALSE(c3.ok());
 }
 
+// A finger with one joint moves its tip on an arc: it cannot back off along a normal, so its
+// approach is its own arc. Two fingers (a hinge each, 5 cm links) with contacts on their arcs,
+// the normals 0 and 20 degrees off the arc's tangent: both reach, close delta_f of advance along
+// the normal and on past the contact (a 5 cm arc starting 20 degrees off advances 26 mm along
+// the normal before it turns 60 degrees away, where hand::TraceClosing stops), and approach at
+// the angle between arc and normal.
+TEST(HandBarrier, AOneJointFingerApproachesAlongItsOwnArc) {
+  auto finger = [](const std::string& n, double y) {
+    return "<link name='" + n + "1'/><link name='" + n + "tip'>" +
+           "<collision><origin xyz='0 0 0'/><geometry><sphere radius='0.008'/></geometry>"
+           "</collision></link>"
+           "<joint name='" +
+           n + "j' type='revolute'><parent link='palm'/><child link='" + n + "1'/><origin xyz='0 " +
+           std::to_string(y) +
+           " 0'/><axis xyz='0 1 0'/><limit lower='-1.5' upper='1.5' effort='1' velocity='1'/>"
+           "</joint><joint name='" +
+           n + "t' type='fixed'><parent link='" + n + "1'/><child link='" + n +
+           "tip'/><origin xyz='0 0 0.05'/></joint>";
+  };
+  const std::string xml =
+      "<robot name='hinges'><link name='palm'><collision><geometry><box size='0.04 0.08 0.01'/>"
+      "</geometry></collision></link>" +
+      finger("a", 0.03) + finger("b", -0.03) + "</robot>";
+  const hand::HandModel h = hand::LoadHandFromString(xml, "hinges.urdf");
+  ASSERT_EQ(h.size(), 2u);
+  hand::HandData d(h);
+  const double theta[2] = {0.0, 20.0};
+  std::vector<Vector3d> contacts, normals;
+  for (int i = 0; i < 2; ++i) {
+    Eigen::VectorXd q(1), q1(1);
+    q << 0.3;
+    q1 << 0.3 + 1e-6;
+    const Vector3d p = hand::FingertipPosition(h, d, i, q);
+    const Vector3d t = (hand::FingertipPosition(h, d, i, q1) - p).normalized();  // closing way
+    // The inward normal -n is the tangent turned by theta about the hinge (y): in the arc's
+    // plane, as a surface the finger presses on.
+    const Vector3d inward =
+        Eigen::AngleAxisd(theta[i] * M_PI / 180, Vector3d::UnitY()).toRotationMatrix() * t;
+    contacts.push_back(p);
+    normals.push_back(-inward);
+  }
+  HandBarrier b(h, 2);
+  b.SetPlacement(Identity(2));
+  const HandCheck c = b.Check(contacts, normals);
+  EXPECT_TRUE(c.reachable);
+  EXPECT_TRUE(c.closes);
+  for (size_t i = 0; i < 2; ++i) {
+    const FingerClosing& cl = c.closing[i];
+    EXPECT_TRUE(cl.contact_reached) << i;
+    EXPECT_NEAR(cl.approach_m, HandBarrierOptions{}.delta_f, 1e-3) << i;
+    EXPECT_GE(cl.overshoot_m, HandBarrierOptions{}.min_overshoot) << i;
+    EXPECT_NEAR(cl.approach_angle_deg, theta[i], 2.0) << i;
+    // Every point of the approach on the arc: 5 cm from the hinge.
+    const Vector3d hinge = h.fingers[i].base_palm;
+    for (const Vector3d& p : cl.path) {
+      const Vector3d r = p - hinge;
+      EXPECT_NEAR(std::hypot(r.x(), r.z()), 0.05, 1e-3) << i;
+    }
+  }
+}
+
 // reach_contact: a floating target the finger reaches, but a contact (delta_f further in) it
 // cannot: the contact is pulled, with the reach pull's magnitude, towards the fingertip's nearest
 // position to min_overshoot past it; the paper's barrier (reach_contact off) does not do that.

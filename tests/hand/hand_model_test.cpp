@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -296,6 +297,88 @@ TEST(HandModel, CapsulePairsTouchingInEveryConfigurationAreNotACollision) {
   EXPECT_GE(FingerFingerDistance(h, index, a, middle, b), FingerFingerDistance(a, b));
   for (const std::string name : {"radial3", "radial4"})
     EXPECT_TRUE(LoadHandByName(name).touching_pairs.empty()) << name;
+}
+
+// A mesh link is fitted by a capsule along its own principal axis: a 40 x 10 x 6 mm box mesh
+// turned 30 degrees about z gets radius 5 mm and a 30 mm segment along the turned x (its
+// axis-aligned box, 39.6 x 28.7 mm, would give 14.3 mm).
+TEST(HandModel, AMeshLinkIsFittedAlongItsOwnAxis) {
+  const std::string dir = testing::TempDir("mesh_capsule");
+  {
+    std::ofstream obj(dir + "/bar.obj");
+    obj.precision(17);
+    const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+    for (int k = 0; k < 8; ++k) {
+      const double x = (k & 1 ? 0.02 : -0.02), y = (k & 2 ? 0.005 : -0.005),
+                   z = (k & 4 ? 0.003 : -0.003);
+      obj << "v " << c * x - s * y << " " << s * x + c * y << " " << z << "\n";
+    }
+    for (const char* f : {"1 2 4", "1 4 3", "5 7 8", "5 8 6", "1 5 6", "1 6 2", "3 4 8", "3 8 7",
+                          "1 3 7", "1 7 5", "2 6 8", "2 8 4"})
+      obj << "f " << f << "\n";
+  }
+  const std::string xml =
+      "<robot name='bar'><link name='palm'/><link name='l1'><collision><geometry>"
+      "<mesh filename='bar.obj'/></geometry></collision></link><link name='tip'/>"
+      "<joint name='j' type='revolute'><parent link='palm'/><child link='l1'/>"
+      "<axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/></joint>"
+      "<joint name='t' type='fixed'><parent link='l1'/><child link='tip'/>"
+      "<origin xyz='0.03 0 0'/></joint></robot>";
+  {
+    std::ofstream urdf(dir + "/bar.urdf");
+    urdf << xml;
+  }
+  const HandModel h = LoadHand(dir + "/bar.urdf");
+  ASSERT_EQ(h.size(), 1u);
+  const Finger& f = h.fingers[0];
+  ASSERT_FALSE(f.capsules.empty());
+  const Capsule& cap = f.capsules[0];
+  EXPECT_NEAR(cap.radius, 0.005, 1e-9);
+  const Eigen::Vector3d axis = cap.b - cap.a;
+  EXPECT_NEAR(axis.norm(), 0.03, 1e-9);
+  EXPECT_NEAR(
+      std::abs(axis.normalized().dot(Eigen::Vector3d(std::cos(M_PI / 6), std::sin(M_PI / 6), 0))),
+      1.0, 1e-9);
+  EXPECT_NEAR((0.5 * (cap.a + cap.b)).norm(), 0.0, 1e-9);
+}
+
+// Two fingers side by side, each a hinge about y with a 30 x 16 x 50 mm box link 2-7 cm out
+// (a capsule of radius 15 mm, wider than the link across y), hinges 19 mm apart: the links'
+// slabs along y are 3 mm apart, so the fingers never touch, though their capsules overlap when
+// the fingers are bent alike. 2.2 mm closer (slabs 0.8 mm apart), or one hinge turned 20
+// degrees, they may.
+TEST(HandModel, SideBySideFingersWithoutASpreadJointNeverTouch) {
+  auto hand = [](double half_spacing, double tilt_deg) {
+    auto finger = [&](const std::string& n, double y, double tilt) {
+      return "<link name='" + n +
+             "1'><collision><origin xyz='0 0 0.045'/><geometry>"
+             "<box size='0.03 0.016 0.05'/></geometry></collision></link><link name='" +
+             n + "tip'/><joint name='" + n +
+             "j' type='revolute'><parent link='palm'/><child link='" + n + "1'/><origin xyz='0 " +
+             std::to_string(y) + " 0' rpy='" + std::to_string(tilt * M_PI / 180) +
+             " 0 0'/><axis xyz='0 1 0'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
+             "</joint><joint name='" +
+             n + "t' type='fixed'><parent link='" + n + "1'/><child link='" + n +
+             "tip'/><origin xyz='0 0 0.04'/></joint>";
+    };
+    return LoadHandFromString("<robot name='pair'><link name='palm'/>" +
+                                  finger("a", half_spacing, 0) +
+                                  finger("b", -half_spacing, tilt_deg) + "</robot>",
+                              "pair.urdf");
+  };
+  const HandModel apart = hand(0.0095, 0);
+  ASSERT_EQ(apart.size(), 2u);
+  EXPECT_TRUE(apart.Separate(0, 1));
+  EXPECT_TRUE(apart.Separate(1, 0));
+  HandData d(apart);
+  Eigen::VectorXd bent(1);
+  bent << 0.5;
+  const auto a = PlaceCapsules(apart, d, 0, bent), b = PlaceCapsules(apart, d, 1, bent);
+  EXPECT_NEAR(FingerFingerDistance(a, b), 0.019 - 0.03, 1e-9);  // the capsules overlap
+  EXPECT_TRUE(apart.touching_pairs.empty());                    // not in every configuration
+  EXPECT_EQ(FingerFingerDistance(apart, 0, a, 1, b), std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(hand(0.0084, 0).Separate(0, 1));
+  EXPECT_FALSE(hand(0.0095, 20).Separate(0, 1));
 }
 
 // The radial hands are symmetric: the paper's regular polygon, no thumb, the palm box's centre.

@@ -141,8 +141,16 @@ struct HandModel {
   /// from the palm centre to the fingertips at mid-range.
   Eigen::Vector3d palm_normal = Eigen::Vector3d::UnitZ();
   std::vector<CapsulePair> touching_pairs;
+  /// Pairs of fingers (a < b) that never touch: each turns about one axis (no spread joint),
+  /// the two axes within 10 degrees, and their links' collision geometry, projected on the mean
+  /// axis over every sampled configuration, lies in two slabs at least 1 mm apart (side by side
+  /// fingers such as the Ability hand's, whose capsules overlap). MoveIt's "never in collision"
+  /// pair: FingerFingerDistance with the model skips it.
+  std::vector<std::pair<int, int>> separate_fingers;
 
   size_t size() const { return fingers.size(); }
+  /// Fingers fa and fb never touch (either order; separate_fingers).
+  bool Separate(int fa, int fb) const;
   /// Capsule ca of finger fa and capsule cb of finger fb are a touching pair (either order).
   bool Touching(int fa, int ca, int fb, int cb) const;
 };

@@ -101,7 +101,8 @@ std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data,
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
                             const std::vector<PlacedCapsule>& b);
 /// The same for fingers fa and fb of `model` (their capsules from PlaceCapsules, in order),
-/// without the pairs that touch in every configuration (HandModel::touching_pairs).
+/// without the pairs that touch in every configuration (HandModel::touching_pairs); infinite for
+/// two fingers that never touch (HandModel::separate_fingers).
 double FingerFingerDistance(const HandModel& model, int fa, const std::vector<PlacedCapsule>& a,
                             int fb, const std::vector<PlacedCapsule>& b);
 /// Smallest distance between a finger's capsules and the palm, except the capsules attached to it
