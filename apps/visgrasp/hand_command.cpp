@@ -104,6 +104,11 @@ void RunHand(const HandFlags& f) {
           "fingers %d and %d: %d capsule pair%s overlapping in every configuration (not a "
           "collision)\n",
           fingers.first, fingers.second, count, count == 1 ? "" : "s");
+    for (const auto& [a, b] : h.separate_fingers)
+      std::printf(
+          "fingers %d and %d: side by side on parallel joints in slabs apart, never touching "
+          "(no finger-finger clearance)\n",
+          a, b);
   }
   for (size_t i = 0; i < h.size(); ++i) {
     const hand::Finger& fi = h.fingers[i];
