@@ -37,13 +37,17 @@ sanitize: deps build/sanitize/CMakeCache.txt
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
 
+# -O1 -g1: ThreadSanitizer's own advice (-O1 or more, line tables for its reports); it builds in
+# about half the time of -O2 -g, and the threaded tests it runs take a minute either way.
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \
-	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS) >/dev/null
+	  -DVISGRASP_BUILD_BENCHMARKS=OFF "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
+	  $(CMAKE_FLAGS) >/dev/null
 
-# ThreadSanitizer runs the tests of the threaded code (test suites named *Threads).
+# ThreadSanitizer runs the tests of the threaded code (test suites named *Threads, all in
+# visgrasp_tests: only that target and what it needs are built).
 tsan: deps build/tsan/CMakeCache.txt
-	@cmake --build build/tsan -j $(JOBS)
+	@cmake --build build/tsan -j $(JOBS) --target visgrasp_tests
 	@cd build/tsan && TSAN_OPTIONS="halt_on_error=1 suppressions=$(CURDIR)/scripts/tsan.supp" \
 	  ctest --output-on-failure -j $(JOBS) -R 'Threads\.'
 
