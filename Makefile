@@ -28,21 +28,24 @@ bench: release
 	@if [ -d build/release/python/visgrasp ]; then \
 	  PYTHONPATH=build/release/python /usr/bin/python3 benchmarks/python_overhead.py; fi
 
+# -O1 -g1 for both sanitizer builds: their runtimes' own advice (-O1 or more, line tables for the
+# reports). Measured on this project: half the compile time of -O2 -g (hand_barrier.cpp under
+# ASan 69 -> 30 s), and the slowest sanitizer tests within 15 % either way (53 -> 61 s, 53 ->
+# 49 s).
+SANITIZER_FLAGS = "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
+
 build/sanitize/CMakeCache.txt: | deps
 	@cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=address \
-	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS) >/dev/null
+	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
 
 sanitize: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS)
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
 
-# -O1 -g1: ThreadSanitizer's own advice (-O1 or more, line tables for its reports); it builds in
-# about half the time of -O2 -g, and the threaded tests it runs take a minute either way.
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \
-	  -DVISGRASP_BUILD_BENCHMARKS=OFF "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
-	  $(CMAKE_FLAGS) >/dev/null
+	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
 
 # ThreadSanitizer runs the tests of the threaded code (test suites named *Threads, all in
 # visgrasp_tests: only that target and what it needs are built).
