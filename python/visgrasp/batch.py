@@ -8,21 +8,62 @@ Every option after the runner's own (below) is ``visgrasp eval``'s (``--kn``, ``
 on the loopback interface. Each case runs as ``visgrasp eval`` would run it and writes its
 folder under --out (the workers must see that folder: on a real cluster, a shared file
 system); the driver writes DIR/eval.csv and DIR/eval.md, in case order, with the code that
-``visgrasp eval`` uses. A case that takes longer than ``--timeout`` seconds, or whose worker
-dies more than ``--retries`` times, is a row that says so. docs/python.md.
+``visgrasp eval`` uses. A case that takes longer than ``--timeout`` seconds (it runs in a process
+of its own, killed then), or whose worker dies more than ``--retries`` times, is a row that says
+so. docs/python.md.
 """
 import argparse
 import os
+import pickle
+import select
+import signal
 import sys
 import time
 
 from . import _visgrasp
 
 
-def _run_case(args, case, out_dir):
-    """One case on a worker (module-level, so that it pickles by reference)."""
+def _run_case(args, case, out_dir, timeout=None):
+    """One case on a worker (module-level, so that it pickles by reference). With a timeout, in a
+    forked child that is killed when the case takes longer: a thread cannot be stopped, and the
+    worker must not go on spending its cores on a case whose row already says it timed out."""
     obj, hand, fingers = case
-    return _visgrasp.eval_case(list(args), obj, hand, int(fingers), out_dir)
+    if timeout is None or not hasattr(os, "fork"):
+        return _visgrasp.eval_case(list(args), obj, hand, int(fingers), out_dir)
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: the case, its row (or error) down the pipe, no Python cleanup
+        try:
+            os.close(read_end)
+            try:
+                reply = ("row", _visgrasp.eval_case(list(args), obj, hand, int(fingers), out_dir))
+            except BaseException as e:  # noqa: BLE001 (sent to the parent, raised there)
+                reply = ("error", type(e).__name__, str(e))
+            with os.fdopen(write_end, "wb") as f:
+                f.write(pickle.dumps(reply))
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    deadline = time.monotonic() + timeout
+    data = b""
+    with os.fdopen(read_end, "rb", buffering=0) as f:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([f], [], [], left)[0]:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                return _failed_row(case, f"error: timed out after {timeout:g} s")
+            chunk = f.read(1 << 16)
+            if not chunk:
+                break
+            data += chunk
+    _, status = os.waitpid(pid, 0)
+    if not data:
+        raise RuntimeError(f"the case's process died (wait status {status})")
+    reply = pickle.loads(data)
+    if reply[0] == "row":
+        return reply[1]
+    raise {"ValueError": ValueError, "OSError": OSError}.get(reply[1], RuntimeError)(reply[2])
 
 
 def _failed_row(case, status):
@@ -54,13 +95,16 @@ def run_batch(eval_args, out, scheduler=None, workers=2, threads_per_worker=1, t
                                            dashboard_address=None)
         client = distributed.Client(cluster)
     try:
-        futures = [client.submit(_run_case, tuple(eval_args), case, out, retries=retries,
-                                 pure=False, key=f"visgrasp-case-{i}")
+        futures = [client.submit(_run_case, tuple(eval_args), case, out, timeout,
+                                 retries=retries, pure=False, key=f"visgrasp-case-{i}")
                    for i, case in enumerate(cases)]
         if progress and sys.stderr.isatty():
             distributed.progress(futures)
         rows = []
-        deadline = time.monotonic() + timeout
+        # The worker stops a case at its timeout and returns a row that says so; the driver's
+        # own wait (a case's timeout from when the batch starts waiting for it, and as long
+        # again for the case to be scheduled) is for a worker that does not answer at all.
+        deadline = time.monotonic() + 2 * timeout
         for case, fut in zip(cases, futures):
             try:
                 # Each case has its own budget from when the batch started waiting for it.
@@ -72,7 +116,7 @@ def run_batch(eval_args, out, scheduler=None, workers=2, threads_per_worker=1, t
                 rows.append(_failed_row(case, f"error: its worker died {retries + 1} times"))
             except Exception as e:  # the case's own error (a core::Error: ValueError, OSError)
                 rows.append(_failed_row(case, f"error: {e}"))
-            deadline = time.monotonic() + timeout
+            deadline = time.monotonic() + 2 * timeout
             if progress and not sys.stderr.isatty():
                 print(f"[{len(rows)}/{len(cases)}] {case[0]}, {case[1]}, {case[2]} fingers",
                       file=sys.stderr)

@@ -33,3 +33,16 @@ def test_bad_eval_options_fail_before_any_work(tmp_path):
     with pytest.raises(OSError, match=r"no_such_hand"):
         visgrasp.batch.run_batch(["--hands", "no_such_hand"], str(tmp_path / "x"), progress=False)
     assert visgrasp.batch.main(["--out", str(tmp_path / "y"), "--kn", "abc", "-q"]) == 2
+
+
+def test_a_case_over_its_timeout_is_stopped(tmp_path):
+    # Each case takes about half a second; 50 ms in, its process is killed: the row says so and
+    # the case never writes its result (the worker does not go on with it in the background).
+    import time
+    got, _ = visgrasp.batch.run_batch(ARGS, str(tmp_path / "t"), workers=1, timeout=0.05,
+                                      retries=0, progress=False)
+    assert [r.status for r in got] == ["error: timed out after 0.05 s"] * 2
+    time.sleep(2)
+    assert not (tmp_path / "t" / "box-radial3-3" / "result.json").exists()
+    assert not (tmp_path / "t" / "sphere-radial3-3" / "result.json").exists()
+    assert "timed out" in (tmp_path / "t" / "eval.csv").read_text()
