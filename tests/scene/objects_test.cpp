@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <algorithm>
 
 #include <cmath>
@@ -57,26 +59,19 @@ TEST(Objects, RepeatedCallsGiveTheSameMesh) {
   ASSERT_EQ(a.mesh.vertices.size(), b.mesh.vertices.size());
   EXPECT_EQ(a.mesh.triangles, b.mesh.triangles);
   EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
-  // Without the cache, and with another object meshed in between. CGAL's refinement order
-  // follows the heap addresses of its cells: in one thread the second bottle once came out with
+  // Without the cache, and with another object meshed in between: the same mesh, under any
+  // allocator (AddressSanitizer's too). CGAL's handles compare by insertion stamps, not by heap
+  // address (mesh/implicit.cpp); with its default bases the second bottle once came out with
   // 2741 vertices instead of 2745 (the teddy 10365 instead of 10222), so results depended on
-  // what a process had meshed before. A fresh thread per mesh (a fresh malloc arena) makes it
-  // repeatable with glibc's allocator; under AddressSanitizer, whose allocator places blocks
-  // differently every time, only the geometry is the same (about 2 % of the vertices differ).
+  // what a process had meshed before.
   const Object c = BuildProceduralObject("bottle", 0);
   BuildProceduralObject("sphere", 0);
+  std::vector<std::unique_ptr<double[]>> clutter;  // the heap moved on before the next mesh
+  for (int k = 1; k < 200; ++k) clutter.emplace_back(new double[static_cast<size_t>(k) * 37]);
   const Object d = BuildProceduralObject("bottle", 0);
-  // The same surface to the mesher's accuracy (facet distance: extent / 2000, ~0.1 mm).
-  EXPECT_NEAR(mesh::Volume(d.mesh) / mesh::Volume(c.mesh), 1.0, 2e-3);
-  const mesh::Box bc = mesh::BoundingBox(c.mesh), bd = mesh::BoundingBox(d.mesh);
-  EXPECT_LT((bc.min - bd.min).cwiseAbs().maxCoeff(), 5e-4);
-  EXPECT_LT((bc.max - bd.max).cwiseAbs().maxCoeff(), 5e-4);
-  EXPECT_NEAR(static_cast<double>(d.mesh.vertices.size()) / c.mesh.vertices.size(), 1.0, 0.05);
-#if !defined(__SANITIZE_ADDRESS__)
   ASSERT_EQ(c.mesh.vertices.size(), d.mesh.vertices.size());
   EXPECT_EQ(c.mesh.triangles, d.mesh.triangles);
   EXPECT_EQ(c.mesh.vertices, d.mesh.vertices);
-#endif
 }
 
 TEST(Objects, SphereVolumeWithinHalfAPercentOfAnalytic) {
