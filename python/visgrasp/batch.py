@@ -139,7 +139,8 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="output folder (eval.csv, eval.md, one per case)")
     ap.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster)")
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
-    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per case")
+    ap.add_argument("--timeout", type=float, default=600.0,
+                    help="seconds per case (600); a case over it is killed, its row says so")
     ap.add_argument("--retries", type=int, default=1, help="reruns of a case whose worker died")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress, no table")
     own, eval_args = ap.parse_known_args(argv)

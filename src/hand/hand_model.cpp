@@ -107,6 +107,11 @@ std::vector<Eigen::Vector3d> HullVertices(const std::vector<Eigen::Vector3d>& po
   return out;
 }
 
+// Corner k (0-7, one bit per axis) of the box of half extents `half` about the origin.
+Eigen::Vector3d BoxCorner(const Eigen::Vector3d& half, int k) {
+  return {k & 1 ? half.x() : -half.x(), k & 2 ? half.y() : -half.y(), k & 4 ? half.z() : -half.z()};
+}
+
 // The capsule of a mesh (its hull's vertices, link frame by T): along the points' principal
 // axis, its radius half the larger of their extents across it (in the principal frame, so that
 // a curved or slanted link is not fitted by its axis-aligned box).
@@ -146,9 +151,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.shapes.push_back(
             {CollisionShape::Kind::kSphere, -1, T, Eigen::Vector3d(s->radius, 0, 0), {}, ""});
         for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? s->radius : -s->radius,
-                                                      k & 2 ? s->radius : -s->radius,
-                                                      k & 4 ? s->radius : -s->radius));
+          g.box_corners.push_back(T * BoxCorner(Eigen::Vector3d::Constant(s->radius), k));
         break;
       }
       case urdf::Geometry::CYLINDER: {
@@ -164,9 +167,8 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
                             {},
                             ""});
         for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? c->radius : -c->radius,
-                                                      k & 2 ? c->radius : -c->radius,
-                                                      k & 4 ? c->length / 2 : -c->length / 2));
+          g.box_corners.push_back(
+              T * BoxCorner(Eigen::Vector3d(c->radius, c->radius, c->length / 2), k));
         break;
       }
       case urdf::Geometry::BOX: {
@@ -182,10 +184,7 @@ LinkGeometry Geometry(const urdf::LinkConstSharedPtr& link, const std::string& u
         g.solid_centres.push_back(T.translation());
         g.solid_radii.push_back(0.5 * d.minCoeff());
         g.shapes.push_back({CollisionShape::Kind::kBox, -1, T, d, {}, ""});
-        for (int k = 0; k < 8; ++k)
-          g.box_corners.push_back(T * Eigen::Vector3d(k & 1 ? d.x() / 2 : -d.x() / 2,
-                                                      k & 2 ? d.y() / 2 : -d.y() / 2,
-                                                      k & 4 ? d.z() / 2 : -d.z() / 2));
+        for (int k = 0; k < 8; ++k) g.box_corners.push_back(T * BoxCorner(d / 2, k));
         break;
       }
       case urdf::Geometry::MESH: {
@@ -436,10 +435,7 @@ std::vector<Eigen::Vector3d> GeometryPoints(const Finger& f, const HandData& dat
     if (sh.kind == CollisionShape::Kind::kMesh) {
       for (const auto& v : sh.hull) out.push_back(T * v);
     } else if (sh.kind == CollisionShape::Kind::kBox) {
-      for (int k = 0; k < 8; ++k)
-        out.push_back(T * Eigen::Vector3d((k & 1 ? 0.5 : -0.5) * sh.size.x(),
-                                          (k & 2 ? 0.5 : -0.5) * sh.size.y(),
-                                          (k & 4 ? 0.5 : -0.5) * sh.size.z()));
+      for (int k = 0; k < 8; ++k) out.push_back(T * BoxCorner(sh.size / 2, k));
     } else if (sh.kind == CollisionShape::Kind::kSphere) {
       for (const double s : {-sh.size.x(), sh.size.x()}) out.push_back(T.translation() + s * e);
     } else {
