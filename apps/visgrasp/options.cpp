@@ -85,6 +85,10 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
   cmd->add_flag(
       "--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
       "threshold the images even where masks are given");
+  cmd->add_option("--silhouette-threads", o.threads,
+                  "worker threads extracting the silhouettes (the result does not depend on it)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
 }
 
 void AddReconOptions(CLI::App* cmd, StageFlags& f) {

@@ -286,6 +286,7 @@ Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
 }
 
 double HandBarrier::PlacementScore(const hand::Placement& p, const std::vector<Vector3d>& targets,
+                                   const std::vector<Vector3d>& normals,
                                    const hand::IkOptions& search) {
   const hand::Placement saved = placement_;
   placement_ = p;
@@ -296,14 +297,14 @@ double HandBarrier::PlacementScore(const hand::Placement& p, const std::vector<V
   bool all = true;
   for (size_t i = 0; i < targets.size(); ++i) {
     q_[i] = model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
-    const FingerMargins m = Evaluate(i, targets[i], true, search);
+    const FingerMargins m = Evaluate(i, targets[i], true, search, &normals[i]);
     all = all && m.ik_converged;
     worst_residual = std::max(worst_residual, m.ik_residual_m);
     smallest = std::min(smallest, m.margin);
   }
   // The collision margins of the first fingers did not see the later ones: one more pass.
   for (size_t i = 0; i < targets.size() && all; ++i)
-    smallest = std::min(smallest, Evaluate(i, targets[i], false, search).margin);
+    smallest = std::min(smallest, Evaluate(i, targets[i], false, search, &normals[i]).margin);
   q_ = saved_q;
   caps_ = saved_caps;
   const double palm = PalmTableClearance();
@@ -353,10 +354,10 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
   coarse.restarts = 0;
   fine.restarts = 2;
   const hand::IkOptions* search = wide ? &coarse : &fine;
-  double best = PlacementScore(make(best_psi, best_standoff), targets, *search);
+  double best = PlacementScore(make(best_psi, best_standoff), targets, normals, *search);
   auto consider = [&](double psi, double standoff) {
     if (standoff < 0) return;
-    const double s = PlacementScore(make(psi, standoff), targets, *search);
+    const double s = PlacementScore(make(psi, standoff), targets, normals, *search);
     if (s > best + 1e-12) best = s, best_psi = psi, best_standoff = standoff;
   };
   double dpsi = 2.5 * M_PI / 180, dh = 0.0025;
@@ -366,7 +367,7 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
     dpsi = 5 * M_PI / 180;
     dh = 0.005;
     search = &fine;
-    best = PlacementScore(make(best_psi, best_standoff), targets, fine);
+    best = PlacementScore(make(best_psi, best_standoff), targets, normals, fine);
   }
   for (int round = 0; round < (wide ? 3 : 1); ++round) {
     const double p0 = best_psi, h0 = best_standoff;

@@ -3,8 +3,10 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "internal/opencv_image.hpp"
 #include "visgrasp/core/error.hpp"
@@ -54,7 +56,8 @@ void SilhouetteOptions::Validate() const {
       .Require(open_px >= 0 && open_px <= 50, "open_px", open_px, "must be in [0, 50]")
       .Require(close_px >= 0 && close_px <= 50, "close_px", close_px, "must be in [0, 50]")
       .Require(dilate_px >= 0 && dilate_px <= 50, "dilate_px", dilate_px, "must be in [0, 50]")
-      .Require(erode_px >= 0 && erode_px <= 50, "erode_px", erode_px, "must be in [0, 50]");
+      .Require(erode_px >= 0 && erode_px <= 50, "erode_px", erode_px, "must be in [0, 50]")
+      .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]");
   v.Throw();
 }
 
@@ -199,9 +202,29 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
 
 std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
                                            const SilhouetteOptions& o) {
-  std::vector<Silhouette> out;
-  out.reserve(views.size());
-  for (const auto& v : views.views) out.push_back(ExtractSilhouette(v, o));
+  o.Validate();
+  const size_t n = views.size();
+  std::vector<Silhouette> out(n);
+  std::vector<std::exception_ptr> errors(n);
+  const size_t workers = std::min(n, static_cast<size_t>(o.threads));
+  auto work = [&](size_t first) {
+    for (size_t i = first; i < n; i += std::max<size_t>(workers, 1)) {
+      try {
+        out[i] = ExtractSilhouette(views.views[i], o);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  if (workers <= 1) {
+    work(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (size_t t = 0; t < workers; ++t) pool.emplace_back(work, t);
+    for (auto& t : pool) t.join();
+  }
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);  // the first bad view's, whatever the thread count
   return out;
 }
 

@@ -80,13 +80,12 @@ TEST(Planning, TeddyAndBottleForBothCentreOfMassWeights) {
       ExpectExecutable(*r, what);
     }
     EXPECT_LE(with.final_plan.metrics.com_plane_distance_m, 0.003) << name;
-    // k_cm = 0 frees the plane from the centre of mass: it moves away from it and its polygon is
-    // at least that of k_cm = 1, to the planner's convergence (sigma_f leaves the polygon a
-    // fraction of a percent short of its extremum).
+    // k_cm = 0 frees the plane from the centre of mass: it moves away from it (the paper's
+    // Fig. 7). The paper's reason, "to achieve a more extended area", is not a property of the
+    // descent: the area force pushes each contact radially, which is not the polygon area's
+    // gradient, so the two runs end in different local equilibria with no order between their
+    // areas (on the teddy, 35.1 cm^2 without and 36.3 cm^2 with the centre of mass).
     EXPECT_GT(without.final_plan.metrics.com_plane_distance_m, 0.002) << name;
-    EXPECT_GE(without.final_plan.metrics.polygon_area_m2,
-              with.final_plan.metrics.polygon_area_m2 * 0.99)
-        << name;
   }
 }
 

@@ -7,10 +7,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "test_support.hpp"
+#include "visgrasp/scene/objects.hpp"
 
 namespace visgrasp::pipeline {
 namespace {
@@ -298,6 +300,61 @@ TEST(RunThreads, ABatchGivesTheSameRowsOnAnyNumberOfThreads) {
   VISGRASP_EXPECT_THROW_MESSAGE(RunBatch({{"nothing", "radial3", 3}}, o),
                                 "nothing: no such procedural object or mesh file");
   VISGRASP_EXPECT_THROW_MESSAGE(RunBatch({{"sphere", "radial3", 1}}, o), "fingers = 1");
+}
+
+// Every field of a result.json but the clocks (keys ending in _ms).
+nlohmann::json WithoutTimes(nlohmann::json j) {
+  if (j.is_object()) {
+    nlohmann::json out = nlohmann::json::object();
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string& key = it.key();
+      if (key.size() >= 3 && key.compare(key.size() - 3, 3, "_ms") == 0) continue;
+      out[key] = WithoutTimes(it.value());
+    }
+    return out;
+  }
+  if (j.is_array())
+    for (auto& x : j) x = WithoutTimes(x);
+  return j;
+}
+
+// Issue 20's repeatability: the same scene gives the same result, to the bit, with 1, 2 or 4
+// silhouette and search threads, serial or with the planner's thread, and with the object meshed
+// again after the heap has moved on (CGAL's mesher: handles ordered by insertion, not address).
+// `make sanitize` runs it under AddressSanitizer, whose allocator places every block elsewhere.
+TEST(RunThreads, TheSameSceneGivesTheSameResultOnAnyThreadsAndHeap) {
+  RunOptions o = DefaultSceneOptions();
+  o.outputs.figures = false;
+  auto run = [&](const Scene& scene, int threads, bool parallel) {
+    RunOptions k = o;
+    k.silhouettes.threads = threads;
+    k.planning.search.threads = threads;
+    k.planning.parallel = parallel;
+    const RunResult r = pipeline::Run(scene, k);
+    EXPECT_EQ(r.status, RunStatus::kOk) << r.message;
+    return WithoutTimes(Json(r));
+  };
+  // The differences as a JSON patch (empty when the same).
+  auto diff = [](const nlohmann::json& a, const nlohmann::json& b) {
+    return nlohmann::json::diff(a, b).dump().substr(0, 3000);
+  };
+  const nlohmann::json one = run(DefaultScene(), 1, true);
+  ASSERT_TRUE(one.contains("grasp"));
+  EXPECT_EQ(diff(one, run(DefaultScene(), 2, true)), "[]") << "2 threads";
+  EXPECT_EQ(diff(one, run(DefaultScene(), 4, true)), "[]") << "4 threads";
+  // Serial, the reconstruction keeps its snapshots (the files list names them): all else alike.
+  nlohmann::json serial = run(DefaultScene(), 1, false), parallel = one;
+  serial.erase("files");
+  parallel.erase("files");
+  EXPECT_EQ(diff(parallel, serial), "[]") << "serial";
+  std::vector<std::unique_ptr<double[]>> clutter;  // the heap moved on before the next mesh
+  for (int k = 1; k < 300; ++k) clutter.emplace_back(new double[static_cast<size_t>(k) * 53]);
+  // The object meshed anew (not the process's cached mesh): the same mesh, hence the same views
+  // and the same run.
+  const scene::Object again = scene::BuildProceduralObject("teddy");
+  ASSERT_TRUE(DefaultScene().truth);
+  EXPECT_EQ(again.mesh.vertices, DefaultScene().truth->mesh.vertices);
+  EXPECT_EQ(again.mesh.triangles, DefaultScene().truth->mesh.triangles);
 }
 
 }  // namespace

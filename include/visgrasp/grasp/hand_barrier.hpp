@@ -136,7 +136,8 @@ class HandBarrier {
   /// \brief Places the hand for contacts with outward normals: palm facing the plane from the
   /// side of `plane_normal`, on the normal through `centre`. A search over the standoff and the
   /// rotation about the normal keeps the placement with every IK converged and the largest
-  /// smallest margin (else the smallest worst residual). `wide`: the full search (first and
+  /// smallest margin (else the smallest worst residual); the margins are Force's, the reach past
+  /// each contact (reach_contact) included. `wide`: the full search (first and
   /// final snapshot); otherwise a local one around the current placement.
   void Place(const std::vector<Eigen::Vector3d>& positions,
              const std::vector<Eigen::Vector3d>& normals, const Eigen::Vector3d& plane_normal,
@@ -199,7 +200,7 @@ class HandBarrier {
 
  private:
   double PlacementScore(const hand::Placement& p, const std::vector<Eigen::Vector3d>& targets,
-                        const hand::IkOptions& ik);
+                        const std::vector<Eigen::Vector3d>& normals, const hand::IkOptions& ik);
   double LinkTableClearance(const std::vector<hand::PlacedCapsule>& caps) const;
   double PalmTableClearance() const;  ///< lowest palm box corner above the table
 

@@ -35,6 +35,10 @@ struct SilhouetteOptions {
   bool fill_holes = true;
   /// Use a view's mask when it has one (else its image).
   bool prefer_masks = true;
+  /// ExtractSilhouettes: worker threads, each taking every threads-th view (1: in the calling
+  /// thread). The silhouettes, and an error's message (the first bad view's), do not depend on
+  /// it.
+  int threads = 2;
 
   void Validate() const;
 };
