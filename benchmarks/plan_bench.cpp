@@ -136,6 +136,7 @@ static void BM_RunDefaultScene(benchmark::State& state) {
   pipeline::RunOptions o;
   o.hand = "radial3";
   o.outputs.figures = state.range(0) == 1;
+  o.outputs.silhouette_overlays = state.range(0) < 3;  // as the command line draws them
   o.accuracy.carve_hull = state.range(0) < 2;
   o.evaluate = state.range(0) != 3;
   o.outputs.snapshots = o.outputs.figures;  // as the command line keeps them for the figure

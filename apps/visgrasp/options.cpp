@@ -185,6 +185,7 @@ void AddTrajOptions(CLI::App* cmd, traj::TrajectoryOptions& o) {
 pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   pipeline::RunOptions o = options;
   o.last_stage = stage;
+  o.outputs.silhouette_overlays = true;  // the run folder's silhouettes/
   o.reconstruction.grid = recon::Grid::FromPoints(points);
   o.reconstruction.reset_velocity_on_crossing = !literal;
   const bool planning = stage >= pipeline::Stage::kPlan;

@@ -347,7 +347,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   r.preshape = recon::Preshape(views, r.silhouettes, options.preshape);
   r.timing.preshape_ms = MsSince(t0);
   r.stage = Stage::kPreshape;
-  if (options.outputs.silhouette_overlays) {
+  if (options.outputs.silhouette_overlays || options.outputs.figures) {
     for (size_t i = 0; i < views.size(); ++i)
       r.overlays.push_back(vision::DrawSilhouette(views.views[i], r.silhouettes[i]));
   }

@@ -78,7 +78,7 @@ TEST(Run, TheDefaultScenesGraspHoldsTheTrueBear) {
   EXPECT_GE(r.reconstruction_accuracy->consistent_fraction, 0.99);
   EXPECT_LE(r.reconstruction_accuracy->to_truth_mean_mm, 2.0);  // a few pixels at 0.5 m
   EXPECT_TRUE(r.figures.empty());                               // not asked for
-  EXPECT_EQ(r.overlays.size(), DefaultScene().views.size());
+  EXPECT_TRUE(r.overlays.empty());                              // nor these
 }
 
 // Real images, unknown object (the Middlebury dino with its silhouette recipe, docs/preshape.md):

@@ -20,11 +20,14 @@ def rows(text):
 
 
 def test_a_two_worker_batch_gives_the_rows_of_visgrasp_eval(tmp_path):
-    subprocess.run([CLI, "-q", "eval"] + ARGS + ["--threads", "1", "--out", str(tmp_path / "eval")],
+    # gen:3 is a generated object, meshed by CGAL in each worker process as in eval's one process
+    # (the same mesh whatever the process did before: issue 20).
+    args = ["--objects", "box,sphere,gen:3", "--hands", "radial3", "--no-oracle"]
+    subprocess.run([CLI, "-q", "eval"] + args + ["--threads", "1", "--out", str(tmp_path / "eval")],
                    check=True)
     expected = (tmp_path / "eval" / "eval.csv").read_text()
-    got, md = visgrasp.batch.run_batch(ARGS, str(tmp_path / "dask"), workers=2, progress=False)
-    assert len(got) == 2 and [r.name for r in got] == ["box-radial3-3", "sphere-radial3-3"]
+    got, md = visgrasp.batch.run_batch(args, str(tmp_path / "dask"), workers=2, progress=False)
+    assert [r.name for r in got] == ["box-radial3-3", "sphere-radial3-3", "gen:3-radial3-3"]
     assert rows((tmp_path / "dask" / "eval.csv").read_text()) == rows(expected)
     assert "box" in md and (tmp_path / "dask" / "box-radial3-3" / "result.json").exists()
 

@@ -47,8 +47,12 @@ int ExitCode(RunStatus status);
 
 /// What `Run` keeps beside the numbers, for `WriteRunDirectory` (drawing costs time).
 struct OutputOptions {
-  bool silhouette_overlays = true;  ///< each silhouette drawn over its image (silhouettes/)
-  bool figures = false;             ///< fig_evolution.png, fig_grasp.png, fig_silhouettes.png
+  /// Each silhouette drawn over its image (silhouettes/; with `figures` too, for
+  /// fig_silhouettes.png). Off by default, like the figures: 13 overlays are 12 MB of images a
+  /// run in a loop would draw and fault in anew each time. The command line and the Python module
+  /// turn it on (their run folders hold silhouettes/).
+  bool silhouette_overlays = false;
+  bool figures = false;  ///< fig_evolution.png, fig_grasp.png, fig_silhouettes.png
   /// Keep every snapshot the reconstruction published (snapshots/, and the evolution figure).
   bool snapshots = false;
 };
