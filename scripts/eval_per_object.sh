@@ -1,8 +1,8 @@
 #!/bin/bash
 # usage: scripts/eval_per_object.sh BINARY OUTDIR [OBJECT ...]
 # The eval batch of docs/eval_table.md (or the OBJECTs given), one process per object, two at a
-# time (CGAL meshes follow the heap history of their process: library.md), then OUTDIR/eval.csv
-# with every row. HANDS (comma-separated) overrides the hands; EVAL_FLAGS adds eval options.
+# time (the same rows as one eval process gives: docs/eval_table.md), then OUTDIR/eval.csv with
+# every row. HANDS (comma-separated) overrides the hands; EVAL_FLAGS adds eval options.
 S=$(realpath "${SHARED_DATA:-$(dirname "$0")/../../shared/data}")
 H=${HANDS:-radial3,radial4,$S/hands/allegro_hand/allegro_hand_right.urdf,$S/hands/barrett_hand/bhand_model.urdf}
 BIN=$(realpath "$1")
