@@ -324,7 +324,7 @@ nlohmann::json WithoutTimes(nlohmann::json j) {
 // `make sanitize` runs it under AddressSanitizer, whose allocator places every block elsewhere.
 TEST(RunThreads, TheSameSceneGivesTheSameResultOnAnyThreadsAndHeap) {
   RunOptions o = DefaultSceneOptions();
-  o.outputs.figures = false;
+  o.accuracy.carve_hull = false;  // the dense hull's figures: serial, and half of a run's time
   auto run = [&](const Scene& scene, int threads, bool parallel) {
     RunOptions k = o;
     k.silhouettes.threads = threads;
