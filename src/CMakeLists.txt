@@ -18,6 +18,7 @@ add_library(visgrasp SHARED
   grasp/planner.cpp
   grasp/hand_barrier.cpp
   grasp/search.cpp
+  traj/ros.cpp
   traj/trajectory.cpp
   viz/figures.cpp
   pipeline/scene_input.cpp

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "internal/yaml.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace fs = std::filesystem;
@@ -20,25 +21,7 @@ using core::ThrowIo;
 using core::ThrowParse;
 using core::ToText;
 
-YAML::Node LoadYamlFile(const std::string& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) ThrowIo(path, "no such file");
-  std::ifstream in(path);
-  if (!in) ThrowIo(path, "cannot open for reading");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  std::string text = buffer.str();
-  // OpenCV's FileStorage writes a YAML 1.0 directive that YAML 1.2 parsers reject.
-  if (text.rfind("%YAML:1.0", 0) == 0 || text.rfind("%YAML 1.0", 0) == 0) {
-    text.erase(0, text.find('\n') == std::string::npos ? text.size() : text.find('\n') + 1);
-  }
-  try {
-    YAML::Node node = YAML::Load(text);
-    return node;
-  } catch (const YAML::Exception& e) {
-    ThrowParse(path, "", "malformed YAML at line " + ToText(e.mark.line + 1) + ": " + e.msg);
-  }
-}
+using internal::LoadYamlFile;
 
 // Typed accessors that turn yaml-cpp's exceptions into our one-line errors.
 template <typename T>

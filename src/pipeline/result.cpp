@@ -48,6 +48,7 @@ std::map<std::string, std::string> RunFiles(const RunResult& r) {
   if (r.trajectory && !r.trajectory->points.empty()) {
     files["trajectory"] = "trajectory.json";
     files["trajectory_csv"] = "trajectory.csv";
+    files["trajectory_ros2"] = "trajectory_ros2.yaml";
   }
   for (const auto& [name, image] : r.figures) {
     const std::string stem = fs::path(name).stem().string();  // fig_grasp -> figure_grasp
@@ -403,6 +404,7 @@ void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
   if (files.count("trajectory")) {
     traj::WriteTrajectoryJson((dir / "trajectory.json").string(), *r.trajectory);
     traj::WriteTrajectoryCsv((dir / "trajectory.csv").string(), *r.trajectory);
+    traj::WriteJointTrajectoryYaml((dir / "trajectory_ros2.yaml").string(), *r.trajectory);
   }
   for (const auto& [name, image] : r.figures) core::WriteImage((dir / name).string(), image);
   // Last: result.json names only files that exist.

@@ -243,5 +243,79 @@ TEST(Trajectory, FilesFollowTheRosTrajectoryLayout) {
                                 "/nonexistent/dir/t.json: cannot open for writing");
 }
 
+// issue 18: the trajectory as a ROS 2 trajectory_msgs/msg/JointTrajectory (YAML as `ros2 topic
+// echo` prints it) reads back to the same joints, positions, velocities and times: the numbers
+// are written in their shortest exact form, the times as whole nanoseconds.
+TEST(Trajectory, TheRos2JointTrajectoryYamlReadsBack) {
+  const hand::HandModel h = hand::LoadHandByName("radial3");
+  const Trajectory t = PlanTrajectory(h, SyntheticMotion(h, 3, 0.02, 50), {});
+  ASSERT_EQ(t.status, TrajectoryStatus::kOk);
+  ASSERT_GT(t.points.size(), 10u);
+  const std::string dir = testing::TempDir("traj_ros2");
+  WriteJointTrajectoryYaml(dir + "/t.yaml", t, "palm");
+  const Trajectory back = ReadJointTrajectoryYaml(dir + "/t.yaml");
+  EXPECT_EQ(back.joint_names, t.joint_names);
+  ASSERT_EQ(back.points.size(), t.points.size());
+  for (size_t k = 0; k < t.points.size(); ++k) {
+    EXPECT_EQ(back.points[k].positions, t.points[k].positions) << k;
+    EXPECT_EQ(back.points[k].velocities, t.points[k].velocities) << k;
+    EXPECT_NEAR(back.points[k].time_from_start, t.points[k].time_from_start, 0.5e-9) << k;
+  }
+  EXPECT_NEAR(back.duration_s, t.points.back().time_from_start, 0.5e-9);
+  // The message's layout, as ROS prints it.
+  std::ifstream in(dir + "/t.yaml");
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(text.rfind("header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: 'palm'\n"
+                       "joint_names:\n- 'f0_abduction'\n",
+                       0),
+            0u)
+      << text.substr(0, 200);
+  EXPECT_NE(text.find("  accelerations: []\n  effort: []\n  time_from_start:\n    sec: "),
+            std::string::npos);
+  // An echoed message ends with "---"; it reads the same.
+  std::ofstream(dir + "/echoed.yaml") << text << "---\n";
+  EXPECT_EQ(ReadJointTrajectoryYaml(dir + "/echoed.yaml").points.size(), t.points.size());
+}
+
+TEST(Trajectory, BadRos2JointTrajectoriesAreNamed) {
+  const std::string dir = testing::TempDir("traj_ros2_bad");
+  auto bad = [&](const std::string& name, const std::string& text) {
+    const std::string path = dir + "/" + name + ".yaml";
+    std::ofstream(path) << text;
+    return path;
+  };
+  const std::string head = "joint_names: [a, b]\npoints:\n";
+  const std::string ok_time = "  time_from_start: {sec: 0, nanosec: 0}\n";
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadJointTrajectoryYaml(dir + "/none.yaml"), "no such file");
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadJointTrajectoryYaml(bad("list", "- 1\n- 2\n")),
+                                "a mapping expected");
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadJointTrajectoryYaml(bad("nonames", "points: []\n")),
+                                "joint_names: missing or not a list");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadJointTrajectoryYaml(bad("short", head + "- positions: [1.0]\n" + ok_time)),
+      "points[0].positions = 1: must hold one value per joint name (2)");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadJointTrajectoryYaml(bad("nan", head + "- positions: [1.0, .nan]\n" + ok_time)),
+      "points[0].positions[1] = .nan: must be finite");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadJointTrajectoryYaml(bad("text", head + "- positions: [1.0, x]\n" + ok_time)),
+      "points[0].positions[1] = x: not a number");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadJointTrajectoryYaml(bad("ns", head +
+                                            "- positions: [1.0, 2.0]\n"
+                                            "  time_from_start: {sec: 0, nanosec: 1000000000}\n")),
+      "nanosec = 1000000000: must be in [0, 1e9)");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      ReadJointTrajectoryYaml(bad("back", head + "- positions: [1.0, 2.0]\n"
+                                                 "  time_from_start: {sec: 2, nanosec: 0}\n"
+                                                 "- positions: [1.0, 2.0]\n"
+                                                 "  time_from_start: {sec: 1, nanosec: 0}\n")),
+      "points[1].time_from_start = 1: goes back in time (the point before is at 2 s)");
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadJointTrajectoryYaml(bad("yaml", "joint_names: [a\n")),
+                                "malformed YAML at line");
+  VISGRASP_EXPECT_THROW_MESSAGE(WriteJointTrajectoryYaml("/nonexistent/dir/t.yaml", Trajectory{}),
+                                "/nonexistent/dir/t.yaml: cannot open for writing");
+}
+
 }  // namespace
 }  // namespace visgrasp::traj

@@ -115,4 +115,18 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& motion
 void WriteTrajectoryJson(const std::string& path, const Trajectory& t);
 void WriteTrajectoryCsv(const std::string& path, const Trajectory& t);
 
+/// \brief Writes the hand's joint trajectory as a ROS 2 `trajectory_msgs/msg/JointTrajectory`
+/// message in YAML, as `ros2 topic echo` prints it: header (stamp 0, `frame_id`), joint_names,
+/// and per point positions, velocities, empty accelerations and effort, and time_from_start as
+/// {sec, nanosec}. `ros2 topic pub TOPIC trajectory_msgs/msg/JointTrajectory "$(cat FILE)"`
+/// sends it to a JointTrajectoryController. The wrist's motion is the arm's and is not in it
+/// (trajectory.json has it). Throws core::Error on I/O failure.
+void WriteJointTrajectoryYaml(const std::string& path, const Trajectory& t,
+                              const std::string& frame_id = "");
+/// Reads such a message (also one `ros2 topic echo` saved, with its closing `---`): the joint
+/// names and the points (positions, velocities, time_from_start; duration_s from the last).
+/// Throws core::Error naming the file and the field for a missing or malformed field, a point
+/// whose positions do not match the joint names, a non-finite number or time going back.
+Trajectory ReadJointTrajectoryYaml(const std::string& path);
+
 }  // namespace visgrasp::traj

@@ -1,0 +1,38 @@
+// Reading a YAML file with our one-line errors (internal to the library): the camera files
+// (views.yaml, OpenCV and ROS calibration) and the ROS message files.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::internal {
+
+/// The file's first YAML document. Throws core::Error naming the file for a missing or unreadable
+/// file and for malformed YAML (with its line). OpenCV's "%YAML:1.0" directive, which YAML 1.2
+/// parsers reject, is skipped.
+inline YAML::Node LoadYamlFile(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such file");
+  std::ifstream in(path);
+  if (!in) core::ThrowIo(path, "cannot open for reading");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  std::string text = buffer.str();
+  if (text.rfind("%YAML:1.0", 0) == 0 || text.rfind("%YAML 1.0", 0) == 0) {
+    text.erase(0, text.find('\n') == std::string::npos ? text.size() : text.find('\n') + 1);
+  }
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    core::ThrowParse(path, "",
+                     "malformed YAML at line " + core::ToText(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+}  // namespace visgrasp::internal
