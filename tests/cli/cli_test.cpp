@@ -378,9 +378,9 @@ TEST(Cli, RunWritesEveryFileItsResultNames) {
   EXPECT_EQ(r["stage"], "run");
   for (const auto& [role, file] : r["files"].items())
     EXPECT_TRUE(fs::exists(dir + "/r/" + file.get<std::string>())) << role;
-  for (const char* role :
-       {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction", "snapshots",
-        "trajectory", "trajectory_csv", "figure_evolution", "figure_grasp", "figure_silhouettes"})
+  for (const char* role : {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction",
+                           "snapshots", "trajectory", "trajectory_csv", "trajectory_ros2",
+                           "figure_evolution", "figure_grasp", "figure_silhouettes"})
     EXPECT_TRUE(r["files"].contains(role)) << role;
   EXPECT_EQ(r["trajectory"]["file"], "trajectory.json");
   EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);

@@ -68,6 +68,39 @@ TEST(Silhouette, EmptyAndFullMasksAreErrorsNamingTheView) {
   VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouette(v), "covers the whole image");
 }
 
+// The silhouettes of a view set are the same for any number of worker threads, and a bad view's
+// error is the first bad view's (view 2 before view 5), whichever thread met it first.
+TEST(Silhouette, AnyThreadCountGivesTheSameSilhouettesAndTheFirstBadViewsError) {
+  camera::ViewSet views = SphereViews(7);
+  SilhouetteOptions one;
+  one.threads = 1;
+  const std::vector<Silhouette> serial = ExtractSilhouettes(views, one);
+  for (const int threads : {2, 3, 7, 16}) {
+    SilhouetteOptions o;
+    o.threads = threads;
+    const std::vector<Silhouette> par = ExtractSilhouettes(views, o);
+    ASSERT_EQ(par.size(), serial.size());
+    for (size_t i = 0; i < par.size(); ++i) {
+      EXPECT_EQ(par[i].mask.pixels, serial[i].mask.pixels) << threads << " threads, view " << i;
+      EXPECT_EQ(par[i].area_px, serial[i].area_px);
+      EXPECT_EQ(par[i].centroid_px, serial[i].centroid_px);
+    }
+  }
+  for (const size_t bad : {5, 2}) {
+    views.views[bad].image = core::Image();
+    std::fill(views.views[bad].mask.pixels.begin(), views.views[bad].mask.pixels.end(), 0);
+  }
+  for (const int threads : {1, 2, 3, 7}) {
+    SilhouetteOptions o;
+    o.threads = threads;
+    VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouettes(views, o),
+                                  "view " + views.views[2].name + " = 0 pixels: empty");
+  }
+  SilhouetteOptions none;
+  none.threads = 0;
+  VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouettes(views, none), "threads = 0");
+}
+
 TEST(Silhouette, CentroidOfASphereTriangulatesWithinHalfAMillimetre) {
   const camera::ViewSet views = SphereViews(8);
   const auto sil = ExtractSilhouettes(views);
