@@ -323,6 +323,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                {"fingers", tracking}};
     if (files_written.count("trajectory")) tj["file"] = files_written.at("trajectory");
     if (files_written.count("trajectory_csv")) tj["csv"] = files_written.at("trajectory_csv");
+    if (files_written.count("trajectory_ros2")) tj["ros2"] = files_written.at("trajectory_ros2");
     j["trajectory"] = tj;
   }
   return j;

@@ -383,6 +383,7 @@ TEST(Cli, RunWritesEveryFileItsResultNames) {
                            "figure_evolution", "figure_grasp", "figure_silhouettes"})
     EXPECT_TRUE(r["files"].contains(role)) << role;
   EXPECT_EQ(r["trajectory"]["file"], "trajectory.json");
+  EXPECT_EQ(r["trajectory"]["ros2"], "trajectory_ros2.yaml");
   EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
   EXPECT_EQ(r["evaluation"]["true_object"]["cone_edges"], 8);
   for (const char* key : {"silhouettes", "preshape", "reconstruction", "planning",
