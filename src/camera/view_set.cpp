@@ -22,6 +22,7 @@ using core::ThrowParse;
 using core::ToText;
 
 using internal::LoadYamlFile;
+using internal::YamlDouble;
 
 // Typed accessors that turn yaml-cpp's exceptions into our one-line errors.
 template <typename T>
@@ -32,15 +33,6 @@ T Get(const YAML::Node& node, const std::string& file, const std::string& field)
   } catch (const YAML::Exception&) {
     ThrowParse(file, field,
                "has the wrong type (a " + std::string(typeid(T).name()) + " expected)");
-  }
-}
-
-double GetDouble(const YAML::Node& node, const std::string& file, const std::string& field) {
-  if (!node || !node.IsScalar()) ThrowParse(file, field, "missing or not a number");
-  try {
-    return node.as<double>();
-  } catch (const YAML::Exception&) {
-    ThrowInvalid(file, field, node.Scalar(), "not a number");
   }
 }
 
@@ -67,10 +59,10 @@ std::vector<double> GetNumbers(const YAML::Node& node, const std::string& file,
     if (node[i].IsSequence()) {
       for (size_t j = 0; j < node[i].size(); ++j) {
         values.push_back(
-            GetDouble(node[i][j], file, field + "[" + ToText(i) + "][" + ToText(j) + "]"));
+            YamlDouble(node[i][j], file, field + "[" + ToText(i) + "][" + ToText(j) + "]"));
       }
     } else {
-      values.push_back(GetDouble(node[i], file, field + "[" + ToText(i) + "]"));
+      values.push_back(YamlDouble(node[i], file, field + "[" + ToText(i) + "]"));
     }
   }
   if (values.size() != expected) {

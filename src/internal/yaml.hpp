@@ -35,4 +35,16 @@ inline YAML::Node LoadYamlFile(const std::string& path) {
   }
 }
 
+/// A scalar read as a number: core::Error naming the file and field when it is missing, not a
+/// scalar, or not a number (with its text).
+inline double YamlDouble(const YAML::Node& node, const std::string& file,
+                         const std::string& field) {
+  if (!node || !node.IsScalar()) core::ThrowParse(file, field, "missing or not a number");
+  try {
+    return node.as<double>();
+  } catch (const YAML::Exception&) {
+    core::ThrowInvalid(file, field, node.Scalar(), "not a number");
+  }
+}
+
 }  // namespace visgrasp::internal

@@ -7,6 +7,7 @@
 #include <memory>
 #include <thread>
 
+#include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::pipeline {
@@ -250,58 +251,42 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         std::optional<grasp::HandCheck> check;
         PlanningAttempt attempt;
         int ik_solves = 0;
-        std::exception_ptr error;
       };
       std::vector<Refined> refined(jobs.size());
       const grasp::PlannerState resumed = out.state;
       auto refine = [&](size_t j) {
         Refined& r = refined[j];
-        try {
-          const Job& job = jobs[j];
-          grasp::PlannerOptions po = o.planner;
-          po.k_n = job.k_n;
-          po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
-          po.max_ik_solves = o.search.refine_ik_solves;
-          std::optional<grasp::HandBarrier> hb;
-          if (job.start == nullptr) {
-            if (barrier) hb = *barrier;
-            r.state = resumed;
-          } else {
-            if (hand) hb.emplace(*hand, n_f, o.barrier, support);
-            r.state = grasp::InitialState(fs, job.start->points, job.start->plane_normal, po);
-          }
-          r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, hb ? &*hb : nullptr);
-          r.status = finish(r.plan, hb ? &*hb : nullptr, &r.check);
-          if (hb) r.ik_solves = hb->ik_solves();
-          r.attempt = judge(r.plan, r.status, r.check);
-          r.attempt.k_n = job.k_n;
-          if (job.start == nullptr) {
-            r.attempt.plane = pre.grasp.plane;
-            r.attempt.resumed = true;
-          } else {
-            r.attempt.plane = job.start->principal_plane;
-            r.attempt.offset = job.start->section;
-            r.attempt.plane_normal = job.start->plane_normal;
-            r.attempt.rotation_rad = job.start->rotation_rad;
-          }
-        } catch (...) {
-          r.error = std::current_exception();
+        const Job& job = jobs[j];
+        grasp::PlannerOptions po = o.planner;
+        po.k_n = job.k_n;
+        po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
+        po.max_ik_solves = o.search.refine_ik_solves;
+        std::optional<grasp::HandBarrier> hb;
+        if (job.start == nullptr) {
+          if (barrier) hb = *barrier;
+          r.state = resumed;
+        } else {
+          if (hand) hb.emplace(*hand, n_f, o.barrier, support);
+          r.state = grasp::InitialState(fs, job.start->points, job.start->plane_normal, po);
+        }
+        r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, hb ? &*hb : nullptr);
+        r.status = finish(r.plan, hb ? &*hb : nullptr, &r.check);
+        if (hb) r.ik_solves = hb->ik_solves();
+        r.attempt = judge(r.plan, r.status, r.check);
+        r.attempt.k_n = job.k_n;
+        if (job.start == nullptr) {
+          r.attempt.plane = pre.grasp.plane;
+          r.attempt.resumed = true;
+        } else {
+          r.attempt.plane = job.start->principal_plane;
+          r.attempt.offset = job.start->section;
+          r.attempt.plane_normal = job.start->plane_normal;
+          r.attempt.rotation_rad = job.start->rotation_rad;
         }
       };
-      // Worker w refines jobs w, w + T, ...: each job alone, so the result does not depend on T.
-      const size_t workers = std::min(jobs.size(), static_cast<size_t>(o.search.threads));
-      if (workers <= 1) {
-        for (size_t j = 0; j < jobs.size(); ++j) refine(j);
-      } else {
-        std::vector<std::thread> pool;
-        for (size_t w = 0; w < workers; ++w)
-          pool.emplace_back([&, w] {
-            for (size_t j = w; j < jobs.size(); j += workers) refine(j);
-          });
-        for (auto& t : pool) t.join();
-      }
+      // Each job alone, so the result does not depend on the thread count.
+      internal::StridedFor(jobs.size(), o.search.threads, refine);
       for (auto& r : refined) {
-        if (r.error) std::rethrow_exception(r.error);
         out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
         out.attempts.push_back(r.attempt);
         if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {

@@ -23,8 +23,9 @@ std::string Float(double x) {
   return s;
 }
 
-void WriteList(std::ostream& f, const char* key, const std::vector<double>& xs) {
-  f << "  " << key << ":";
+// A float64[] field of a point, `lead` before its key ("- " for the point's first field).
+void WriteList(std::ostream& f, const char* lead, const char* key, const std::vector<double>& xs) {
+  f << lead << key << ":";
   if (xs.empty()) {
     f << " []\n";
     return;
@@ -33,8 +34,8 @@ void WriteList(std::ostream& f, const char* key, const std::vector<double>& xs) 
   for (const double x : xs) f << "  - " << Float(x) << "\n";
 }
 
-// A YAML string scalar, single-quoted (ROS's own quoting for frame_id; joint names as written
-// when they need no quotes).
+// A YAML string scalar, single-quoted (as ROS quotes frame_id), so that no name reads as another
+// type.
 std::string Quoted(const std::string& s) {
   std::string out = "'";
   for (const char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
@@ -42,13 +43,7 @@ std::string Quoted(const std::string& s) {
 }
 
 double Number(const YAML::Node& node, const std::string& file, const std::string& field) {
-  if (!node || !node.IsScalar()) ThrowParse(file, field, "missing or not a number");
-  double x = 0;
-  try {
-    x = node.as<double>();
-  } catch (const YAML::Exception&) {
-    ThrowInvalid(file, field, node.Scalar(), "not a number");
-  }
+  const double x = internal::YamlDouble(node, file, field);
   if (!std::isfinite(x)) ThrowInvalid(file, field, node.Scalar(), "must be finite");
   return x;
 }
@@ -78,13 +73,10 @@ void WriteJointTrajectoryYaml(const std::string& path, const Trajectory& t,
   if (t.points.empty()) f << " []";
   f << "\n";
   for (const auto& p : t.points) {
-    f << "- positions:";
-    if (p.positions.empty()) f << " []";
-    f << "\n";
-    for (const double x : p.positions) f << "  - " << Float(x) << "\n";
-    WriteList(f, "velocities", p.velocities);
-    WriteList(f, "accelerations", {});
-    WriteList(f, "effort", {});
+    WriteList(f, "- ", "positions", p.positions);
+    WriteList(f, "  ", "velocities", p.velocities);
+    WriteList(f, "  ", "accelerations", {});
+    WriteList(f, "  ", "effort", {});
     // builtin_interfaces/Duration: whole seconds and nanoseconds in [0, 1e9).
     long long ns = std::llround(p.time_from_start * 1e9);
     if (ns < 0) ns = 0;

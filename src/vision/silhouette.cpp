@@ -3,12 +3,11 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstring>
-#include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
-#include <thread>
 
 #include "internal/opencv_image.hpp"
+#include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::vision {
@@ -203,28 +202,10 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
 std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
                                            const SilhouetteOptions& o) {
   o.Validate();
-  const size_t n = views.size();
-  std::vector<Silhouette> out(n);
-  std::vector<std::exception_ptr> errors(n);
-  const size_t workers = std::min(n, static_cast<size_t>(o.threads));
-  auto work = [&](size_t first) {
-    for (size_t i = first; i < n; i += std::max<size_t>(workers, 1)) {
-      try {
-        out[i] = ExtractSilhouette(views.views[i], o);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    }
-  };
-  if (workers <= 1) {
-    work(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (size_t t = 0; t < workers; ++t) pool.emplace_back(work, t);
-    for (auto& t : pool) t.join();
-  }
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);  // the first bad view's, whatever the thread count
+  std::vector<Silhouette> out(views.size());
+  // An error is the first bad view's, whatever the thread count.
+  internal::StridedFor(views.size(), o.threads,
+                       [&](size_t i) { out[i] = ExtractSilhouette(views.views[i], o); });
   return out;
 }
 

@@ -47,8 +47,8 @@ std::string DescribeProceduralObject(const std::string& name);
 
 /// \brief A procedural object. `size` > 0 rescales it so its longest side is `size` m (0 keeps
 /// the natural size given in docs/objects.md). Throws core::Error for an unknown name. Meshed
-/// once per process and size, then copied (meshing the teddy takes about 0.2 s); a mesh made
-/// again is the same to the bit (mesh::MeshImplicitSurface does not depend on heap addresses).
+/// once per process and size, then copied (meshing the teddy takes about 1 s, BM_MeshTeddy); a mesh
+/// made again is the same to the bit (mesh::MeshImplicitSurface does not depend on heap addresses).
 Object MakeProceduralObject(const std::string& name, double size = 0);
 
 /// The same, meshed anew on every call (for benchmarking the mesher).
