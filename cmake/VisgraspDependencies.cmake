@@ -35,3 +35,15 @@ pkg_check_modules(CDD REQUIRED IMPORTED_TARGET cddlib)
 pkg_check_modules(QHULL REQUIRED IMPORTED_TARGET qhull_r)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 pkg_check_modules(KDL REQUIRED IMPORTED_TARGET orocos-kdl)
+
+# three.js 0.159 (its classic-script build, so that the viewer opens from file://), from npm at
+# the version web/package-lock.json pins: scripts/install-deps.sh runs npm ci into build/web.
+set(VISGRASP_WEB_DIR "${CMAKE_SOURCE_DIR}/build/web" CACHE PATH
+  "Where scripts/install-deps.sh ran npm ci on web/package-lock.json (VISGRASP_WEB_DIR)")
+find_file(VISGRASP_THREE_JS three.min.js HINTS "${VISGRASP_WEB_DIR}/node_modules/three/build"
+  "$ENV{VISGRASP_WEB_DIR}/node_modules/three/build" NO_DEFAULT_PATH)
+if(NOT VISGRASP_THREE_JS)
+  message(FATAL_ERROR "three.min.js not found under ${VISGRASP_WEB_DIR}/node_modules: run "
+                      "scripts/install-deps.sh (make deps) first, or set VISGRASP_WEB_DIR to the "
+                      "folder it ran npm ci in")
+endif()

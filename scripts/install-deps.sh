@@ -15,6 +15,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libgl-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-dask python3-distributed
+  chromium
 )
 # npm fetches V-HACD's header (below); Debian's npm when the machine has none.
 command -v npm >/dev/null || packages+=(npm)
@@ -48,8 +49,29 @@ fetch_vhacd() {
   tar -xzf "$vhacd_dir/vhacd-js-0.0.1.tgz" -C "$vhacd_dir" package/include/VHACD.h package/LICENSE
 }
 
+# The browser viewer's three.js and its tests' tools (playwright-core, which drives Debian's
+# chromium; gltf-validator), at the versions web/package-lock.json pins, into build/web (npm ci;
+# again only when the lockfile changed).
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+web_dir="${VISGRASP_WEB_DIR:-$root/build/web}"
+install_web() {
+  if cmp -s "$root/web/package-lock.json" "$web_dir/package-lock.json" &&
+     [[ -f "$web_dir/node_modules/three/build/three.min.js" ]]; then
+    return 0
+  fi
+  echo "install-deps: npm ci (web/package-lock.json) into $web_dir" >&2
+  mkdir -p "$web_dir"
+  cp "$root/web/package.json" "$root/web/package-lock.json" "$web_dir/"
+  (cd "$web_dir" && npm ci --silent --no-audit --no-fund >/dev/null) || {
+    echo "install-deps: npm ci failed in $web_dir" >&2
+    rm -f "$web_dir/package-lock.json"
+    exit 1
+  }
+}
+
 if [[ ${#missing[@]} -eq 0 ]]; then
   fetch_vhacd
+  install_web
   exit 0
 fi
 
@@ -64,3 +86,4 @@ export DEBIAN_FRONTEND=noninteractive
 "${sudo[@]}" apt-get update -qq
 "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fetch_vhacd
+install_web

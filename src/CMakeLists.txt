@@ -21,6 +21,9 @@ add_library(visgrasp SHARED
   traj/ros.cpp
   traj/trajectory.cpp
   viz/figures.cpp
+  viz/hand_mesh.cpp
+  viz/viewer.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp
   pipeline/scene_input.cpp
   pipeline/config.cpp
   pipeline/result.cpp
@@ -38,6 +41,17 @@ add_library(visgrasp SHARED
   physics/vhacd.cpp
 )
 add_library(visgrasp::visgrasp ALIAS visgrasp)
+# The browser viewer's page (web/viewer/) and three.js (npm, web/package-lock.json, installed by
+# scripts/install-deps.sh into VISGRASP_WEB_DIR), carried inside the library.
+set(VISGRASP_VIEWER_FILES ${PROJECT_SOURCE_DIR}/web/viewer/index.html
+  ${PROJECT_SOURCE_DIR}/web/viewer/viewer.js ${VISGRASP_THREE_JS})
+string(JOIN "|" VISGRASP_VIEWER_FILES_ARG ${VISGRASP_VIEWER_FILES})
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp
+    "-DNAMES=ViewerHtml|ViewerScript|ThreeJs" "-DFILES=${VISGRASP_VIEWER_FILES_ARG}"
+    -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  DEPENDS ${VISGRASP_VIEWER_FILES} ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  COMMENT "Embedding the viewer's page and three.js" VERBATIM)
 target_include_directories(visgrasp PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

@@ -14,7 +14,8 @@ add_executable(visgrasp_cli
   stage_commands.cpp
   hand_command.cpp
   eval_command.cpp
-  simulate_command.cpp)
+  simulate_command.cpp
+  view_command.cpp)
 set_target_properties(visgrasp_cli PROPERTIES OUTPUT_NAME visgrasp)
 target_compile_options(visgrasp_cli PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(visgrasp_cli PRIVATE visgrasp_cli_options visgrasp::visgrasp CLI11::CLI11

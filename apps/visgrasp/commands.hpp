@@ -31,5 +31,7 @@ Command AddHandCommand(CLI::App& app, const Globals& g);
 Command AddEvalCommand(CLI::App& app, const Globals& g);
 // simulate_command.cpp
 Command AddSimulateCommand(CLI::App& app, const Globals& g);
+// view_command.cpp
+Command AddViewCommand(CLI::App& app, const Globals& g);
 
 }  // namespace visgrasp::cli

@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   commands.push_back(cli::AddHandCommand(app, globals));
   commands.push_back(cli::AddEvalCommand(app, globals));
   commands.push_back(cli::AddSimulateCommand(app, globals));
+  commands.push_back(cli::AddViewCommand(app, globals));
 
   // Single-valued options take the last value given.
   for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))

@@ -804,6 +804,58 @@ HandModel LoadHand(const std::string& path, const HandOptions& options) {
   return LoadHandFromString(s.str(), path, options);
 }
 
+std::vector<Eigen::Vector3d> ShapeSurfacePoints(const CollisionShape& s, double spacing) {
+  using Eigen::Vector3d;
+  std::vector<Vector3d> local;
+  auto steps = [spacing](double length) {
+    return std::max(1, static_cast<int>(std::ceil(length / spacing)));
+  };
+  switch (s.kind) {
+    case CollisionShape::Kind::kMesh:
+      local = s.hull;
+      break;
+    case CollisionShape::Kind::kBox:
+      local = mesh::BoxSurfacePoints(0.5 * s.size, spacing);
+      break;
+    case CollisionShape::Kind::kSphere: {
+      const double r = s.size.x();
+      const int rings = steps(M_PI * r);
+      for (int i = 0; i <= rings; ++i) {
+        const double theta = M_PI * i / rings;
+        const int around = std::max(1, steps(2 * M_PI * r * std::sin(theta)));
+        for (int k = 0; k < around; ++k) {
+          const double phi = 2 * M_PI * k / around;
+          local.emplace_back(r * std::sin(theta) * std::cos(phi),
+                             r * std::sin(theta) * std::sin(phi), r * std::cos(theta));
+        }
+      }
+      break;
+    }
+    case CollisionShape::Kind::kCylinder: {
+      const double r = s.size.x(), l = s.size.y();
+      const int around = std::max(8, steps(2 * M_PI * r)), along = steps(l);
+      for (int k = 0; k < around; ++k) {
+        const double a = 2 * M_PI * k / around;
+        for (int i = 0; i <= along; ++i)
+          local.emplace_back(r * std::cos(a), r * std::sin(a), -0.5 * l + l * i / along);
+      }
+      // The caps, ring by ring.
+      for (int ring = 0; ring < steps(r); ++ring) {
+        const double rr = r * ring / steps(r);
+        const int n = std::max(1, steps(2 * M_PI * rr));
+        for (int k = 0; k < n; ++k) {
+          const double a = 2 * M_PI * k / n;
+          for (double z : {-0.5 * l, 0.5 * l})
+            local.emplace_back(rr * std::cos(a), rr * std::sin(a), z);
+        }
+      }
+      break;
+    }
+  }
+  for (auto& p : local) p = s.origin * p;
+  return local;
+}
+
 std::vector<std::string> ShippedHandNames() { return {"radial3", "radial4"}; }
 
 HandModel LoadHandByName(const std::string& name, const HandOptions& options) {

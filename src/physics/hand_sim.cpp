@@ -33,59 +33,6 @@ std::string FingerJointName(int f, size_t k) {
   return "f" + std::to_string(f) + "j" + std::to_string(k);
 }
 
-// Surface points of a shape in its link frame, for the penetration test: a mesh's hull vertices;
-// a primitive's surface on a grid of about `spacing` (corners and edges included).
-std::vector<Vector3d> ShapePoints(const CollisionShape& s, double spacing = 0.003) {
-  std::vector<Vector3d> local;
-  auto steps = [spacing](double length) {
-    return std::max(1, static_cast<int>(std::ceil(length / spacing)));
-  };
-  switch (s.kind) {
-    case CollisionShape::Kind::kMesh:
-      local = s.hull;
-      break;
-    case CollisionShape::Kind::kBox:
-      local = mesh::BoxSurfacePoints(0.5 * s.size, spacing);
-      break;
-    case CollisionShape::Kind::kSphere: {
-      const double r = s.size.x();
-      const int rings = steps(M_PI * r);
-      for (int i = 0; i <= rings; ++i) {
-        const double theta = M_PI * i / rings;
-        const int around = std::max(1, steps(2 * M_PI * r * std::sin(theta)));
-        for (int k = 0; k < around; ++k) {
-          const double phi = 2 * M_PI * k / around;
-          local.emplace_back(r * std::sin(theta) * std::cos(phi),
-                             r * std::sin(theta) * std::sin(phi), r * std::cos(theta));
-        }
-      }
-      break;
-    }
-    case CollisionShape::Kind::kCylinder: {
-      const double r = s.size.x(), l = s.size.y();
-      const int around = std::max(8, steps(2 * M_PI * r)), along = steps(l);
-      for (int k = 0; k < around; ++k) {
-        const double a = 2 * M_PI * k / around;
-        for (int i = 0; i <= along; ++i)
-          local.emplace_back(r * std::cos(a), r * std::sin(a), -0.5 * l + l * i / along);
-      }
-      // The caps, ring by ring.
-      for (int ring = 0; ring < steps(r); ++ring) {
-        const double rr = r * ring / steps(r);
-        const int n = std::max(1, steps(2 * M_PI * rr));
-        for (int k = 0; k < n; ++k) {
-          const double a = 2 * M_PI * k / n;
-          for (double z : {-0.5 * l, 0.5 * l})
-            local.emplace_back(rr * std::cos(a), rr * std::sin(a), z);
-        }
-      }
-      break;
-    }
-  }
-  for (auto& p : local) p = s.origin * p;
-  return local;
-}
-
 std::string ShapeGeom(const CollisionShape& s, const std::string& mesh_name,
                       const std::string& attrs) {
   std::ostringstream x;
@@ -301,7 +248,7 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
     hand::FingertipPosition(hand, data, f, q);
     std::vector<Vector3d> pts;
     for (const auto& s : hand.fingers[static_cast<size_t>(f)].shapes)
-      for (const auto& p : ShapePoints(s))
+      for (const auto& p : hand::ShapeSurfacePoints(s))
         pts.push_back(grasp.T_world_palm * (data.frames[static_cast<size_t>(s.link)] * p));
     return pts;
   };
@@ -350,7 +297,7 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
   {
     std::vector<Vector3d> pts;
     for (const auto& s : hand.palm_shapes)
-      for (const auto& p : ShapePoints(s)) pts.push_back(grasp.T_world_palm * p);
+      for (const auto& p : hand::ShapeSurfacePoints(s)) pts.push_back(grasp.T_world_palm * p);
     r.initial_penetration_m = Depth(distance, pts);
     if (r.initial_penetration_m > 0) deepest = "the palm";
     for (int f = 0; f < nf; ++f) {

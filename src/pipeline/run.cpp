@@ -8,6 +8,7 @@
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
 #include "visgrasp/viz/figures.hpp"
+#include "visgrasp/viz/hand_mesh.hpp"
 
 namespace visgrasp::pipeline {
 namespace {
@@ -95,7 +96,21 @@ void DrawFigures(RunResult& r, const hand::HandModel* hand) {
   double radius = 0;
   for (const auto& x : rec.surface.positions) radius = std::max(radius, (x - com).norm());
   Eigen::Vector3d n = pl.final_plan.metrics.plane_normal;
-  if (pl.hand && hand) n = -(pl.hand->T_world_palm.linear() * hand->palm_normal);
+  mesh::TriangleMesh hand_surface;
+  if (pl.hand && hand) {
+    // The hand at the grasp, seen three-quarters from the side so that it does not hide the
+    // contacts: half from the palm's side, half across it.
+    const grasp::HandCheck& h = *pl.hand;
+    n = -(h.T_world_palm.linear() * hand->palm_normal);
+    std::vector<Eigen::VectorXd> q(hand->size());
+    for (size_t i = 0; i < h.fingers.size() && i < h.q.size(); ++i)
+      q[static_cast<size_t>(h.fingers[i])] = h.q[i];
+    hand_surface = viz::HandSurface(*hand, viz::HandPieces(*hand), h.T_world_palm, q);
+    Eigen::Vector3d across = n.cross(Eigen::Vector3d::UnitZ());
+    if (across.norm() < 0.3) across = n.cross(Eigen::Vector3d::UnitX());
+    n = 0.6 * n.normalized() + 1.2 * across.normalized();
+    for (const auto& v : hand_surface.vertices) radius = std::max(radius, 0.8 * (v - com).norm());
+  }
   const camera::Camera cam =
       viz::FigureCamera(com, n.normalized() + 0.8 * Eigen::Vector3d::UnitZ(), radius);
   if (!rec.history.empty()) {
@@ -123,6 +138,7 @@ void DrawFigures(RunResult& r, const hand::HandModel* hand) {
       g.approach_paths.push_back({g.contacts[i] + pl.delta_f * g.normals[i], g.contacts[i]});
   }
   if (r.true_grasp) g.true_contacts = r.true_grasp->positions;
+  g.hand = std::move(hand_surface);
   const auto& m = pl.final_plan.metrics;
   char truth_text[128] = "";
   if (r.true_grasp) {

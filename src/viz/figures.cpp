@@ -112,6 +112,7 @@ core::Image GraspFigure(const camera::Camera& cam, const mesh::TriangleMesh& sur
                         const mesh::TriangleMesh* truth, const GraspDrawing& g) {
   cv::Mat img = Background(cam, truth);
   Overlay(img, surface, cam, {0.35, 0.55, 0.95}, truth != nullptr ? 0.5 : 1.0);
+  Overlay(img, g.hand, cam, {0.85, 0.65, 0.45}, 0.6);
   // Colours are RGB (our images are RGB).
   const cv::Scalar yellow(235, 200, 0), cyan(0, 170, 220), red(220, 30, 30), green(20, 160, 40),
       magenta(200, 0, 200), orange(255, 130, 0);
@@ -151,7 +152,10 @@ core::Image GraspFigure(const camera::Camera& cam, const mesh::TriangleMesh& sur
   }
   Label(img, "yellow: floating grasp points   cyan: approach   red: contacts and normals",
         {12, cam.height - 34}, 0.45);
-  Label(img, "magenta: grasp polygon   green: centre of mass   orange: contacts on the true object",
+  Label(img,
+        std::string("magenta: grasp polygon   green: centre of mass   orange: contacts on the true "
+                    "object") +
+            (g.hand.empty() ? "" : "   tan: the hand"),
         {12, cam.height - 12}, 0.45);
   return FromMat(img);
 }

@@ -163,6 +163,11 @@ HandModel LoadHand(const std::string& urdf_path, const HandOptions& options = {}
 HandModel LoadHandFromString(const std::string& urdf_xml, const std::string& source,
                              const HandOptions& options = {});
 
+/// Points on a collision shape's surface in its link (or palm) frame: a mesh's hull vertices; a
+/// sphere's, cylinder's or box's surface on a grid of about `spacing` m (corners and edges
+/// included). Their convex hull is the shape (all four kinds are convex).
+std::vector<Eigen::Vector3d> ShapeSurfacePoints(const CollisionShape& shape, double spacing = 0.003);
+
 /// A shipped hand name ("radial3", "radial4") or a URDF file. Shipped hands are looked up in the
 /// data folder (VISGRASP_DATA_DIR, or the source tree's data/).
 HandModel LoadHandByName(const std::string& name_or_path, const HandOptions& options = {});

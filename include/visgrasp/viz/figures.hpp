@@ -33,13 +33,16 @@ struct GraspDrawing {
   std::vector<std::vector<Eigen::Vector3d>> approach_paths;  ///< per finger (cyan)
   std::vector<Eigen::Vector3d> contacts, normals;            ///< final contacts (red), normals
   std::vector<Eigen::Vector3d> true_contacts;                ///< on the true object (orange)
+  /// The hand at the grasp (viz::HandSurface), drawn half transparent in tan; may be empty.
+  mesh::TriangleMesh hand;
   Eigen::Vector3d centre_of_mass = Eigen::Vector3d::Zero();  ///< (green)
   std::string caption;
 };
 
 /// \brief Fig. 7: the final surface shaded (the true object in grey behind it when known) with
-/// the grasp drawn over it: floating paths, approach paths, contacts with their normals, the
-/// grasp polygon, the centre of mass and its projection on the grasp plane.
+/// the grasp drawn over it: the hand at its final configuration (half transparent, when given),
+/// floating paths, approach paths, contacts with their normals, the grasp polygon, the centre of
+/// mass.
 core::Image GraspFigure(const camera::Camera& camera, const mesh::TriangleMesh& surface,
                         const mesh::TriangleMesh* truth, const GraspDrawing& grasp);
 

@@ -1,0 +1,443 @@
+#include "visgrasp/viz/viewer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/core/error.hpp"
+#include "visgrasp/hand/hand_model.hpp"
+#include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/viz/hand_mesh.hpp"
+
+namespace visgrasp::viz {
+namespace {
+
+namespace fs = std::filesystem;
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+using nlohmann::json;
+
+// Positions to 0.01 mm: the page's files stay small, far below what the eye or a screen resolves.
+double Round(double x) { return std::round(x * 1e5) / 1e5; }
+
+void Append(json& flat, const Vector3d& p) {
+  for (int k = 0; k < 3; ++k) flat.push_back(Round(p[k]));
+}
+
+json MeshJson(const mesh::TriangleMesh& m, bool with_indices = true) {
+  json positions = json::array(), indices = json::array();
+  for (const auto& v : m.vertices) Append(positions, v);
+  json out = {{"positions", std::move(positions)}};
+  if (with_indices) {
+    for (const auto& t : m.triangles)
+      for (int k = 0; k < 3; ++k) indices.push_back(t[k]);
+    out["indices"] = std::move(indices);
+  }
+  return out;
+}
+
+json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) core::ThrowIo(path.string(), "cannot open for reading");
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    core::ThrowParse(path.string(), "json", e.what());
+  }
+}
+
+// j[key] when j is an object holding it, else nullptr.
+const json* Child(const json* j, const char* key) {
+  if (j == nullptr || !j->is_object()) return nullptr;
+  const auto it = j->find(key);
+  return it == j->end() || it->is_null() ? nullptr : &*it;
+}
+
+Vector3d Vec(const json& v, const std::string& file, const std::string& field) {
+  if (!v.is_array() || v.size() != 3)
+    core::ThrowInvalid(file, field, v.dump(), "expected [x, y, z]");
+  Vector3d p;
+  for (int k = 0; k < 3; ++k) {
+    if (!v[static_cast<size_t>(k)].is_number() ||
+        !std::isfinite(v[static_cast<size_t>(k)].get<double>()))
+      core::ThrowInvalid(file, field, v.dump(), "expected three finite numbers");
+    p[k] = v[static_cast<size_t>(k)].get<double>();
+  }
+  return p;
+}
+
+Isometry3d PoseOf(const json& p, const std::string& file, const std::string& field) {
+  const json* t = Child(&p, "translation");
+  const json* r = Child(&p, "rotation_xyzw");
+  if (t == nullptr || r == nullptr || !r->is_array() || r->size() != 4)
+    core::ThrowInvalid(file, field, p.dump().substr(0, 80),
+                       "expected {translation: [x, y, z], rotation_xyzw: [x, y, z, w]}");
+  double q[4];
+  for (size_t k = 0; k < 4; ++k) {
+    if (!(*r)[k].is_number() || !std::isfinite((*r)[k].get<double>()))
+      core::ThrowInvalid(file, field + ".rotation_xyzw", r->dump(), "expected four finite numbers");
+    q[k] = (*r)[k].get<double>();
+  }
+  Eigen::Quaterniond rot(q[3], q[0], q[1], q[2]);
+  if (!(rot.norm() > 0.5))
+    core::ThrowInvalid(file, field + ".rotation_xyzw", r->dump(), "not a unit quaternion");
+  Isometry3d T = Isometry3d::Identity();
+  T.linear() = rot.normalized().toRotationMatrix();
+  T.translation() = Vec(*t, file, field + ".translation");
+  return T;
+}
+
+std::vector<double> Numbers(const json& v, const std::string& file, const std::string& field) {
+  if (!v.is_array()) core::ThrowInvalid(file, field, v.dump().substr(0, 80), "expected a list");
+  std::vector<double> out;
+  for (const auto& x : v) {
+    if (!x.is_number() || !std::isfinite(x.get<double>()))
+      core::ThrowInvalid(file, field, x.dump(), "expected a finite number");
+    out.push_back(x.get<double>());
+  }
+  return out;
+}
+
+// A list of points ([[x, y, z], ...]) as one flat list.
+json Polyline(const json& v, const std::string& file, const std::string& field) {
+  json flat = json::array();
+  if (!v.is_array()) core::ThrowInvalid(file, field, v.dump().substr(0, 80), "expected points");
+  for (size_t i = 0; i < v.size(); ++i)
+    Append(flat, Vec(v[i], file, field + "[" + std::to_string(i) + "]"));
+  return flat;
+}
+
+// The step number in a snapshot's name (snapshots/step_00040.ply).
+int StepOf(const fs::path& p) {
+  const std::string s = p.stem().string();
+  const size_t at = s.find_first_of("0123456789");
+  return at == std::string::npos ? -1 : std::atoi(s.c_str() + at);
+}
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) core::ThrowIo(path.string(), "cannot write");
+}
+
+// The frustum of a camera: its centre and the four image corners at `depth` metres in front.
+json Frustum(const camera::View& v, double depth) {
+  const camera::Camera& c = v.camera;
+  json corners = json::array();
+  const Eigen::Matrix3d Kinv = c.K.inverse();
+  const double w = c.width - 0.5, h = c.height - 0.5;
+  for (const auto& uv : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(w, -0.5),
+                         Eigen::Vector2d(w, h), Eigen::Vector2d(-0.5, h)}) {
+    const Vector3d ray = Kinv * Vector3d(uv.x(), uv.y(), 1.0);
+    Append(corners, c.T_world_cam * (depth * ray / ray.z()));
+  }
+  json centre = json::array();
+  Append(centre, c.Centre());
+  return {{"name", v.name}, {"centre", centre}, {"corners", corners}};
+}
+
+}  // namespace
+
+ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& options) {
+  const fs::path run(run_dir);
+  const fs::path result_path = run / "result.json";
+  const std::string rfile = result_path.string();
+  std::error_code ec;
+  if (!fs::is_regular_file(result_path, ec))
+    core::ThrowIo(rfile, "no such file: not a run folder (visgrasp run --out DIR writes one)");
+  const json r = ReadJson(result_path);
+  if (!r.is_object() || r.value("format", "") != "visgrasp.result/1")
+    core::ThrowInvalid(rfile, "format", r.is_object() ? r.value("format", "missing") : "not an object",
+                       "expected visgrasp.result/1");
+  ViewerReport report;
+  json scene = {{"format", "visgrasp.viewer/1"},
+                {"title", fs::weakly_canonical(run, ec).filename().string()},
+                {"status", r.value("status", "")},
+                {"stage", r.value("stage", "")},
+                {"source", r.value("source", "")}};
+  const json* files = Child(&r, "files");
+  auto file_of = [&](const char* role) -> std::optional<fs::path> {
+    const json* f = Child(files, role);
+    if (f == nullptr) return std::nullopt;
+    if (!f->is_string()) core::ThrowInvalid(rfile, std::string("files.") + role, f->dump(), "expected a file name");
+    const fs::path p = run / f->get<std::string>();
+    if (!fs::exists(p, ec))
+      core::ThrowIo(p.string(), std::string("missing (result.json's files.") + role + " names it)");
+    return p;
+  };
+
+  // The true object and the surfaces.
+  Vector3d centre = Vector3d::Zero();
+  double radius = 0;
+  scene["object"] = nullptr;
+  if (const auto p = file_of("object")) {
+    const mesh::TriangleMesh m = mesh::LoadMesh(p->string());
+    scene["object"] = MeshJson(m);
+    report.truth = true;
+  }
+  std::vector<std::pair<int, fs::path>> surfaces;
+  if (const auto dir = file_of("snapshots")) {
+    for (const auto& e : fs::directory_iterator(*dir, ec))
+      if (e.path().extension() == ".ply") surfaces.emplace_back(StepOf(e.path()), e.path());
+    std::sort(surfaces.begin(), surfaces.end());
+  }
+  if (surfaces.empty()) {
+    if (const auto p = file_of("reconstruction")) {
+      const json* steps = Child(Child(&r, "reconstruction"), "steps");
+      surfaces.emplace_back(steps != nullptr && steps->is_number_integer() ? steps->get<int>() : -1, *p);
+    }
+  }
+  json snaps = json::array();
+  std::vector<Eigen::Vector3i> previous;
+  mesh::TriangleMesh last;
+  for (size_t i = 0; i < surfaces.size(); ++i) {
+    last = mesh::LoadMesh(surfaces[i].second.string());
+    const bool same = last.triangles == previous;
+    json s = MeshJson(last, !same);
+    s["step"] = surfaces[i].first;
+    s["final"] = i + 1 == surfaces.size();
+    snaps.push_back(std::move(s));
+    previous = last.triangles;
+  }
+  scene["reconstruction"] = snaps;
+  report.snapshots = static_cast<int>(snaps.size());
+  scene["centre_of_mass"] = nullptr;
+  if (const json* com = Child(Child(&r, "reconstruction"), "centre_of_mass")) {
+    centre = Vec(*com, rfile, "reconstruction.centre_of_mass");
+    json c = json::array();
+    Append(c, centre);
+    scene["centre_of_mass"] = c;
+  } else if (!last.vertices.empty()) {
+    centre = mesh::BoundingBox(last).Centre();
+  }
+  for (const auto& v : last.vertices) radius = std::max(radius, (v - centre).norm());
+  scene["support_plane"] = nullptr;
+
+  // The grasp.
+  const json* g = Child(&r, "grasp");
+  scene["grasp"] = nullptr;
+  if (g != nullptr && Child(g, "contacts") != nullptr) {
+    json grasp = {{"status", g->value("status", "")}};
+    json contacts = json::array(), normals = json::array();
+    const json& cs = *Child(g, "contacts");
+    for (size_t i = 0; i < cs.size(); ++i) {
+      const std::string f = "grasp.contacts[" + std::to_string(i) + "]";
+      const json* p = Child(&cs[i], "position");
+      const json* n = Child(&cs[i], "normal");
+      if (p == nullptr || n == nullptr) core::ThrowInvalid(rfile, f, cs[i].dump(), "expected {position, normal}");
+      Append(contacts, Vec(*p, rfile, f + ".position"));
+      const Vector3d nn = Vec(*n, rfile, f + ".normal");
+      Append(normals, nn.normalized());
+    }
+    grasp["contacts"] = contacts;
+    grasp["normals"] = normals;
+    grasp["plane_normal"] = nullptr;
+    if (const json* pn = Child(g, "plane_normal")) {
+      json n = json::array();
+      Append(n, Vec(*pn, rfile, "grasp.plane_normal").normalized());
+      grasp["plane_normal"] = n;
+    }
+    double mu = 0.5;  // the planner's check's default (docs/evaluation.md)
+    const json* truth = Child(Child(&r, "evaluation"), "true_object");
+    if (const json* m = Child(truth, "mu"); m != nullptr && m->is_number()) mu = m->get<double>();
+    grasp["mu"] = mu;
+    json traces = json::array();
+    if (const json* fp = Child(g, "floating_points"); fp != nullptr && fp->is_array())
+      for (size_t i = 0; i < fp->size(); ++i)
+        traces.push_back(Polyline((*fp)[i], rfile, "grasp.floating_points[" + std::to_string(i) + "]"));
+    grasp["traces"] = traces;
+    json approach = json::array();
+    if (const json* hf = Child(Child(g, "hand"), "fingers"); hf != nullptr && hf->is_array())
+      for (size_t i = 0; i < hf->size(); ++i)
+        if (const json* path = Child(Child(&(*hf)[i], "closing"), "path"))
+          approach.push_back(Polyline(*path, rfile, "grasp.hand.fingers[" + std::to_string(i) + "].closing.path"));
+    grasp["approach"] = approach;
+    json true_contacts = json::array();
+    if (const json* tc = Child(truth, "contacts"); tc != nullptr && tc->is_array())
+      for (size_t i = 0; i < tc->size(); ++i) {
+        const json* p = Child(&(*tc)[i], "position");
+        if (p == nullptr) continue;
+        json q = json::array();
+        Append(q, Vec(*p, rfile, "evaluation.true_object.contacts[" + std::to_string(i) + "].position"));
+        true_contacts.push_back({{"position", q}, {"hit", (*tc)[i].value("hit", false)}});
+      }
+    grasp["true_contacts"] = true_contacts;
+    if (const json* ft = Child(truth, "force_closure")) grasp["true_force_closure"] = *ft;
+    if (const json* ep = Child(truth, "epsilon")) grasp["true_epsilon"] = *ep;
+    scene["grasp"] = grasp;
+  }
+
+  // The cameras: the run folder's views.yaml, else the run's source when it is still there.
+  scene["cameras"] = json::array();
+  scene["cameras_note"] = "";
+  {
+    std::optional<camera::ViewSet> views;
+    camera::ReadViewsOptions vo;
+    vo.load_images = vo.load_masks = false;
+    const std::string source = r.value("source", "");
+    if (fs::is_regular_file(run / "views.yaml", ec)) {
+      views = camera::ReadViewSet((run / "views.yaml").string(), vo);
+    } else if (!source.empty() && fs::exists(source, ec)) {
+      views = camera::ReadViewSet(source, vo);
+    } else {
+      scene["cameras_note"] = "no views.yaml in the run folder, and the source (" + source +
+                              ") is not a view set here";
+    }
+    if (views) {
+      double depth = 0.25 * std::max(radius, 0.02);
+      for (const auto& v : views->views) scene["cameras"].push_back(Frustum(v, std::max(depth, 0.02)));
+      if (views->support_plane) {
+        scene["support_plane"] = {views->support_plane->x(), views->support_plane->y(),
+                                  views->support_plane->z(), views->support_plane->w()};
+      }
+      report.cameras = static_cast<int>(views->views.size());
+    }
+  }
+
+  // The hand: its pieces, and their frames along the trajectory (else at the grasp).
+  scene["hand"] = nullptr;
+  const json* gh = Child(g, "hand");
+  if (gh != nullptr && Child(gh, "fingers") != nullptr && Child(g, "wrist_pose") != nullptr) {
+    std::string name = options.hand;
+    if (name.empty()) {
+      const json* u = Child(gh, "urdf");
+      if (u == nullptr || !u->is_string())
+        core::ThrowInvalid(rfile, "grasp.hand.urdf", "missing", "give the hand (visgrasp view --hand)");
+      name = u->get<std::string>();
+    }
+    const hand::HandModel hand = hand::LoadHandByName(name);
+    if (const json* hn = Child(gh, "name"); hn != nullptr && hn->is_string() && hn->get<std::string>() != hand.name)
+      core::ThrowInvalid(rfile, "grasp.hand.name", hn->get<std::string>(),
+                         "the run was planned with another hand than " + name + " (" + hand.name + ")");
+    const std::vector<HandPiece> pieces = HandPieces(hand);
+    std::vector<double> piece_radius;  // of each piece about its frame's origin
+    for (const auto& p : pieces) {
+      double rr = 0;
+      for (const auto& v : p.mesh.vertices) rr = std::max(rr, v.norm());
+      piece_radius.push_back(rr);
+    }
+    json hj = {{"name", hand.name}, {"urdf", name}};
+    json pj = json::array();
+    for (const auto& p : pieces) {
+      json m = MeshJson(p.mesh);
+      m["finger"] = p.finger;
+      m["link"] = p.link;
+      m["label"] = p.finger < 0 ? std::string("palm")
+                                : hand.fingers[static_cast<size_t>(p.finger)].name;
+      pj.push_back(std::move(m));
+    }
+    hj["pieces"] = pj;
+    json frames = json::array();
+    auto add_frame = [&](double t, const Isometry3d& T_world_palm,
+                         const std::vector<Eigen::VectorXd>& q) {
+      json m = json::array();
+      const std::vector<Isometry3d> placed = PieceFrames(hand, pieces, T_world_palm, q);
+      for (size_t k = 0; k < placed.size(); ++k) {
+        const Isometry3d& T = placed[k];
+        // Rotations to 1e-6, translations to 0.01 mm; 3 x 4, row by row.
+        for (int row = 0; row < 3; ++row)
+          for (int col = 0; col < 4; ++col)
+            m.push_back(col < 3 ? std::round(T.matrix()(row, col) * 1e6) / 1e6
+                                : Round(T.matrix()(row, col)));
+        // The view frames the hand too.
+        radius = std::max(radius, (T.translation() - centre).norm() + piece_radius[k]);
+      }
+      frames.push_back({{"t", t}, {"m", m}});
+    };
+    std::optional<fs::path> traj_path = file_of("trajectory");
+    if (traj_path) {
+      const std::string tfile = traj_path->string();
+      const json t = ReadJson(*traj_path);
+      const json* names = Child(&t, "joint_names");
+      const json* points = Child(&t, "points");
+      const json* wrist = Child(&t, "wrist");
+      if (names == nullptr || points == nullptr || wrist == nullptr || !points->is_array() ||
+          !wrist->is_array() || wrist->size() != points->size())
+        core::ThrowInvalid(tfile, "points", "", "expected joint_names, points and one wrist pose per point");
+      // Each named joint's finger and index among that finger's independent joints.
+      std::map<std::string, std::pair<int, int>> where;
+      for (size_t f = 0; f < hand.fingers.size(); ++f) {
+        const hand::Finger& finger = hand.fingers[f];
+        for (size_t i = 0; i < finger.independent.size(); ++i)
+          where[finger.joints[static_cast<size_t>(finger.independent[i])].name] = {static_cast<int>(f), static_cast<int>(i)};
+      }
+      std::vector<std::pair<int, int>> slot;
+      for (const auto& n : *names) {
+        const std::string s = n.is_string() ? n.get<std::string>() : "";
+        const auto it = where.find(s);
+        if (it == where.end())
+          core::ThrowInvalid(tfile, "joint_names", s, "not an independent joint of " + hand.source);
+        slot.push_back(it->second);
+      }
+      std::vector<bool> used(hand.fingers.size(), false);
+      for (const auto& s : slot) used[static_cast<size_t>(s.first)] = true;
+      for (size_t k = 0; k < points->size(); ++k) {
+        const std::string f = "points[" + std::to_string(k) + "]";
+        const json* pos = Child(&(*points)[k], "positions");
+        if (pos == nullptr) core::ThrowInvalid(tfile, f + ".positions", "missing", "expected joint positions");
+        const std::vector<double> v = Numbers(*pos, tfile, f + ".positions");
+        if (v.size() != slot.size())
+          core::ThrowInvalid(tfile, f + ".positions", std::to_string(v.size()) + " values",
+                             "expected one per joint name (" + std::to_string(slot.size()) + ")");
+        std::vector<Eigen::VectorXd> q(hand.fingers.size());
+        for (size_t f2 = 0; f2 < hand.fingers.size(); ++f2)
+          if (used[f2]) q[f2] = hand.fingers[f2].MidRange();
+        for (size_t j = 0; j < v.size(); ++j) q[static_cast<size_t>(slot[j].first)][slot[j].second] = v[j];
+        const json* tt = Child(&(*points)[k], "time_from_start");
+        add_frame(tt != nullptr && tt->is_number() ? tt->get<double>() : 0.0,
+                  PoseOf((*wrist)[k], tfile, "wrist[" + std::to_string(k) + "]"), q);
+      }
+      hj["approach_start_s"] = t.value("approach_start_s", 0.0);
+      hj["guarded_close_start_s"] = t.value("guarded_close_start_s", 0.0);
+    } else {
+      // At the grasp: each contact's finger at its joint positions.
+      const json& fingers = *Child(gh, "fingers");
+      std::vector<Eigen::VectorXd> q(hand.fingers.size());
+      for (size_t i = 0; i < fingers.size(); ++i) {
+        const std::string f = "grasp.hand.fingers[" + std::to_string(i) + "]";
+        const json* fi = Child(&fingers[i], "finger");
+        const json* jp = Child(&fingers[i], "joint_positions");
+        if (fi == nullptr || !fi->is_number_integer() || fi->get<int>() < 0 ||
+            fi->get<int>() >= static_cast<int>(hand.size()))
+          core::ThrowInvalid(rfile, f + ".finger", fi ? fi->dump() : "missing", "not a finger of " + hand.source);
+        if (jp == nullptr) continue;
+        const std::vector<double> v = Numbers(*jp, rfile, f + ".joint_positions");
+        const hand::Finger& finger = hand.fingers[static_cast<size_t>(fi->get<int>())];
+        if (static_cast<int>(v.size()) != finger.dofs())
+          core::ThrowInvalid(rfile, f + ".joint_positions", std::to_string(v.size()) + " values",
+                             "expected " + std::to_string(finger.dofs()) + " for " + finger.name);
+        q[static_cast<size_t>(fi->get<int>())] = Eigen::Map<const Eigen::VectorXd>(v.data(), finger.dofs());
+      }
+      add_frame(0.0, PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose"), q);
+    }
+    hj["frames"] = frames;
+    report.frames = static_cast<int>(frames.size());
+    report.hand_pieces = static_cast<int>(pieces.size());
+    scene["hand"] = hj;
+  }
+  json target = json::array();
+  Append(target, centre);
+  scene["view"] = {{"target", target}, {"radius", Round(std::max(radius, 0.01))}};
+
+  // Everything read: write the page.
+  const fs::path out = run / "viewer";
+  fs::create_directories(out, ec);
+  if (ec) core::ThrowIo(out.string(), "cannot create the folder: " + ec.message());
+  const std::string script = "window.visgraspScene = " + scene.dump() + ";\n";
+  WriteFile(out / "scene.js", script);
+  WriteFile(out / "three.min.js", ThreeJs());
+  WriteFile(out / "viewer.js", ViewerScript());
+  WriteFile(out / "index.html", ViewerHtml());
+  report.index = (out / "index.html").string();
+  report.scene_bytes = script.size();
+  return report;
+}
+
+}  // namespace visgrasp::viz
