@@ -64,3 +64,16 @@ if(VISGRASP_BUILD_PYTHON)
   set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;VISGRASP_CLI=$<TARGET_FILE:visgrasp_cli>")
 endif()
+
+# The browser viewer in Debian's headless chromium, driven by playwright-core from build/web
+# (docs/viewer.md): skipped (exit 77) when chromium or the npm packages are absent.
+find_program(VISGRASP_NODE node)
+if(VISGRASP_NODE)
+  add_test(NAME Viewer.HeadlessChromium
+    COMMAND ${VISGRASP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.mjs
+      $<TARGET_FILE:visgrasp_cli> ${VISGRASP_WEB_DIR} ${CMAKE_CURRENT_BINARY_DIR}/viewer_test
+      ${CMAKE_CURRENT_BINARY_DIR}/viewer_test_screenshot.png)
+  set_tests_properties(Viewer.HeadlessChromium PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+else()
+  message(STATUS "node not found: the browser viewer's test (Viewer.HeadlessChromium) is not registered")
+endif()

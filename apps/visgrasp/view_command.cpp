@@ -60,7 +60,8 @@ void Answer(int fd, const fs::path& root) {
   auto reply = [&](const char* status, const char* type, const std::string& body, bool head) {
     SendAll(fd, std::string("HTTP/1.0 ") + status + "\r\nContent-Type: " + type +
                     "\r\nContent-Length: " + std::to_string(body.size()) +
-                    "\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n" + (head ? "" : body));
+                    "\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n" +
+                    (head ? "" : body));
   };
   if (method != "GET" && method != "HEAD") {
     reply("405 Method Not Allowed", "text/plain", "only GET and HEAD\n", false);

@@ -91,6 +91,29 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"border_pixels", s.border_pixels}});
   }
   j["silhouettes"] = sil;
+  json cams = json::array();
+  for (size_t i = 0; i < r.cameras.size(); ++i) {
+    const camera::Camera& c = r.cameras[i];
+    json K = json::array(), d = json::array();
+    for (int row = 0; row < 3; ++row)
+      for (int col = 0; col < 3; ++col) K.push_back(c.K(row, col));
+    for (int k = 0; k < 5; ++k) d.push_back(c.distortion[k]);
+    const Eigen::Quaterniond& q = c.T_world_cam.rotation;
+    cams.push_back({{"view", i < r.view_names.size() ? r.view_names[i] : std::to_string(i)},
+                    {"width", c.width},
+                    {"height", c.height},
+                    {"K", K},
+                    {"distortion", d},
+                    {"T_world_cam",
+                     {{"translation", Vec(c.T_world_cam.translation)},
+                      {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}}}});
+  }
+  j["cameras"] = cams;
+  j["support_plane"] = nullptr;
+  if (r.support_plane) {
+    const Eigen::Vector4d& sp = *r.support_plane;
+    j["support_plane"] = {sp[0], sp[1], sp[2], sp[3]};
+  }
   if (r.preshape) {
     const auto& p = *r.preshape;
     json axes = json::array();

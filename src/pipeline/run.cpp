@@ -99,16 +99,20 @@ void DrawFigures(RunResult& r, const hand::HandModel* hand) {
   mesh::TriangleMesh hand_surface;
   if (pl.hand && hand) {
     // The hand at the grasp, seen three-quarters from the side so that it does not hide the
-    // contacts: half from the palm's side, half across it.
+    // contacts.
     const grasp::HandCheck& h = *pl.hand;
     n = -(h.T_world_palm.linear() * hand->palm_normal);
     std::vector<Eigen::VectorXd> q(hand->size());
-    for (size_t i = 0; i < h.fingers.size() && i < h.q.size(); ++i)
-      q[static_cast<size_t>(h.fingers[i])] = h.q[i];
+    // Each finger at its contact (h.q is the floating point's configuration, delta_f out).
+    for (size_t i = 0; i < h.fingers.size() && i < h.q.size(); ++i) {
+      const bool at_contact = i < h.closing.size() && h.closing[i].contact_reached;
+      q[static_cast<size_t>(h.fingers[i])] = at_contact ? h.closing[i].q_contact : h.q[i];
+    }
     hand_surface = viz::HandSurface(*hand, viz::HandPieces(*hand), h.T_world_palm, q);
     Eigen::Vector3d across = n.cross(Eigen::Vector3d::UnitZ());
     if (across.norm() < 0.3) across = n.cross(Eigen::Vector3d::UnitX());
-    n = 0.6 * n.normalized() + 1.2 * across.normalized();
+    // A side view: across the palm's normal, a little from the palm's side, a little from above.
+    n = 0.5 * n.normalized() + across.normalized() - 0.5 * Eigen::Vector3d::UnitZ();
     for (const auto& v : hand_surface.vertices) radius = std::max(radius, 0.8 * (v - com).norm());
   }
   const camera::Camera cam =
@@ -336,7 +340,11 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   r.source = views.source;
   r.truth_known = scene.truth.has_value();
   if (scene.truth) r.object = scene.truth->mesh;
-  for (const auto& v : views.views) r.view_names.push_back(v.name);
+  r.support_plane = views.support_plane;
+  for (const auto& v : views.views) {
+    r.view_names.push_back(v.name);
+    r.cameras.push_back(v.camera);
+  }
   const mesh::TriangleMesh* truth = scene.truth ? &scene.truth->mesh : nullptr;
   auto finish = [&]() {
     if (options.outputs.figures) {

@@ -77,7 +77,8 @@ std::vector<Isometry3d> PieceFrames(const hand::HandModel& hand,
     if (p.finger < 0 || p.link < 0) {
       out.push_back(T_world_palm);
     } else {
-      out.push_back(T_world_palm * links[static_cast<size_t>(p.finger)][static_cast<size_t>(p.link)]);
+      out.push_back(T_world_palm *
+                    links[static_cast<size_t>(p.finger)][static_cast<size_t>(p.link)]);
     }
   }
   return out;

@@ -128,8 +128,7 @@ void WriteFile(const fs::path& path, const std::string& text) {
 }
 
 // The frustum of a camera: its centre and the four image corners at `depth` metres in front.
-json Frustum(const camera::View& v, double depth) {
-  const camera::Camera& c = v.camera;
+json Frustum(const std::string& name, const camera::Camera& c, double depth) {
   json corners = json::array();
   const Eigen::Matrix3d Kinv = c.K.inverse();
   const double w = c.width - 0.5, h = c.height - 0.5;
@@ -140,7 +139,7 @@ json Frustum(const camera::View& v, double depth) {
   }
   json centre = json::array();
   Append(centre, c.Centre());
-  return {{"name", v.name}, {"centre", centre}, {"corners", corners}};
+  return {{"name", name}, {"centre", centre}, {"corners", corners}};
 }
 
 }  // namespace
@@ -154,7 +153,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
     core::ThrowIo(rfile, "no such file: not a run folder (visgrasp run --out DIR writes one)");
   const json r = ReadJson(result_path);
   if (!r.is_object() || r.value("format", "") != "visgrasp.result/1")
-    core::ThrowInvalid(rfile, "format", r.is_object() ? r.value("format", "missing") : "not an object",
+    core::ThrowInvalid(rfile, "format",
+                       r.is_object() ? r.value("format", "missing") : "not an object",
                        "expected visgrasp.result/1");
   ViewerReport report;
   json scene = {{"format", "visgrasp.viewer/1"},
@@ -166,7 +166,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
   auto file_of = [&](const char* role) -> std::optional<fs::path> {
     const json* f = Child(files, role);
     if (f == nullptr) return std::nullopt;
-    if (!f->is_string()) core::ThrowInvalid(rfile, std::string("files.") + role, f->dump(), "expected a file name");
+    if (!f->is_string())
+      core::ThrowInvalid(rfile, std::string("files.") + role, f->dump(), "expected a file name");
     const fs::path p = run / f->get<std::string>();
     if (!fs::exists(p, ec))
       core::ThrowIo(p.string(), std::string("missing (result.json's files.") + role + " names it)");
@@ -191,7 +192,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
   if (surfaces.empty()) {
     if (const auto p = file_of("reconstruction")) {
       const json* steps = Child(Child(&r, "reconstruction"), "steps");
-      surfaces.emplace_back(steps != nullptr && steps->is_number_integer() ? steps->get<int>() : -1, *p);
+      surfaces.emplace_back(steps != nullptr && steps->is_number_integer() ? steps->get<int>() : -1,
+                            *p);
     }
   }
   json snaps = json::array();
@@ -231,7 +233,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       const std::string f = "grasp.contacts[" + std::to_string(i) + "]";
       const json* p = Child(&cs[i], "position");
       const json* n = Child(&cs[i], "normal");
-      if (p == nullptr || n == nullptr) core::ThrowInvalid(rfile, f, cs[i].dump(), "expected {position, normal}");
+      if (p == nullptr || n == nullptr)
+        core::ThrowInvalid(rfile, f, cs[i].dump(), "expected {position, normal}");
       Append(contacts, Vec(*p, rfile, f + ".position"));
       const Vector3d nn = Vec(*n, rfile, f + ".normal");
       Append(normals, nn.normalized());
@@ -251,13 +254,15 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
     json traces = json::array();
     if (const json* fp = Child(g, "floating_points"); fp != nullptr && fp->is_array())
       for (size_t i = 0; i < fp->size(); ++i)
-        traces.push_back(Polyline((*fp)[i], rfile, "grasp.floating_points[" + std::to_string(i) + "]"));
+        traces.push_back(
+            Polyline((*fp)[i], rfile, "grasp.floating_points[" + std::to_string(i) + "]"));
     grasp["traces"] = traces;
     json approach = json::array();
     if (const json* hf = Child(Child(g, "hand"), "fingers"); hf != nullptr && hf->is_array())
       for (size_t i = 0; i < hf->size(); ++i)
         if (const json* path = Child(Child(&(*hf)[i], "closing"), "path"))
-          approach.push_back(Polyline(*path, rfile, "grasp.hand.fingers[" + std::to_string(i) + "].closing.path"));
+          approach.push_back(
+              Polyline(*path, rfile, "grasp.hand.fingers[" + std::to_string(i) + "].closing.path"));
     grasp["approach"] = approach;
     json true_contacts = json::array();
     if (const json* tc = Child(truth, "contacts"); tc != nullptr && tc->is_array())
@@ -265,7 +270,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
         const json* p = Child(&(*tc)[i], "position");
         if (p == nullptr) continue;
         json q = json::array();
-        Append(q, Vec(*p, rfile, "evaluation.true_object.contacts[" + std::to_string(i) + "].position"));
+        Append(q, Vec(*p, rfile,
+                      "evaluation.true_object.contacts[" + std::to_string(i) + "].position"));
         true_contacts.push_back({{"position", q}, {"hit", (*tc)[i].value("hit", false)}});
       }
     grasp["true_contacts"] = true_contacts;
@@ -274,30 +280,63 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
     scene["grasp"] = grasp;
   }
 
-  // The cameras: the run folder's views.yaml, else the run's source when it is still there.
+  // The cameras: result.json's (every run since the viewer came), else the run folder's
+  // views.yaml, else the run's source when it is still there.
   scene["cameras"] = json::array();
   scene["cameras_note"] = "";
   {
+    const double depth = std::max(0.25 * radius, 0.02);
+    const json* cams = Child(&r, "cameras");
     std::optional<camera::ViewSet> views;
     camera::ReadViewsOptions vo;
     vo.load_images = vo.load_masks = false;
     const std::string source = r.value("source", "");
-    if (fs::is_regular_file(run / "views.yaml", ec)) {
+    if (cams != nullptr && cams->is_array() && !cams->empty()) {
+      for (size_t i = 0; i < cams->size(); ++i) {
+        const json& c = (*cams)[i];
+        const std::string f = "cameras[" + std::to_string(i) + "]";
+        camera::Camera cam;
+        const json* K = Child(&c, "K");
+        const json* T = Child(&c, "T_world_cam");
+        if (K == nullptr || T == nullptr)
+          core::ThrowInvalid(rfile, f, c.dump().substr(0, 80), "expected K and T_world_cam");
+        const std::vector<double> k = Numbers(*K, rfile, f + ".K");
+        if (k.size() != 9 || !(k[0] > 0) || !(k[4] > 0))
+          core::ThrowInvalid(rfile, f + ".K", K->dump(),
+                             "expected 9 numbers with positive focal lengths");
+        cam.K = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
+        cam.width = c.value("width", 0);
+        cam.height = c.value("height", 0);
+        if (cam.width <= 0 || cam.height <= 0)
+          core::ThrowInvalid(rfile, f + ".width",
+                             std::to_string(cam.width) + " x " + std::to_string(cam.height),
+                             "expected a positive image size");
+        cam.T_world_cam = camera::Pose::FromIsometry(PoseOf(*T, rfile, f + ".T_world_cam"));
+        scene["cameras"].push_back(Frustum(c.value("view", std::to_string(i)), cam, depth));
+      }
+      report.cameras = static_cast<int>(cams->size());
+    } else if (fs::is_regular_file(run / "views.yaml", ec)) {
       views = camera::ReadViewSet((run / "views.yaml").string(), vo);
     } else if (!source.empty() && fs::exists(source, ec)) {
       views = camera::ReadViewSet(source, vo);
     } else {
-      scene["cameras_note"] = "no views.yaml in the run folder, and the source (" + source +
-                              ") is not a view set here";
+      scene["cameras_note"] =
+          "cameras unknown: result.json has none, the run folder no views.yaml, "
+          "and the source (" +
+          source + ") is not a view set here";
     }
     if (views) {
-      double depth = 0.25 * std::max(radius, 0.02);
-      for (const auto& v : views->views) scene["cameras"].push_back(Frustum(v, std::max(depth, 0.02)));
-      if (views->support_plane) {
-        scene["support_plane"] = {views->support_plane->x(), views->support_plane->y(),
-                                  views->support_plane->z(), views->support_plane->w()};
-      }
+      for (const auto& v : views->views)
+        scene["cameras"].push_back(Frustum(v.name, v.camera, depth));
       report.cameras = static_cast<int>(views->views.size());
+    }
+    // The table: the views' support plane, else z = 0 for a simulated scene.
+    if (views && views->support_plane) {
+      scene["support_plane"] = {views->support_plane->x(), views->support_plane->y(),
+                                views->support_plane->z(), views->support_plane->w()};
+    } else if (const json* sp = Child(&r, "support_plane");
+               sp != nullptr && sp->is_array() && sp->size() == 4) {
+      scene["support_plane"] = *sp;
     }
   }
 
@@ -309,13 +348,16 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
     if (name.empty()) {
       const json* u = Child(gh, "urdf");
       if (u == nullptr || !u->is_string())
-        core::ThrowInvalid(rfile, "grasp.hand.urdf", "missing", "give the hand (visgrasp view --hand)");
+        core::ThrowInvalid(rfile, "grasp.hand.urdf", "missing",
+                           "give the hand (visgrasp view --hand)");
       name = u->get<std::string>();
     }
     const hand::HandModel hand = hand::LoadHandByName(name);
-    if (const json* hn = Child(gh, "name"); hn != nullptr && hn->is_string() && hn->get<std::string>() != hand.name)
-      core::ThrowInvalid(rfile, "grasp.hand.name", hn->get<std::string>(),
-                         "the run was planned with another hand than " + name + " (" + hand.name + ")");
+    if (const json* hn = Child(gh, "name");
+        hn != nullptr && hn->is_string() && hn->get<std::string>() != hand.name)
+      core::ThrowInvalid(
+          rfile, "grasp.hand.name", hn->get<std::string>(),
+          "the run was planned with another hand than " + name + " (" + hand.name + ")");
     const std::vector<HandPiece> pieces = HandPieces(hand);
     std::vector<double> piece_radius;  // of each piece about its frame's origin
     for (const auto& p : pieces) {
@@ -329,8 +371,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       json m = MeshJson(p.mesh);
       m["finger"] = p.finger;
       m["link"] = p.link;
-      m["label"] = p.finger < 0 ? std::string("palm")
-                                : hand.fingers[static_cast<size_t>(p.finger)].name;
+      m["label"] =
+          p.finger < 0 ? std::string("palm") : hand.fingers[static_cast<size_t>(p.finger)].name;
       pj.push_back(std::move(m));
     }
     hj["pieces"] = pj;
@@ -360,13 +402,15 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       const json* wrist = Child(&t, "wrist");
       if (names == nullptr || points == nullptr || wrist == nullptr || !points->is_array() ||
           !wrist->is_array() || wrist->size() != points->size())
-        core::ThrowInvalid(tfile, "points", "", "expected joint_names, points and one wrist pose per point");
+        core::ThrowInvalid(tfile, "points", "",
+                           "expected joint_names, points and one wrist pose per point");
       // Each named joint's finger and index among that finger's independent joints.
       std::map<std::string, std::pair<int, int>> where;
       for (size_t f = 0; f < hand.fingers.size(); ++f) {
         const hand::Finger& finger = hand.fingers[f];
         for (size_t i = 0; i < finger.independent.size(); ++i)
-          where[finger.joints[static_cast<size_t>(finger.independent[i])].name] = {static_cast<int>(f), static_cast<int>(i)};
+          where[finger.joints[static_cast<size_t>(finger.independent[i])].name] = {
+              static_cast<int>(f), static_cast<int>(i)};
       }
       std::vector<std::pair<int, int>> slot;
       for (const auto& n : *names) {
@@ -381,7 +425,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       for (size_t k = 0; k < points->size(); ++k) {
         const std::string f = "points[" + std::to_string(k) + "]";
         const json* pos = Child(&(*points)[k], "positions");
-        if (pos == nullptr) core::ThrowInvalid(tfile, f + ".positions", "missing", "expected joint positions");
+        if (pos == nullptr)
+          core::ThrowInvalid(tfile, f + ".positions", "missing", "expected joint positions");
         const std::vector<double> v = Numbers(*pos, tfile, f + ".positions");
         if (v.size() != slot.size())
           core::ThrowInvalid(tfile, f + ".positions", std::to_string(v.size()) + " values",
@@ -389,7 +434,8 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
         std::vector<Eigen::VectorXd> q(hand.fingers.size());
         for (size_t f2 = 0; f2 < hand.fingers.size(); ++f2)
           if (used[f2]) q[f2] = hand.fingers[f2].MidRange();
-        for (size_t j = 0; j < v.size(); ++j) q[static_cast<size_t>(slot[j].first)][slot[j].second] = v[j];
+        for (size_t j = 0; j < v.size(); ++j)
+          q[static_cast<size_t>(slot[j].first)][slot[j].second] = v[j];
         const json* tt = Child(&(*points)[k], "time_from_start");
         add_frame(tt != nullptr && tt->is_number() ? tt->get<double>() : 0.0,
                   PoseOf((*wrist)[k], tfile, "wrist[" + std::to_string(k) + "]"), q);
@@ -406,14 +452,22 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
         const json* jp = Child(&fingers[i], "joint_positions");
         if (fi == nullptr || !fi->is_number_integer() || fi->get<int>() < 0 ||
             fi->get<int>() >= static_cast<int>(hand.size()))
-          core::ThrowInvalid(rfile, f + ".finger", fi ? fi->dump() : "missing", "not a finger of " + hand.source);
+          core::ThrowInvalid(rfile, f + ".finger", fi ? fi->dump() : "missing",
+                             "not a finger of " + hand.source);
+        // At the contact (closing.q_contact) when the finger reaches it, else at its floating
+        // point (joint_positions, delta_f out along the normal).
+        const json* qc = Child(Child(&fingers[i], "closing"), "q_contact");
+        const bool at_contact = qc != nullptr && qc->is_array() && !qc->empty();
+        if (at_contact) jp = qc;
         if (jp == nullptr) continue;
-        const std::vector<double> v = Numbers(*jp, rfile, f + ".joint_positions");
+        const std::string qfield = f + (at_contact ? ".closing.q_contact" : ".joint_positions");
+        const std::vector<double> v = Numbers(*jp, rfile, qfield);
         const hand::Finger& finger = hand.fingers[static_cast<size_t>(fi->get<int>())];
         if (static_cast<int>(v.size()) != finger.dofs())
-          core::ThrowInvalid(rfile, f + ".joint_positions", std::to_string(v.size()) + " values",
+          core::ThrowInvalid(rfile, qfield, std::to_string(v.size()) + " values",
                              "expected " + std::to_string(finger.dofs()) + " for " + finger.name);
-        q[static_cast<size_t>(fi->get<int>())] = Eigen::Map<const Eigen::VectorXd>(v.data(), finger.dofs());
+        q[static_cast<size_t>(fi->get<int>())] =
+            Eigen::Map<const Eigen::VectorXd>(v.data(), finger.dofs());
       }
       add_frame(0.0, PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose"), q);
     }

@@ -605,5 +605,81 @@ TEST(Cli, BadConfigFilesExitTwoNamingTheFile) {
   EXPECT_FALSE(fs::exists(dir + "/o/result.json"));
 }
 
+// visgrasp view of a plan (no trajectory: the hand drawn once, at the grasp): the page's files,
+// and scene.js's hand placed as the plan's check places it: each finger at its contact
+// (closing.q_contact), so each contact is the centre of a tip sphere (radial3's tip point), to
+// the contact's IK residual (0.1 mm) and the page's rounding (0.01 mm).
+TEST(Cli, ViewWritesThePageOfAPlanAndBadRunFoldersExitTwo) {
+  const std::string dir = testing::TempDir("cli_view");
+  const Outcome plan =
+      RunCli("plan --object sphere --num-views 6 --hand radial3 --quiet --out " + dir + "/p");
+  ASSERT_EQ(plan.code, 0) << plan.out;
+  const Outcome view = RunCli("view " + dir + "/p");
+  ASSERT_EQ(view.code, 0) << view.out;
+  EXPECT_NE(view.out.find("hand 13 pieces over 1 frame, 6 cameras"), std::string::npos) << view.out;
+  for (const char* f : {"index.html", "viewer.js", "three.min.js", "scene.js"})
+    EXPECT_TRUE(fs::is_regular_file(dir + "/p/viewer/" + f)) << f;
+  const std::string script = Slurp(dir + "/p/viewer/scene.js");
+  const std::string prefix = "window.visgraspScene = ";
+  ASSERT_EQ(script.rfind(prefix, 0), 0u);
+  const nlohmann::json s =
+      nlohmann::json::parse(script.substr(prefix.size(), script.size() - prefix.size() - 2));
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
+  EXPECT_EQ(s["format"], "visgrasp.viewer/1");
+  EXPECT_EQ(s["cameras"].size(), 6u);
+  EXPECT_EQ(s["hand"]["frames"].size(), 1u);
+  EXPECT_TRUE(s["object"].is_object());
+  const auto& pieces = s["hand"]["pieces"];
+  const auto& m = s["hand"]["frames"][0]["m"];
+  ASSERT_EQ(m.size(), 12 * pieces.size());
+  const auto& contacts = r["grasp"]["contacts"];
+  for (size_t c = 0; c < contacts.size(); ++c) {
+    const Eigen::Vector3d p(contacts[c]["position"][0], contacts[c]["position"][1],
+                            contacts[c]["position"][2]);
+    double nearest = 1e9;  // the nearest piece's centroid (a sphere's centre)
+    for (size_t k = 0; k < pieces.size(); ++k) {
+      Eigen::Matrix<double, 3, 4> T;
+      for (int i = 0; i < 12; ++i) T(i / 4, i % 4) = m[12 * k + static_cast<size_t>(i)];
+      const auto& v = pieces[k]["positions"];
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i + 2 < v.size(); i += 3)
+        centroid += Eigen::Vector3d(v[i], v[i + 1], v[i + 2]);
+      centroid /= static_cast<double>(v.size() / 3);
+      nearest = std::min(nearest, (T * centroid.homogeneous() - p).norm());
+    }
+    EXPECT_LT(nearest, 1e-4 + 1e-5) << "contact " << c;
+  }
+
+  // Bad run folders: one line naming the file, exit 2, no viewer folder.
+  fs::create_directories(dir + "/empty");
+  fs::create_directories(dir + "/corrupt");
+  { std::ofstream(dir + "/corrupt/result.json") << "{\"format\": \"visgrasp.result/1\", "; }
+  fs::create_directories(dir + "/nohand");
+  {
+    nlohmann::json j = r;
+    j["grasp"]["hand"]["urdf"] = dir + "/gone.urdf";
+    j["files"].erase("snapshots");
+    std::ofstream(dir + "/nohand/result.json") << j.dump();
+    fs::copy(dir + "/p/reconstruction.ply", dir + "/nohand/reconstruction.ply");
+    fs::copy(dir + "/p/object.ply", dir + "/nohand/object.ply");
+  }
+  struct Case {
+    std::string args, expect, folder;
+  };
+  const Case cases[] = {
+      {"view " + dir + "/empty", dir + "/empty/result.json: no such file", dir + "/empty"},
+      {"view " + dir + "/corrupt", dir + "/corrupt/result.json", dir + "/corrupt"},
+      {"view " + dir + "/nohand", dir + "/gone.urdf", dir + "/nohand"},
+      {"view " + dir + "/p --serve 70000", "--serve", ""},
+  };
+  for (const Case& c : cases) {
+    const Outcome o = RunCli(c.args);
+    EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << c.args << "\n" << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << c.args << "\n" << o.out;
+    if (!c.folder.empty()) EXPECT_FALSE(fs::exists(c.folder + "/viewer")) << c.args;
+  }
+}
+
 }  // namespace
 }  // namespace visgrasp

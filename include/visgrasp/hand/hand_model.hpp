@@ -166,7 +166,8 @@ HandModel LoadHandFromString(const std::string& urdf_xml, const std::string& sou
 /// Points on a collision shape's surface in its link (or palm) frame: a mesh's hull vertices; a
 /// sphere's, cylinder's or box's surface on a grid of about `spacing` m (corners and edges
 /// included). Their convex hull is the shape (all four kinds are convex).
-std::vector<Eigen::Vector3d> ShapeSurfacePoints(const CollisionShape& shape, double spacing = 0.003);
+std::vector<Eigen::Vector3d> ShapeSurfacePoints(const CollisionShape& shape,
+                                                double spacing = 0.003);
 
 /// A shipped hand name ("radial3", "radial4") or a URDF file. Shipped hands are looked up in the
 /// data folder (VISGRASP_DATA_DIR, or the source tree's data/).

@@ -120,6 +120,8 @@ struct RunResult {
   std::string source;  ///< the views' folder or the object
   bool truth_known = false;
   std::vector<std::string> view_names;
+  std::vector<camera::Camera> cameras;           ///< per view, as calibrated
+  std::optional<Eigen::Vector4d> support_plane;  ///< the views' table (camera::ViewSet), if known
   std::vector<vision::Silhouette> silhouettes;
   std::optional<recon::PreshapeResult> preshape;
   std::optional<recon::ReconstructionResult> reconstruction;
