@@ -66,7 +66,8 @@ if(VISGRASP_BUILD_PYTHON)
 endif()
 
 # The browser viewer in Debian's headless chromium, driven by playwright-core from build/web
-# (docs/viewer.md): skipped (exit 77) when chromium or the npm packages are absent.
+# (docs/viewer.md), and the GLB scene checked by the Khronos validator (npm gltf-validator):
+# skipped (exit 77) when chromium or the npm packages are absent.
 find_program(VISGRASP_NODE node)
 if(VISGRASP_NODE)
   add_test(NAME Viewer.HeadlessChromium
@@ -74,6 +75,10 @@ if(VISGRASP_NODE)
       $<TARGET_FILE:visgrasp_cli> ${VISGRASP_WEB_DIR} ${CMAKE_CURRENT_BINARY_DIR}/viewer_test
       ${CMAKE_CURRENT_BINARY_DIR}/viewer_test_screenshot.png)
   set_tests_properties(Viewer.HeadlessChromium PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  add_test(NAME Formats.GlbIsValidGltf
+    COMMAND ${VISGRASP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/glb_test.mjs
+      $<TARGET_FILE:visgrasp_cli> ${VISGRASP_WEB_DIR} ${CMAKE_CURRENT_BINARY_DIR}/glb_test)
+  set_tests_properties(Formats.GlbIsValidGltf PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 else()
   message(STATUS "node not found: the browser viewer's test (Viewer.HeadlessChromium) is not registered")
 endif()

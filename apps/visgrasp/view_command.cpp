@@ -1,4 +1,5 @@
-// visgrasp view RUN_DIR [--hand H] [--serve PORT]: writes RUN_DIR/viewer/ (viz::WriteViewer) and,
+// visgrasp view RUN_DIR [--hand H] [--glb FILE] [--serve PORT]: writes RUN_DIR/viewer/
+// (viz::WriteViewer), with --glb also a GLB scene (viz::WriteGlb), and,
 // with --serve, serves that folder on 127.0.0.1 until interrupted (a minimal static HTTP/1.0
 // server: GET and HEAD of the folder's own files, nothing else).
 #include <arpa/inet.h>
@@ -127,6 +128,7 @@ Command AddViewCommand(CLI::App& app, const Globals& g) {
     std::string dir;
     viz::ViewerOptions options;
     int port = -1;
+    std::string glb;
   };
   auto f = std::make_shared<Flags>();
   auto* cmd = app.add_subcommand(
@@ -138,10 +140,17 @@ Command AddViewCommand(CLI::App& app, const Globals& g) {
   cmd->add_option("--hand", f->options.hand,
                   "the hand's URDF or a shipped name, when result.json's grasp.hand.urdf is not "
                   "where it was");
+  cmd->add_option("--glb", f->glb,
+                  "also write the run as one binary glTF 2.0 file (object, reconstruction, the "
+                  "hand at the grasp, contacts; y up; docs/formats.md)");
   cmd->add_option("--serve", f->port,
                   "serve the page on http://127.0.0.1:PORT/ until Ctrl-C (0: any free port)")
       ->check(CLI::Range(0, 65535));
   return {cmd, [f, &g] {
+            if (!f->glb.empty()) {
+              viz::WriteGlb(f->dir, f->glb, f->options);
+              if (!g.quiet) std::printf("GLB scene: %s\n", f->glb.c_str());
+            }
             const viz::ViewerReport r = viz::WriteViewer(f->dir, f->options);
             if (!g.quiet) {
               std::printf(

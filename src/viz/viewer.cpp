@@ -1,5 +1,9 @@
 #include "visgrasp/viz/viewer.hpp"
 
+#include <assimp/Exporter.hpp>
+#include <assimp/material.h>
+#include <assimp/scene.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -13,6 +17,7 @@
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/hand_model.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/recon/preshape.hpp"
 #include "visgrasp/viz/hand_mesh.hpp"
 
 namespace visgrasp::viz {
@@ -142,9 +147,8 @@ json Frustum(const std::string& name, const camera::Camera& c, double depth) {
   return {{"name", name}, {"centre", centre}, {"corners", corners}};
 }
 
-}  // namespace
-
-ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& options) {
+// The run as the page's scene (scene.js's object; docs/viewer.md), everything read and checked.
+json BuildScene(const std::string& run_dir, const ViewerOptions& options, ViewerReport& report) {
   const fs::path run(run_dir);
   const fs::path result_path = run / "result.json";
   const std::string rfile = result_path.string();
@@ -156,7 +160,6 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
     core::ThrowInvalid(rfile, "format",
                        r.is_object() ? r.value("format", "missing") : "not an object",
                        "expected visgrasp.result/1");
-  ViewerReport report;
   json scene = {{"format", "visgrasp.viewer/1"},
                 {"title", fs::weakly_canonical(run, ec).filename().string()},
                 {"status", r.value("status", "")},
@@ -393,8 +396,40 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       }
       frames.push_back({{"t", t}, {"m", m}});
     };
+    {
+      // At the grasp (the GLB scene's hand, and the page's when there is no trajectory): each
+      // contact's finger at its contact.
+      const json& fingers = *Child(gh, "fingers");
+      std::vector<Eigen::VectorXd> q(hand.fingers.size());
+      for (size_t i = 0; i < fingers.size(); ++i) {
+        const std::string f = "grasp.hand.fingers[" + std::to_string(i) + "]";
+        const json* fi = Child(&fingers[i], "finger");
+        const json* jp = Child(&fingers[i], "joint_positions");
+        if (fi == nullptr || !fi->is_number_integer() || fi->get<int>() < 0 ||
+            fi->get<int>() >= static_cast<int>(hand.size()))
+          core::ThrowInvalid(rfile, f + ".finger", fi ? fi->dump() : "missing",
+                             "not a finger of " + hand.source);
+        // At the contact (closing.q_contact) when the finger reaches it, else at its floating
+        // point (joint_positions, delta_f out along the normal).
+        const json* qc = Child(Child(&fingers[i], "closing"), "q_contact");
+        const bool at_contact = qc != nullptr && qc->is_array() && !qc->empty();
+        if (at_contact) jp = qc;
+        if (jp == nullptr) continue;
+        const std::string qfield = f + (at_contact ? ".closing.q_contact" : ".joint_positions");
+        const std::vector<double> v = Numbers(*jp, rfile, qfield);
+        const hand::Finger& finger = hand.fingers[static_cast<size_t>(fi->get<int>())];
+        if (static_cast<int>(v.size()) != finger.dofs())
+          core::ThrowInvalid(rfile, qfield, std::to_string(v.size()) + " values",
+                             "expected " + std::to_string(finger.dofs()) + " for " + finger.name);
+        q[static_cast<size_t>(fi->get<int>())] =
+            Eigen::Map<const Eigen::VectorXd>(v.data(), finger.dofs());
+      }
+      add_frame(0.0, PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose"), q);
+    }
+    hj["at_grasp"] = frames.back()["m"];
     std::optional<fs::path> traj_path = file_of("trajectory");
     if (traj_path) {
+      frames.clear();  // the trajectory's frames instead
       const std::string tfile = traj_path->string();
       const json t = ReadJson(*traj_path);
       const json* names = Child(&t, "joint_names");
@@ -442,34 +477,6 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
       }
       hj["approach_start_s"] = t.value("approach_start_s", 0.0);
       hj["guarded_close_start_s"] = t.value("guarded_close_start_s", 0.0);
-    } else {
-      // At the grasp: each contact's finger at its joint positions.
-      const json& fingers = *Child(gh, "fingers");
-      std::vector<Eigen::VectorXd> q(hand.fingers.size());
-      for (size_t i = 0; i < fingers.size(); ++i) {
-        const std::string f = "grasp.hand.fingers[" + std::to_string(i) + "]";
-        const json* fi = Child(&fingers[i], "finger");
-        const json* jp = Child(&fingers[i], "joint_positions");
-        if (fi == nullptr || !fi->is_number_integer() || fi->get<int>() < 0 ||
-            fi->get<int>() >= static_cast<int>(hand.size()))
-          core::ThrowInvalid(rfile, f + ".finger", fi ? fi->dump() : "missing",
-                             "not a finger of " + hand.source);
-        // At the contact (closing.q_contact) when the finger reaches it, else at its floating
-        // point (joint_positions, delta_f out along the normal).
-        const json* qc = Child(Child(&fingers[i], "closing"), "q_contact");
-        const bool at_contact = qc != nullptr && qc->is_array() && !qc->empty();
-        if (at_contact) jp = qc;
-        if (jp == nullptr) continue;
-        const std::string qfield = f + (at_contact ? ".closing.q_contact" : ".joint_positions");
-        const std::vector<double> v = Numbers(*jp, rfile, qfield);
-        const hand::Finger& finger = hand.fingers[static_cast<size_t>(fi->get<int>())];
-        if (static_cast<int>(v.size()) != finger.dofs())
-          core::ThrowInvalid(rfile, qfield, std::to_string(v.size()) + " values",
-                             "expected " + std::to_string(finger.dofs()) + " for " + finger.name);
-        q[static_cast<size_t>(fi->get<int>())] =
-            Eigen::Map<const Eigen::VectorXd>(v.data(), finger.dofs());
-      }
-      add_frame(0.0, PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose"), q);
     }
     hj["frames"] = frames;
     report.frames = static_cast<int>(frames.size());
@@ -480,8 +487,17 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
   Append(target, centre);
   scene["view"] = {{"target", target}, {"radius", Round(std::max(radius, 0.01))}};
 
+  return scene;
+}
+
+}  // namespace
+
+ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& options) {
+  ViewerReport report;
+  const json scene = BuildScene(run_dir, options, report);
   // Everything read: write the page.
-  const fs::path out = run / "viewer";
+  std::error_code ec;
+  const fs::path out = fs::path(run_dir) / "viewer";
   fs::create_directories(out, ec);
   if (ec) core::ThrowIo(out.string(), "cannot create the folder: " + ec.message());
   const std::string script = "window.visgraspScene = " + scene.dump() + ";\n";
@@ -491,6 +507,144 @@ ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& option
   WriteFile(out / "index.html", ViewerHtml());
   report.index = (out / "index.html").string();
   report.scene_bytes = script.size();
+  return report;
+}
+
+namespace {
+
+// A mesh from scene.js's flat lists (positions, indices), with smooth normals.
+aiMesh* GlbMesh(const json& positions, const json& indices, unsigned material) {
+  mesh::TriangleMesh m;
+  for (size_t i = 0; i + 2 < positions.size(); i += 3)
+    m.vertices.emplace_back(positions[i].get<double>(), positions[i + 1].get<double>(),
+                            positions[i + 2].get<double>());
+  for (size_t i = 0; i + 2 < indices.size(); i += 3)
+    m.triangles.emplace_back(indices[i].get<int>(), indices[i + 1].get<int>(),
+                             indices[i + 2].get<int>());
+  mesh::ComputeVertexNormals(m);
+  auto* out = new aiMesh;
+  out->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+  out->mMaterialIndex = material;
+  out->mNumVertices = static_cast<unsigned>(m.vertices.size());
+  out->mVertices = new aiVector3D[out->mNumVertices];
+  out->mNormals = new aiVector3D[out->mNumVertices];
+  for (unsigned i = 0; i < out->mNumVertices; ++i) {
+    const Vector3d& v = m.vertices[i];
+    const Vector3d& n = m.vertex_normals[i];
+    out->mVertices[i] = aiVector3D(static_cast<ai_real>(v.x()), static_cast<ai_real>(v.y()),
+                                   static_cast<ai_real>(v.z()));
+    out->mNormals[i] = aiVector3D(static_cast<ai_real>(n.x()), static_cast<ai_real>(n.y()),
+                                  static_cast<ai_real>(n.z()));
+  }
+  out->mNumFaces = static_cast<unsigned>(m.triangles.size());
+  out->mFaces = new aiFace[out->mNumFaces];
+  for (unsigned i = 0; i < out->mNumFaces; ++i) {
+    aiFace& f = out->mFaces[i];
+    f.mNumIndices = 3;
+    f.mIndices = new unsigned[3];
+    for (int k = 0; k < 3; ++k) f.mIndices[k] = static_cast<unsigned>(m.triangles[i][k]);
+  }
+  return out;
+}
+
+aiMaterial* GlbMaterial(const char* name, float r, float g, float b) {
+  auto* m = new aiMaterial;
+  const aiString n(name);
+  m->AddProperty(&n, AI_MATKEY_NAME);
+  const aiColor4D c(r, g, b, 1.0f);
+  m->AddProperty(&c, 1, AI_MATKEY_BASE_COLOR);
+  m->AddProperty(&c, 1, AI_MATKEY_COLOR_DIFFUSE);
+  const float metallic = 0.0f, roughness = 0.8f;
+  m->AddProperty(&metallic, 1, AI_MATKEY_METALLIC_FACTOR);
+  m->AddProperty(&roughness, 1, AI_MATKEY_ROUGHNESS_FACTOR);
+  return m;
+}
+
+}  // namespace
+
+ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
+                      const ViewerOptions& options) {
+  ViewerReport report;
+  const json s = BuildScene(run_dir, options, report);
+  enum : unsigned { kObject, kSurface, kHand, kContact, kMaterials };
+  aiScene scene;
+  scene.mNumMaterials = kMaterials;
+  scene.mMaterials = new aiMaterial*[kMaterials];
+  scene.mMaterials[kObject] = GlbMaterial("true object", 0.7f, 0.7f, 0.7f);
+  scene.mMaterials[kSurface] = GlbMaterial("reconstruction", 0.31f, 0.55f, 0.95f);
+  scene.mMaterials[kHand] = GlbMaterial("hand", 0.85f, 0.65f, 0.45f);
+  scene.mMaterials[kContact] = GlbMaterial("contact", 1.0f, 0.0f, 0.0f);
+  std::vector<aiMesh*> meshes;
+  std::vector<aiNode*> children;
+  auto node = [&](const std::string& name, aiMesh* m, const Isometry3d& T) {
+    auto* n = new aiNode(name);
+    if (m != nullptr) {
+      n->mNumMeshes = 1;
+      n->mMeshes = new unsigned[1]{static_cast<unsigned>(meshes.size())};
+      meshes.push_back(m);
+    }
+    const Eigen::Matrix4d M = T.matrix();
+    n->mTransformation = aiMatrix4x4(
+        static_cast<ai_real>(M(0, 0)), static_cast<ai_real>(M(0, 1)), static_cast<ai_real>(M(0, 2)),
+        static_cast<ai_real>(M(0, 3)), static_cast<ai_real>(M(1, 0)), static_cast<ai_real>(M(1, 1)),
+        static_cast<ai_real>(M(1, 2)), static_cast<ai_real>(M(1, 3)), static_cast<ai_real>(M(2, 0)),
+        static_cast<ai_real>(M(2, 1)), static_cast<ai_real>(M(2, 2)), static_cast<ai_real>(M(2, 3)),
+        0, 0, 0, 1);
+    return n;
+  };
+  const Isometry3d I = Isometry3d::Identity();
+  if (s["object"].is_object())
+    children.push_back(node("object", GlbMesh(s["object"]["positions"], s["object"]["indices"], kObject), I));
+  const json& surfaces = s["reconstruction"];
+  if (!surfaces.empty()) {
+    const json* indices = nullptr;
+    for (const auto& sf : surfaces)
+      if (sf.contains("indices")) indices = &sf["indices"];
+    children.push_back(node("reconstruction", GlbMesh(surfaces.back()["positions"], *indices, kSurface), I));
+  }
+  if (s["hand"].is_object()) {
+    const json& h = s["hand"];
+    auto* hand = new aiNode("hand");
+    std::vector<aiNode*> parts;
+    const json& m = h["at_grasp"];
+    for (size_t k = 0; k < h["pieces"].size(); ++k) {
+      const json& p = h["pieces"][k];
+      Isometry3d T = Isometry3d::Identity();
+      for (int i = 0; i < 12; ++i) T.matrix()(i / 4, i % 4) = m[12 * k + static_cast<size_t>(i)].get<double>();
+      parts.push_back(node(p["label"].get<std::string>() + "_" + std::to_string(k),
+                           GlbMesh(p["positions"], p["indices"], kHand), T));
+    }
+    hand->addChildren(static_cast<unsigned>(parts.size()), parts.data());
+    children.push_back(hand);
+  }
+  if (s["grasp"].is_object()) {
+    hand::CollisionShape ball;
+    ball.kind = hand::CollisionShape::Kind::kSphere;
+    ball.size.x() = 0.003;
+    const mesh::TriangleMesh b = recon::ConvexHullMesh(hand::ShapeSurfacePoints(ball, 0.0015));
+    json bp = json::array(), bi = json::array();
+    for (const auto& v : b.vertices) Append(bp, v);
+    for (const auto& t : b.triangles)
+      for (int k = 0; k < 3; ++k) bi.push_back(t[k]);
+    const json& c = s["grasp"]["contacts"];
+    for (size_t i = 0; i + 2 < c.size(); i += 3) {
+      Isometry3d T = Isometry3d::Identity();
+      T.translation() = Vector3d(c[i].get<double>(), c[i + 1].get<double>(), c[i + 2].get<double>());
+      children.push_back(node("contact_" + std::to_string(i / 3), GlbMesh(bp, bi, kContact), T));
+    }
+  }
+  // glTF is y up: the root turns our z up into y up, (x, y, z) -> (x, z, -y).
+  Isometry3d up = Isometry3d::Identity();
+  up.linear() = Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()).toRotationMatrix();
+  scene.mRootNode = node("visgrasp_run", nullptr, up);
+  scene.mRootNode->addChildren(static_cast<unsigned>(children.size()), children.data());
+  scene.mNumMeshes = static_cast<unsigned>(meshes.size());
+  scene.mMeshes = new aiMesh*[meshes.size()];
+  std::copy(meshes.begin(), meshes.end(), scene.mMeshes);
+  Assimp::Exporter exporter;
+  if (exporter.Export(&scene, "glb2", glb_path) != aiReturn_SUCCESS)
+    core::ThrowIo(glb_path, std::string("cannot write the GLB scene: ") + exporter.GetErrorString());
+  report.index = glb_path;
   return report;
 }
 

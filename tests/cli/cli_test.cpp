@@ -650,6 +650,46 @@ TEST(Cli, ViewWritesThePageOfAPlanAndBadRunFoldersExitTwo) {
     EXPECT_LT(nearest, 1e-4 + 1e-5) << "contact " << c;
   }
 
+  // The GLB scene reads back (assimp, every node's transform applied): its bounding box is the
+  // union of the object's, the final surface's and the hand's at the grasp, turned y up ((x, y,
+  // z) -> (x, z, -y)), to float precision; the 3 mm contact spheres may add up to 3 mm.
+  const Outcome glb = RunCli("view " + dir + "/p --glb " + dir + "/p/scene.glb --quiet");
+  ASSERT_EQ(glb.code, 0) << glb.out;
+  {
+    const mesh::TriangleMesh back = mesh::LoadMesh(dir + "/p/scene.glb");
+    const mesh::Box box = mesh::BoundingBox(back);
+    Eigen::AlignedBox3d inner, outer;
+    auto add = [&](const nlohmann::json& pos, const Eigen::Matrix<double, 3, 4>& T) {
+      for (size_t i = 0; i + 2 < pos.size(); i += 3)
+        inner.extend(T * Eigen::Vector4d(pos[i], pos[i + 1], pos[i + 2], 1));
+    };
+    Eigen::Matrix<double, 3, 4> I = Eigen::Matrix<double, 3, 4>::Identity();
+    add(s["object"]["positions"], I);
+    add(s["reconstruction"].back()["positions"], I);
+    for (size_t k = 0; k < pieces.size(); ++k) {
+      Eigen::Matrix<double, 3, 4> T;
+      for (int i = 0; i < 12; ++i) T(i / 4, i % 4) = s["hand"]["at_grasp"][12 * k + static_cast<size_t>(i)];
+      add(pieces[k]["positions"], T);
+    }
+    outer = inner;
+    for (const auto& c : contacts) {
+      const Eigen::Vector3d p(c["position"][0], c["position"][1], c["position"][2]);
+      outer.extend(p + Eigen::Vector3d::Constant(0.003));
+      outer.extend(p - Eigen::Vector3d::Constant(0.003));
+    }
+    // Turned y up, a box's min and max corners swap along the new z.
+    const Eigen::Vector3d in_min(inner.min().x(), inner.min().z(), -inner.max().y());
+    const Eigen::Vector3d in_max(inner.max().x(), inner.max().z(), -inner.min().y());
+    const Eigen::Vector3d out_min(outer.min().x(), outer.min().z(), -outer.max().y());
+    const Eigen::Vector3d out_max(outer.max().x(), outer.max().z(), -outer.min().y());
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LE(box.min[k], in_min[k] + 1e-6) << k;
+      EXPECT_GE(box.min[k], out_min[k] - 1e-6) << k;
+      EXPECT_GE(box.max[k], in_max[k] - 1e-6) << k;
+      EXPECT_LE(box.max[k], out_max[k] + 1e-6) << k;
+    }
+  }
+
   // Bad run folders: one line naming the file, exit 2, no viewer folder.
   fs::create_directories(dir + "/empty");
   fs::create_directories(dir + "/corrupt");

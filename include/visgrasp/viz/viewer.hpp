@@ -32,6 +32,14 @@ struct ViewerReport {
 /// malformed; nothing is written until every input has been read.
 ViewerReport WriteViewer(const std::string& run_dir, const ViewerOptions& options = {});
 
+/// \brief Writes the run as one binary glTF 2.0 file (assimp's glb2 exporter; docs/formats.md,
+/// "GLB scene"): the true object (grey), the final reconstruction (blue), the hand at the grasp
+/// (each finger at its contact; one node per piece of its collision geometry), the contacts as
+/// 3 mm spheres (red); metres, and y up as glTF wants (the root node turns our z-up world). Reads
+/// what WriteViewer reads; throws core::Error the same way and when the file cannot be written.
+ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
+                      const ViewerOptions& options = {});
+
 /// The page's static files, as the library carries them (web/viewer/ in the source tree;
 /// three.js from web/package-lock.json).
 const std::string& ViewerHtml();
