@@ -15,7 +15,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libgl-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-dask python3-distributed
-  chromium
+  chromium colmap
 )
 # npm fetches V-HACD's header (below); Debian's npm when the machine has none.
 command -v npm >/dev/null || packages+=(npm)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -340,7 +341,10 @@ ViewSet ReadViewSet(const std::string& path, const ReadViewsOptions& options) {
     }
     if (pars.size() == 1) return ReadMiddlebury(pars[0].string(), options);
     if (pars.size() > 1) ThrowInvalid(path, "", "", "more than one *_par.txt: name the file");
-    ThrowIo(path, "neither views.yaml nor a Middlebury *_par.txt in this folder");
+    if (fs::is_regular_file(fs::path(path) / "cameras.txt", ec) ||
+        fs::is_regular_file(fs::path(path) / "cameras.bin", ec))
+      return ReadColmapText(path, options);
+    ThrowIo(path, "neither views.yaml, a Middlebury *_par.txt nor a COLMAP model in this folder");
   }
   if (!fs::exists(path, ec)) ThrowIo(path, "no such file or folder");
   const std::string n = fs::path(path).filename().string();
@@ -401,6 +405,259 @@ void WriteViewSet(const std::string& dir, const ViewSet& set) {
   std::ofstream f(fs::path(dir) / "views.yaml");
   f << "# visgrasp view set: see docs/formats.md\n" << out.c_str() << "\n";
   if (!f) ThrowIo((fs::path(dir) / "views.yaml").string(), "cannot write");
+}
+
+
+// ---- COLMAP text models -------------------------------------------------------------------
+
+namespace {
+
+// The data lines of a COLMAP text file: (line number, tokens), comments and blank lines skipped.
+std::vector<std::pair<int, std::vector<std::string>>> ColmapLines(const fs::path& path,
+                                                                  bool keep_blank) {
+  std::ifstream in(path);
+  if (!in) ThrowIo(path.string(), "cannot open for reading");
+  std::vector<std::pair<int, std::vector<std::string>>> out;
+  std::string line;
+  int no = 0;
+  while (std::getline(in, line)) {
+    ++no;
+    if (!line.empty() && line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::vector<std::string> tokens;
+    for (std::string t; ls >> t;) tokens.push_back(t);
+    if (tokens.empty() && !keep_blank) continue;
+    out.emplace_back(no, std::move(tokens));
+  }
+  return out;
+}
+
+double ColmapNumber(const std::string& token, const std::string& file, const std::string& field) {
+  char* end = nullptr;
+  const double v = std::strtod(token.c_str(), &end);
+  if (token.empty() || end != token.c_str() + token.size() || !std::isfinite(v))
+    ThrowInvalid(file, field, token, "expected a finite number");
+  return v;
+}
+
+long ColmapInteger(const std::string& token, const std::string& file, const std::string& field) {
+  char* end = nullptr;
+  const long v = std::strtol(token.c_str(), &end, 10);
+  if (token.empty() || end != token.c_str() + token.size())
+    ThrowInvalid(file, field, token, "expected an integer");
+  return v;
+}
+
+// COLMAP's camera models with the parameters we keep (fx fy cx cy, k1 k2 p1 p2 k3).
+struct ColmapModel {
+  const char* name;
+  size_t params;
+};
+constexpr ColmapModel kColmapModels[] = {{"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4},
+                                         {"SIMPLE_RADIAL", 4},  {"RADIAL", 5},
+                                         {"OPENCV", 8},         {"FULL_OPENCV", 12}};
+
+}  // namespace
+
+ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options) {
+  const fs::path base(dir);
+  const fs::path cameras_txt = base / "cameras.txt", images_txt = base / "images.txt";
+  std::error_code ec;
+  if (!fs::is_regular_file(cameras_txt, ec) || !fs::is_regular_file(images_txt, ec)) {
+    if (fs::is_regular_file(base / "cameras.bin", ec))
+      ThrowInvalid((base / "cameras.bin").string(), "", "binary",
+                   "a binary COLMAP model: convert it with colmap model_converter --input_path " +
+                       dir + " --output_path " + dir + " --output_type TXT");
+    ThrowIo(dir, "no cameras.txt and images.txt (a COLMAP text model) in this folder");
+  }
+  const std::string cfile = cameras_txt.string(), ifile = images_txt.string();
+  // Cameras: CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]
+  std::map<long, Camera> cameras;
+  for (const auto& [no, t] : ColmapLines(cameras_txt, false)) {
+    const std::string at = "line " + ToText(no);
+    if (t.size() < 4) ThrowParse(cfile, at, "expected CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]");
+    const long id = ColmapInteger(t[0], cfile, at + " CAMERA_ID");
+    const ColmapModel* model = nullptr;
+    for (const auto& m : kColmapModels)
+      if (t[1] == m.name) model = &m;
+    if (model == nullptr)
+      ThrowInvalid(cfile, at + " MODEL", t[1],
+                   "not supported (SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV, "
+                   "FULL_OPENCV)");
+    if (t.size() != 4 + model->params)
+      ThrowParse(cfile, at,
+                 std::string(model->name) + " takes " + ToText(model->params) + " parameters, not " +
+                     ToText(t.size() - 4));
+    Camera c;
+    const long w = ColmapInteger(t[2], cfile, at + " WIDTH");
+    const long h = ColmapInteger(t[3], cfile, at + " HEIGHT");
+    if (w <= 0 || h <= 0 || w > 1000000 || h > 1000000)
+      ThrowInvalid(cfile, at + " WIDTH HEIGHT", t[2] + " " + t[3], "not an image size");
+    c.width = static_cast<int>(w);
+    c.height = static_cast<int>(h);
+    std::vector<double> p;
+    for (size_t k = 4; k < t.size(); ++k)
+      p.push_back(ColmapNumber(t[k], cfile, at + " PARAMS[" + ToText(k - 4) + "]"));
+    const std::string m = model->name;
+    double fx, fy, cx, cy;
+    if (m == "SIMPLE_PINHOLE" || m == "SIMPLE_RADIAL" || m == "RADIAL") {
+      fx = fy = p[0];
+      cx = p[1];
+      cy = p[2];
+      if (m != "SIMPLE_PINHOLE") c.distortion[0] = p[3];
+      if (m == "RADIAL") c.distortion[1] = p[4];
+    } else {
+      fx = p[0];
+      fy = p[1];
+      cx = p[2];
+      cy = p[3];
+      for (size_t k = 4; k < p.size() && k < 9; ++k) c.distortion[static_cast<int>(k - 4)] = p[k];
+      if (m == "FULL_OPENCV" && (p[9] != 0 || p[10] != 0 || p[11] != 0))
+        ThrowInvalid(cfile, at + " PARAMS[9..11]", t[13] + " " + t[14] + " " + t[15],
+                     "the rational terms k4 k5 k6 are not supported (only k1 k2 p1 p2 k3)");
+    }
+    // COLMAP's pixel centres are at +0.5 (the image's corner is the origin); ours at integers.
+    c.K << fx, 0, cx - 0.5, 0, fy, cy - 0.5, 0, 0, 1;
+    if (!cameras.emplace(id, c).second) ThrowInvalid(cfile, at + " CAMERA_ID", t[0], "used twice");
+  }
+  if (cameras.empty()) ThrowParse(cfile, "", "no camera");
+  // Images: two lines each, IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then the 2-D points.
+  ViewSet set;
+  set.source = dir;
+  const auto lines = ColmapLines(images_txt, true);
+  std::set<std::string> names;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto& [no, t] = lines[i];
+    if (t.empty()) continue;  // a blank line where a view's 2-D points would be
+    const std::string at = "line " + ToText(no);
+    if (t.size() < 10)
+      ThrowParse(ifile, at, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
+    double v[7];
+    const char* fields[7] = {"QW", "QX", "QY", "QZ", "TX", "TY", "TZ"};
+    for (int k = 0; k < 7; ++k) v[k] = ColmapNumber(t[static_cast<size_t>(k + 1)], ifile, at + " " + fields[k]);
+    const long cam_id = ColmapInteger(t[8], ifile, at + " CAMERA_ID");
+    const auto it = cameras.find(cam_id);
+    if (it == cameras.end()) ThrowInvalid(ifile, at + " CAMERA_ID", t[8], "not in cameras.txt");
+    // NAME may hold spaces: the rest of the tokens.
+    std::string name = t[9];
+    for (size_t k = 10; k < t.size(); ++k) name += " " + t[k];
+    Eigen::Quaterniond q_cam_world(v[0], v[1], v[2], v[3]);
+    if (std::abs(q_cam_world.norm() - 1.0) > 1e-6)
+      ThrowInvalid(ifile, at + " QW QX QY QZ", ToText(q_cam_world.norm()), "not a unit quaternion");
+    q_cam_world.normalize();
+    Pose T_cam_world;
+    T_cam_world.rotation = q_cam_world;
+    T_cam_world.translation = Eigen::Vector3d(v[4], v[5], v[6]);
+    View view;
+    view.name = fs::path(name).stem().string();
+    if (!names.insert(view.name).second)
+      ThrowInvalid(ifile, at + " NAME", name, "two images of the same name");
+    view.camera = it->second;
+    view.camera.T_world_cam = T_cam_world.Inverse();
+    ValidateCamera(view.camera, ifile, at);
+    // The image: beside the model, in its images/, or in a project's images/ (sparse/0).
+    for (const fs::path& d : {base, base / "images", base / ".." / "images", base / ".." / ".." / "images"}) {
+      if (fs::is_regular_file(d / name, ec)) {
+        view.image_file = (d / name).lexically_normal().string();
+        break;
+      }
+    }
+    if (view.image_file.empty())
+      ThrowIo((base / name).string(),
+              "no such image (looked beside the model, in images/, ../images/ and ../../images/)");
+    LoadViewPixels(view, ifile, at, options);
+    set.views.push_back(std::move(view));
+    ++i;  // the 2-D points line
+  }
+  if (set.views.empty()) ThrowParse(ifile, "", "no image");
+  return set;
+}
+
+void WriteColmapText(const std::string& dir, const ViewSet& set) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) ThrowIo(dir, "cannot create folder: " + ec.message());
+  std::ostringstream cams, imgs;
+  cams << "# Camera list with one line of data per camera:\n"
+          "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+          "# Number of cameras: "
+       << set.views.size() << "\n";
+  imgs << "# Image list with two lines of data per image:\n"
+          "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
+          "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
+          "# Number of images: "
+       << set.views.size() << ", mean observations per image: 0\n";
+  for (size_t i = 0; i < set.views.size(); ++i) {
+    const View& v = set.views[i];
+    const Camera& c = v.camera;
+    if (c.K(0, 1) != 0)
+      ThrowInvalid(dir, v.name + ".K", ToText(c.K(0, 1)), "COLMAP's models have no skew");
+    const auto& d = c.distortion;
+    const bool pinhole = d.isZero(0.0);
+    cams << i + 1 << (pinhole ? " PINHOLE " : (d[4] == 0 ? " OPENCV " : " FULL_OPENCV "))
+         << c.width << " " << c.height << " " << ToText(c.K(0, 0)) << " " << ToText(c.K(1, 1)) << " "
+         << ToText(c.K(0, 2) + 0.5) << " " << ToText(c.K(1, 2) + 0.5);
+    if (!pinhole) {
+      for (int k = 0; k < (d[4] == 0 ? 4 : 5); ++k) cams << " " << ToText(d[k]);
+      if (d[4] != 0) cams << " 0 0 0";
+    }
+    cams << "\n";
+    const Pose T_cam_world = c.T_world_cam.Inverse();
+    const Eigen::Quaterniond& q = T_cam_world.rotation;
+    const std::string file = v.image_file.empty() ? v.name + ".png" : fs::path(v.image_file).filename().string();
+    imgs << i + 1 << " " << ToText(q.w()) << " " << ToText(q.x()) << " " << ToText(q.y()) << " "
+         << ToText(q.z()) << " " << ToText(T_cam_world.translation.x()) << " "
+         << ToText(T_cam_world.translation.y()) << " " << ToText(T_cam_world.translation.z())
+         << " " << i + 1 << " " << file << "\n\n";
+  }
+  auto write = [&](const char* name, const std::string& text) {
+    const fs::path p = fs::path(dir) / name;
+    std::ofstream out(p);
+    out << text;
+    out.close();
+    if (!out) ThrowIo(p.string(), "cannot write");
+  };
+  write("cameras.txt", cams.str());
+  write("images.txt", imgs.str());
+  write("points3D.txt",
+        "# 3D point list with one line of data per point:\n"
+        "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
+        "# Number of points: 0, mean track length: 0\n");
+}
+
+void WriteCameraInfoYaml(const std::string& path, const Camera& c, const std::string& name) {
+  auto list = [](std::initializer_list<double> v) {
+    std::string s = "[";
+    for (double x : v) s += (s.size() > 1 ? ", " : "") + ToText(x);
+    return s + "]";
+  };
+  // A plain YAML scalar when it is one, else single-quoted.
+  auto quoted = [](const std::string& n) {
+    const bool plain = !n.empty() && n.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") == std::string::npos;
+    if (plain) return n;
+    std::string q = "'";
+    for (char ch : n) q += ch == '\'' ? std::string("''") : std::string(1, ch);
+    return q + "'";
+  };
+  const auto& K = c.K;
+  const auto& d = c.distortion;
+  std::ostringstream y;
+  y << "image_width: " << c.width << "\n"
+    << "image_height: " << c.height << "\n"
+    << "camera_name: " << quoted(name) << "\n"
+    << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: "
+    << list({K(0, 0), K(0, 1), K(0, 2), K(1, 0), K(1, 1), K(1, 2), K(2, 0), K(2, 1), K(2, 2)})
+    << "\n"
+    << "distortion_model: plumb_bob\n"
+    << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: "
+    << list({d[0], d[1], d[2], d[3], d[4]}) << "\n"
+    << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
+    << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: "
+    << list({K(0, 0), K(0, 1), K(0, 2), 0, K(1, 0), K(1, 1), K(1, 2), 0, 0, 0, 1, 0}) << "\n";
+  std::ofstream out(path);
+  out << y.str();
+  out.close();
+  if (!out) ThrowIo(path, "cannot write");
 }
 
 }  // namespace visgrasp::camera

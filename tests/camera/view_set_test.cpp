@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -246,6 +247,119 @@ TEST(Middlebury, MalformedLineIsNamed) {
   EXPECT_EQ(ErrorOf(dir), dir +
                               "/x_par.txt: line 2: expected 'imgname k11..k33 r11..r33 t1 t2 t3' "
                               "(21 numbers)");
+}
+
+// COLMAP's models have no skew; one camera of each model we write: PINHOLE, OPENCV (k3 = 0),
+// FULL_OPENCV.
+ViewSet ColmapSet() {
+  ViewSet set = SmallSet();
+  set.support_plane.reset();
+  for (auto& v : set.views) {
+    v.camera.K(0, 1) = 0;
+    v.mask = core::Image();
+  }
+  set.views[0].camera.distortion.setZero();
+  set.views[1].camera.distortion[4] = 0;
+  return set;
+}
+
+void ExpectSameCameras(const ViewSet& a, const ViewSet& b, double tolerance) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Camera &x = a.views[i].camera, &y = b.views[i].camera;
+    EXPECT_EQ(a.views[i].name, b.views[i].name);
+    EXPECT_EQ(x.width, y.width);
+    EXPECT_EQ(x.height, y.height);
+    EXPECT_LE((x.K - y.K).cwiseAbs().maxCoeff(), tolerance) << i;
+    EXPECT_EQ(x.distortion, y.distortion) << i;
+    EXPECT_LE((x.T_world_cam.translation - y.T_world_cam.translation).norm(), tolerance) << i;
+    EXPECT_LE(x.T_world_cam.rotation.angularDistance(y.T_world_cam.rotation), tolerance) << i;
+  }
+}
+
+// Our COLMAP text model reads back: the principal point moved by +0.5 and back (1 ulp at most of
+// a few hundred pixels), the pose inverted twice (1e-15 of a 0.3 m pose), distortion exact.
+TEST(Colmap, TextModelRoundTrips) {
+  const std::string dir = testing::TempDir("colmap_rt");
+  const ViewSet set = ColmapSet();
+  WriteViewSet(dir, set);  // images/cam0.png ...
+  WriteColmapText(dir + "/sparse/0", ReadViewSet(dir));
+  EXPECT_NE(Slurp(dir + "/sparse/0/cameras.txt").find("1 PINHOLE 64 48"), std::string::npos);
+  EXPECT_NE(Slurp(dir + "/sparse/0/cameras.txt").find("2 OPENCV 64 48"), std::string::npos);
+  EXPECT_NE(Slurp(dir + "/sparse/0/cameras.txt").find("3 FULL_OPENCV 64 48"), std::string::npos);
+  const ViewSet back = ReadViewSet(dir + "/sparse/0");  // images found in ../../images
+  ExpectSameCameras(set, back, 1e-12);
+  EXPECT_EQ(back.views[2].image.pixels, set.views[2].image.pixels);
+  EXPECT_FALSE(back.support_plane.has_value());
+}
+
+// COLMAP's own converter (Debian's colmap): text -> binary -> text gives a model we read to the
+// same cameras, bit for bit (COLMAP writes 17 significant digits).
+TEST(Colmap, ColmapsOwnConverterGivesTheSameCameras) {
+  if (std::system("command -v colmap >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "colmap is not installed (Debian's package colmap)";
+  const std::string dir = testing::TempDir("colmap_conv");
+  WriteViewSet(dir, ColmapSet());
+  WriteColmapText(dir + "/ours", ReadViewSet(dir));
+  fs::create_directories(dir + "/bin");
+  fs::create_directories(dir + "/theirs");
+  const std::string convert = "colmap model_converter --input_path " + dir + "/ours --output_path " +
+                              dir + "/bin --output_type BIN >/dev/null 2>&1 && " +
+                              "colmap model_converter --input_path " + dir + "/bin --output_path " +
+                              dir + "/theirs --output_type TXT >/dev/null 2>&1";
+  ASSERT_EQ(std::system(convert.c_str()), 0) << convert;
+  const ViewSet ours = ReadViewSet(dir + "/ours"), theirs = ReadViewSet(dir + "/theirs");
+  ExpectSameCameras(ours, theirs, 0.0);
+  // The binary model alone is named, with the command that converts it.
+  EXPECT_NE(ErrorOf(dir + "/bin").find("colmap model_converter"), std::string::npos);
+}
+
+TEST(Colmap, BadModelsAreNamed) {
+  const std::string dir = testing::TempDir("colmap_bad");
+  WriteViewSet(dir, ColmapSet());
+  WriteColmapText(dir + "/good", ReadViewSet(dir));
+  const std::string cams = Slurp(dir + "/good/cameras.txt"), imgs = Slurp(dir + "/good/images.txt");
+  struct Case {
+    std::string name, cameras, images, expect;
+  };
+  auto replace = [](std::string s, const std::string& a, const std::string& b) {
+    const size_t at = s.find(a);
+    return at == std::string::npos ? s : s.replace(at, a.size(), b);
+  };
+  const Case cases[] = {
+      {"model", replace(cams, "1 PINHOLE", "1 FISHEYE"), imgs, "cameras.txt: line 4 MODEL = FISHEYE"},
+      {"params", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 7 "), imgs, "PINHOLE takes 4 parameters, not 5"},
+      {"id", replace(cams, "1 PINHOLE", "1.5 PINHOLE"), imgs, "CAMERA_ID = 1.5"},
+      {"size", replace(cams, "1 PINHOLE 64", "1 PINHOLE -64"), imgs, "not an image size"},
+      {"quaternion", cams, replace(imgs, "\n1 ", "\n1 2"), "not a unit quaternion"},
+      {"camera", cams, replace(imgs, " 1 cam0.png", " 9 cam0.png"), "CAMERA_ID = 9: not in cameras.txt"},
+      {"image", cams, replace(imgs, "cam0.png", "gone.png"), "gone.png: no such image"},
+      {"nan", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 nan"), imgs,
+       "PARAMS[0] = nan"},
+  };
+  for (const Case& c : cases) {
+    const std::string d = dir + "/" + c.name;
+    fs::create_directories(d);
+    Write(d + "/cameras.txt", c.cameras);
+    Write(d + "/images.txt", c.images);
+    const std::string e = ErrorOf(d);
+    EXPECT_NE(e.find(c.expect), std::string::npos) << c.name << ": " << e;
+  }
+}
+
+// A camera_info file we write reads back to the same numbers, distortion included.
+TEST(Intrinsics, CameraInfoYamlRoundTripsExactly) {
+  const std::string dir = testing::TempDir("camera_info_rt");
+  for (const View& v : SmallSet().views) {
+    const std::string path = dir + "/" + v.name + ".yaml";
+    WriteCameraInfoYaml(path, v.camera, v.name);
+    const Intrinsics in = ReadIntrinsicsYaml(path);
+    EXPECT_EQ(in.width, v.camera.width);
+    EXPECT_EQ(in.height, v.camera.height);
+    EXPECT_EQ(in.K, v.camera.K);
+    EXPECT_EQ(in.distortion, v.camera.distortion);
+    EXPECT_NE(Slurp(path).find("camera_name: " + v.name), std::string::npos);
+  }
 }
 
 }  // namespace

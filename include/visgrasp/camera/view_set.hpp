@@ -41,8 +41,9 @@ struct ReadViewsOptions {
 inline constexpr const char* kViewsFormat = "visgrasp.views";
 inline constexpr int kViewsVersion = 1;
 
-/// \brief Reads a view set from `path`: a folder holding views.yaml, a views.yaml file, or a
-/// Middlebury folder (a *_par.txt beside its images). Throws core::Error naming the file, field
+/// \brief Reads a view set from `path`: a folder holding views.yaml, a views.yaml file, a
+/// Middlebury folder (a *_par.txt beside its images) or a COLMAP text model (cameras.txt and
+/// images.txt, ReadColmapText). Throws core::Error naming the file, field
 /// and value on every problem: missing files, malformed YAML, wrong matrix sizes, non-positive
 /// focal lengths, an image whose size disagrees with the calibration.
 ViewSet ReadViewSet(const std::string& path, const ReadViewsOptions& options = {});
@@ -58,6 +59,27 @@ ViewSet ReadMiddlebury(const std::string& par_path, const ReadViewsOptions& opti
 /// views that have them). The folder is created. Doubles are written with 17 significant digits
 /// so that ReadViewSet gives back the same numbers.
 void WriteViewSet(const std::string& dir, const ViewSet& views);
+
+/// \brief Reads a COLMAP text model: a folder holding cameras.txt and images.txt (as COLMAP's
+/// `model_converter --output_type TXT` writes them; points3D.txt is not read). Camera models
+/// SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV and FULL_OPENCV (its k4..k6 zero).
+/// COLMAP puts pixel centres at +0.5 (the image's corner is the origin), we at integers: the
+/// principal point moves by -0.5. Poses are world-to-camera there. Images are looked up beside
+/// the model, in its images/, then in ../images and ../../images (a project's sparse/0). No masks
+/// and no support plane. Throws core::Error naming the file, the line and the field.
+ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options = {});
+
+/// Writes `views` as a COLMAP text model into `dir`: cameras.txt (one camera per view: PINHOLE,
+/// OPENCV with distortion, FULL_OPENCV when k3 is not 0), images.txt (poses, the images' file
+/// names), an empty points3D.txt; numbers in their shortest exact form. ReadColmapText reads it
+/// back (with the images beside it or in images/).
+void WriteColmapText(const std::string& dir, const ViewSet& views);
+
+/// Writes one camera's intrinsics as a ROS camera_info YAML in camera_calibration's layout
+/// (plumb_bob; rectification identity, projection [K | 0]); ReadIntrinsicsYaml reads it back to
+/// the same numbers.
+void WriteCameraInfoYaml(const std::string& path, const Camera& camera,
+                         const std::string& camera_name);
 
 /// Intrinsics of one camera: what a calibration file holds.
 struct Intrinsics {
