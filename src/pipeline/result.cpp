@@ -50,6 +50,7 @@ std::map<std::string, std::string> RunFiles(const RunResult& r) {
     files["trajectory_csv"] = "trajectory.csv";
     files["trajectory_ros2"] = "trajectory_ros2.yaml";
   }
+  if (r.moveit_grasp) files["grasp_moveit"] = "grasp_moveit.yaml";
   for (const auto& [name, image] : r.figures) {
     const std::string stem = fs::path(name).stem().string();  // fig_grasp -> figure_grasp
     files["figure" + stem.substr(stem.find('_'))] = name;
@@ -430,6 +431,8 @@ void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
     traj::WriteTrajectoryCsv((dir / "trajectory.csv").string(), *r.trajectory);
     traj::WriteJointTrajectoryYaml((dir / "trajectory_ros2.yaml").string(), *r.trajectory);
   }
+  if (files.count("grasp_moveit"))
+    traj::WriteMoveItGraspYaml((dir / "grasp_moveit.yaml").string(), *r.moveit_grasp);
   for (const auto& [name, image] : r.figures) core::WriteImage((dir / name).string(), image);
   // Last: result.json names only files that exist.
   const std::string path = (dir / "result.json").string();

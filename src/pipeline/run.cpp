@@ -86,6 +86,35 @@ void SetReconstructionStatus(RunResult& r) {
   r.message = std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
 }
 
+// The grasp as moveit_msgs/Grasp (docs/formats.md, "MoveIt grasp"): pre-grasp posture at the
+// approach start, grasp posture at the guarded close's end, the palm's pose, an approach along
+// the palm's normal and retreats of kRetreat (at least kMinRetreat).
+traj::MoveItGrasp MoveItGraspOf(const RunResult& r, const hand::HandModel& hand) {
+  constexpr double kRetreat = 0.10, kMinRetreat = 0.05;
+  const traj::Trajectory& t = *r.trajectory;
+  traj::MoveItGrasp g;
+  g.id = "visgrasp " + r.source;
+  g.joint_names = t.joint_names;
+  size_t pre = 0;
+  while (pre + 1 < t.points.size() && t.points[pre].time_from_start < t.approach_start_s) ++pre;
+  g.pre_grasp_positions = t.points[pre].positions;
+  g.pre_grasp_time_s = t.points[pre].time_from_start;
+  g.grasp_positions = t.points.back().positions;
+  g.grasp_time_s = t.points.back().time_from_start - g.pre_grasp_time_s;
+  g.grasp_pose = t.wrist.empty() ? r.planning->hand->T_world_palm : t.wrist.back();
+  const PlanningResult& pl = *r.planning;
+  if (pl.chosen_attempt >= 0 && pl.chosen_attempt < static_cast<int>(pl.attempts.size()))
+    g.grasp_quality = pl.attempts[static_cast<size_t>(pl.chosen_attempt)].quality.epsilon;
+  const Eigen::Vector3d n = hand.palm_normal.normalized();
+  g.pre_grasp_approach = {hand.palm_link, n, kRetreat, kMinRetreat};
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  if (r.support_plane && r.support_plane->head<3>().norm() > 0)
+    up = r.support_plane->head<3>().normalized();
+  g.post_grasp_retreat = {"world", up, kRetreat, kMinRetreat};
+  g.post_place_retreat = {hand.palm_link, -n, kRetreat, kMinRetreat};
+  return g;
+}
+
 // The figures of a run: the surface's evolution (Fig. 6), the grasp (Fig. 7), the silhouettes.
 void DrawFigures(RunResult& r, const hand::HandModel* hand) {
   if (!r.planning || !r.reconstruction) return;
@@ -450,6 +479,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   if (t.status != traj::TrajectoryStatus::kOk) {
     r.status = RunStatus::kNoTrajectory;
     r.message = std::string("no trajectory: ") + traj::ToString(t.status) + ": " + t.message;
+  } else if (!t.points.empty()) {
+    r.moveit_grasp = MoveItGraspOf(r, *hand);
   }
   return finish();
 }

@@ -14,6 +14,7 @@
 #include "visgrasp/core/image.hpp"
 #include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/pipeline/run.hpp"
+#include "visgrasp/traj/trajectory.hpp"
 
 namespace visgrasp {
 namespace {
@@ -132,6 +133,20 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   EXPECT_EQ(r["status"], "ok");
   EXPECT_EQ(r["evaluation"]["true_object"]["force_closure"], true);
   EXPECT_EQ(r["evaluation"]["true_object"]["mu"], 0.5);
+  // The grasp as moveit_msgs/Grasp: the trajectory's joints, the open posture at the approach
+  // start, the closed one at the guarded close's end, the palm at the final wrist pose.
+  ASSERT_EQ(r["files"]["grasp_moveit"], "grasp_moveit.yaml");
+  const traj::MoveItGrasp g = traj::ReadMoveItGraspYaml(dir + "/demo/grasp_moveit.yaml");
+  const nlohmann::json t = nlohmann::json::parse(Slurp(dir + "/demo/trajectory.json"));
+  EXPECT_EQ(g.joint_names, t["joint_names"].get<std::vector<std::string>>());
+  EXPECT_EQ(g.grasp_positions, t["points"].back()["positions"].get<std::vector<double>>());
+  size_t pre = 0;
+  while (t["points"][pre]["time_from_start"].get<double>() < t["approach_start_s"].get<double>()) ++pre;
+  EXPECT_EQ(g.pre_grasp_positions, t["points"][pre]["positions"].get<std::vector<double>>());
+  for (int k = 0; k < 3; ++k)
+    EXPECT_EQ(g.grasp_pose.translation()[k], t["wrist"].back()["translation"][static_cast<size_t>(k)].get<double>());
+  EXPECT_EQ(g.pre_grasp_approach.frame_id, "palm");
+  EXPECT_EQ(g.post_grasp_retreat.direction, Eigen::Vector3d::UnitZ());
 }
 
 // A view set of the sphere on disk (written in-process: only the command under test runs as a

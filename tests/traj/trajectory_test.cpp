@@ -277,6 +277,64 @@ TEST(Trajectory, TheRos2JointTrajectoryYamlReadsBack) {
   EXPECT_EQ(ReadJointTrajectoryYaml(dir + "/echoed.yaml").points.size(), t.points.size());
 }
 
+// The moveit_msgs/Grasp message reads back: every number in its shortest exact form (the pose's
+// rotation through its quaternion: 1e-15), names and frames as written.
+TEST(Trajectory, TheMoveItGraspYamlReadsBack) {
+  MoveItGrasp g;
+  g.id = "visgrasp teddy's";
+  g.joint_names = {"j0", "j1", "j2"};
+  g.pre_grasp_positions = {0.1, -1.0 / 3, 2e-17};
+  g.grasp_positions = {0.2, 1.0 / 7, -0.5};
+  g.pre_grasp_time_s = 0.25;
+  g.grasp_time_s = 1.234567891;
+  g.grasp_pose.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 3).normalized()).toRotationMatrix();
+  g.grasp_pose.translation() = Eigen::Vector3d(0.01, -0.2, 1.0 / 3);
+  g.grasp_quality = 0.0576;
+  g.pre_grasp_approach = {"palm", Eigen::Vector3d(0, 0, 1), 0.1, 0.05};
+  g.post_grasp_retreat = {"world", Eigen::Vector3d(0, 0.6, 0.8), 0.12, 0.04};
+  g.post_place_retreat = {"palm", Eigen::Vector3d(0, 0, -1), 0.1, 0.05};
+  g.allowed_touch_objects = {"teddy"};
+  const std::string dir = testing::TempDir("moveit_grasp");
+  WriteMoveItGraspYaml(dir + "/g.yaml", g);
+  const MoveItGrasp b = ReadMoveItGraspYaml(dir + "/g.yaml");
+  EXPECT_EQ(b.id, g.id);
+  EXPECT_EQ(b.joint_names, g.joint_names);
+  EXPECT_EQ(b.pre_grasp_positions, g.pre_grasp_positions);
+  EXPECT_EQ(b.grasp_positions, g.grasp_positions);
+  EXPECT_NEAR(b.pre_grasp_time_s, g.pre_grasp_time_s, 0.5e-9);
+  EXPECT_NEAR(b.grasp_time_s, g.grasp_time_s, 0.5e-9);
+  EXPECT_EQ(b.frame_id, "world");
+  EXPECT_LT((b.grasp_pose.matrix() - g.grasp_pose.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_EQ(b.grasp_quality, g.grasp_quality);
+  for (const auto& [x, y] : {std::pair{&b.pre_grasp_approach, &g.pre_grasp_approach},
+                             std::pair{&b.post_grasp_retreat, &g.post_grasp_retreat},
+                             std::pair{&b.post_place_retreat, &g.post_place_retreat}}) {
+    EXPECT_EQ(x->frame_id, y->frame_id);
+    EXPECT_EQ(x->direction, y->direction);
+    EXPECT_EQ(x->desired_distance, y->desired_distance);
+    EXPECT_EQ(x->min_distance, y->min_distance);
+  }
+  EXPECT_EQ(b.allowed_touch_objects, g.allowed_touch_objects);
+  // A posture that does not match its joint names, a missing field, a non-unit orientation.
+  std::ifstream in(dir + "/g.yaml");
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  auto bad = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::string t = text;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    std::ofstream(dir + "/" + name + ".yaml") << t;
+    return dir + "/" + name + ".yaml";
+  };
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadMoveItGraspYaml(bad("short", "    - 2e-17\n", "")),
+                                "pre_grasp_posture.points[0].positions = 2: must hold one value "
+                                "per joint name (3)");
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadMoveItGraspYaml(bad("noquality", "grasp_quality:", "quality:")),
+                                "grasp_quality: missing");
+  VISGRASP_EXPECT_THROW_MESSAGE(ReadMoveItGraspYaml(bad("w", "      w: ", "      w: 3")),
+                                "grasp_pose.pose.orientation");
+}
+
 TEST(Trajectory, BadRos2JointTrajectoriesAreNamed) {
   const std::string dir = testing::TempDir("traj_ros2_bad");
   auto bad = [&](const std::string& name, const std::string& text) {

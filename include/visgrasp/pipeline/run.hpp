@@ -129,6 +129,8 @@ struct RunResult {
   std::optional<PlanningResult> planning;  ///< its reconstruction is moved to `reconstruction`
   std::string hand_name;                   ///< the hand that planned, when a plan ran
   std::optional<traj::Trajectory> trajectory;
+  /// The grasp as moveit_msgs/Grasp (docs/formats.md), with a trajectory.
+  std::optional<traj::MoveItGrasp> moveit_grasp;
   std::optional<eval::TrueGrasp> true_grasp;      ///< the grasp closed onto the true object
   std::optional<eval::OracleGrasp> oracle;        ///< with options.oracle and the truth
   std::optional<physics::PhysicsResult> physics;  ///< with options.physics and a plan

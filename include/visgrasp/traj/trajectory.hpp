@@ -129,4 +129,35 @@ void WriteJointTrajectoryYaml(const std::string& path, const Trajectory& t,
 /// whose positions do not match the joint names, a non-finite number or time going back.
 Trajectory ReadJointTrajectoryYaml(const std::string& path);
 
+/// moveit_msgs/msg/GripperTranslation: a straight motion of the hand, `direction` (unit) in
+/// `frame_id`, `desired_distance` wished, `min_distance` needed.
+struct GripperTranslation {
+  std::string frame_id;
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
+  double desired_distance = 0, min_distance = 0;
+};
+
+/// \brief A grasp as moveit_msgs/msg/Grasp (docs/formats.md, "MoveIt grasp"): the hand's pre-grasp
+/// posture (open, at the approach start) and grasp posture (closed: the guarded close's end), each
+/// one JointTrajectory point, the palm link's pose at the grasp, the approach and the retreats.
+struct MoveItGrasp {
+  std::string id;
+  std::vector<std::string> joint_names;  ///< the hand's independent joints of the used fingers
+  std::vector<double> pre_grasp_positions, grasp_positions;
+  double pre_grasp_time_s = 0, grasp_time_s = 0;  ///< each posture's time_from_start
+  std::string frame_id = "world";                 ///< grasp_pose's frame
+  Eigen::Isometry3d grasp_pose = Eigen::Isometry3d::Identity();
+  double grasp_quality = 0;
+  GripperTranslation pre_grasp_approach, post_grasp_retreat, post_place_retreat;
+  double max_contact_force = 0;  ///< N; 0: not limited
+  std::vector<std::string> allowed_touch_objects;
+};
+
+/// Writes `grasp` as a moveit_msgs/msg/Grasp message in YAML (as `ros2 topic echo` prints it).
+/// Throws core::Error on I/O failure.
+void WriteMoveItGraspYaml(const std::string& path, const MoveItGrasp& grasp);
+/// Reads such a message back. Throws core::Error naming the file and field of a missing or
+/// malformed field, postures that do not match their joint names, a non-finite number.
+MoveItGrasp ReadMoveItGraspYaml(const std::string& path);
+
 }  // namespace visgrasp::traj
