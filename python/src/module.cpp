@@ -383,6 +383,12 @@ PYBIND11_MODULE(_visgrasp, m) {
                                }
                                return names;
                              })
+      .def_property_readonly("mid_range",
+                             [](const PyHand& h) {
+                               std::vector<Eigen::VectorXd> q;
+                               for (const auto& f : h.model.fingers) q.push_back(f.MidRange());
+                               return q;
+                             })
       .def_property_readonly("tip_radii",
                              [](const PyHand& h) {
                                std::vector<double> r;

@@ -92,6 +92,8 @@ class Hand:
     joint_names = property(lambda self: self._hand.joint_names,
                            doc="per finger, its independent joints")
     tip_radii = property(lambda self: self._hand.tip_radii, doc="per finger, m")
+    mid_range = property(lambda self: self._hand.mid_range,
+                         doc="per finger, its independent joints at the middle of their limits")
 
     def fk(self, finger, q):
         """The fingertip (palm frame, m) of ``finger`` at its independent joints ``q``."""
@@ -150,6 +152,44 @@ class Result:
             raise RuntimeError("this result came through pickle and no longer has its meshes and "
                                "images: write the run folder before pickling it")
         self._native.write(str(directory))
+
+    def dexgraspnet(self, hand, object_pose=None, scale=1.0):
+        """The grasp in DexGraspNet's layout (docs/python.md): ``{"scale": scale, "qpos": {...}}``
+        with the palm's pose as ``WRJTx``, ``WRJTy``, ``WRJTz`` (m) and ``WRJRx``, ``WRJRy``,
+        ``WRJRz`` (static-frame x-y-z Euler angles, rad: R = Rz Ry Rx, transforms3d's "sxyz"), in
+        ``object_pose``'s frame (a 4x4 world pose of the object; default the world), and every
+        independent joint of ``hand`` (the Hand the run planned with) by its URDF name: each used
+        finger at its contact (``closing.q_contact``, else its floating point), the others at
+        mid-range. Raises ValueError when the run has no hand check."""
+        g = self.to_dict().get("grasp", {})
+        h = g.get("hand")
+        if not h or "wrist_pose" not in g:
+            raise ValueError("this run has no hand check (plan or run with a hand): no qpos")
+        if h.get("name") != hand.name:
+            raise ValueError(f"the run was planned with {h.get('name')}, not {hand.name}")
+        w = g["wrist_pose"]
+        x, y, z, qw = w["rotation_xyzw"]
+        R = _np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * qw), 2 * (x * z + y * qw)],
+                       [2 * (x * y + z * qw), 1 - 2 * (x * x + z * z), 2 * (y * z - x * qw)],
+                       [2 * (x * z - y * qw), 2 * (y * z + x * qw), 1 - 2 * (x * x + y * y)]])
+        T = _np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = w["translation"]
+        if object_pose is not None:
+            T = _np.linalg.solve(_np.asarray(object_pose, dtype=float), T)
+        R = T[:3, :3]
+        qpos = {"WRJTx": float(T[0, 3]), "WRJTy": float(T[1, 3]), "WRJTz": float(T[2, 3]),
+                "WRJRx": float(_np.arctan2(R[2, 1], R[2, 2])),
+                "WRJRy": float(_np.arcsin(_np.clip(-R[2, 0], -1.0, 1.0))),
+                "WRJRz": float(_np.arctan2(R[1, 0], R[0, 0]))}
+        q = [list(m) for m in hand.mid_range]
+        for f in h["fingers"]:
+            closing = f.get("closing") or {}
+            q[f["finger"]] = list(closing.get("q_contact") or f["joint_positions"])
+        for names, values in zip(hand.joint_names, q):
+            for n, v in zip(names, values):
+                qpos[n] = float(v)
+        return {"scale": float(scale), "qpos": qpos}
 
     def __getstate__(self):
         state = dict(self.__dict__)

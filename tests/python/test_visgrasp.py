@@ -152,3 +152,35 @@ def test_simulate_gives_run_physics_verdict(box, box_result):
     with pytest.raises(RuntimeError, match=r"before pickling"):
         visgrasp.simulate(pickle.loads(pickle.dumps(box_result)))
 
+
+
+def test_the_dexgraspnet_qpos_places_the_fingertips_on_the_contacts(box_result):
+    hand = visgrasp.Hand("radial3")
+    d = box_result.dexgraspnet(hand)
+    qpos = d["qpos"]
+    assert d["scale"] == 1.0
+    names = [n for f in hand.joint_names for n in f]
+    assert set(qpos) == {"WRJTx", "WRJTy", "WRJTz", "WRJRx", "WRJRy", "WRJRz", *names}
+    # The wrist from its Euler angles (sxyz: R = Rz Ry Rx) is the planned palm pose.
+    rx, ry, rz = qpos["WRJRx"], qpos["WRJRy"], qpos["WRJRz"]
+    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    R = Rz @ Ry @ Rx
+    t = np.array([qpos["WRJTx"], qpos["WRJTy"], qpos["WRJTz"]])
+    np.testing.assert_allclose(R, box_result.grasp.wrist[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(t, box_result.grasp.wrist[:3, 3], atol=1e-15)
+    # Each used finger's fingertip at those joints, placed by that wrist, is on its contact, to the
+    # IK residual at the contact (0.1 mm).
+    for i, f in enumerate(box_result.grasp.fingers):
+        q = [qpos[n] for n in hand.joint_names[f]]
+        tip = R @ hand.fk(f, q) + t
+        assert np.linalg.norm(tip - box_result.grasp.contacts[i]) < 1e-4
+    # In the object's frame: the same grasp seen from a frame 0.1 m along x.
+    pose = np.eye(4)
+    pose[0, 3] = 0.1
+    moved = box_result.dexgraspnet(hand, object_pose=pose)["qpos"]
+    assert abs(moved["WRJTx"] - (qpos["WRJTx"] - 0.1)) < 1e-15
+    with pytest.raises(ValueError, match="planned with radial3, not radial4"):
+        box_result.dexgraspnet(visgrasp.Hand("radial4"))
