@@ -225,6 +225,7 @@ json BuildScene(const std::string& run_dir, const ViewerOptions& options, Viewer
   for (const auto& v : last.vertices) radius = std::max(radius, (v - centre).norm());
   scene["support_plane"] = nullptr;
 
+  Vector3d home = Vector3d(1, -1.2, 0.7).normalized();  // the first view's side, from the target
   // The grasp.
   const json* g = Child(&r, "grasp");
   scene["grasp"] = nullptr;
@@ -482,10 +483,19 @@ json BuildScene(const std::string& run_dir, const ViewerOptions& options, Viewer
     report.frames = static_cast<int>(frames.size());
     report.hand_pieces = static_cast<int>(pieces.size());
     scene["hand"] = hj;
+    // The first view looks from the hand's side, as the grasp figure does (across the palm's
+    // normal, a little from the palm's side and from above), so that the hand hides little.
+    const Isometry3d T = PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose");
+    Vector3d n = -(T.linear() * hand.palm_normal);
+    Vector3d across = n.cross(Vector3d::UnitZ());
+    if (across.norm() < 0.3) across = n.cross(Vector3d::UnitX());
+    home = (0.5 * n.normalized() + across.normalized() + 0.3 * Vector3d::UnitZ()).normalized();
   }
   json target = json::array();
   Append(target, centre);
-  scene["view"] = {{"target", target}, {"radius", Round(std::max(radius, 0.01))}};
+  json home_dir = json::array();
+  Append(home_dir, home);
+  scene["view"] = {{"target", target}, {"radius", Round(std::max(radius, 0.01))}, {"home", home_dir}};
 
   return scene;
 }

@@ -297,7 +297,7 @@
   }
 
   // Orbit, pan and zoom about the target.
-  const home = new THREE.Vector3(1, -1.2, 0.7).normalize();
+  const home = new THREE.Vector3().fromArray(S.view.home || [1, -1.2, 0.7]).normalize();
   const orbit = { target: target.clone(), dist: 1, theta: 0, phi: 0 };
   function reset() {
     orbit.target.copy(target);
