@@ -499,6 +499,159 @@ void MarkSeparateFingers(HandModel& model, HandData& data) {
   }
 }
 
+// ---- Limits of what a hand may be (docs/hands.md, "Limits"): bad numbers and sizes that would
+// make a stage crash, hang or return NaN are refused here, with the element and the value.
+constexpr int kMaxXmlDepth = 64;          // a URDF nests 4 or 5 deep
+constexpr size_t kMaxLinks = 2048;        // the Shadow hand has 30
+constexpr size_t kMaxFingerJoints = 32;   // movable joints from the palm to one tip
+constexpr double kMaxLength = 10.0;       // m: any offset, size or radius
+constexpr double kMaxLimit = 1e3;         // rad or m: joint limits
+constexpr double kMaxRate = 1e4;          // rad/s or m/s: velocity limits
+
+// The deepest element nesting of an XML text (comments, CDATA, processing instructions and
+// declarations skipped), found before the parser recurses into it.
+int XmlDepth(const std::string& xml) {
+  int depth = 0, deepest = 0;
+  for (size_t i = xml.find('<'); i != std::string::npos; i = xml.find('<', i + 1)) {
+    if (xml.compare(i, 4, "<!--") == 0) {
+      i = xml.find("-->", i);
+      if (i == std::string::npos) break;
+      continue;
+    }
+    if (xml.compare(i, 9, "<![CDATA[") == 0) {
+      i = xml.find("]]>", i);
+      if (i == std::string::npos) break;
+      continue;
+    }
+    if (i + 1 < xml.size() && (xml[i + 1] == '?' || xml[i + 1] == '!')) continue;
+    if (i + 1 < xml.size() && xml[i + 1] == '/') {
+      --depth;
+      continue;
+    }
+    const size_t end = xml.find('>', i);
+    if (end == std::string::npos) break;
+    if (xml[end - 1] != '/') deepest = std::max(deepest, ++depth);
+  }
+  return deepest;
+}
+
+void CheckLength(const std::string& source, const std::string& field, double v, bool positive) {
+  if (!std::isfinite(v) || std::abs(v) > kMaxLength || (positive && !(v > 0)))
+    core::ThrowInvalid(source, field, ToText(v),
+                       positive ? "must be a finite length in (0, 10] m"
+                                : "must be finite and at most 10 m in size");
+}
+
+void CheckPose(const std::string& source, const std::string& field, const urdf::Pose& p) {
+  CheckLength(source, field + ".xyz", p.position.x, false);
+  CheckLength(source, field + ".xyz", p.position.y, false);
+  CheckLength(source, field + ".xyz", p.position.z, false);
+  double x, y, z, w;
+  p.rotation.getQuaternion(x, y, z, w);
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) || !std::isfinite(w) ||
+      std::abs(std::sqrt(x * x + y * y + z * z + w * w) - 1) > 1e-6)
+    core::ThrowInvalid(source, field + ".rpy", "non-finite", "must be a finite rotation");
+}
+
+void CheckGeometry(const std::string& source, const std::string& field,
+                   const urdf::GeometrySharedPtr& g) {
+  if (!g) return;
+  switch (g->type) {
+    case urdf::Geometry::SPHERE:
+      CheckLength(source, field + " sphere radius",
+                  dynamic_cast<const urdf::Sphere*>(g.get())->radius, true);
+      break;
+    case urdf::Geometry::CYLINDER: {
+      const auto* c = dynamic_cast<const urdf::Cylinder*>(g.get());
+      CheckLength(source, field + " cylinder radius", c->radius, true);
+      CheckLength(source, field + " cylinder length", c->length, true);
+      break;
+    }
+    case urdf::Geometry::BOX: {
+      const auto* b = dynamic_cast<const urdf::Box*>(g.get());
+      CheckLength(source, field + " box size", b->dim.x, true);
+      CheckLength(source, field + " box size", b->dim.y, true);
+      CheckLength(source, field + " box size", b->dim.z, true);
+      break;
+    }
+    case urdf::Geometry::MESH: {
+      const auto* m = dynamic_cast<const urdf::Mesh*>(g.get());
+      for (double v : {m->scale.x, m->scale.y, m->scale.z})
+        if (!std::isfinite(v) || !(v > 0) || v > 1e3)
+          core::ThrowInvalid(source, field + " mesh scale", ToText(v), "must be in (0, 1000]");
+      break;
+    }
+  }
+}
+
+// Every number and the tree of a parsed URDF, before it is converted.
+void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
+  if (u.links_.size() > kMaxLinks)
+    core::ThrowInvalid(source, "links", ToText(u.links_.size()),
+                       "too many links (at most " + ToText(kMaxLinks) + ")");
+  for (const auto& [name, link] : u.links_) {
+    if (!link) continue;
+    const std::string at = "link " + name;
+    for (const auto& c : link->collision_array) {
+      if (!c) continue;
+      CheckPose(source, at + " collision origin", c->origin);
+      CheckGeometry(source, at + " collision", c->geometry);
+    }
+    for (const auto& v : link->visual_array) {
+      if (!v) continue;
+      CheckPose(source, at + " visual origin", v->origin);
+      CheckGeometry(source, at + " visual", v->geometry);
+    }
+  }
+  std::map<std::string, std::string> parent_joint;  // child link -> its joint
+  for (const auto& [name, j] : u.joints_) {
+    if (!j) continue;
+    const std::string at = "joint " + name;
+    if (const auto [it, fresh] = parent_joint.emplace(j->child_link_name, name); !fresh)
+      core::ThrowInvalid(source, at + " child", j->child_link_name,
+                         "the link already has a parent (joint " + it->second +
+                             "): a URDF is a tree");
+    CheckPose(source, at + " origin", j->parent_to_joint_origin_transform);
+    if (!std::isfinite(j->axis.x) || !std::isfinite(j->axis.y) || !std::isfinite(j->axis.z))
+      core::ThrowInvalid(source, at + " axis", "non-finite", "must be finite");
+    if (j->limits) {
+      const auto& l = *j->limits;
+      if (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::PRISMATIC) {
+        for (double v : {l.lower, l.upper})
+          if (!std::isfinite(v) || std::abs(v) > kMaxLimit)
+            core::ThrowInvalid(source, at + " limit", ToText(v), "must be finite, at most 1000");
+        if (l.lower > l.upper)
+          core::ThrowInvalid(source, at + " limit", ToText(l.lower) + " > " + ToText(l.upper),
+                             "lower must not exceed upper");
+      }
+      if (!std::isfinite(l.velocity) || l.velocity < 0 || l.velocity > kMaxRate)
+        core::ThrowInvalid(source, at + " limit velocity", ToText(l.velocity),
+                           "must be in [0, 10000]");
+      if (!std::isfinite(l.effort) || l.effort < 0)
+        core::ThrowInvalid(source, at + " limit effort", ToText(l.effort),
+                           "must be finite and >= 0");
+    }
+    if (j->mimic && (!std::isfinite(j->mimic->multiplier) || !std::isfinite(j->mimic->offset) ||
+                     std::abs(j->mimic->multiplier) > kMaxLimit ||
+                     std::abs(j->mimic->offset) > kMaxLimit))
+      core::ThrowInvalid(source, at + " mimic",
+                         ToText(j->mimic->multiplier) + " " + ToText(j->mimic->offset),
+                         "multiplier and offset must be finite, at most 1000");
+  }
+  // No cycle: from every link, parents lead to a link without one within the link count.
+  for (const auto& [name, link] : u.links_) {
+    std::string at = name;
+    for (size_t steps = 0;; ++steps) {
+      const auto it = parent_joint.find(at);
+      if (it == parent_joint.end()) break;
+      if (steps > u.links_.size())
+        core::ThrowInvalid(source, "joint " + it->second, at,
+                           "the joints form a cycle: a URDF is a tree");
+      at = u.joints_.at(it->second)->parent_link_name;
+    }
+  }
+}
+
 }  // namespace
 
 bool HandModel::Separate(int fa, int fb) const {
@@ -558,6 +711,9 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
   static std::mutex console_mutex;  // console_bridge's handler is global
   urdf::ModelInterfaceSharedPtr urdf;
   std::string reason;
+  if (const int depth = XmlDepth(xml); depth > kMaxXmlDepth)
+    core::ThrowInvalid(source, "xml", "nesting depth " + ToText(depth),
+                       "elements nested too deep (at most " + ToText(kMaxXmlDepth) + ")");
   {
     std::lock_guard<std::mutex> lock(console_mutex);
     CollectingHandler handler;
@@ -571,8 +727,11 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     console_bridge::restorePreviousOutputHandler();
     reason = handler.first_error;
   }
-  if (!urdf)
+  // urdfdom drops an element it cannot read (a radius "nan", a malformed origin) with an error
+  // and goes on: a hand without that geometry is not the hand the file describes.
+  if (!urdf || !reason.empty())
     core::ThrowParse(source, "urdf", "malformed URDF" + (reason.empty() ? "" : ": " + reason));
+  ValidateUrdf(*urdf, source);
   HandModel model;
   model.name = urdf->getName();
   model.source = source;
@@ -606,6 +765,11 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     if (path.empty())
       core::ThrowInvalid(source, "fingertip link", tip->name,
                          "is not below the palm link " + palm->name);
+    const size_t movable = static_cast<size_t>(
+        std::count_if(path.begin() + 1, path.end(), [](const auto& l) { return Movable(l->parent_joint); }));
+    if (movable > kMaxFingerJoints)
+      core::ThrowInvalid(source, "finger " + tip->name, ToText(movable) + " movable joints",
+                         "too many (at most " + ToText(kMaxFingerJoints) + " from the palm to a tip)");
     Finger f;
     f.name = f.tip_link = tip->name;
     Eigen::Isometry3d pending = Eigen::Isometry3d::Identity();  // since the last movable joint

@@ -197,6 +197,78 @@ TEST(HandModel, BadUrdfsAreNamed) {
             "hand.urdf: joint j1 limits = 0 .. 0: a movable joint needs lower < upper limits");
 }
 
+// Numbers and sizes that would make a later stage crash, hang or give NaN are refused when the
+// hand loads, naming the element and the value (issue 20's URDF class; docs/hands.md "Limits").
+TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
+  const std::string radial3 = [] {
+    std::ifstream in(std::string(VISGRASP_SOURCE_DIR) + "/data/hands/radial3.urdf");
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  }();
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string s = radial3;
+    const size_t at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return at == std::string::npos ? s : s.replace(at, from.size(), to);
+  };
+  struct Case {
+    std::string xml, expect;
+  };
+  const Case cases[] = {
+      {with("<sphere radius=\"0.009\"/>", "<sphere radius=\"-0.009\"/>"),
+       "link f0_tip collision sphere radius = -0.009: must be a finite length in (0, 10] m"},
+      {with("<sphere radius=\"0.009\"/>", "<sphere radius=\"1e308\"/>"),
+       "sphere radius = 1e+308: must be a finite length in (0, 10] m"},
+      {with("<sphere radius=\"0.009\"/>", "<sphere radius=\"nan\"/>"),
+       "malformed URDF: radius [nan] is not a valid float"},
+      {with("length=\"0.05\"", "length=\"0\""), "cylinder length = 0"},
+      {with("<origin xyz=\"0.065000000000", "<origin xyz=\"1e308"),
+       "joint f0_abduction origin.xyz = 1e+308: must be finite and at most 10 m in size"},
+      {with("velocity=\"3\"", "velocity=\"-2\""), "limit velocity = -2: must be in [0, 10000]"},
+      {with("effort=\"2\"", "effort=\"-1\""), "limit effort = -1: must be finite and >= 0"},
+      {with("velocity=\"3\"", "velocity=\"1e308\""), "limit velocity = 1e+308: must be in [0, 10000]"},
+      {with("<limit lower=\"-0.4\" upper=\"0.4\"", "<limit lower=\"-1e300\" upper=\"0.4\""),
+       "limit = -1e+300: must be finite, at most 1000"},
+      // A second parent for a link, and a cycle of two joints.
+      {with("</robot>",
+            "<joint name=\"extra\" type=\"fixed\"><parent link=\"palm\"/><child "
+            "link=\"f0_tip\"/></joint></robot>"),
+       "child = f0_tip: the link already has a parent"},
+      {with("</robot>",
+            "<link name=\"c1\"/><link name=\"c2\"/><joint name=\"a\" type=\"fixed\"><parent "
+            "link=\"c1\"/><child link=\"c2\"/></joint><joint name=\"b\" type=\"fixed\"><parent "
+            "link=\"c2\"/><child link=\"c1\"/></joint></robot>"),
+       "the joints form a cycle: a URDF is a tree"},
+  };
+  for (const Case& c : cases) {
+    const std::string e = ErrorOf(c.xml);
+    EXPECT_NE(e.find(c.expect), std::string::npos) << e;
+  }
+  // Nesting the parser would recurse into 100 000 deep: refused before parsing, at once.
+  std::string deep = "<robot name='x'>";
+  for (int k = 0; k < 100000; ++k) deep += "<a>";
+  EXPECT_EQ(ErrorOf(deep),
+            "hand.urdf: xml = nesting depth 100001: elements nested too deep (at most 64)");
+  // A 5000-joint finger: refused (a chain of 33 already is).
+  std::string chain = "<robot name='chain'><link name='l0'/>";
+  for (int k = 1; k <= 5000; ++k) {
+    chain += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
+             "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
+             std::to_string(k) + "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
+             "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
+  }
+  EXPECT_NE(ErrorOf(chain + "</robot>").find("too many links (at most 2048)"), std::string::npos);
+  std::string c33 = "<robot name='chain'><link name='l0'/>";
+  for (int k = 1; k <= 33; ++k) {
+    c33 += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
+           "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
+           std::to_string(k) + "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
+           "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
+  }
+  EXPECT_EQ(ErrorOf(c33 + "</robot>"),
+            "hand.urdf: finger l33 = 33 movable joints: too many (at most 32 from the palm to a "
+            "tip)");
+}
+
 TEST(HandModel, MimicJointsAreCoupled) {
   const HandModel h = LoadHandFromString(
       TwoLink("<mimic joint=\"j1\" multiplier=\"0.5\" offset=\"0.1\"/>"), "two.urdf");
