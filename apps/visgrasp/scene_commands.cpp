@@ -57,7 +57,9 @@ Command AddViewsCommand(CLI::App& app, const Globals& g) {
             if (!g.quiet) PrintViews(views);
             if (!f->colmap.empty()) {
               camera::WriteColmapText(f->colmap, views);
-              if (!g.quiet) std::printf("wrote a COLMAP text model of %zu views to %s\n", views.size(), f->colmap.c_str());
+              if (!g.quiet)
+                std::printf("wrote a COLMAP text model of %zu views to %s\n", views.size(),
+                            f->colmap.c_str());
             }
             if (!f->camera_info.empty()) {
               std::error_code ec;
@@ -65,8 +67,11 @@ Command AddViewsCommand(CLI::App& app, const Globals& g) {
               if (ec) core::ThrowIo(f->camera_info, "cannot create folder: " + ec.message());
               for (const auto& v : views.views)
                 camera::WriteCameraInfoYaml(
-                    (std::filesystem::path(f->camera_info) / (v.name + ".yaml")).string(), v.camera, v.name);
-              if (!g.quiet) std::printf("wrote %zu camera_info files to %s\n", views.size(), f->camera_info.c_str());
+                    (std::filesystem::path(f->camera_info) / (v.name + ".yaml")).string(), v.camera,
+                    v.name);
+              if (!g.quiet)
+                std::printf("wrote %zu camera_info files to %s\n", views.size(),
+                            f->camera_info.c_str());
             }
             return 0;
           }};

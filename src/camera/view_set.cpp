@@ -407,7 +407,6 @@ void WriteViewSet(const std::string& dir, const ViewSet& set) {
   if (!f) ThrowIo((fs::path(dir) / "views.yaml").string(), "cannot write");
 }
 
-
 // ---- COLMAP text models -------------------------------------------------------------------
 
 namespace {
@@ -486,8 +485,8 @@ ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options) 
                    "FULL_OPENCV)");
     if (t.size() != 4 + model->params)
       ThrowParse(cfile, at,
-                 std::string(model->name) + " takes " + ToText(model->params) + " parameters, not " +
-                     ToText(t.size() - 4));
+                 std::string(model->name) + " takes " + ToText(model->params) +
+                     " parameters, not " + ToText(t.size() - 4));
     Camera c;
     const long w = ColmapInteger(t[2], cfile, at + " WIDTH");
     const long h = ColmapInteger(t[3], cfile, at + " HEIGHT");
@@ -534,7 +533,8 @@ ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options) 
       ThrowParse(ifile, at, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
     double v[7];
     const char* fields[7] = {"QW", "QX", "QY", "QZ", "TX", "TY", "TZ"};
-    for (int k = 0; k < 7; ++k) v[k] = ColmapNumber(t[static_cast<size_t>(k + 1)], ifile, at + " " + fields[k]);
+    for (int k = 0; k < 7; ++k)
+      v[k] = ColmapNumber(t[static_cast<size_t>(k + 1)], ifile, at + " " + fields[k]);
     const long cam_id = ColmapInteger(t[8], ifile, at + " CAMERA_ID");
     const auto it = cameras.find(cam_id);
     if (it == cameras.end()) ThrowInvalid(ifile, at + " CAMERA_ID", t[8], "not in cameras.txt");
@@ -556,7 +556,8 @@ ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options) 
     view.camera.T_world_cam = T_cam_world.Inverse();
     ValidateCamera(view.camera, ifile, at);
     // The image: beside the model, in its images/, or in a project's images/ (sparse/0).
-    for (const fs::path& d : {base, base / "images", base / ".." / "images", base / ".." / ".." / "images"}) {
+    for (const fs::path& d :
+         {base, base / "images", base / ".." / "images", base / ".." / ".." / "images"}) {
       if (fs::is_regular_file(d / name, ec)) {
         view.image_file = (d / name).lexically_normal().string();
         break;
@@ -594,8 +595,8 @@ void WriteColmapText(const std::string& dir, const ViewSet& set) {
       ThrowInvalid(dir, v.name + ".K", ToText(c.K(0, 1)), "COLMAP's models have no skew");
     const auto& d = c.distortion;
     const bool pinhole = d.isZero(0.0);
-    cams << i + 1 << (pinhole ? " PINHOLE " : (d[4] == 0 ? " OPENCV " : " FULL_OPENCV "))
-         << c.width << " " << c.height << " " << ToText(c.K(0, 0)) << " " << ToText(c.K(1, 1)) << " "
+    cams << i + 1 << (pinhole ? " PINHOLE " : (d[4] == 0 ? " OPENCV " : " FULL_OPENCV ")) << c.width
+         << " " << c.height << " " << ToText(c.K(0, 0)) << " " << ToText(c.K(1, 1)) << " "
          << ToText(c.K(0, 2) + 0.5) << " " << ToText(c.K(1, 2) + 0.5);
     if (!pinhole) {
       for (int k = 0; k < (d[4] == 0 ? 4 : 5); ++k) cams << " " << ToText(d[k]);
@@ -604,11 +605,12 @@ void WriteColmapText(const std::string& dir, const ViewSet& set) {
     cams << "\n";
     const Pose T_cam_world = c.T_world_cam.Inverse();
     const Eigen::Quaterniond& q = T_cam_world.rotation;
-    const std::string file = v.image_file.empty() ? v.name + ".png" : fs::path(v.image_file).filename().string();
+    const std::string file =
+        v.image_file.empty() ? v.name + ".png" : fs::path(v.image_file).filename().string();
     imgs << i + 1 << " " << ToText(q.w()) << " " << ToText(q.x()) << " " << ToText(q.y()) << " "
          << ToText(q.z()) << " " << ToText(T_cam_world.translation.x()) << " "
-         << ToText(T_cam_world.translation.y()) << " " << ToText(T_cam_world.translation.z())
-         << " " << i + 1 << " " << file << "\n\n";
+         << ToText(T_cam_world.translation.y()) << " " << ToText(T_cam_world.translation.z()) << " "
+         << i + 1 << " " << file << "\n\n";
   }
   auto write = [&](const char* name, const std::string& text) {
     const fs::path p = fs::path(dir) / name;
@@ -633,7 +635,10 @@ void WriteCameraInfoYaml(const std::string& path, const Camera& c, const std::st
   };
   // A plain YAML scalar when it is one, else single-quoted.
   auto quoted = [](const std::string& n) {
-    const bool plain = !n.empty() && n.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") == std::string::npos;
+    const bool plain =
+        !n.empty() &&
+        n.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") ==
+            std::string::npos;
     if (plain) return n;
     std::string q = "'";
     for (char ch : n) q += ch == '\'' ? std::string("''") : std::string(1, ch);

@@ -501,12 +501,12 @@ void MarkSeparateFingers(HandModel& model, HandData& data) {
 
 // ---- Limits of what a hand may be (docs/hands.md, "Limits"): bad numbers and sizes that would
 // make a stage crash, hang or return NaN are refused here, with the element and the value.
-constexpr int kMaxXmlDepth = 64;          // a URDF nests 4 or 5 deep
-constexpr size_t kMaxLinks = 2048;        // the Shadow hand has 30
-constexpr size_t kMaxFingerJoints = 32;   // movable joints from the palm to one tip
-constexpr double kMaxLength = 10.0;       // m: any offset, size or radius
-constexpr double kMaxLimit = 1e3;         // rad or m: joint limits
-constexpr double kMaxRate = 1e4;          // rad/s or m/s: velocity limits
+constexpr int kMaxXmlDepth = 64;         // a URDF nests 4 or 5 deep
+constexpr size_t kMaxLinks = 2048;       // the Shadow hand has 30
+constexpr size_t kMaxFingerJoints = 32;  // movable joints from the palm to one tip
+constexpr double kMaxLength = 10.0;      // m: any offset, size or radius
+constexpr double kMaxLimit = 1e3;        // rad or m: joint limits
+constexpr double kMaxRate = 1e4;         // rad/s or m/s: velocity limits
 
 // The deepest element nesting of an XML text (comments, CDATA, processing instructions and
 // declarations skipped), found before the parser recurses into it.
@@ -608,9 +608,9 @@ void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
     if (!j) continue;
     const std::string at = "joint " + name;
     if (const auto [it, fresh] = parent_joint.emplace(j->child_link_name, name); !fresh)
-      core::ThrowInvalid(source, at + " child", j->child_link_name,
-                         "the link already has a parent (joint " + it->second +
-                             "): a URDF is a tree");
+      core::ThrowInvalid(
+          source, at + " child", j->child_link_name,
+          "the link already has a parent (joint " + it->second + "): a URDF is a tree");
     CheckPose(source, at + " origin", j->parent_to_joint_origin_transform);
     if (!std::isfinite(j->axis.x) || !std::isfinite(j->axis.y) || !std::isfinite(j->axis.z))
       core::ThrowInvalid(source, at + " axis", "non-finite", "must be finite");
@@ -631,9 +631,9 @@ void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
         core::ThrowInvalid(source, at + " limit effort", ToText(l.effort),
                            "must be finite and >= 0");
     }
-    if (j->mimic && (!std::isfinite(j->mimic->multiplier) || !std::isfinite(j->mimic->offset) ||
-                     std::abs(j->mimic->multiplier) > kMaxLimit ||
-                     std::abs(j->mimic->offset) > kMaxLimit))
+    if (j->mimic &&
+        (!std::isfinite(j->mimic->multiplier) || !std::isfinite(j->mimic->offset) ||
+         std::abs(j->mimic->multiplier) > kMaxLimit || std::abs(j->mimic->offset) > kMaxLimit))
       core::ThrowInvalid(source, at + " mimic",
                          ToText(j->mimic->multiplier) + " " + ToText(j->mimic->offset),
                          "multiplier and offset must be finite, at most 1000");
@@ -765,11 +765,12 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     if (path.empty())
       core::ThrowInvalid(source, "fingertip link", tip->name,
                          "is not below the palm link " + palm->name);
-    const size_t movable = static_cast<size_t>(
-        std::count_if(path.begin() + 1, path.end(), [](const auto& l) { return Movable(l->parent_joint); }));
+    const size_t movable = static_cast<size_t>(std::count_if(
+        path.begin() + 1, path.end(), [](const auto& l) { return Movable(l->parent_joint); }));
     if (movable > kMaxFingerJoints)
-      core::ThrowInvalid(source, "finger " + tip->name, ToText(movable) + " movable joints",
-                         "too many (at most " + ToText(kMaxFingerJoints) + " from the palm to a tip)");
+      core::ThrowInvalid(
+          source, "finger " + tip->name, ToText(movable) + " movable joints",
+          "too many (at most " + ToText(kMaxFingerJoints) + " from the palm to a tip)");
     Finger f;
     f.name = f.tip_link = tip->name;
     Eigen::Isometry3d pending = Eigen::Isometry3d::Identity();  // since the last movable joint

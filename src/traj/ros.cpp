@@ -192,7 +192,8 @@ void ReadPosture(const YAML::Node& root, const char* key, const std::string& fil
        1e-9 * Number(d["nanosec"], file, at + "points[0].time_from_start.nanosec");
 }
 
-GripperTranslation ReadTranslation(const YAML::Node& root, const char* key, const std::string& file) {
+GripperTranslation ReadTranslation(const YAML::Node& root, const char* key,
+                                   const std::string& file) {
   const std::string at = std::string(key) + ".";
   const YAML::Node g = Field(root, key, file, "");
   GripperTranslation out;
@@ -246,11 +247,11 @@ MoveItGrasp ReadMoveItGraspYaml(const std::string& path) {
     ThrowInvalid(path, "grasp_posture.joint_names", ToText(names2.size()) + " names",
                  "must be pre_grasp_posture's");
   const YAML::Node pose = Field(root, "grasp_pose", path, "");
-  g.frame_id = Field(Field(pose, "header", path, "grasp_pose."), "frame_id", path,
-                     "grasp_pose.header.")
-                   .Scalar();
-  const YAML::Node pp = Field(Field(pose, "pose", path, "grasp_pose."), "position", path,
-                              "grasp_pose.pose.");
+  g.frame_id =
+      Field(Field(pose, "header", path, "grasp_pose."), "frame_id", path, "grasp_pose.header.")
+          .Scalar();
+  const YAML::Node pp =
+      Field(Field(pose, "pose", path, "grasp_pose."), "position", path, "grasp_pose.pose.");
   const YAML::Node po = Field(pose["pose"], "orientation", path, "grasp_pose.pose.");
   const Eigen::Vector3d t(Number(pp["x"], path, "grasp_pose.pose.position.x"),
                           Number(pp["y"], path, "grasp_pose.pose.position.y"),
@@ -268,7 +269,8 @@ MoveItGrasp ReadMoveItGraspYaml(const std::string& path) {
   g.pre_grasp_approach = ReadTranslation(root, "pre_grasp_approach", path);
   g.post_grasp_retreat = ReadTranslation(root, "post_grasp_retreat", path);
   g.post_place_retreat = ReadTranslation(root, "post_place_retreat", path);
-  g.max_contact_force = Number(Field(root, "max_contact_force", path, ""), path, "max_contact_force");
+  g.max_contact_force =
+      Number(Field(root, "max_contact_force", path, ""), path, "max_contact_force");
   const YAML::Node ato = root["allowed_touch_objects"];
   if (ato && ato.IsSequence())
     for (size_t k = 0; k < ato.size(); ++k) g.allowed_touch_objects.push_back(ato[k].Scalar());

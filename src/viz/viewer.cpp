@@ -1,8 +1,8 @@
 #include "visgrasp/viz/viewer.hpp"
 
-#include <assimp/Exporter.hpp>
 #include <assimp/material.h>
 #include <assimp/scene.h>
+#include <assimp/Exporter.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -495,7 +495,8 @@ json BuildScene(const std::string& run_dir, const ViewerOptions& options, Viewer
   Append(target, centre);
   json home_dir = json::array();
   Append(home_dir, home);
-  scene["view"] = {{"target", target}, {"radius", Round(std::max(radius, 0.01))}, {"home", home_dir}};
+  scene["view"] = {
+      {"target", target}, {"radius", Round(std::max(radius, 0.01))}, {"home", home_dir}};
 
   return scene;
 }
@@ -604,13 +605,15 @@ ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
   };
   const Isometry3d I = Isometry3d::Identity();
   if (s["object"].is_object())
-    children.push_back(node("object", GlbMesh(s["object"]["positions"], s["object"]["indices"], kObject), I));
+    children.push_back(
+        node("object", GlbMesh(s["object"]["positions"], s["object"]["indices"], kObject), I));
   const json& surfaces = s["reconstruction"];
   if (!surfaces.empty()) {
     const json* indices = nullptr;
     for (const auto& sf : surfaces)
       if (sf.contains("indices")) indices = &sf["indices"];
-    children.push_back(node("reconstruction", GlbMesh(surfaces.back()["positions"], *indices, kSurface), I));
+    children.push_back(
+        node("reconstruction", GlbMesh(surfaces.back()["positions"], *indices, kSurface), I));
   }
   if (s["hand"].is_object()) {
     const json& h = s["hand"];
@@ -620,7 +623,8 @@ ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
     for (size_t k = 0; k < h["pieces"].size(); ++k) {
       const json& p = h["pieces"][k];
       Isometry3d T = Isometry3d::Identity();
-      for (int i = 0; i < 12; ++i) T.matrix()(i / 4, i % 4) = m[12 * k + static_cast<size_t>(i)].get<double>();
+      for (int i = 0; i < 12; ++i)
+        T.matrix()(i / 4, i % 4) = m[12 * k + static_cast<size_t>(i)].get<double>();
       parts.push_back(node(p["label"].get<std::string>() + "_" + std::to_string(k),
                            GlbMesh(p["positions"], p["indices"], kHand), T));
     }
@@ -639,7 +643,8 @@ ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
     const json& c = s["grasp"]["contacts"];
     for (size_t i = 0; i + 2 < c.size(); i += 3) {
       Isometry3d T = Isometry3d::Identity();
-      T.translation() = Vector3d(c[i].get<double>(), c[i + 1].get<double>(), c[i + 2].get<double>());
+      T.translation() =
+          Vector3d(c[i].get<double>(), c[i + 1].get<double>(), c[i + 2].get<double>());
       children.push_back(node("contact_" + std::to_string(i / 3), GlbMesh(bp, bi, kContact), T));
     }
   }
@@ -653,7 +658,8 @@ ViewerReport WriteGlb(const std::string& run_dir, const std::string& glb_path,
   std::copy(meshes.begin(), meshes.end(), scene.mMeshes);
   Assimp::Exporter exporter;
   if (exporter.Export(&scene, "glb2", glb_path) != aiReturn_SUCCESS)
-    core::ThrowIo(glb_path, std::string("cannot write the GLB scene: ") + exporter.GetErrorString());
+    core::ThrowIo(glb_path,
+                  std::string("cannot write the GLB scene: ") + exporter.GetErrorString());
   report.index = glb_path;
   return report;
 }

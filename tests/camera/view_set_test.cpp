@@ -303,10 +303,10 @@ TEST(Colmap, ColmapsOwnConverterGivesTheSameCameras) {
   WriteColmapText(dir + "/ours", ReadViewSet(dir));
   fs::create_directories(dir + "/bin");
   fs::create_directories(dir + "/theirs");
-  const std::string convert = "colmap model_converter --input_path " + dir + "/ours --output_path " +
-                              dir + "/bin --output_type BIN >/dev/null 2>&1 && " +
-                              "colmap model_converter --input_path " + dir + "/bin --output_path " +
-                              dir + "/theirs --output_type TXT >/dev/null 2>&1";
+  const std::string convert =
+      "colmap model_converter --input_path " + dir + "/ours --output_path " + dir +
+      "/bin --output_type BIN >/dev/null 2>&1 && " + "colmap model_converter --input_path " + dir +
+      "/bin --output_path " + dir + "/theirs --output_type TXT >/dev/null 2>&1";
   ASSERT_EQ(std::system(convert.c_str()), 0) << convert;
   const ViewSet ours = ReadViewSet(dir + "/ours"), theirs = ReadViewSet(dir + "/theirs");
   ExpectSameCameras(ours, theirs, 0.0);
@@ -327,15 +327,17 @@ TEST(Colmap, BadModelsAreNamed) {
     return at == std::string::npos ? s : s.replace(at, a.size(), b);
   };
   const Case cases[] = {
-      {"model", replace(cams, "1 PINHOLE", "1 FISHEYE"), imgs, "cameras.txt: line 4 MODEL = FISHEYE"},
-      {"params", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 7 "), imgs, "PINHOLE takes 4 parameters, not 5"},
+      {"model", replace(cams, "1 PINHOLE", "1 FISHEYE"), imgs,
+       "cameras.txt: line 4 MODEL = FISHEYE"},
+      {"params", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 7 "), imgs,
+       "PINHOLE takes 4 parameters, not 5"},
       {"id", replace(cams, "1 PINHOLE", "1.5 PINHOLE"), imgs, "CAMERA_ID = 1.5"},
       {"size", replace(cams, "1 PINHOLE 64", "1 PINHOLE -64"), imgs, "not an image size"},
       {"quaternion", cams, replace(imgs, "\n1 ", "\n1 2"), "not a unit quaternion"},
-      {"camera", cams, replace(imgs, " 1 cam0.png", " 9 cam0.png"), "CAMERA_ID = 9: not in cameras.txt"},
+      {"camera", cams, replace(imgs, " 1 cam0.png", " 9 cam0.png"),
+       "CAMERA_ID = 9: not in cameras.txt"},
       {"image", cams, replace(imgs, "cam0.png", "gone.png"), "gone.png: no such image"},
-      {"nan", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 nan"), imgs,
-       "PARAMS[0] = nan"},
+      {"nan", replace(cams, "1 PINHOLE 64 48 ", "1 PINHOLE 64 48 nan"), imgs, "PARAMS[0] = nan"},
   };
   for (const Case& c : cases) {
     const std::string d = dir + "/" + c.name;

@@ -141,10 +141,12 @@ TEST(Cli, DemoWritesThirteenImagesMasksAndViewsYaml) {
   EXPECT_EQ(g.joint_names, t["joint_names"].get<std::vector<std::string>>());
   EXPECT_EQ(g.grasp_positions, t["points"].back()["positions"].get<std::vector<double>>());
   size_t pre = 0;
-  while (t["points"][pre]["time_from_start"].get<double>() < t["approach_start_s"].get<double>()) ++pre;
+  while (t["points"][pre]["time_from_start"].get<double>() < t["approach_start_s"].get<double>())
+    ++pre;
   EXPECT_EQ(g.pre_grasp_positions, t["points"][pre]["positions"].get<std::vector<double>>());
   for (int k = 0; k < 3; ++k)
-    EXPECT_EQ(g.grasp_pose.translation()[k], t["wrist"].back()["translation"][static_cast<size_t>(k)].get<double>());
+    EXPECT_EQ(g.grasp_pose.translation()[k],
+              t["wrist"].back()["translation"][static_cast<size_t>(k)].get<double>());
   EXPECT_EQ(g.pre_grasp_approach.frame_id, "palm");
   EXPECT_EQ(g.post_grasp_retreat.direction, Eigen::Vector3d::UnitZ());
 }
@@ -683,7 +685,8 @@ TEST(Cli, ViewWritesThePageOfAPlanAndBadRunFoldersExitTwo) {
     add(s["reconstruction"].back()["positions"], I);
     for (size_t k = 0; k < pieces.size(); ++k) {
       Eigen::Matrix<double, 3, 4> T;
-      for (int i = 0; i < 12; ++i) T(i / 4, i % 4) = s["hand"]["at_grasp"][12 * k + static_cast<size_t>(i)];
+      for (int i = 0; i < 12; ++i)
+        T(i / 4, i % 4) = s["hand"]["at_grasp"][12 * k + static_cast<size_t>(i)];
       add(pieces[k]["positions"], T);
     }
     outer = inner;

@@ -225,7 +225,8 @@ TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
        "joint f0_abduction origin.xyz = 1e+308: must be finite and at most 10 m in size"},
       {with("velocity=\"3\"", "velocity=\"-2\""), "limit velocity = -2: must be in [0, 10000]"},
       {with("effort=\"2\"", "effort=\"-1\""), "limit effort = -1: must be finite and >= 0"},
-      {with("velocity=\"3\"", "velocity=\"1e308\""), "limit velocity = 1e+308: must be in [0, 10000]"},
+      {with("velocity=\"3\"", "velocity=\"1e308\""),
+       "limit velocity = 1e+308: must be in [0, 10000]"},
       {with("<limit lower=\"-0.4\" upper=\"0.4\"", "<limit lower=\"-1e300\" upper=\"0.4\""),
        "limit = -1e+300: must be finite, at most 1000"},
       // A second parent for a link, and a cycle of two joints.
@@ -253,7 +254,8 @@ TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
   for (int k = 1; k <= 5000; ++k) {
     chain += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
              "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
-             std::to_string(k) + "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
+             std::to_string(k) +
+             "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
              "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
   }
   EXPECT_NE(ErrorOf(chain + "</robot>").find("too many links (at most 2048)"), std::string::npos);
@@ -261,7 +263,8 @@ TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
   for (int k = 1; k <= 33; ++k) {
     c33 += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
            "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
-           std::to_string(k) + "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
+           std::to_string(k) +
+           "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
            "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
   }
   EXPECT_EQ(ErrorOf(c33 + "</robot>"),

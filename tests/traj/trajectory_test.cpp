@@ -287,7 +287,8 @@ TEST(Trajectory, TheMoveItGraspYamlReadsBack) {
   g.grasp_positions = {0.2, 1.0 / 7, -0.5};
   g.pre_grasp_time_s = 0.25;
   g.grasp_time_s = 1.234567891;
-  g.grasp_pose.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 3).normalized()).toRotationMatrix();
+  g.grasp_pose.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 3).normalized()).toRotationMatrix();
   g.grasp_pose.translation() = Eigen::Vector3d(0.01, -0.2, 1.0 / 3);
   g.grasp_quality = 0.0576;
   g.pre_grasp_approach = {"palm", Eigen::Vector3d(0, 0, 1), 0.1, 0.05};
