@@ -250,24 +250,18 @@ TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
   EXPECT_EQ(ErrorOf(deep),
             "hand.urdf: xml = nesting depth 100001: elements nested too deep (at most 64)");
   // A 5000-joint finger: refused (a chain of 33 already is).
-  std::string chain = "<robot name='chain'><link name='l0'/>";
-  for (int k = 1; k <= 5000; ++k) {
-    chain += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
-             "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
-             std::to_string(k) +
-             "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
-             "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
-  }
-  EXPECT_NE(ErrorOf(chain + "</robot>").find("too many links (at most 2048)"), std::string::npos);
-  std::string c33 = "<robot name='chain'><link name='l0'/>";
-  for (int k = 1; k <= 33; ++k) {
-    c33 += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
+  auto chain = [](int joints) {
+    std::string s = "<robot name='chain'><link name='l0'/>";
+    for (int k = 1; k <= joints; ++k)
+      s += "<link name='l" + std::to_string(k) + "'/><joint name='j" + std::to_string(k) +
            "' type='revolute'><parent link='l" + std::to_string(k - 1) + "'/><child link='l" +
            std::to_string(k) +
            "'/><origin xyz='0 0 0.001'/><axis xyz='0 1 0'/><limit "
            "lower='-1' upper='1' effort='1' velocity='1'/></joint>";
-  }
-  EXPECT_EQ(ErrorOf(c33 + "</robot>"),
+    return s + "</robot>";
+  };
+  EXPECT_NE(ErrorOf(chain(5000)).find("too many links (at most 2048)"), std::string::npos);
+  EXPECT_EQ(ErrorOf(chain(33)),
             "hand.urdf: finger l33 = 33 movable joints: too many (at most 32 from the palm to a "
             "tip)");
 }
