@@ -258,11 +258,12 @@ TEST(Run, TheRunFolderHoldsEveryFileResultJsonNames) {
   EXPECT_EQ(j["stage"], "run");
   for (const char* role : {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction",
                            "snapshots", "trajectory", "trajectory_csv", "trajectory_ros2",
-                           "figure_evolution", "figure_grasp", "figure_silhouettes"}) {
+                           "grasp_moveit", "figure_evolution", "figure_grasp",
+                           "figure_silhouettes"}) {
     ASSERT_TRUE(j["files"].contains(role)) << role;
     EXPECT_TRUE(fs::exists(fs::path(dir) / j["files"][role].get<std::string>())) << role;
   }
-  EXPECT_EQ(j["files"].size(), 12u);
+  EXPECT_EQ(j["files"].size(), 13u);
   EXPECT_EQ(ResultJson(r), text.str());
   VISGRASP_EXPECT_THROW_MESSAGE(WriteRunDirectory("/proc/visgrasp/run", r), "/proc/visgrasp/run");
 }
