@@ -727,6 +727,19 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     console_bridge::restorePreviousOutputHandler();
     reason = handler.first_error;
   }
+  // urdfdom links a joint cycle's links to each other by shared pointers (child_links): break
+  // every link's children when we are done, whatever happens, or such a model never frees.
+  struct ChildLinkBreaker {
+    urdf::ModelInterfaceSharedPtr& model;
+    ~ChildLinkBreaker() {
+      if (!model) return;
+      for (auto& [name, link] : model->links_)
+        if (link) {
+          link->child_links.clear();
+          link->child_joints.clear();
+        }
+    }
+  } breaker{urdf};
   // urdfdom drops an element it cannot read (a radius "nan", a malformed origin) with an error
   // and goes on: a hand without that geometry is not the hand the file describes.
   if (!urdf || !reason.empty())
