@@ -138,10 +138,7 @@ void DrawFigures(RunResult& r, const hand::HandModel* hand) {
       q[static_cast<size_t>(h.fingers[i])] = at_contact ? h.closing[i].q_contact : h.q[i];
     }
     hand_surface = viz::HandSurface(*hand, viz::HandPieces(*hand), h.T_world_palm, q);
-    Eigen::Vector3d across = n.cross(Eigen::Vector3d::UnitZ());
-    if (across.norm() < 0.3) across = n.cross(Eigen::Vector3d::UnitX());
-    // A side view: across the palm's normal, a little from the palm's side, a little from above.
-    n = 0.5 * n.normalized() + across.normalized() - 0.5 * Eigen::Vector3d::UnitZ();
+    n = viz::HandSideDirection(n) - 0.5 * Eigen::Vector3d::UnitZ();
     for (const auto& v : hand_surface.vertices) radius = std::max(radius, 0.8 * (v - com).norm());
   }
   const camera::Camera cam =

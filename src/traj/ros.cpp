@@ -43,6 +43,14 @@ std::string Quoted(const std::string& s) {
   return out + "'";
 }
 
+// builtin_interfaces/Duration: whole seconds and nanoseconds in [0, 1e9), at `indent`.
+void WriteDuration(std::ostream& f, const std::string& indent, double seconds) {
+  long long ns = std::llround(seconds * 1e9);
+  if (ns < 0) ns = 0;
+  f << indent << "sec: " << ns / 1000000000LL << "\n"
+    << indent << "nanosec: " << ns % 1000000000LL << "\n";
+}
+
 double Number(const YAML::Node& node, const std::string& file, const std::string& field) {
   const double x = internal::YamlDouble(node, file, field);
   if (!std::isfinite(x)) ThrowInvalid(file, field, node.Scalar(), "must be finite");
@@ -78,11 +86,8 @@ void WriteJointTrajectoryYaml(const std::string& path, const Trajectory& t,
     WriteList(f, "  ", "velocities", p.velocities);
     WriteList(f, "  ", "accelerations", {});
     WriteList(f, "  ", "effort", {});
-    // builtin_interfaces/Duration: whole seconds and nanoseconds in [0, 1e9).
-    long long ns = std::llround(p.time_from_start * 1e9);
-    if (ns < 0) ns = 0;
-    f << "  time_from_start:\n    sec: " << ns / 1000000000LL
-      << "\n    nanosec: " << ns % 1000000000LL << "\n";
+    f << "  time_from_start:\n";
+    WriteDuration(f, "    ", p.time_from_start);
   }
   if (!f) core::ThrowIo(path, "write failed");
 }
@@ -135,13 +140,6 @@ Trajectory ReadJointTrajectoryYaml(const std::string& path) {
 }
 
 namespace {
-
-void WriteDuration(std::ostream& f, const std::string& indent, double seconds) {
-  long long ns = std::llround(seconds * 1e9);
-  if (ns < 0) ns = 0;
-  f << indent << "sec: " << ns / 1000000000LL << "\n"
-    << indent << "nanosec: " << ns % 1000000000LL << "\n";
-}
 
 // A JointTrajectory of one point, at `indent` spaces.
 void WritePosture(std::ostream& f, const std::string& key, const std::vector<std::string>& names,

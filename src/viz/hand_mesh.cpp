@@ -101,4 +101,10 @@ mesh::TriangleMesh HandSurface(const hand::HandModel& hand, const std::vector<Ha
   return out;
 }
 
+Vector3d HandSideDirection(const Vector3d& away) {
+  Vector3d across = away.cross(Vector3d::UnitZ());
+  if (across.norm() < 0.3) across = away.cross(Vector3d::UnitX());
+  return 0.5 * away.normalized() + across.normalized();
+}
+
 }  // namespace visgrasp::viz

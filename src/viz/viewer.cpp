@@ -486,10 +486,8 @@ json BuildScene(const std::string& run_dir, const ViewerOptions& options, Viewer
     // The first view looks from the hand's side, as the grasp figure does (across the palm's
     // normal, a little from the palm's side and from above), so that the hand hides little.
     const Isometry3d T = PoseOf(*Child(g, "wrist_pose"), rfile, "grasp.wrist_pose");
-    Vector3d n = -(T.linear() * hand.palm_normal);
-    Vector3d across = n.cross(Vector3d::UnitZ());
-    if (across.norm() < 0.3) across = n.cross(Vector3d::UnitX());
-    home = (0.5 * n.normalized() + across.normalized() + 0.3 * Vector3d::UnitZ()).normalized();
+    home = (HandSideDirection(-(T.linear() * hand.palm_normal)) + 0.3 * Vector3d::UnitZ())
+               .normalized();
   }
   json target = json::array();
   Append(target, centre);

@@ -256,10 +256,10 @@ TEST(Run, TheRunFolderHoldsEveryFileResultJsonNames) {
   EXPECT_EQ(j["format"], "visgrasp.result/1");
   EXPECT_EQ(j["status"], "ok");
   EXPECT_EQ(j["stage"], "run");
-  for (const char* role : {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction",
-                           "snapshots", "trajectory", "trajectory_csv", "trajectory_ros2",
-                           "grasp_moveit", "figure_evolution", "figure_grasp",
-                           "figure_silhouettes"}) {
+  for (const char* role :
+       {"polyhedron", "ellipsoid", "silhouettes", "object", "reconstruction", "snapshots",
+        "trajectory", "trajectory_csv", "trajectory_ros2", "grasp_moveit", "figure_evolution",
+        "figure_grasp", "figure_silhouettes"}) {
     ASSERT_TRUE(j["files"].contains(role)) << role;
     EXPECT_TRUE(fs::exists(fs::path(dir) / j["files"][role].get<std::string>())) << role;
   }

@@ -36,4 +36,10 @@ mesh::TriangleMesh HandSurface(const hand::HandModel& hand, const std::vector<Ha
                                const Eigen::Isometry3d& T_world_palm,
                                const std::vector<Eigen::VectorXd>& q);
 
+/// The side a picture of the hand at the grasp is seen from (unit z not added): across the palm's
+/// outward normal `away` (world, from the object towards the palm), a little from the palm's
+/// side, so that the hand hides little of the contacts. The grasp figure and the viewer add
+/// their own share of "from above".
+Eigen::Vector3d HandSideDirection(const Eigen::Vector3d& away);
+
 }  // namespace visgrasp::viz
