@@ -38,10 +38,13 @@ build/sanitize/CMakeCache.txt: | deps
 	@cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=address \
 	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
 
+# The sanitizers skip the synthetic segmentation suite (SegmentationSuite: 13 views of 640 x 480
+# per scene, 4 minutes in release); its small cases (Segmentation.*) run under them.
 sanitize: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS)
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) \
+	  -E 'SegmentationSuite\.'
 
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \

@@ -3,6 +3,9 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
+#include "visgrasp/scene/cameras.hpp"
+#include "visgrasp/scene/objects.hpp"
+#include "visgrasp/scene/render.hpp"
 
 using namespace visgrasp;
 
@@ -17,10 +20,42 @@ static void BM_Silhouettes13Images(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();
   vision::SilhouetteOptions o;
   o.prefer_masks = false;
+  o.mode = vision::ThresholdMode::kBackground;
   for (auto _ : state) benchmark::DoNotOptimize(vision::ExtractSilhouettes(views, o).data());
   state.SetLabel("13 shaded images 640x480, background threshold + open + close + CC + holes");
 }
 BENCHMARK(BM_Silhouettes13Images)->Unit(benchmark::kMillisecond);
+
+// Issue 19: the automatic segmentation (the default for images) of 13 views together.
+static void BM_SegmentAuto13(benchmark::State& state) {
+  const bool wood = state.range(0) == 1;
+  static const camera::ViewSet plain = DefaultScene();
+  static const camera::ViewSet harder = [] {
+    const scene::Object teddy = scene::MakeProceduralObject("teddy");
+    scene::ShadingOptions shading = scene::HarderShading(scene::Background::kWood, 7);
+    shading.object_rgb = Eigen::Vector3d(0.72, 0.18, 0.14);
+    return scene::RenderViews(teddy.mesh, scene::MakeEyeInHandCameras(teddy.mesh, {}), shading);
+  }();
+  const camera::ViewSet& views = wood ? harder : plain;
+  vision::SilhouetteOptions o;
+  o.prefer_masks = false;
+  for (auto _ : state) benchmark::DoNotOptimize(vision::ExtractSilhouettes(views, o).data());
+  state.SetLabel(wood ? "13 views 640x480, wood and wall, shadows, vignetting, noise (red teddy)"
+                      : "13 views 640x480, plain dark background");
+}
+BENCHMARK(BM_SegmentAuto13)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Issue 19's consistency gate on the default scene (40 voxels per side, as in a run).
+static void BM_Gate13(benchmark::State& state) {
+  const camera::ViewSet& views = DefaultScene();
+  const auto& sil = DefaultSilhouettes();
+  const recon::PreshapeResult& pre = *bench::RunUpTo(pipeline::Stage::kPreshape).preshape;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& x : pre.vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(vision::SilhouetteSupport(views, sil, lo, hi, 40).data());
+}
+BENCHMARK(BM_Gate13)->Unit(benchmark::kMillisecond);
 
 static void BM_Silhouettes13Masks(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();

@@ -11,6 +11,7 @@ add_library(visgrasp SHARED
   scene/cameras.cpp
   scene/render.cpp
   vision/silhouette.cpp
+  vision/segment.cpp
   recon/preshape.cpp
   recon/surface.cpp
   hand/hand_model.cpp

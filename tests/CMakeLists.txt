@@ -9,6 +9,7 @@ set(VISGRASP_TESTS
   scene/objects_test.cpp
   scene/render_test.cpp
   vision/silhouette_test.cpp
+  vision/segmentation_test.cpp
   recon/preshape_test.cpp
   recon/surface_test.cpp
   hand/hand_model_test.cpp
@@ -23,6 +24,7 @@ set(VISGRASP_TESTS
   viz/figures_test.cpp
   pipeline/plan_test.cpp
   pipeline/run_test.cpp
+  pipeline/gate_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
 target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

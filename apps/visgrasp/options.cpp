@@ -11,8 +11,14 @@ namespace visgrasp::cli {
 
 pipeline::SceneSource SceneFlags::Source() const {
   pipeline::SceneSource s = source;
-  s.shading.background =
-      background == "table" ? scene::Background::kTable : scene::Background::kPlain;
+  const scene::Background b = scene::ParseBackground(background);
+  if (b == scene::Background::kWood || b == scene::Background::kCloth) {
+    // The harder images: soft shadows, vignetting and auto exposure; noise as --noise says.
+    const double noise = s.shading.noise_sigma;
+    s.shading = scene::HarderShading(b, s.rig.seed);
+    s.shading.noise_sigma = noise;
+  }
+  s.shading.background = b;
   s.shading.seed = s.rig.seed;
   return s;
 }
@@ -51,8 +57,11 @@ void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
   cmd->add_option("--height", rig.height, "image height, pixels")->capture_default_str();
   cmd->add_option("--hfov", rig.hfov_deg, "horizontal field of view, degrees")
       ->capture_default_str();
-  cmd->add_option("--background", s.background, "background of the shaded images: plain or table")
-      ->check(CLI::IsMember({"plain", "table"}))
+  cmd->add_option("--background", s.background,
+                  "background of the shaded images: plain (dark), table (tiled), wood (a "
+                  "wood-grain table and a wall with posters) or cloth (a felt table and a dark "
+                  "folded cloth); wood and cloth add soft shadows, vignetting and auto exposure")
+      ->check(CLI::IsMember({"plain", "table", "wood", "cloth"}))
       ->capture_default_str();
   cmd->add_option("--noise", s.source.shading.noise_sigma, "Gaussian image noise, grey levels")
       ->check(CLI::NonNegativeNumber);
@@ -65,8 +74,19 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
         o.threshold = t;
         o.mode = vision::ThresholdMode::kFixed;
       },
-      "fixed grey threshold in (0, 1) for images (default: background level from the image "
-      "border + --background-delta)");
+      "fixed grey threshold in (0, 1) for images (--segmentation fixed)");
+  cmd->add_option_function<std::string>(
+         "--segmentation",
+         [&o](const std::string& m) {
+           o.mode = m == "auto"         ? vision::ThresholdMode::kAuto
+                    : m == "background" ? vision::ThresholdMode::kBackground
+                    : m == "otsu"       ? vision::ThresholdMode::kOtsu
+                                        : vision::ThresholdMode::kFixed;
+         },
+         "how images are segmented: auto (default: the views together, a border colour model, "
+         "the views' carved hull and GrabCut), background (the border's grey level + "
+         "--background-delta), otsu, or fixed (--threshold)")
+      ->check(CLI::IsMember({"auto", "background", "otsu", "fixed"}));
   cmd->add_option("--background-delta", o.background_delta,
                   "grey difference from the border's background level that makes an object pixel")
       ->capture_default_str();
@@ -223,6 +243,12 @@ void AddStageOptions(CLI::App* cmd, StageFlags& f, pipeline::Stage stage) {
                   "folder with views.yaml, or a Middlebury folder");
   AddObjectOptions(cmd, f.scene, false);
   AddSilhouetteOptions(cmd, f.options.silhouettes);
+  cmd->add_option("--min-view-support", f.options.min_view_support,
+                  "the consistency gate: every view's silhouette must be backed by the other "
+                  "views for at least this share of its pixels, else the run stops with \"the "
+                  "silhouettes disagree\" (exit 1) and names the views (0: no gate)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   if (stage >= Stage::kReconstruction) {
     AddReconOptions(cmd, f);
     cmd->add_flag(

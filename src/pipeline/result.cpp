@@ -1,5 +1,6 @@
 #include "visgrasp/pipeline/result.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -89,9 +90,31 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"box_px", {s.box.u0, s.box.v0, s.box.u1, s.box.v1}},
                    {"centroid_px", {s.centroid_px.x(), s.centroid_px.y()}},
                    {"touches_border", s.TouchesBorder()},
-                   {"border_pixels", s.border_pixels}});
+                   {"border_pixels", s.border_pixels},
+                   {"method", s.segmentation.method}});
+    if (s.segmentation.method == "auto") {
+      sil.back()["initial_px"] = s.segmentation.initial_px;
+      sil.back()["rejected_px"] = s.segmentation.rejected_px;
+      sil.back()["confidence"] = s.segmentation.support;
+    }
+    if (i < r.view_support.size()) sil.back()["support"] = r.view_support[i];
   }
   j["silhouettes"] = sil;
+  if (!r.view_support.empty()) {
+    // The gate: the views, least backed first.
+    std::vector<size_t> order(r.view_support.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return r.view_support[a] < r.view_support[b]; });
+    json least = json::array();
+    for (size_t k = 0; k < order.size() && k < 3; ++k)
+      least.push_back({{"view", order[k] < r.view_names.size() ? r.view_names[order[k]]
+                                                              : std::to_string(order[k])},
+                       {"support", r.view_support[order[k]]}});
+    j["consistency"] = {{"min_support", r.options.min_view_support},
+                        {"passed", r.status != RunStatus::kSilhouettesDisagree},
+                        {"least_supported", least}};
+  }
   json cams = json::array();
   for (size_t i = 0; i < r.cameras.size(); ++i) {
     const camera::Camera& c = r.cameras[i];

@@ -217,6 +217,8 @@ const char* ToString(RunStatus status) {
       return "no trajectory";
     case RunStatus::kCancelled:
       return "cancelled";
+    case RunStatus::kSilhouettesDisagree:
+      return "the silhouettes disagree";
   }
   return "?";
 }
@@ -230,6 +232,7 @@ int ExitCode(RunStatus status) {
     case RunStatus::kNoGrasp:
     case RunStatus::kNoTrajectory:
     case RunStatus::kCancelled:
+    case RunStatus::kSilhouettesDisagree:
       return 1;
   }
   return 1;
@@ -237,6 +240,12 @@ int ExitCode(RunStatus status) {
 
 void RunOptions::Validate() const {
   silhouettes.Validate();
+  core::Validator("RunOptions")
+      .Require(std::isfinite(min_view_support) && min_view_support >= 0 && min_view_support <= 1,
+               "min_view_support", min_view_support, "must be in [0, 1] (0: no gate)")
+      .Require(gate_voxels >= 8 && gate_voxels <= 256, "gate_voxels", gate_voxels,
+               "must be in [8, 256]")
+      .Throw();
   accuracy.Validate();
   if (oracle) {
     eval::OracleOptions oo = oracle_options;
@@ -395,13 +404,66 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   if (!go_on("preshape")) return finish();
   t0 = Clock::now();
   r.preshape = recon::Preshape(views, r.silhouettes, options.preshape);
-  r.timing.preshape_ms = MsSince(t0);
   r.stage = Stage::kPreshape;
-  if (options.outputs.silhouette_overlays || options.outputs.figures) {
-    for (size_t i = 0; i < views.size(); ++i)
-      r.overlays.push_back(vision::DrawSilhouette(views.views[i], r.silhouettes[i]));
+  if (options.min_view_support > 0) {
+    // The gate: a view that the others do not back has a wrong silhouette or a wrong camera.
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const auto& x : r.preshape->vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    r.view_support =
+        vision::SilhouetteSupport(views, r.silhouettes, lo, hi, options.gate_voxels);
+    std::vector<size_t> order(views.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return r.view_support[a] < r.view_support[b]; });
+    if (!order.empty() && r.view_support[order[0]] < options.min_view_support) {
+      r.status = RunStatus::kSilhouettesDisagree;
+      // A view that is wrong also carves the others' hull, so they lose support too: blame
+      // first the view without which the others agree best (its silhouette counted as the
+      // whole frame: it carves nothing), among the views under the threshold.
+      std::vector<double> without(views.size(), -1);
+      for (const size_t j : order) {
+        if (r.view_support[j] >= options.min_view_support) break;
+        std::vector<vision::Silhouette> rest = r.silhouettes;
+        std::fill(rest[j].mask.pixels.begin(), rest[j].mask.pixels.end(), 255);
+        const std::vector<double> s =
+            vision::SilhouetteSupport(views, rest, lo, hi, options.gate_voxels);
+        double worst = 1;
+        for (size_t i = 0; i < s.size(); ++i)
+          if (i != j) worst = std::min(worst, s[i]);
+        without[j] = worst;
+      }
+      std::stable_sort(order.begin(), order.end(),
+                       [&](size_t a, size_t b) { return without[a] > without[b]; });
+      std::string worst;
+      for (size_t k = 0; k < order.size() && k < 3; ++k) {
+        if (r.view_support[order[k]] >= options.min_view_support) break;
+        worst += (worst.empty() ? "" : ", ") + views.views[order[k]].name + " (" +
+                 core::ToText(std::round(1000 * r.view_support[order[k]]) / 10) + " %)";
+      }
+      r.message = "the silhouettes disagree: the other views back only part of " + worst +
+                  " (at least " + core::ToText(100 * options.min_view_support) +
+                  " % needed): a wrong silhouette or a wrong camera";
+    }
   }
-  if (options.last_stage == Stage::kPreshape || !go_on("reconstruction")) return finish();
+  r.timing.preshape_ms = MsSince(t0);
+  if (options.outputs.silhouette_overlays || options.outputs.figures) {
+    for (size_t i = 0; i < views.size(); ++i) {
+      r.overlays.push_back(vision::DrawSilhouette(views.views[i], r.silhouettes[i]));
+      if (i < r.view_support.size() && r.view_support[i] < options.min_view_support) {
+        // A view that the others do not back: framed in red, 6 pixels wide.
+        core::Image& img = r.overlays.back();
+        for (int v = 0; v < img.height; ++v)
+          for (int u = 0; u < img.width; ++u) {
+            if (u >= 6 && v >= 6 && u < img.width - 6 && v < img.height - 6) continue;
+            img.at(u, v, 0) = 230;
+            img.at(u, v, 1) = img.at(u, v, 2) = 20;
+          }
+      }
+    }
+  }
+  if (options.last_stage == Stage::kPreshape || r.status == RunStatus::kSilhouettesDisagree ||
+      !go_on("reconstruction"))
+    return finish();
 
   const vision::SilhouetteLookup hull(views, r.silhouettes);
   const recon::PreshapeResult& pre = *r.preshape;

@@ -8,6 +8,7 @@
 
 #include "internal/opencv_image.hpp"
 #include "internal/parallel.hpp"
+#include "internal/segment.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::vision {
@@ -56,7 +57,11 @@ void SilhouetteOptions::Validate() const {
       .Require(close_px >= 0 && close_px <= 50, "close_px", close_px, "must be in [0, 50]")
       .Require(dilate_px >= 0 && dilate_px <= 50, "dilate_px", dilate_px, "must be in [0, 50]")
       .Require(erode_px >= 0 && erode_px <= 50, "erode_px", erode_px, "must be in [0, 50]")
-      .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]");
+      .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]")
+      .Require(auto_rounds >= 1 && auto_rounds <= 5, "auto_rounds", auto_rounds,
+               "must be in [1, 5]")
+      .Require(voxel_grid >= 16 && voxel_grid <= 256, "voxel_grid", voxel_grid,
+               "must be in [16, 256]");
   v.Throw();
 }
 
@@ -121,40 +126,21 @@ Silhouette SilhouetteFromMask(core::Image mask) {
   return s;
 }
 
-Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& o) {
-  o.Validate();
-  cv::Mat bin;
-  if (o.prefer_masks && !view.mask.empty()) {
-    bin = Wrap(view.mask);  // read only: the region below is cloned before any change
-  } else if (!view.image.empty()) {
-    cv::Mat img = Wrap(view.image), grey;
-    if (view.image.channels == 3) {
-      cv::cvtColor(img, grey, cv::COLOR_RGB2GRAY);
-    } else {
-      grey = img;
-    }
-    int type = o.object_darker ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY;
-    double t = o.threshold * 255;
-    if (o.mode == ThresholdMode::kOtsu) {
-      type |= cv::THRESH_OTSU;
-      t = 0;
-    } else if (o.mode == ThresholdMode::kBackground) {
-      t = BorderMedian(grey) + (o.object_darker ? -1 : 1) * o.background_delta * 255;
-    }
-    cv::threshold(grey, bin, t, 255, type);
-  } else if (!view.mask.empty()) {
-    bin = Wrap(view.mask);
-  } else {
-    core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
-  }
-  // Everything after thresholding works on the region around the foreground only: the object
-  // covers a small part of a typical frame (5-10x less work).
+namespace {
+
+// A view's 0/255 mask made into its silhouette: opened and closed (unless it is a given mask),
+// dilated and eroded, its largest component kept and its holes filled, all on the region
+// around the foreground; then its statistics. Throws for an empty or a full silhouette.
+Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const SilhouetteOptions& o,
+                      bool morphology) {
+  // Everything works on the region around the foreground only: the object covers a small part
+  // of a typical frame (5-10x less work).
   const cv::Rect fg = cv::boundingRect(bin);
   const int pad = o.open_px + o.close_px + o.dilate_px + o.erode_px + 2;
   const cv::Rect roi = (cv::Rect(fg.x - pad, fg.y - pad, fg.width + 2 * pad, fg.height + 2 * pad) &
                         cv::Rect(0, 0, bin.cols, bin.rows));
   cv::Mat sub = roi.area() > 0 ? bin(roi).clone() : cv::Mat(1, 1, CV_8UC1, cv::Scalar(0));
-  if (roi.area() > 0 && !(o.prefer_masks && !view.mask.empty())) {
+  if (roi.area() > 0 && morphology) {
     if (o.open_px > 0) cv::morphologyEx(sub, sub, cv::MORPH_OPEN, Disk(o.open_px));
     if (o.close_px > 0) cv::morphologyEx(sub, sub, cv::MORPH_CLOSE, Disk(o.close_px));
   }
@@ -199,13 +185,72 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
   return s;
 }
 
+bool UsesMask(const camera::View& view, const SilhouetteOptions& o) {
+  return !view.mask.empty() && (o.prefer_masks || view.image.empty());
+}
+
+}  // namespace
+
+Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& o) {
+  o.Validate();
+  if (UsesMask(view, o)) {
+    // Read only: FinishMask clones the region before any change.
+    Silhouette s = FinishMask(Wrap(view.mask), view, o, false);
+    s.segmentation.method = "mask";
+    return s;
+  }
+  if (view.image.empty())
+    core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
+  if (o.mode == ThresholdMode::kAuto) {
+    const cv::Mat initial = detail::BorderModelForeground(view);
+    Silhouette s = FinishMask(detail::SegmentOneView(view, initial), view, o, true);
+    s.segmentation.method = "auto";
+    s.segmentation.initial_px = cv::countNonZero(initial);
+    return s;
+  }
+  cv::Mat img = Wrap(view.image), grey, bin;
+  if (view.image.channels == 3) {
+    cv::cvtColor(img, grey, cv::COLOR_RGB2GRAY);
+  } else {
+    grey = img;
+  }
+  int type = o.object_darker ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY;
+  double t = o.threshold * 255;
+  if (o.mode == ThresholdMode::kOtsu) {
+    type |= cv::THRESH_OTSU;
+    t = 0;
+  } else if (o.mode == ThresholdMode::kBackground) {
+    t = BorderMedian(grey) + (o.object_darker ? -1 : 1) * o.background_delta * 255;
+  }
+  cv::threshold(grey, bin, t, 255, type);
+  Silhouette s = FinishMask(bin, view, o, true);
+  s.segmentation.method = "threshold";
+  return s;
+}
+
 std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
                                            const SilhouetteOptions& o) {
   o.Validate();
   std::vector<Silhouette> out(views.size());
+  std::vector<size_t> together;  // kAuto: the views segmented from their images, together
+  for (size_t i = 0; i < views.size(); ++i)
+    if (o.mode == ThresholdMode::kAuto && !UsesMask(views.views[i], o) &&
+        !views.views[i].image.empty())
+      together.push_back(i);
+  std::vector<size_t> alone;
+  for (size_t i = 0, j = 0; i < views.size(); ++i) {
+    if (j < together.size() && together[j] == i) {
+      ++j;
+    } else {
+      alone.push_back(i);
+    }
+  }
   // An error is the first bad view's, whatever the thread count.
-  internal::StridedFor(views.size(), o.threads,
-                       [&](size_t i) { out[i] = ExtractSilhouette(views.views[i], o); });
+  internal::StridedFor(alone.size(), o.threads,
+                       [&](size_t j) { out[alone[j]] = ExtractSilhouette(views.views[alone[j]], o); });
+  detail::SegmentViews(views, together, o, out, [&](size_t i, const cv::Mat& bin) {
+    return FinishMask(bin, views.views[i], o, true);
+  });
   return out;
 }
 

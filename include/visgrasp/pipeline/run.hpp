@@ -39,6 +39,9 @@ enum class RunStatus {
   kNoGrasp,                     ///< the hand cannot reach or execute the planned grasp
   kNoTrajectory,                ///< the finger paths cannot be tracked
   kCancelled,                   ///< the progress callback returned false
+  /// The consistency gate after the preshape: some view's silhouette is not backed by the
+  /// others (a wrong silhouette or a wrong camera); the run stops before the reconstruction.
+  kSilhouettesDisagree,
 };
 const char* ToString(RunStatus status);
 /// The command-line exit code of a status: 0 for a result that holds a grasp (ok, or a stage
@@ -87,6 +90,12 @@ struct RunOptions {
   bool physics = false;
   physics::PhysicsOptions physics_options;
   OutputOptions outputs;
+  /// The consistency gate (docs/preshape.md): after the preshape every view's silhouette must
+  /// be backed by the other views' carved hull (vision::SilhouetteSupport, `gate_voxels` per
+  /// side over the bounding polyhedron's box) for at least this share of its pixels; else the
+  /// run stops with kSilhouettesDisagree. 0 turns the gate off.
+  double min_view_support = 0.9;
+  int gate_voxels = 40;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
   core::ProgressCallback progress;
@@ -123,6 +132,9 @@ struct RunResult {
   std::vector<camera::Camera> cameras;           ///< per view, as calibrated
   std::optional<Eigen::Vector4d> support_plane;  ///< the views' table (camera::ViewSet), if known
   std::vector<vision::Silhouette> silhouettes;
+  /// Per view, the share of its silhouette that the other views back (the gate's measure;
+  /// empty when the gate is off).
+  std::vector<double> view_support;
   std::optional<recon::PreshapeResult> preshape;
   std::optional<recon::ReconstructionResult> reconstruction;
   std::optional<eval::ReconstructionAccuracy> reconstruction_accuracy;

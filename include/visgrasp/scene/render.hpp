@@ -20,7 +20,17 @@ namespace visgrasp::scene {
 core::Image RenderMask(const mesh::TriangleMesh& mesh, const camera::Camera& camera,
                        bool cull_back_faces = false);
 
-enum class Background { kPlain, kTable };
+/// What lies behind and under the object in a shaded image.
+enum class Background {
+  kPlain,  ///< dark and uniform
+  kTable,  ///< a tiled table z = 0 (5 cm wood tiles) under a grey sky
+  kWood,   ///< a wood-grain table, a light wall with posters around it (world-fixed textures)
+  kCloth,  ///< a grey felt table, a dark folded cloth hanging around it
+};
+
+/// "plain", "table", "wood", "cloth"; throws core::Error for anything else.
+Background ParseBackground(const std::string& name);
+const char* BackgroundName(Background background);
 
 struct ShadingOptions {
   Background background = Background::kPlain;
@@ -29,7 +39,23 @@ struct ShadingOptions {
   double ambient = 0.25;
   double noise_sigma = 0;  ///< Gaussian noise, grey levels (0..255)
   std::uint64_t seed = 1;
+  /// The object's soft shadow on the table (kWood, kCloth): an area light of 8 samples about
+  /// light_dir_world, each a shadow map of the object seen along it. The table and the backdrop
+  /// are lit by the same light.
+  bool shadows = false;
+  /// Vignetting: the image dims by this share at its corners (quadratic in the distance from the
+  /// principal point), in [0, 1).
+  double vignetting = 0;
+  /// Auto exposure: the radiance scaled so the 99th percentile of luminance maps to 0.95, then
+  /// gamma-encoded (1 / 2.2), as a camera's automatic exposure and tone curve do.
+  bool auto_exposure = false;
+
+  void Validate() const;
 };
+
+/// The harder synthetic images of issue 19's suite: `background`, soft shadows, vignetting 0.35,
+/// auto exposure and sensor noise of 3 grey levels.
+ShadingOptions HarderShading(Background background, std::uint64_t seed = 1);
 
 /// A Lambert-shaded RGB image of `mesh` (z-buffered) over a plain dark background or a table.
 core::Image RenderShaded(const mesh::TriangleMesh& mesh, const camera::Camera& camera,

@@ -13,15 +13,21 @@
 
 namespace visgrasp::vision {
 
-/// How images are thresholded.
+/// How images are segmented.
 enum class ThresholdMode {
+  /// The views segmented together (ExtractSilhouettes; docs/preshape.md "Automatic
+  /// segmentation"): a colour model of each image's border gives a first estimate, the volume
+  /// that every view but at most one agrees on (a voxel carving) is projected back into each
+  /// image as probable object, what projects outside it is background, and OpenCV's GrabCut
+  /// draws the boundary; twice. ExtractSilhouette on one view: the border model and GrabCut.
+  kAuto,
   kBackground,  ///< background level = median of the image border; object differs by > delta
   kOtsu,        ///< Otsu's threshold (for well separated, bimodal images)
   kFixed,       ///< `threshold`
 };
 
 struct SilhouetteOptions {
-  ThresholdMode mode = ThresholdMode::kBackground;
+  ThresholdMode mode = ThresholdMode::kAuto;
   /// kFixed: grey threshold in (0, 1) (the object brighter, unless object_darker).
   double threshold = 0.19;
   /// kBackground: grey-level difference from the background, in (0, 1).
@@ -39,8 +45,21 @@ struct SilhouetteOptions {
   /// thread). The silhouettes, and an error's message (the first bad view's), do not depend on
   /// it.
   int threads = 2;
+  /// kAuto: rounds of carving and GrabCut (1..5) and the carving's voxels per side (16..256).
+  int auto_rounds = 3;
+  int voxel_grid = 64;
 
   void Validate() const;
+};
+
+/// How a view's silhouette was made and how far the other views back it.
+struct SegmentationInfo {
+  std::string method = "mask";  ///< "mask", "auto" or "threshold"
+  long initial_px = 0;   ///< kAuto: the border colour model's object pixels
+  long rejected_px = 0;  ///< kAuto: of those, the ones no volume consistent with the views backs
+  /// kAuto: the share of the final silhouette that the other views' carved hull backs (the
+  /// confidence of the view, 1 when every object pixel is seen by the others too).
+  double support = 1;
 };
 
 /// Pixel bounding box, inclusive: u in [u0, u1], v in [v0, v1].
@@ -58,6 +77,7 @@ struct Silhouette {
   Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();
   bool touches_left = false, touches_right = false, touches_top = false, touches_bottom = false;
   long border_pixels = 0;  ///< silhouette pixels on the image border
+  SegmentationInfo segmentation;
   bool TouchesBorder() const {
     return touches_left || touches_right || touches_top || touches_bottom;
   }
@@ -70,6 +90,21 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
 /// Silhouettes of every view (in order). Throws as ExtractSilhouette.
 std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
                                            const SilhouetteOptions& options = {});
+
+/// \brief For each view, the share of its silhouette's pixels whose ray passes through the
+/// volume that every other view agrees on (a voxel carving, `grid` voxels per side, of the box
+/// `[lo, hi]`; points under the support plane excluded; a view that cannot see a voxel does not
+/// carve it). Silhouettes of one object from correct cameras give about 1 (the voxels' size
+/// blurs the border by a voxel); a wrong silhouette or a wrong camera gives its view much less.
+std::vector<double> SilhouetteSupport(const camera::ViewSet& views,
+                                      const std::vector<Silhouette>& silhouettes,
+                                      const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                      int grid = 64);
+
+/// The box that every camera sees: about the point nearest the optical axes, as large as the
+/// largest sphere there that lies in every view's field of view. Throws core::Error when the
+/// axes are parallel.
+void CommonViewBox(const camera::ViewSet& views, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
 
 /// Silhouette statistics of a ready mask (no thresholding, no morphology).
 Silhouette SilhouetteFromMask(core::Image mask);
