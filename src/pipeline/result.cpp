@@ -109,7 +109,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
     json least = json::array();
     for (size_t k = 0; k < order.size() && k < 3; ++k)
       least.push_back({{"view", order[k] < r.view_names.size() ? r.view_names[order[k]]
-                                                              : std::to_string(order[k])},
+                                                               : std::to_string(order[k])},
                        {"support", r.view_support[order[k]]}});
     j["consistency"] = {{"min_support", r.options.min_view_support},
                         {"passed", r.status != RunStatus::kSilhouettesDisagree},

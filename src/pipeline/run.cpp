@@ -409,8 +409,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     // The gate: a view that the others do not back has a wrong silhouette or a wrong camera.
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const auto& x : r.preshape->vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
-    r.view_support =
-        vision::SilhouetteSupport(views, r.silhouettes, lo, hi, options.gate_voxels);
+    r.view_support = vision::SilhouetteSupport(views, r.silhouettes, lo, hi, options.gate_voxels);
     std::vector<size_t> order(views.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(),

@@ -95,10 +95,14 @@ Background ParseBackground(const std::string& name) {
 
 const char* BackgroundName(Background b) {
   switch (b) {
-    case Background::kPlain: return "plain";
-    case Background::kTable: return "table";
-    case Background::kWood: return "wood";
-    case Background::kCloth: return "cloth";
+    case Background::kPlain:
+      return "plain";
+    case Background::kTable:
+      return "table";
+    case Background::kWood:
+      return "wood";
+    case Background::kCloth:
+      return "cloth";
   }
   return "plain";
 }
@@ -178,10 +182,10 @@ struct ShadowMap {
     for (auto& p : uv) p = {(p.x() - u0) * scale, (p.y() - v0) * scale};
     covered.assign(static_cast<size_t>(n) * n, 0);
     for (const auto& t : m.triangles)
-      RasteriseTriangle(uv[t[0]], uv[t[1]], uv[t[2]], n, n, [&](int u, int v, double, double,
-                                                                 double) {
-        covered[static_cast<size_t>(v) * n + u] = 1;
-      });
+      RasteriseTriangle(uv[t[0]], uv[t[1]], uv[t[2]], n, n,
+                        [&](int u, int v, double, double, double) {
+                          covered[static_cast<size_t>(v) * n + u] = 1;
+                        });
   }
   bool Shadowed(const Eigen::Vector3d& p) const {
     const long u = std::lround((a.dot(p) - u0) * scale), v = std::lround((b.dot(p) - v0) * scale);
@@ -252,8 +256,8 @@ Eigen::Vector3d BackgroundRadiance(const camera::Ray& ray, const ShadingOptions&
       wall = Eigen::Vector3d(0.25 + 0.5 * h, 0.3 + 0.4 * (1 - h), 0.5 * h + 0.2) *
              (0.8 + 0.4 * Fbm(theta * 20, p.z() * 20));
     }
-    return wall * (0.6 + 0.4 * std::max(0.0, -light.head<2>().normalized().dot(
-                                                  p.head<2>().normalized())));
+    return wall *
+           (0.6 + 0.4 * std::max(0.0, -light.head<2>().normalized().dot(p.head<2>().normalized())));
   }
   // A dark cloth in vertical folds.
   const double fold = 0.5 + 0.5 * std::sin(theta * 60 + 4 * Fbm(theta * 8, p.z() * 3));

@@ -3,15 +3,15 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <limits>
-#include <optional>
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 
 #include "internal/opencv_image.hpp"
@@ -116,9 +116,10 @@ cv::Mat ProjectAgreed(const camera::ViewSet& views, const SilhouetteLookup& look
         const double depth = (T * p).z();
         if (!(depth > 1e-9)) continue;
         const int r = static_cast<int>(std::ceil(0.87 * c.step * f / depth));
-        cv::circle(out, cv::Point(static_cast<int>(std::lround(uv.x())),
-                                  static_cast<int>(std::lround(uv.y()))),
-                   r, cv::Scalar(255), cv::FILLED);
+        cv::circle(
+            out,
+            cv::Point(static_cast<int>(std::lround(uv.x())), static_cast<int>(std::lround(uv.y()))),
+            r, cv::Scalar(255), cv::FILLED);
       }
   return out;
 }
@@ -140,9 +141,9 @@ void GrabCutRegion(const cv::Mat& img, cv::Mat& labels) {
   const cv::Rect fg = cv::boundingRect(probable);
   if (fg.area() == 0) return;
   const int margin = 12;
-  const cv::Rect roi = cv::Rect(fg.x - margin, fg.y - margin, fg.width + 2 * margin,
-                                fg.height + 2 * margin) &
-                       cv::Rect(0, 0, img.cols, img.rows);
+  const cv::Rect roi =
+      cv::Rect(fg.x - margin, fg.y - margin, fg.width + 2 * margin, fg.height + 2 * margin) &
+      cv::Rect(0, 0, img.cols, img.rows);
   cv::Mat sub = labels(roi);
   if (cv::countNonZero((sub == cv::GC_BGD) | (sub == cv::GC_PR_BGD)) == 0) return;
   cv::Mat m = sub.clone(), bgd, fgd;
@@ -188,8 +189,7 @@ cv::Mat BorderModelForeground(const camera::View& view) {
           for (int dg = -1; dg <= 1; ++dg)
             for (int db = -1; db <= 1; ++db) {
               const int R = r + dr, G = g + dg, B = b + db;
-              if (R < 0 || G < 0 || B < 0 || R >= kLevels || G >= kLevels || B >= kLevels)
-                continue;
+              if (R < 0 || G < 0 || B < 0 || R >= kLevels || G >= kLevels || B >= kLevels) continue;
               bg[static_cast<size_t>((R * kLevels + G) * kLevels + B)] = 1;
             }
       }
@@ -344,13 +344,24 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
       // of the agreed region reads as shadow: then the object has the background's
       // chromaticity (a grey object before grey), and the test tells nothing.
       const cv::Mat probable = round == 0 ? agreed : cv::Mat(agreed & current);
-      cv::Mat unshadowed = probable;
-      if (!shadowed[i].empty()) unshadowed = probable & ~shadowed[i];
+      // (A new matrix: assigning an expression to a copy of `probable` would write into it.)
+      const cv::Mat unshadowed = shadowed[i].empty() ? probable : cv::Mat(probable & ~shadowed[i]);
       labels.setTo(cv::GC_PR_FGD, 2 * cv::countNonZero(unshadowed) >= cv::countNonZero(probable)
                                       ? unshadowed
                                       : probable);
       GrabCutRegion(img, labels);
-      const cv::Mat cut = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
+      cv::Mat cut = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
+      {
+        // Holes: until the last round every one is filled (the next carving must not lose the
+        // object through a spot the cut missed); the last round's are GrabCut's own, the
+        // background seen through a torus or a handle.
+        if (round + 1 < o.auto_rounds) {
+          cv::Mat padded;
+          cv::copyMakeBorder(cut, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
+          cv::floodFill(padded, cv::Point(0, 0), 128);
+          cut.setTo(255, padded(cv::Rect(1, 1, cut.cols, cut.rows)) == 0);
+        }
+      }
       if (round + 1 == o.auto_rounds) {
         next[j] = finish(i, cut);
       } else {

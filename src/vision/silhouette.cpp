@@ -131,8 +131,9 @@ namespace {
 // A view's 0/255 mask made into its silhouette: opened and closed (unless it is a given mask),
 // dilated and eroded, its largest component kept and its holes filled, all on the region
 // around the foreground; then its statistics. Throws for an empty or a full silhouette.
+// `fill`: fill the holes (when options.fill_holes; the automatic segmentation fills its own).
 Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const SilhouetteOptions& o,
-                      bool morphology) {
+                      bool morphology, bool fill = true) {
   // Everything works on the region around the foreground only: the object covers a small part
   // of a typical frame (5-10x less work).
   const cv::Rect fg = cv::boundingRect(bin);
@@ -158,7 +159,7 @@ Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const Silhou
     }
     if (n > 2) sub = (labels == best);
   }
-  if (o.fill_holes && cv::countNonZero(sub) > 0) {
+  if (fill && o.fill_holes && cv::countNonZero(sub) > 0) {
     // Background reachable from the border stays background; every other zero is a hole.
     cv::Mat padded;
     cv::copyMakeBorder(sub, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
@@ -246,10 +247,11 @@ std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
     }
   }
   // An error is the first bad view's, whatever the thread count.
-  internal::StridedFor(alone.size(), o.threads,
-                       [&](size_t j) { out[alone[j]] = ExtractSilhouette(views.views[alone[j]], o); });
+  internal::StridedFor(alone.size(), o.threads, [&](size_t j) {
+    out[alone[j]] = ExtractSilhouette(views.views[alone[j]], o);
+  });
   detail::SegmentViews(views, together, o, out, [&](size_t i, const cv::Mat& bin) {
-    return FinishMask(bin, views.views[i], o, true);
+    return FinishMask(bin, views.views[i], o, true, false);
   });
   return out;
 }

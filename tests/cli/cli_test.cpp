@@ -416,6 +416,34 @@ TEST(Cli, RunWritesEveryFileItsResultNames) {
       << o.out;
 }
 
+// Issue 19's gate through the command line: a view set whose view 4 was given view 9's mask
+// stops after the preshape with exit 1, result.json naming view 4, its overlay framed in red.
+TEST(Cli, AViewThatTheOthersDoNotBackStopsTheRunWithExitOne) {
+  const std::string dir = testing::TempDir("cli_gate");
+  ASSERT_EQ(RunCli("render --object teddy --out " + dir + "/scene").code, 0);
+  fs::copy_file(dir + "/scene/masks/view_009.png", dir + "/scene/masks/view_004.png",
+                fs::copy_options::overwrite_existing);
+  const Outcome o = RunCli("plan --views " + dir + "/scene --hand radial3 --out " + dir + "/p");
+  EXPECT_EQ(o.code, 1) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
+  EXPECT_NE(r["status"].get<std::string>().find(
+                "the silhouettes disagree: the other views back only part of view_004"),
+            std::string::npos)
+      << r["status"];
+  EXPECT_EQ(r["consistency"]["passed"], false);
+  EXPECT_EQ(r["consistency"]["min_support"], 0.9);
+  EXPECT_LT(r["silhouettes"][4]["support"].get<double>(), 0.9);
+  EXPECT_FALSE(r.contains("reconstruction"));
+  EXPECT_FALSE(fs::exists(dir + "/p/reconstruction.ply"));
+  const core::Image overlay = core::ReadImage(dir + "/p/silhouettes/view_004.png");
+  EXPECT_EQ(overlay.at(0, 0, 0), 230);  // the red frame
+  EXPECT_EQ(overlay.at(0, 0, 1), 20);
+  // With the gate off the same views go on to a plan.
+  const Outcome off =
+      RunCli("preshape --views " + dir + "/scene --min-view-support 0 --out " + dir + "/q");
+  EXPECT_EQ(off.code, 0) << off.out;
+}
+
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
   const std::string dir = testing::TempDir("cli_unreachable");
   const Outcome o = RunCli(

@@ -50,8 +50,8 @@ TEST(Gate, OneWrongCameraIsNamed) {
   // View 7's camera turned by 8 degrees about its optical axis's normal (a pose from another
   // calibration): its cone misses much of what the others see.
   camera::Camera& c = scene.views.views[7].camera;
-  c.T_world_cam.rotation =
-      c.T_world_cam.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.14, Eigen::Vector3d::UnitX()));
+  c.T_world_cam.rotation = c.T_world_cam.rotation *
+                           Eigen::Quaterniond(Eigen::AngleAxisd(0.14, Eigen::Vector3d::UnitX()));
   const RunResult r = pipeline::Run(scene, PreshapeOnly());
   ASSERT_EQ(r.status, RunStatus::kSilhouettesDisagree) << r.message;
   EXPECT_NE(r.message.find("part of view_007"), std::string::npos) << r.message;

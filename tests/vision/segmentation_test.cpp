@@ -57,7 +57,7 @@ void ExpectSegmented(const Case& c, scene::Background background, double min_iou
     const double iou = IoU(sil[i].mask, truth[i]);
     worst = std::min(worst, iou);
     EXPECT_GE(iou, min_iou) << c.object << " on " << scene::BackgroundName(background) << ", "
-                         << views.views[i].name;
+                            << views.views[i].name;
     EXPECT_EQ(sil[i].segmentation.method, "auto");
     EXPECT_GT(sil[i].segmentation.support, 0.95) << views.views[i].name;
   }
@@ -91,22 +91,22 @@ TEST(SegmentationSuite, BottleAndAGeneratedObjectOnWoodAndCloth) {
 TEST(SegmentationSuite, HeldOutObjectsOnTheTexturedBackgrounds) {
   const Case box{"box", {0.25, 0.60, 0.30}}, generated{"gen:7", {0.85, 0.70, 0.20}};
   for (const Case& c : {box, generated})
-    for (const auto b : {scene::Background::kTable, scene::Background::kWood,
-                         scene::Background::kCloth})
+    for (const auto b :
+         {scene::Background::kTable, scene::Background::kWood, scene::Background::kCloth})
       ExpectSegmented(c, b, 0.97);
 }
 
 // Unseen until the defaults above were fixed, measured once (after one fix that the torus
-// showed: the automatic segmentation keeps its holes): an orange sphere and a purple gen:9 pass
-// on table, wood and cloth (worst 1.0000 and 0.9981); a grey cylinder passes on the table
-// (0.9993) but not on wood (0.85: grey before a light grey wall) and gets no silhouette at all
-// on the grey felt; a red torus passes on wood and cloth (0.9996) but not on the tiles (0.85).
-// Those four are left out below (issue 19 stays open for them).
+// showed: the last round keeps GrabCut's holes): an orange sphere and a purple gen:9 pass on
+// table, wood and cloth (worst 1.0000 and 0.9981); a grey cylinder passes on the table (0.9993)
+// but not on wood (0.85: grey before a light grey wall) and gets no silhouette at all on the
+// grey felt; a red torus passes on wood and cloth (0.9996) but not on the tiles (0.85). Those
+// four are left out below (issue 19 stays open for them).
 TEST(SegmentationSuite, UnseenObjects) {
   const Case sphere{"sphere", {0.90, 0.45, 0.10}}, generated{"gen:9", {0.45, 0.25, 0.55}};
   for (const Case& c : {sphere, generated})
-    for (const auto b : {scene::Background::kTable, scene::Background::kWood,
-                         scene::Background::kCloth})
+    for (const auto b :
+         {scene::Background::kTable, scene::Background::kWood, scene::Background::kCloth})
       ExpectSegmented(c, b);
   const Case torus{"torus", {0.80, 0.15, 0.25}};
   for (const auto b : {scene::Background::kWood, scene::Background::kCloth})

@@ -55,7 +55,7 @@ struct SilhouetteOptions {
 /// How a view's silhouette was made and how far the other views back it.
 struct SegmentationInfo {
   std::string method = "mask";  ///< "mask", "auto" or "threshold"
-  long initial_px = 0;   ///< kAuto: the border colour model's object pixels
+  long initial_px = 0;          ///< kAuto: the border colour model's object pixels
   long rejected_px = 0;  ///< kAuto: of those, the ones no volume consistent with the views backs
   /// kAuto: the share of the final silhouette that the other views' carved hull backs (the
   /// confidence of the view, 1 when every object pixel is seen by the others too).
