@@ -45,7 +45,7 @@ static void BM_SegmentAuto13(benchmark::State& state) {
 }
 BENCHMARK(BM_SegmentAuto13)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-// Issue 19's consistency gate on the default scene (40 voxels per side, as in a run).
+// Issue 19's consistency gate on the default scene (28 voxels per side, as in a run).
 static void BM_Gate13(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();
   const auto& sil = DefaultSilhouettes();
@@ -53,7 +53,7 @@ static void BM_Gate13(benchmark::State& state) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const auto& x : pre.vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
   for (auto _ : state)
-    benchmark::DoNotOptimize(vision::SilhouetteSupport(views, sil, lo, hi, 40).data());
+    benchmark::DoNotOptimize(vision::SilhouetteSupport(views, sil, lo, hi, 28).data());
 }
 BENCHMARK(BM_Gate13)->Unit(benchmark::kMillisecond);
 

@@ -134,6 +134,26 @@ cv::Mat Rgb(const camera::View& view) {
 
 int BorderBand(const cv::Mat& img) { return std::max(2, std::min(img.cols, img.rows) / 160); }
 
+// Calls visit(pixel) for every pixel of the image's border band; returns how many.
+template <typename Visit>
+long ForEachBorderPixel(const cv::Mat& img, Visit&& visit) {
+  const int band = BorderBand(img);
+  long samples = 0;
+  for (int v = 0; v < img.rows; ++v) {
+    const bool edge_row = v < band || v >= img.rows - band;
+    const cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < img.cols; ++u) {
+      if (!edge_row && u >= band && u < img.cols - band) {
+        u = img.cols - band - 1;
+        continue;
+      }
+      visit(row[u]);
+      ++samples;
+    }
+  }
+  return samples;
+}
+
 // GrabCut on the part of `img` around the probable region of `labels` (GC_* values; changed in
 // place). The RNG of k-means inside is reset first: the result does not depend on the thread.
 void GrabCutRegion(const cv::Mat& img, cv::Mat& labels) {
@@ -158,25 +178,13 @@ namespace detail {
 
 cv::Mat BorderModelForeground(const camera::View& view) {
   const cv::Mat img = Rgb(view);
-  const int band = BorderBand(img);
   constexpr int kLevels = 32, kShift = 3;  // 8 grey levels per bin
   std::vector<int> hist(kLevels * kLevels * kLevels, 0);
   auto bin = [](const cv::Vec3b& p) {
     return ((p[0] >> kShift) * kLevels + (p[1] >> kShift)) * kLevels + (p[2] >> kShift);
   };
-  long samples = 0;
-  for (int v = 0; v < img.rows; ++v) {
-    const bool edge_row = v < band || v >= img.rows - band;
-    const cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < img.cols; ++u) {
-      if (!edge_row && u >= band && u < img.cols - band) {
-        u = img.cols - band - 1;
-        continue;
-      }
-      ++hist[static_cast<size_t>(bin(row[u]))];
-      ++samples;
-    }
-  }
+  const long samples =
+      ForEachBorderPixel(img, [&](const cv::Vec3b& p) { ++hist[static_cast<size_t>(bin(p))]; });
   // A colour is background when the border shows it (or a neighbouring one: noise and shading
   // move a colour by a bin) often enough not to be the object reaching the border.
   const int min_count = std::max(2, static_cast<int>(samples / 1000));
@@ -206,7 +214,6 @@ cv::Mat BorderModelForeground(const camera::View& view) {
 
 cv::Mat ShadowedBackground(const camera::View& view) {
   const cv::Mat img = Rgb(view);
-  const int band = BorderBand(img);
   // Chromaticity of the linear radiance (the image is taken as sRGB-like, gamma 2.2): a shadow
   // scales the radiance, so it keeps the surface's chromaticity.
   float linear[256];
@@ -222,23 +229,13 @@ cv::Mat ShadowedBackground(const camera::View& view) {
   };
   std::vector<int> count(kChroma * kChroma, 0);
   std::vector<float> brightest(kChroma * kChroma, 0);
-  long samples = 0;
-  for (int v = 0; v < img.rows; ++v) {
-    const bool edge_row = v < band || v >= img.rows - band;
-    const cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < img.cols; ++u) {
-      if (!edge_row && u >= band && u < img.cols - band) {
-        u = img.cols - band - 1;
-        continue;
-      }
-      float sum = 0;
-      const int c = chroma(row[u], &sum);
-      ++samples;
-      if (c < 0) continue;
-      ++count[static_cast<size_t>(c)];
-      brightest[static_cast<size_t>(c)] = std::max(brightest[static_cast<size_t>(c)], sum);
-    }
-  }
+  const long samples = ForEachBorderPixel(img, [&](const cv::Vec3b& p) {
+    float sum = 0;
+    const int c = chroma(p, &sum);
+    if (c < 0) return;
+    ++count[static_cast<size_t>(c)];
+    brightest[static_cast<size_t>(c)] = std::max(brightest[static_cast<size_t>(c)], sum);
+  });
   const int min_count = std::max(2, static_cast<int>(samples / 1000));
   std::vector<float> top(count.size(), 0);  // 0: not a border chromaticity
   for (int r = 0; r < kChroma; ++r)

@@ -33,11 +33,14 @@ struct Case {
 
 // The views of `c` over `background`, images only (the masks kept aside as the truth).
 camera::ViewSet HardViews(const Case& c, scene::Background background, int views,
-                          std::vector<core::Image>* truth) {
+                          std::vector<core::Image>* truth, int width = 640, int height = 480,
+                          std::uint64_t seed = 7) {
   const scene::Object obj = scene::MakeProceduralObject(c.object);
   scene::CameraRigOptions rig;
   rig.views = views;
-  scene::ShadingOptions shading = scene::HarderShading(background, 7);
+  rig.width = width;
+  rig.height = height;
+  scene::ShadingOptions shading = scene::HarderShading(background, seed);
   shading.object_rgb = c.rgb;
   camera::ViewSet set =
       scene::RenderViews(obj.mesh, scene::MakeEyeInHandCameras(obj.mesh, rig), shading);
@@ -116,20 +119,7 @@ TEST(SegmentationSuite, UnseenObjects) {
 // Small enough for the sanitizers: 5 views of 320 x 240 of the bottle on wood, segmented
 // together, each within 2 % of the exact mask, and the same whatever the thread count.
 camera::ViewSet SmallViews(std::vector<core::Image>* truth) {
-  const scene::Object obj = scene::MakeProceduralObject("bottle");
-  scene::CameraRigOptions rig;
-  rig.views = 5;
-  rig.width = 320;
-  rig.height = 240;
-  scene::ShadingOptions shading = scene::HarderShading(scene::Background::kWood, 3);
-  shading.object_rgb = kBottle.rgb;
-  camera::ViewSet set =
-      scene::RenderViews(obj.mesh, scene::MakeEyeInHandCameras(obj.mesh, rig), shading);
-  for (auto& v : set.views) {
-    truth->push_back(std::move(v.mask));
-    v.mask = core::Image();
-  }
-  return set;
+  return HardViews(kBottle, scene::Background::kWood, 5, truth, 320, 240, 3);
 }
 
 TEST(Segmentation, FiveSmallViewsOnWoodAreSegmentedTogether) {

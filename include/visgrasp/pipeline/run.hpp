@@ -95,7 +95,7 @@ struct RunOptions {
   /// side over the bounding polyhedron's box) for at least this share of its pixels; else the
   /// run stops with kSilhouettesDisagree. 0 turns the gate off.
   double min_view_support = 0.9;
-  int gate_voxels = 40;
+  int gate_voxels = 28;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
   core::ProgressCallback progress;
