@@ -72,8 +72,8 @@ const Case kBottle{"bottle", {0.72, 0.18, 0.14}};
 const Case kGenerated{"gen:5", {0.20, 0.34, 0.68}};
 
 // The teddy is near-white with the chromaticity of a grey felt or a beige wall: on those the
-// border colour model and the shadow test take much of it for background. Measured: 0.907 per
-// view at worst on wood and 0.28 on cloth (issue 19 stays open for it); on the plain and the
+// border colour model and the shadow test take much of it for background. Measured: 0.878 per
+// view at worst on wood and 0.249 on cloth (issue 19 stays open for it); on the plain and the
 // tiled backgrounds it is exact to a few pixels.
 TEST(SegmentationSuite, TeddyOnThePlainAndTheTiledBackgrounds) {
   for (const auto b : {scene::Background::kPlain, scene::Background::kTable})
@@ -101,8 +101,8 @@ TEST(SegmentationSuite, HeldOutObjectsOnTheTexturedBackgrounds) {
 
 // Unseen until the defaults above were fixed, measured once (after one fix that the torus
 // showed: the last round keeps GrabCut's holes): an orange sphere and a purple gen:9 pass on
-// table, wood and cloth (worst 1.0000 and 0.9981); a grey cylinder passes on the table (0.9993)
-// but not on wood (0.85: grey before a light grey wall) and gets no silhouette at all on the
+// table, wood and cloth (worst 1.0000 and 0.9981); a grey cylinder passes on the table (0.9998)
+// but not on wood (0.61: grey before a light grey wall) and gets no silhouette at all on the
 // grey felt; a red torus passes on wood and cloth (0.9996) but not on the tiles (0.85). Those
 // four are left out below (issue 19 stays open for them).
 TEST(SegmentationSuite, UnseenObjects) {
