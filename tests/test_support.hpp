@@ -14,6 +14,7 @@
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/vision/silhouette.hpp"
 
 namespace visgrasp::testing {
 
@@ -52,6 +53,16 @@ inline mesh::TriangleMesh Prism(double r, double h, double z0 = 0, int sides = 4
     m.triangles.emplace_back(top, a1, b1);
   }
   return m;
+}
+
+/// The Middlebury dino's published silhouette recipe (docs/preshape.md): threshold 0.19, no
+/// opening or closing, dilate 10, erode 7.
+inline void UseMiddleburyRecipe(vision::SilhouetteOptions& o) {
+  o.threshold = 0.19;
+  o.mode = vision::ThresholdMode::kFixed;
+  o.open_px = o.close_px = 0;
+  o.dilate_px = 10;
+  o.erode_px = 7;
 }
 
 inline std::string SharedData(const std::string& rel) {

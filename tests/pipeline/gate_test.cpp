@@ -79,11 +79,7 @@ TEST(Gate, TheMiddleburyDinoWithTheDefaultsPassesTheGate) {
   RunResult r = pipeline::Run(dino, PreshapeOnly());
   ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
   RunOptions recipe = PreshapeOnly();
-  recipe.silhouettes.threshold = 0.19;
-  recipe.silhouettes.mode = vision::ThresholdMode::kFixed;
-  recipe.silhouettes.open_px = recipe.silhouettes.close_px = 0;
-  recipe.silhouettes.dilate_px = 10;
-  recipe.silhouettes.erode_px = 7;
+  testing::UseMiddleburyRecipe(recipe.silhouettes);
   const RunResult q = pipeline::Run(dino, recipe);
   ASSERT_EQ(q.status, RunStatus::kOk) << q.message;
   for (size_t i = 0; i < r.silhouettes.size(); ++i) {

@@ -89,11 +89,7 @@ TEST(Run, OnTheMiddleburyDinoGivesAnExecutableGrasp) {
   source.views_dir = testing::SharedData("views/dinoSparseRing");
   const Scene dino = LoadScene(source);
   RunOptions o;
-  o.silhouettes.threshold = 0.19;
-  o.silhouettes.mode = vision::ThresholdMode::kFixed;
-  o.silhouettes.open_px = o.silhouettes.close_px = 0;
-  o.silhouettes.dilate_px = 10;
-  o.silhouettes.erode_px = 7;
+  testing::UseMiddleburyRecipe(o.silhouettes);
   const RunResult r = pipeline::Run(dino, o);
   ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
   EXPECT_FALSE(r.truth_known);
