@@ -20,8 +20,9 @@ cv::Mat BorderModelForeground(const camera::View& view);
 /// background's chromaticity in shade).
 cv::Mat ShadowedBackground(const camera::View& view);
 
-/// One view alone: GrabCut from the border model's estimate (the border band sure background).
-cv::Mat SegmentOneView(const camera::View& view, const cv::Mat& initial);
+/// One view alone: GrabCut from the border model's estimate (the border band sure background),
+/// at 1/shrink of the resolution and redrawn at full resolution.
+cv::Mat SegmentOneView(const camera::View& view, const cv::Mat& initial, int shrink);
 
 /// The views `which` of `views` segmented together (ThresholdMode::kAuto), into `silhouettes`
 /// (the other views' entries must be ready: they take part in the carving). `finish` turns a

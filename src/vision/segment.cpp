@@ -151,21 +151,42 @@ long ForEachBorderPixel(const cv::Mat& img, Visit&& visit) {
 }
 
 // GrabCut on the part of `img` around the probable region of `labels` (GC_* values; changed in
-// place). The RNG of k-means inside is reset first: the result does not depend on the thread.
-void GrabCutRegion(const cv::Mat& img, cv::Mat& labels) {
+// place), at 1/`shrink` of the image's resolution (GrabCut's cost is per pixel). With `refine`,
+// the cut is then redrawn at full resolution with the colour models learned at the coarse one
+// (OpenCV's GC_EVAL_FREEZE_MODEL: one graph cut, no new models). The RNG of k-means inside is
+// reset first: the result does not depend on the thread.
+void GrabCutRegion(const cv::Mat& img, cv::Mat& labels, int shrink, bool refine) {
   cv::Mat probable = (labels == cv::GC_PR_FGD) | (labels == cv::GC_FGD);
   const cv::Rect fg = cv::boundingRect(probable);
   if (fg.area() == 0) return;
-  const int margin = 12;
+  const int margin = 12 * shrink;
   const cv::Rect roi =
       cv::Rect(fg.x - margin, fg.y - margin, fg.width + 2 * margin, fg.height + 2 * margin) &
       cv::Rect(0, 0, img.cols, img.rows);
   cv::Mat sub = labels(roi);
   if (cv::countNonZero((sub == cv::GC_BGD) | (sub == cv::GC_PR_BGD)) == 0) return;
-  cv::Mat m = sub.clone(), bgd, fgd;
+  cv::Mat bgd, fgd;
   cv::theRNG().state = 0x9E3779B97F4A7C15ull;
-  cv::grabCut(img(roi), m, cv::Rect(), bgd, fgd, 3, cv::GC_INIT_WITH_MASK);
-  m.copyTo(sub);
+  if (shrink <= 1) {
+    cv::Mat m = sub.clone();
+    cv::grabCut(img(roi), m, cv::Rect(), bgd, fgd, 3, cv::GC_INIT_WITH_MASK);
+    m.copyTo(sub);
+    return;
+  }
+  const cv::Size small((roi.width + shrink - 1) / shrink, (roi.height + shrink - 1) / shrink);
+  cv::Mat small_img, m;
+  cv::resize(img(roi), small_img, small, 0, 0, cv::INTER_AREA);
+  cv::resize(sub, m, small, 0, 0, cv::INTER_NEAREST);
+  cv::grabCut(small_img, m, cv::Rect(), bgd, fgd, 3, cv::GC_INIT_WITH_MASK);
+  // Back to full resolution through a smooth mask (no staircase); the sure labels stay.
+  const cv::Mat object = (m == cv::GC_FGD) | (m == cv::GC_PR_FGD);
+  cv::Mat up;
+  cv::resize(object, up, roi.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat result(roi.size(), CV_8UC1, cv::Scalar(cv::GC_PR_BGD));
+  result.setTo(cv::GC_PR_FGD, up >= 128);
+  sub.copyTo(result, (sub == cv::GC_BGD) | (sub == cv::GC_FGD));
+  if (refine) cv::grabCut(img(roi), result, cv::Rect(), bgd, fgd, 1, cv::GC_EVAL_FREEZE_MODEL);
+  result.copyTo(sub);
 }
 
 }  // namespace
@@ -258,7 +279,7 @@ cv::Mat ShadowedBackground(const camera::View& view) {
   return out;
 }
 
-cv::Mat SegmentOneView(const camera::View& view, const cv::Mat& initial) {
+cv::Mat SegmentOneView(const camera::View& view, const cv::Mat& initial, int shrink) {
   const cv::Mat img = Rgb(view);
   cv::Mat labels(img.rows, img.cols, CV_8UC1, cv::Scalar(cv::GC_PR_BGD));
   labels.setTo(cv::GC_PR_FGD, initial);
@@ -267,7 +288,7 @@ cv::Mat SegmentOneView(const camera::View& view, const cv::Mat& initial) {
   labels.rowRange(img.rows - band, img.rows).setTo(cv::GC_BGD);
   labels.colRange(0, band).setTo(cv::GC_BGD);
   labels.colRange(img.cols - band, img.cols).setTo(cv::GC_BGD);
-  GrabCutRegion(img, labels);
+  GrabCutRegion(img, labels, shrink, true);
   return (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
 }
 
@@ -342,7 +363,8 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
       labels.setTo(cv::GC_PR_FGD, 2 * cv::countNonZero(unshadowed) >= cv::countNonZero(probable)
                                       ? unshadowed
                                       : probable);
-      GrabCutRegion(img, labels);
+      const bool last = round + 1 == o.auto_rounds;
+      GrabCutRegion(img, labels, o.auto_shrink, last);
       cv::Mat cut = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
       {
         // Holes: until the last round every one is filled (the next carving must not lose the

@@ -61,7 +61,9 @@ void SilhouetteOptions::Validate() const {
       .Require(auto_rounds >= 1 && auto_rounds <= 5, "auto_rounds", auto_rounds,
                "must be in [1, 5]")
       .Require(voxel_grid >= 16 && voxel_grid <= 256, "voxel_grid", voxel_grid,
-               "must be in [16, 256]");
+               "must be in [16, 256]")
+      .Require(auto_shrink >= 1 && auto_shrink <= 8, "auto_shrink", auto_shrink,
+               "must be in [1, 8]");
   v.Throw();
 }
 
@@ -204,7 +206,7 @@ Silhouette ExtractSilhouette(const camera::View& view, const SilhouetteOptions& 
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, "", "has neither image nor mask");
   if (o.mode == ThresholdMode::kAuto) {
     const cv::Mat initial = detail::BorderModelForeground(view);
-    Silhouette s = FinishMask(detail::SegmentOneView(view, initial), view, o, true);
+    Silhouette s = FinishMask(detail::SegmentOneView(view, initial, o.auto_shrink), view, o, true);
     s.segmentation.method = "auto";
     s.segmentation.initial_px = cv::countNonZero(initial);
     return s;

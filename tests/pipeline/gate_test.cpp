@@ -2,6 +2,12 @@
 // after the preshape with "the silhouettes disagree", naming that view; a correct one passes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+#include <utility>
+#include <vector>
+
 #include "test_support.hpp"
 #include "visgrasp/pipeline/run.hpp"
 #include "visgrasp/pipeline/scene_input.hpp"
@@ -55,8 +61,9 @@ TEST(Gate, OneWrongCameraIsNamed) {
   const RunResult r = pipeline::Run(scene, PreshapeOnly());
   ASSERT_EQ(r.status, RunStatus::kSilhouettesDisagree) << r.message;
   EXPECT_NE(r.message.find("part of view_007"), std::string::npos) << r.message;
-  for (size_t i = 0; i < r.view_support.size(); ++i)
+  for (size_t i = 0; i < r.view_support.size(); ++i) {
     if (i != 7) EXPECT_LT(r.view_support[7], r.view_support[i]) << i;
+  }
 }
 
 TEST(Gate, TheGateCanBeTurnedOff) {
@@ -71,29 +78,78 @@ TEST(Gate, TheGateCanBeTurnedOff) {
 
 // The dino with the defaults (automatic segmentation): silhouettes near the Middlebury recipe's
 // and every view backed by the others.
-TEST(Gate, TheMiddleburyDinoWithTheDefaultsPassesTheGate) {
+// The median distance from each boundary pixel of `a` to the nearest boundary pixel of `b`.
+double MedianBoundaryDistance(const core::Image& a, const core::Image& b) {
+  auto boundary = [](const core::Image& im) {
+    const cv::Mat m(im.height, im.width, CV_8UC1, const_cast<std::uint8_t*>(im.pixels.data()));
+    cv::Mat inner;
+    cv::erode(m, inner, cv::Mat());
+    return cv::Mat(m & ~inner);
+  };
+  const cv::Mat ea = boundary(a), eb = boundary(b);
+  cv::Mat dist;
+  cv::distanceTransform(~eb, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  std::vector<float> d;
+  for (int v = 0; v < ea.rows; ++v)
+    for (int u = 0; u < ea.cols; ++u)
+      if (ea.at<std::uint8_t>(v, u)) d.push_back(dist.at<float>(v, u));
+  if (d.empty()) return std::numeric_limits<double>::infinity();
+  std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> Box(const RunResult& r) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& p : r.reconstruction->surface.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return {lo, hi};
+}
+
+// Issue 19's real-data acceptance, the dino with the defaults against its recipe (threshold
+// 0.19, dilate 10, erode 7). The recipe's boundary lies 3 px outside the object's edge (its net
+// dilation); the same threshold closed without it (dilate 7, erode 7) is the recipe's edge.
+// Measured: our boundary 0 px (median) from that edge in 15 views and 1 px in one, 2.2-3.2 px
+// from the recipe's; every view backed by the others (0.973 at least); the reconstruction's box
+// within 1.6 mm of the recipe's on five of its six sides and 5.3 mm on the top (the closing's,
+// with the same boundary as ours, is 3.5 mm off there too: the surface's top is not pinned by
+// the ring of views); and a grasp the hand reaches.
+TEST(Gate, TheMiddleburyDinoWithTheDefaultsMatchesItsRecipe) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   SceneSource source;
   source.views_dir = testing::SharedData("views/dinoSparseRing");
   const Scene dino = LoadScene(source);
-  RunResult r = pipeline::Run(dino, PreshapeOnly());
+  const RunResult r = pipeline::Run(dino, RunOptions());
   ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
-  RunOptions recipe = PreshapeOnly();
+  RunOptions recipe;
+  recipe.last_stage = Stage::kReconstruction;
   testing::UseMiddleburyRecipe(recipe.silhouettes);
   const RunResult q = pipeline::Run(dino, recipe);
   ASSERT_EQ(q.status, RunStatus::kOk) << q.message;
+  RunOptions closing = PreshapeOnly();
+  testing::UseMiddleburyRecipe(closing.silhouettes);
+  closing.silhouettes.dilate_px = closing.silhouettes.erode_px;
+  const RunResult c = pipeline::Run(dino, closing);
+  ASSERT_EQ(c.status, RunStatus::kOk) << c.message;
+  ASSERT_EQ(r.silhouettes.size(), 16u);
   for (size_t i = 0; i < r.silhouettes.size(); ++i) {
-    const auto& a = r.silhouettes[i].box;
-    const auto& b = q.silhouettes[i].box;
-    // The recipe dilates by 10 and erodes by 7: 3 px outside the object's edge; ours is on it.
-    EXPECT_NEAR(a.u0, b.u0, 8) << i;
-    EXPECT_NEAR(a.u1, b.u1, 8) << i;
-    EXPECT_NEAR(a.v0, b.v0, 8) << i;
-    EXPECT_NEAR(a.v1, b.v1, 8) << i;
-    EXPECT_GT(r.silhouettes[i].area_px, 0.9 * q.silhouettes[i].area_px) << i;
-    EXPECT_LE(r.silhouettes[i].area_px, q.silhouettes[i].area_px) << i;
+    const auto& ours = r.silhouettes[i].mask;
+    EXPECT_EQ(r.silhouettes[i].segmentation.method, "auto");
+    EXPECT_LE(MedianBoundaryDistance(ours, c.silhouettes[i].mask), 1.0) << i;
+    EXPECT_LE(MedianBoundaryDistance(c.silhouettes[i].mask, ours), 1.0) << i;
+    EXPECT_NEAR(MedianBoundaryDistance(ours, q.silhouettes[i].mask), 3.0, 1.0) << i;
+    EXPECT_NEAR(r.silhouettes[i].area_px, c.silhouettes[i].area_px, 0.03 * c.silhouettes[i].area_px)
+        << i;
     EXPECT_GT(r.view_support[i], 0.95) << i;
   }
+  const auto [lo, hi] = Box(r);
+  const auto [qlo, qhi] = Box(q);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(lo[k], qlo[k], 0.002) << k;
+    EXPECT_NEAR(hi[k], qhi[k], k == 2 ? 0.006 : 0.002) << k;
+  }
+  ASSERT_TRUE(r.planning && r.planning->hand);
+  EXPECT_TRUE(r.planning->hand->reachable);
+  ASSERT_TRUE(r.trajectory);
+  EXPECT_EQ(r.trajectory->status, traj::TrajectoryStatus::kOk);
 }
 
 }  // namespace

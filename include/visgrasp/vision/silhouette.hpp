@@ -46,8 +46,11 @@ struct SilhouetteOptions {
   /// it.
   int threads = 2;
   /// kAuto: rounds of carving and GrabCut (1..5) and the carving's voxels per side (16..256).
-  int auto_rounds = 3;
+  int auto_rounds = 2;
   int voxel_grid = 64;
+  /// kAuto: GrabCut works at 1/auto_shrink of the image's resolution (1..8); the last round's
+  /// cut is then redrawn at full resolution with the colour models learned there.
+  int auto_shrink = 2;
 
   void Validate() const;
 };
