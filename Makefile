@@ -39,12 +39,15 @@ build/sanitize/CMakeCache.txt: | deps
 	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
 
 # The sanitizers skip the synthetic segmentation suite (SegmentationSuite: 13 views of 640 x 480
-# per scene, 4 minutes in release); its small cases (Segmentation.*) run under them.
+# per scene, 1.5 minutes in release) and the end-to-end runs on the Middlebury dino's 16 views
+# (the recipe, the defaults against it, the backdrop the second gate stops: 60-70 s each under
+# ASan); their small cases (Segmentation.*, the other Gate.* and Silhouette.* tests, the dino
+# read and reconstructed in Middlebury.* and Reconstruction.*) run under them.
 sanitize: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS)
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) \
-	  -E 'SegmentationSuite\.'
+	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe'
 
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \

@@ -250,6 +250,13 @@ void AddStageOptions(CLI::App* cmd, StageFlags& f, pipeline::Stage stage) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   if (stage >= Stage::kReconstruction) {
+    cmd->add_option("--min-consistency", f.options.min_consistent_fraction,
+                    "the gate after the reconstruction: at least this share of the surface's "
+                    "points must be consistent with the silhouettes, else the run stops with "
+                    "\"the silhouettes disagree\" (exit 1) and names the views most points lie "
+                    "outside (0: no gate)")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     AddReconOptions(cmd, f);
     cmd->add_flag(
         "--no-dense-hull", [&f](std::int64_t) { f.options.accuracy.carve_hull = false; },

@@ -140,12 +140,14 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
   // the hull's border there: a point on it counts as on a border.
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();
   if (views.support_plane) plane = *views.support_plane / views.support_plane->head<3>().norm();
+  a.outside_points.assign(sd.size(), 0);
   for (const auto& p : points) {
     double worst = -std::numeric_limits<double>::infinity(),
            border = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < sd.size(); ++i) {
       const auto s = sd.Signed(i, p);
       if (!s) continue;
+      if (*s > o.inside_tolerance_px) ++a.outside_points[i];
       worst = std::max(worst, *s);
       border = std::min(border, std::abs(*s));
     }

@@ -243,6 +243,9 @@ void RunOptions::Validate() const {
   core::Validator("RunOptions")
       .Require(std::isfinite(min_view_support) && min_view_support >= 0 && min_view_support <= 1,
                "min_view_support", min_view_support, "must be in [0, 1] (0: no gate)")
+      .Require(std::isfinite(min_consistent_fraction) && min_consistent_fraction >= 0 &&
+                   min_consistent_fraction <= 1,
+               "min_consistent_fraction", min_consistent_fraction, "must be in [0, 1] (0: no gate)")
       .Require(gate_voxels >= 8 && gate_voxels <= 256, "gate_voxels", gate_voxels,
                "must be in [8, 256]")
       .Throw();
@@ -474,6 +477,44 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
         views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth, options.accuracy);
     r.timing.evaluation_ms += MsSince(t);
   };
+  // The gate after the reconstruction: silhouettes that agree on a wrong volume (a backdrop in
+  // every view) pass the first gate, but the surface cannot settle on a hull that runs out of
+  // the frames: most of its points end off every silhouette's border. True when it passes.
+  auto reconstruction_gate = [&]() {
+    if (!(options.min_consistent_fraction > 0)) return true;
+    const auto t = Clock::now();
+    std::optional<eval::ReconstructionAccuracy> own;
+    if (!r.reconstruction_accuracy) {
+      eval::AccuracyOptions ao = options.accuracy;
+      ao.carve_hull = false;
+      const auto& rec = *r.reconstruction;
+      own = eval::EvaluateReconstruction(views, r.silhouettes, rec.surface.positions, rec.Mesh(),
+                                         nullptr, ao);
+    }
+    const eval::ReconstructionAccuracy& a = own ? *own : *r.reconstruction_accuracy;
+    r.timing.evaluation_ms += MsSince(t);
+    r.consistent_fraction = a.consistent_fraction;
+    if (a.consistent_fraction >= options.min_consistent_fraction) return true;
+    r.status = RunStatus::kSilhouettesDisagree;
+    std::vector<size_t> order(a.outside_points.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+      return a.outside_points[x] > a.outside_points[y];
+    });
+    std::string most;
+    for (size_t k = 0; k < order.size() && k < 3 && a.outside_points[order[k]] > 0; ++k) {
+      const double share = static_cast<double>(a.outside_points[order[k]]) / std::max(1, a.points);
+      most += (most.empty() ? "" : ", ") + views.views[order[k]].name + " (" +
+              core::ToText(std::round(1000 * share) / 10) + " %)";
+    }
+    r.message = "the silhouettes disagree: only " +
+                core::ToText(std::round(1000 * a.consistent_fraction) / 10) +
+                " % of the reconstruction's points are consistent with the silhouettes (at least " +
+                core::ToText(100 * options.min_consistent_fraction) + " % needed)" +
+                (most.empty() ? std::string() : "; of the points, outside " + most) +
+                ": a backdrop or the table taken for the object, or an object out of the frames";
+    return false;
+  };
   if (!planning) {
     t0 = Clock::now();
     r.reconstruction =
@@ -482,6 +523,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     r.timing.reconstruction_ms = MsSince(t0);
     r.stage = Stage::kReconstruction;
     evaluate_reconstruction();
+    if (!reconstruction_gate()) return finish();
     SetReconstructionStatus(r);
     return finish();
   }
@@ -500,6 +542,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   r.hand_name = hand->name;
   r.stage = Stage::kPlan;
   evaluate_reconstruction();
+  if (!reconstruction_gate()) return finish();
   if (truth && options.evaluate) {
     const auto t = Clock::now();
     r.true_grasp = EvaluatePlanOnTruth(*r.planning, *truth, options.planning.quality);

@@ -152,5 +152,42 @@ TEST(Gate, TheMiddleburyDinoWithTheDefaultsMatchesItsRecipe) {
   EXPECT_EQ(r.trajectory->status, traj::TrajectoryStatus::kOk);
 }
 
+// The second gate. The dino thresholded at 0.03 takes in the dark cloth behind it in every
+// view: the views agree on that volume (the first gate passes, 0.93 at least), but it runs out
+// of the frames, and the surface ends with 27 % of its points consistent with the silhouettes
+// (measured; good reconstructions give 0.985-1.0 on 13 objects of the tuning half).
+TEST(Gate, ABackdropInEveryViewStopsTheRunAfterTheReconstruction) {
+  VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
+  SceneSource source;
+  source.views_dir = testing::SharedData("views/dinoSparseRing");
+  const Scene dino = LoadScene(source);
+  RunOptions o;
+  o.silhouettes.mode = vision::ThresholdMode::kFixed;
+  o.silhouettes.threshold = 0.03;
+  const RunResult r = pipeline::Run(dino, o);
+  ASSERT_EQ(r.status, RunStatus::kSilhouettesDisagree) << r.message;
+  EXPECT_EQ(r.ExitCode(), 1);
+  for (const double s : r.view_support) EXPECT_GE(s, o.min_view_support);  // the first passed
+  ASSERT_TRUE(r.consistent_fraction);
+  EXPECT_LT(*r.consistent_fraction, 0.5);
+  EXPECT_NE(r.message.find("of the reconstruction's points are consistent"), std::string::npos)
+      << r.message;
+  EXPECT_NE(r.message.find("outside dinoSR"), std::string::npos) << r.message;
+  EXPECT_FALSE(r.trajectory);  // no grasp is presented
+  EXPECT_FALSE(r.moveit_grasp);
+}
+
+TEST(Gate, AGoodReconstructionPassesTheSecondGate) {
+  RunOptions o;
+  o.last_stage = Stage::kReconstruction;
+  const RunResult r = pipeline::Run(TeddyScene(), o);
+  ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
+  ASSERT_TRUE(r.consistent_fraction);
+  // At equilibrium the points sit on the hull's border, within the accuracy's tolerances.
+  EXPECT_GE(*r.consistent_fraction, 0.98);
+  o.min_consistent_fraction = 0;
+  EXPECT_FALSE(pipeline::Run(TeddyScene(), o).consistent_fraction);  // off
+}
+
 }  // namespace
 }  // namespace visgrasp::pipeline

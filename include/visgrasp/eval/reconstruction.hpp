@@ -32,6 +32,8 @@ struct ReconstructionAccuracy {
   double mean_outside_px = 0;  ///< mean over points of max(0, largest signed distance)
   double max_outside_px = 0;
   double mean_border_px = 0;    ///< mean over points of the smallest |signed distance|
+  /// Per view, the points that lie outside its silhouette by more than inside_tolerance_px.
+  std::vector<int> outside_points;
   double metres_per_pixel = 0;  ///< pixel-equivalent at the object: mean depth / focal length
   // With the truth:
   bool truth_known = false;

@@ -96,6 +96,11 @@ struct RunOptions {
   /// run stops with kSilhouettesDisagree. 0 turns the gate off.
   double min_view_support = 0.9;
   int gate_voxels = 28;
+  /// The gate after the reconstruction: at least this share of the surface's points must be
+  /// consistent with the silhouettes (eval::ReconstructionAccuracy::consistent_fraction: inside
+  /// every one and on the border of one, within `accuracy`'s tolerances); else the run stops
+  /// with kSilhouettesDisagree before the plan is used. 0 turns it off.
+  double min_consistent_fraction = 0.9;
   /// Called with a stage name and a fraction in [0, 1]; returning false cancels the run, which
   /// then ends with RunStatus::kCancelled and the stages done so far.
   core::ProgressCallback progress;
@@ -135,6 +140,9 @@ struct RunResult {
   /// Per view, the share of its silhouette that the other views back (the gate's measure;
   /// empty when the gate is off).
   std::vector<double> view_support;
+  /// The share of the reconstruction's points consistent with the silhouettes (the second
+  /// gate's measure; nullopt when it did not run).
+  std::optional<double> consistent_fraction;
   std::optional<recon::PreshapeResult> preshape;
   std::optional<recon::ReconstructionResult> reconstruction;
   std::optional<eval::ReconstructionAccuracy> reconstruction_accuracy;
