@@ -14,6 +14,7 @@
 
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/mesh/mesh.hpp"
+#include "visgrasp/pipeline/scene_input.hpp"
 #include "visgrasp/vision/silhouette.hpp"
 
 namespace visgrasp::testing {
@@ -67,6 +68,13 @@ inline void UseMiddleburyRecipe(vision::SilhouetteOptions& o) {
 
 inline std::string SharedData(const std::string& rel) {
   return (std::filesystem::path(VISGRASP_SHARED_DATA) / rel).string();
+}
+
+/// The Middlebury dino (../shared/data/views/dinoSparseRing) as a scene: 16 real views.
+inline pipeline::Scene DinoScene() {
+  pipeline::SceneSource source;
+  source.views_dir = SharedData("views/dinoSparseRing");
+  return pipeline::LoadScene(source);
 }
 
 /// Skips the current test, with a message, when the shared data is not there.

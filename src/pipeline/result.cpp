@@ -111,10 +111,9 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
       least.push_back({{"view", order[k] < r.view_names.size() ? r.view_names[order[k]]
                                                                : std::to_string(order[k])},
                        {"support", r.view_support[order[k]]}});
-    j["consistency"] = {
-        {"min_support", r.options.min_view_support},
-        {"passed", r.view_support[order[0]] >= r.options.min_view_support},
-        {"least_supported", least}};
+    j["consistency"] = {{"min_support", r.options.min_view_support},
+                        {"passed", r.view_support[order[0]] >= r.options.min_view_support},
+                        {"least_supported", least}};
   }
   if (r.consistent_fraction) {
     // The second gate, after the reconstruction.

@@ -481,7 +481,10 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   // every view) pass the first gate, but the surface cannot settle on a hull that runs out of
   // the frames: most of its points end off every silhouette's border. True when it passes.
   auto reconstruction_gate = [&]() {
-    if (!(options.min_consistent_fraction > 0)) return true;
+    // An unconverged surface (the step cap, a cancel) is reported as such instead.
+    if (!(options.min_consistent_fraction > 0) ||
+        r.reconstruction->status != recon::ReconstructionStatus::kConverged)
+      return true;
     const auto t = Clock::now();
     std::optional<eval::ReconstructionAccuracy> own;
     if (!r.reconstruction_accuracy) {
@@ -498,9 +501,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     r.status = RunStatus::kSilhouettesDisagree;
     std::vector<size_t> order(a.outside_points.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
-      return a.outside_points[x] > a.outside_points[y];
-    });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t x, size_t y) { return a.outside_points[x] > a.outside_points[y]; });
     std::string most;
     for (size_t k = 0; k < order.size() && k < 3 && a.outside_points[order[k]] > 0; ++k) {
       const double share = static_cast<double>(a.outside_points[order[k]]) / std::max(1, a.points);

@@ -100,7 +100,8 @@ double MedianBoundaryDistance(const core::Image& a, const core::Image& b) {
 
 std::pair<Eigen::Vector3d, Eigen::Vector3d> Box(const RunResult& r) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-  for (const auto& p : r.reconstruction->surface.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  for (const auto& p : r.reconstruction->surface.positions)
+    lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
   return {lo, hi};
 }
 
@@ -114,9 +115,7 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> Box(const RunResult& r) {
 // the ring of views); and a grasp the hand reaches.
 TEST(Gate, TheMiddleburyDinoWithTheDefaultsMatchesItsRecipe) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
-  SceneSource source;
-  source.views_dir = testing::SharedData("views/dinoSparseRing");
-  const Scene dino = LoadScene(source);
+  const Scene dino = testing::DinoScene();
   const RunResult r = pipeline::Run(dino, RunOptions());
   ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
   RunOptions recipe;
@@ -158,9 +157,7 @@ TEST(Gate, TheMiddleburyDinoWithTheDefaultsMatchesItsRecipe) {
 // (measured; good reconstructions give 0.985-1.0 on 13 objects of the tuning half).
 TEST(Gate, ABackdropInEveryViewStopsTheRunAfterTheReconstruction) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
-  SceneSource source;
-  source.views_dir = testing::SharedData("views/dinoSparseRing");
-  const Scene dino = LoadScene(source);
+  const Scene dino = testing::DinoScene();
   RunOptions o;
   o.silhouettes.mode = vision::ThresholdMode::kFixed;
   o.silhouettes.threshold = 0.03;

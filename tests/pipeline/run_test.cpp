@@ -85,9 +85,7 @@ TEST(Run, TheDefaultScenesGraspHoldsTheTrueBear) {
 // a grasp and its trajectories, the planner's own check standing in for the unknown truth.
 TEST(Run, OnTheMiddleburyDinoGivesAnExecutableGrasp) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
-  SceneSource source;
-  source.views_dir = testing::SharedData("views/dinoSparseRing");
-  const Scene dino = LoadScene(source);
+  const Scene dino = testing::DinoScene();
   RunOptions o;
   testing::UseMiddleburyRecipe(o.silhouettes);
   const RunResult r = pipeline::Run(dino, o);

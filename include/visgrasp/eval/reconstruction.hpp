@@ -31,7 +31,7 @@ struct ReconstructionAccuracy {
   double consistent_fraction = 0;
   double mean_outside_px = 0;  ///< mean over points of max(0, largest signed distance)
   double max_outside_px = 0;
-  double mean_border_px = 0;    ///< mean over points of the smallest |signed distance|
+  double mean_border_px = 0;  ///< mean over points of the smallest |signed distance|
   /// Per view, the points that lie outside its silhouette by more than inside_tolerance_px.
   std::vector<int> outside_points;
   double metres_per_pixel = 0;  ///< pixel-equivalent at the object: mean depth / focal length

@@ -96,7 +96,7 @@ struct RunOptions {
   /// run stops with kSilhouettesDisagree. 0 turns the gate off.
   double min_view_support = 0.9;
   int gate_voxels = 28;
-  /// The gate after the reconstruction: at least this share of the surface's points must be
+  /// The gate after a reconstruction that converged: at least this share of its points must be
   /// consistent with the silhouettes (eval::ReconstructionAccuracy::consistent_fraction: inside
   /// every one and on the border of one, within `accuracy`'s tolerances); else the run stops
   /// with kSilhouettesDisagree before the plan is used. 0 turns it off.
