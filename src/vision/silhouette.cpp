@@ -134,6 +134,10 @@ namespace {
 // dilated and eroded, its largest component kept and its holes filled, all on the region
 // around the foreground; then its statistics. Throws for an empty or a full silhouette.
 // `fill`: fill the holes (when options.fill_holes; the automatic segmentation fills its own).
+bool UsesMask(const camera::View& view, const SilhouetteOptions& o) {
+  return !view.mask.empty() && (o.prefer_masks || view.image.empty());
+}
+
 Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const SilhouetteOptions& o,
                       bool morphology, bool fill = true) {
   // Everything works on the region around the foreground only: the object covers a small part
@@ -178,18 +182,19 @@ Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const Silhou
   MaskStatistics(s, roi.x, roi.y, roi.x + roi.width, roi.y + roi.height);
   const long total = static_cast<long>(bin.cols) * bin.rows;
   if (s.area_px == 0) {
+    const bool automatic = o.mode == ThresholdMode::kAuto && !UsesMask(view, o);
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, "0 pixels",
-                       "empty silhouette: no object found (check the mask or the threshold)");
+                       automatic ? "empty silhouette: the automatic segmentation found no object "
+                                   "(one of the background's colours?); try --segmentation "
+                                   "background, otsu or fixed, or give masks"
+                                 : "empty silhouette: no object found (check the mask or the "
+                                   "threshold)");
   }
   if (s.area_px >= total - 0) {
     core::ThrowInvalid(ViewLabel(view), "view " + view.name, ToText(s.area_px) + " pixels",
                        "the silhouette covers the whole image: no background to bound the object");
   }
   return s;
-}
-
-bool UsesMask(const camera::View& view, const SilhouetteOptions& o) {
-  return !view.mask.empty() && (o.prefer_masks || view.image.empty());
 }
 
 }  // namespace

@@ -157,5 +157,20 @@ TEST(Segmentation, OneViewAloneUsesTheBorderModelAndGrabCut) {
   EXPECT_GE(IoU(s.mask, truth[0]), 0.9);  // measured 0.937: no other view helps
 }
 
+// An image with nothing but the background: the error names the view and says that the
+// automatic segmentation found nothing, with the other modes to try.
+TEST(Segmentation, AViewWithNoObjectIsAnErrorNamingItAndTheOtherModes) {
+  std::vector<core::Image> truth;
+  camera::ViewSet views = SmallViews(&truth);
+  camera::View& v = views.views[2];
+  for (size_t k = 0; k < v.image.pixels.size(); ++k)
+    v.image.pixels[k] = v.image.pixels[k % static_cast<size_t>(v.image.channels)];
+  VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouette(v),
+                                "view " + v.name +
+                                    " = 0 pixels: empty silhouette: the automatic "
+                                    "segmentation found no object");
+  VISGRASP_EXPECT_THROW_MESSAGE(ExtractSilhouettes(views), "try --segmentation background");
+}
+
 }  // namespace
 }  // namespace visgrasp::vision
