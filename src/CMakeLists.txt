@@ -5,6 +5,7 @@ add_library(visgrasp SHARED
   camera/camera.cpp
   camera/view_set.cpp
   mesh/mesh.cpp
+  mesh/precheck.cpp
   mesh/implicit.cpp
   mesh/distance.cpp
   scene/objects.cpp

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <unordered_map>
 
+#include "internal/mesh_precheck.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::mesh {
@@ -60,13 +61,15 @@ struct Vec3Eq {
 TriangleMesh LoadMesh(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such mesh file");
+  detail::PrecheckMeshFile(path);  // assimp trusts declared counts: loops, asserts, overreads
   Assimp::Importer importer;
   // Normals and UVs are dropped before joining so that vertices differing only there merge.
   importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS | aiComponent_TEXCOORDS |
                                                           aiComponent_COLORS |
                                                           aiComponent_TANGENTS_AND_BITANGENTS);
-  const aiScene* scene = importer.ReadFile(
-      path, aiProcess_Triangulate | aiProcess_RemoveComponent | aiProcess_JoinIdenticalVertices);
+  const aiScene* scene =
+      importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate |
+                                  aiProcess_RemoveComponent | aiProcess_JoinIdenticalVertices);
   if (scene == nullptr || scene->mRootNode == nullptr) {
     std::string why = importer.GetErrorString();
     if (why.empty()) why = "unreadable";
@@ -74,6 +77,10 @@ TriangleMesh LoadMesh(const std::string& path) {
   }
   TriangleMesh mesh;
   CollectNode(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+  for (const auto& t : mesh.triangles) {
+    if (t.minCoeff() < 0 || t.maxCoeff() >= static_cast<int>(mesh.vertices.size()))
+      core::ThrowInvalid(path, "faces", core::ToText(t.maxCoeff()), "a face index names no vertex");
+  }
   for (const auto& v : mesh.vertices) {
     if (!v.allFinite()) core::ThrowParse(path, "vertices", "non-finite coordinate");
   }

@@ -91,8 +91,69 @@ TEST(Mesh, EmptyOrMissingFilesAreClearErrors) {
   VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/empty.obj"), "empty.obj");
   VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/missing.ply"),
                                 dir + "/missing.ply: no such mesh file");
-  { std::ofstream(dir + "/garbage.ply") << "ply\nformat nonsense\n"; }
-  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/garbage.ply"), "garbage.ply: cannot read mesh");
+  { std::ofstream(dir + "/garbage.ply") << "ply\nformat nonsense\nend_header\n"; }
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(dir + "/garbage.ply"),
+                                "garbage.ply: format = nonsense: must be ascii");
+}
+
+// Issue 20's mesh classes: assimp trusts the counts a file declares (a PLY without end_header
+// hung it, short data ended on its asserts or read past its buffers). Each is one error naming
+// the file, the field and the value.
+TEST(Mesh, MalformedPlyOffAndObjFilesAreClearErrors) {
+  const std::string dir = testing::TempDir("mesh_malformed");
+  const std::string tri_header =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\n";
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir + "/" + name, std::ios::binary) << text;
+    return dir + "/" + name;
+  };
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  // The valid ones load: one triangle each.
+  EXPECT_EQ(
+      LoadMesh(write("ok.ply", "ply\nformat ascii 1.0\n" + tri_header + "end_header\n" + body))
+          .triangles.size(),
+      1u);
+  EXPECT_EQ(LoadMesh(write("ok.off", "OFF\n3 1 0\n" + body)).triangles.size(), 1u);
+  EXPECT_EQ(
+      LoadMesh(write("ok.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2 3/3\n")).triangles.size(), 1u);
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("noend.ply", "ply\nformat ascii 1.0\n" + tri_header + body)),
+      "noend.ply: end_header: the PLY header has no end_header line");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("short.ply", "ply\nformat ascii 1.0\n" + tri_header + "end_header\n0 0 0\n")),
+      "short.ply: element vertex = 3: declared, but the data end after 1 rows");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("huge.ply", "ply\nformat ascii 1.0\nelement vertex 1e12\nend_header\n")),
+      "huge.ply: element vertex = 1e12: must be a whole number");
+  // Binary: 3 vertices of 12 bytes and a face of 1 + 12 bytes are 49 bytes; 40 are given.
+  std::string binary = "ply\nformat binary_little_endian 1.0\n" + tri_header + "end_header\n";
+  std::string cut(40, '\0');
+  cut[36] = 3;  // a triangle, of whose 12 bytes 3 are given
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("short_bin.ply", binary + cut)),
+                                "short_bin.ply: element face = 1: declared, but the data end");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("empty_face.ply", binary + std::string(49, '\0'))),
+                                "empty_face.ply: face 0 = 0 corners: a face needs at least 3");
+  std::string list(49, '\0');
+  list[36] = static_cast<char>(200);  // a face of 200 corners in 12 bytes
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("long_list.ply", binary + list)),
+                                "long_list.ply: element face = 1: declared, but the data end");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("index.ply", "ply\nformat ascii 1.0\n" + tri_header +
+                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n")),
+      "index.ply: cannot read mesh: Validation failed");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("counts.off", "OFF\n5 1 0\n" + body)),
+                                "counts.off: vertex and face counts = 5 1: declared, but the file "
+                                "has 4 vertex and face lines");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n")),
+      "index.off: face 0 index = 3: must be below the vertex count 3");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("comma.obj", "v 0,5 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")),
+      "comma.obj: line 1 = 0,5: is not a number");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")),
+      "index.obj: line 4 = 7: must name one of the 3 vertices");
 }
 
 TEST(Mesh, EverySharedObjectLoads) {

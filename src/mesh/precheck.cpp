@@ -1,0 +1,362 @@
+// Structural checks of PLY, OFF and OBJ files before assimp reads them. Assimp trusts the
+// counts a file declares: a PLY without end_header makes it loop, counts that the data do not
+// fill end on its internal asserts (abort) or read past its buffers (SIGSEGV). Here every
+// declared element is walked against the data, with bounds, so that a bad file is one error
+// naming the file, the field and the value.
+#include "internal/mesh_precheck.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "visgrasp/core/error.hpp"
+
+namespace visgrasp::mesh::detail {
+namespace {
+
+constexpr long long kMaxCount = 50'000'000;  // elements of one kind, or list entries
+constexpr size_t kMaxHeaderBytes = 64 * 1024;
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::vector<char> ReadAll(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) core::ThrowIo(path, "cannot open mesh file");
+  return std::vector<char>(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// A whole token as a number (no trailing characters: "0,5" is not one).
+bool IsNumber(const std::string& t) {
+  if (t.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  std::strtod(t.c_str(), &end);
+  return end == t.c_str() + t.size();
+}
+
+long long ParseCount(const std::string& path, const std::string& field, const std::string& t) {
+  char* end = nullptr;
+  errno = 0;
+  const long long n = std::strtoll(t.c_str(), &end, 10);
+  if (t.empty() || end != t.c_str() + t.size() || errno != 0 || n < 0 || n > kMaxCount)
+    core::ThrowInvalid(path, field, t,
+                       "must be a whole number in [0, " + core::ToText(kMaxCount) + "]");
+  return n;
+}
+
+int PlyTypeSize(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32")
+    return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+struct PlyProperty {
+  std::string name;
+  int size = 0;        // scalar size, or the list's entry size
+  int count_size = 0;  // > 0 for a list: the size of its length
+  bool count_signed = false;
+};
+struct PlyElement {
+  std::string name;
+  long long count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+long long ReadUnsigned(const unsigned char* p, int size, bool big_endian, bool is_signed) {
+  std::uint64_t v = 0;
+  for (int k = 0; k < size; ++k) {
+    const int byte = big_endian ? k : size - 1 - k;
+    v = (v << 8) | p[byte];
+  }
+  if (is_signed && size < 8 && (v >> (8 * size - 1)) != 0) return -1;  // negative
+  return static_cast<long long>(v);
+}
+
+void CheckPly(const std::string& path, const std::vector<char>& data) {
+  // The header: lines up to end_header, within kMaxHeaderBytes.
+  size_t pos = 0;
+  std::vector<std::string> lines;
+  bool ended = false;
+  while (pos < data.size() && pos < kMaxHeaderBytes) {
+    const size_t nl =
+        std::find(data.begin() + static_cast<long>(pos), data.end(), '\n') - data.begin();
+    std::string line(data.begin() + static_cast<long>(pos),
+                     data.begin() + static_cast<long>(std::min(nl, data.size())));
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    pos = nl + 1;
+    if (line == "end_header") {
+      ended = true;
+      break;
+    }
+    lines.push_back(line);
+  }
+  if (!ended)
+    core::ThrowParse(path, "end_header",
+                     "the PLY header has no end_header line in its first " +
+                         core::ToText(std::min(data.size(), kMaxHeaderBytes)) + " bytes");
+  std::string format;
+  std::vector<PlyElement> elements;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::istringstream in(lines[i]);
+    std::string key;
+    in >> key;
+    if (key == "format") {
+      in >> format;
+    } else if (key == "element") {
+      PlyElement e;
+      std::string count;
+      in >> e.name >> count;
+      e.count = ParseCount(path, "element " + e.name, count);
+      elements.push_back(e);
+    } else if (key == "property") {
+      if (elements.empty())
+        core::ThrowParse(path, "property",
+                         "header line " + core::ToText(i + 1) + ": a property before any element");
+      PlyProperty p;
+      std::string type;
+      in >> type;
+      if (type == "list") {
+        std::string count_type, entry_type;
+        in >> count_type >> entry_type >> p.name;
+        p.count_size = PlyTypeSize(count_type);
+        p.count_signed = count_type == "char" || count_type == "short" || count_type == "int" ||
+                         count_type.rfind("int", 0) == 0;
+        p.size = PlyTypeSize(entry_type);
+        if (p.count_size == 0 || p.count_size == 8 || p.size == 0)
+          core::ThrowInvalid(path, "property " + p.name, count_type + " " + entry_type,
+                             "not PLY list types");
+      } else {
+        in >> p.name;
+        p.size = PlyTypeSize(type);
+        if (p.size == 0) core::ThrowInvalid(path, "property " + p.name, type, "not a PLY type");
+      }
+      elements.back().properties.push_back(p);
+    } else if (key != "comment" && key != "obj_info" && !key.empty()) {
+      core::ThrowParse(path, "header",
+                       "line " + core::ToText(i + 1) + ": unknown keyword '" + key + "'");
+    }
+  }
+  if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+    core::ThrowInvalid(path, "format", format.empty() ? "(none)" : format,
+                       "must be ascii, binary_little_endian or binary_big_endian");
+
+  if (format == "ascii") {
+    // Each row: one token per scalar, a length and that many entries per list.
+    std::istringstream in(std::string(data.begin() + static_cast<long>(pos), data.end()));
+    std::string tok;
+    for (const PlyElement& e : elements) {
+      for (long long row = 0; row < e.count; ++row) {
+        for (const PlyProperty& p : e.properties) {
+          long long entries = 1;
+          if (p.count_size > 0) {
+            if (!(in >> tok))
+              core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
+                                 "declared, but the data end after " + core::ToText(row) + " rows");
+            entries = ParseCount(path, e.name + " " + p.name + " length", tok);
+            if (e.name == "face" && entries < 3)
+              core::ThrowInvalid(path, "face " + core::ToText(row),
+                                 core::ToText(entries) + " corners", "a face needs at least 3");
+          }
+          for (long long k = 0; k < entries; ++k) {
+            if (!(in >> tok))
+              core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
+                                 "declared, but the data end after " + core::ToText(row) + " rows");
+            if (!IsNumber(tok))
+              core::ThrowInvalid(path, e.name + " " + p.name, tok, "is not a number");
+          }
+        }
+      }
+    }
+    return;
+  }
+  const bool big = format == "binary_big_endian";
+  const auto* bytes = reinterpret_cast<const unsigned char*>(data.data());
+  size_t at = pos;
+  for (const PlyElement& e : elements) {
+    for (long long row = 0; row < e.count; ++row) {
+      for (const PlyProperty& p : e.properties) {
+        long long entries = 1;
+        if (p.count_size > 0) {
+          if (at + static_cast<size_t>(p.count_size) > data.size())
+            core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
+                               "declared, but the data end after " + core::ToText(row) + " rows");
+          entries = ReadUnsigned(bytes + at, p.count_size, big, p.count_signed);
+          if (entries < 0 || entries > kMaxCount)
+            core::ThrowInvalid(path, e.name + " " + p.name + " length", core::ToText(entries),
+                               "must be in [0, " + core::ToText(kMaxCount) + "]");
+          at += static_cast<size_t>(p.count_size);
+          if (e.name == "face" && entries < 3)  // assimp's triangulation asserts on fewer
+            core::ThrowInvalid(path, "face " + core::ToText(row),
+                               core::ToText(entries) + " corners", "a face needs at least 3");
+        }
+        const size_t need = static_cast<size_t>(entries) * static_cast<size_t>(p.size);
+        if (need > data.size() - std::min(at, data.size()))
+          core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
+                             "declared, but the data end after " + core::ToText(row) + " rows");
+        at += need;
+      }
+    }
+  }
+}
+
+// OFF: "OFF" (or COFF, NOFF, ...), the vertex, face and edge counts, a line per vertex (three
+// coordinates first), a line per face (its size, then that many vertex indices).
+void CheckOff(const std::string& path, const std::vector<char>& data) {
+  std::istringstream in(std::string(data.begin(), data.end()));
+  std::vector<std::string> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t c = line.find('#');
+    if (c != std::string::npos) line.resize(c);
+    if (line.find_first_not_of(" \t\r") != std::string::npos) rows.push_back(line);
+  }
+  std::vector<std::string> head;
+  size_t next_row = 0;
+  {
+    std::istringstream first(rows.empty() ? std::string() : rows[0]);
+    std::string t;
+    first >> t;  // the keyword
+    while (first >> t) head.push_back(t);
+    next_row = 1;
+    if (head.empty() && rows.size() > 1) {
+      std::istringstream second(rows[1]);
+      while (second >> t) head.push_back(t);
+      next_row = 2;
+    }
+  }
+  if (head.size() < 2) core::ThrowParse(path, "counts", "no vertex and face counts after OFF");
+  const long long nv = ParseCount(path, "vertex count", head[0]);
+  const long long nf = ParseCount(path, "face count", head[1]);
+  if (static_cast<long long>(rows.size() - next_row) < nv + nf)
+    core::ThrowInvalid(path, "vertex and face counts", head[0] + " " + head[1],
+                       "declared, but the file has " + core::ToText(rows.size() - next_row) +
+                           " vertex and face lines");
+  for (long long v = 0; v < nv; ++v) {
+    std::istringstream row(rows[next_row + static_cast<size_t>(v)]);
+    std::string t;
+    for (int k = 0; k < 3; ++k) {
+      if (!(row >> t) || !IsNumber(t))
+        core::ThrowInvalid(path, "vertex " + core::ToText(v), t,
+                           "needs three numbers as coordinates");
+    }
+  }
+  for (long long f = 0; f < nf; ++f) {
+    std::istringstream row(rows[next_row + static_cast<size_t>(nv + f)]);
+    std::string n;
+    row >> n;
+    const long long k = ParseCount(path, "face " + core::ToText(f) + " size", n);
+    if (k < 3)
+      core::ThrowInvalid(path, "face " + core::ToText(f), core::ToText(k) + " corners",
+                         "a face needs at least 3");
+    for (long long j = 0; j < k; ++j) {
+      std::string idx;
+      if (!(row >> idx))
+        core::ThrowInvalid(path, "face " + core::ToText(f), core::ToText(k),
+                           "vertices declared, fewer given");
+      const long long i = ParseCount(path, "face " + core::ToText(f) + " index", idx);
+      if (i >= nv)
+        core::ThrowInvalid(path, "face " + core::ToText(f) + " index", idx,
+                           "must be below the vertex count " + core::ToText(nv));
+    }
+  }
+}
+
+// OBJ: coordinates must be numbers ("0,5" is not), face indices must name vertices. One pass
+// over the bytes (a 40 000-line YCB mesh in a few milliseconds).
+void CheckObj(const std::string& path, std::vector<char> data) {
+  data.push_back('\0');  // strtod and strtoll stop at it
+  const char* p = data.data();
+  const char* const end = p + data.size() - 1;
+  auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+  auto token_end = [&](const char* q) { return q >= end || blank(*q) || *q == '\n' || *q == '#'; };
+  long long vertices = 0, line = 0;
+  std::vector<std::pair<long long, long long>> refs;  // (line, index) of every face corner
+  while (p < end) {
+    ++line;
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
+    if (eol == nullptr) eol = end;
+    while (p < eol && blank(*p)) ++p;
+    if (p + 1 < eol && p[0] == 'v' && blank(p[1])) {
+      const char* q = p + 1;
+      for (int k = 0; k < 3; ++k) {
+        while (q < eol && blank(*q)) ++q;
+        char* stop = nullptr;
+        std::strtod(q, &stop);
+        if (stop == q || !token_end(stop)) {
+          const char* t = q;
+          while (t < eol && !blank(*t)) ++t;
+          core::ThrowInvalid(path, "line " + core::ToText(line),
+                             q < eol ? std::string(q, t) : std::string("(nothing)"),
+                             "is not a number (a vertex needs 3 coordinates)");
+        }
+        q = stop;
+      }
+      ++vertices;
+    } else if (p + 1 < eol && p[0] == 'f' && blank(p[1])) {
+      const char* q = p + 1;
+      int corners = 0;
+      while (true) {
+        while (q < eol && blank(*q)) ++q;
+        if (q >= eol || *q == '#') break;
+        char* stop = nullptr;
+        const long long i = std::strtoll(q, &stop, 10);
+        if (stop == q) {
+          const char* t = q;
+          while (t < eol && !blank(*t)) ++t;
+          core::ThrowInvalid(path, "line " + core::ToText(line), std::string(q, t),
+                             "is not a vertex index");
+        }
+        refs.emplace_back(line, i);
+        ++corners;
+        q = stop;
+        while (q < eol && !blank(*q)) ++q;  // the /texture/normal parts
+      }
+      if (corners < 3)
+        core::ThrowInvalid(path, "line " + core::ToText(line), core::ToText(corners) + " corners",
+                           "a face needs at least 3");
+    }
+    p = eol + 1;
+  }
+  for (const auto& [ln, i] : refs) {
+    if (i == 0 || i > vertices || i < -vertices)
+      core::ThrowInvalid(path, "line " + core::ToText(ln), core::ToText(i),
+                         "must name one of the " + core::ToText(vertices) + " vertices");
+  }
+}
+
+}  // namespace
+
+void PrecheckMeshFile(const std::string& path) {
+  const std::vector<char> data = ReadAll(path);
+  auto starts = [&](const char* magic) {
+    const size_t n = std::strlen(magic);
+    return data.size() >= n && std::memcmp(data.data(), magic, n) == 0;
+  };
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  if (starts("ply\n") || starts("ply\r\n")) {
+    CheckPly(path, data);
+  } else if (ext == ".ply") {
+    core::ThrowParse(path, "magic", "a PLY file must begin with the line 'ply'");
+  } else if (ext == ".off") {
+    CheckOff(path, data);
+  } else if (ext == ".obj") {
+    CheckObj(path, data);
+  }
+}
+
+}  // namespace visgrasp::mesh::detail
