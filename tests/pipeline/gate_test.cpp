@@ -154,7 +154,7 @@ TEST(Gate, TheMiddleburyDinoWithTheDefaultsMatchesItsRecipe) {
 // The second gate. The dino thresholded at 0.03 takes in the dark cloth behind it in every
 // view: the views agree on that volume (the first gate passes, 0.93 at least), but it runs out
 // of the frames, and the surface ends with 27 % of its points consistent with the silhouettes
-// (measured; good reconstructions give 0.985-1.0 on 13 objects of the tuning half).
+// (measured; good reconstructions give 0.985-1.0 on 13 shipped and generated objects).
 TEST(Gate, ABackdropInEveryViewStopsTheRunAfterTheReconstruction) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const Scene dino = testing::DinoScene();
