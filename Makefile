@@ -41,13 +41,15 @@ build/sanitize/CMakeCache.txt: | deps
 # The sanitizers skip the synthetic segmentation suite (SegmentationSuite: 13 views of 640 x 480
 # per scene, 1.5 minutes in release) and the end-to-end runs on the Middlebury dino's 16 views
 # (the recipe, the defaults against it, the backdrop the second gate stops: 60-70 s each under
-# ASan); their small cases (Segmentation.*, the other Gate.* and Silhouette.* tests, the dino
-# read and reconstructed in Middlebury.* and Reconstruction.*) run under them.
+# ASan), and the sweeps that repeat one stage over every shipped object or mesh
+# (Reconstruction.Every*, Preshape.EllipsoidWrapsEvery*, Objects.EveryProcedural*: 40-90 s
+# each); their small cases (Segmentation.*, the other Gate.*, Silhouette.*, Reconstruction.* and
+# Preshape.* tests, the generated objects in Objects.*) run under them.
 sanitize: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS)
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) \
-	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe'
+	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe|Reconstruction\.Every|Preshape\.EllipsoidWrapsEvery|Objects\.EveryProcedural'
 
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \
