@@ -77,10 +77,6 @@ TriangleMesh LoadMesh(const std::string& path) {
   }
   TriangleMesh mesh;
   CollectNode(scene, scene->mRootNode, aiMatrix4x4(), mesh);
-  for (const auto& t : mesh.triangles) {
-    if (t.minCoeff() < 0 || t.maxCoeff() >= static_cast<int>(mesh.vertices.size()))
-      core::ThrowInvalid(path, "faces", core::ToText(t.maxCoeff()), "a face index names no vertex");
-  }
   for (const auto& v : mesh.vertices) {
     if (!v.allFinite()) core::ThrowParse(path, "vertices", "non-finite coordinate");
   }

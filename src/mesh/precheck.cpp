@@ -56,6 +56,12 @@ long long ParseCount(const std::string& path, const std::string& field, const st
   return n;
 }
 
+// Assimp's triangulation asserts on a face of fewer than 3 corners.
+void RequireCorners(const std::string& path, const std::string& field, long long corners) {
+  if (corners < 3)
+    core::ThrowInvalid(path, field, core::ToText(corners) + " corners", "a face needs at least 3");
+}
+
 int PlyTypeSize(const std::string& t) {
   if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
   if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
@@ -76,6 +82,11 @@ struct PlyElement {
   long long count = 0;
   std::vector<PlyProperty> properties;
 };
+
+[[noreturn]] void ThrowDataEnd(const std::string& path, const PlyElement& e, long long row) {
+  core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
+                     "declared, but the data end after " + core::ToText(row) + " rows");
+}
 
 long long ReadUnsigned(const unsigned char* p, int size, bool big_endian, bool is_signed) {
   std::uint64_t v = 0;
@@ -134,8 +145,8 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
         std::string count_type, entry_type;
         in >> count_type >> entry_type >> p.name;
         p.count_size = PlyTypeSize(count_type);
-        p.count_signed = count_type == "char" || count_type == "short" || count_type == "int" ||
-                         count_type.rfind("int", 0) == 0;
+        p.count_signed =
+            count_type == "char" || count_type == "short" || count_type.rfind("int", 0) == 0;
         p.size = PlyTypeSize(entry_type);
         if (p.count_size == 0 || p.count_size == 8 || p.size == 0)
           core::ThrowInvalid(path, "property " + p.name, count_type + " " + entry_type,
@@ -164,18 +175,12 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
         for (const PlyProperty& p : e.properties) {
           long long entries = 1;
           if (p.count_size > 0) {
-            if (!(in >> tok))
-              core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
-                                 "declared, but the data end after " + core::ToText(row) + " rows");
+            if (!(in >> tok)) ThrowDataEnd(path, e, row);
             entries = ParseCount(path, e.name + " " + p.name + " length", tok);
-            if (e.name == "face" && entries < 3)
-              core::ThrowInvalid(path, "face " + core::ToText(row),
-                                 core::ToText(entries) + " corners", "a face needs at least 3");
+            if (e.name == "face") RequireCorners(path, "face " + core::ToText(row), entries);
           }
           for (long long k = 0; k < entries; ++k) {
-            if (!(in >> tok))
-              core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
-                                 "declared, but the data end after " + core::ToText(row) + " rows");
+            if (!(in >> tok)) ThrowDataEnd(path, e, row);
             if (!IsNumber(tok))
               core::ThrowInvalid(path, e.name + " " + p.name, tok, "is not a number");
           }
@@ -192,22 +197,16 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
       for (const PlyProperty& p : e.properties) {
         long long entries = 1;
         if (p.count_size > 0) {
-          if (at + static_cast<size_t>(p.count_size) > data.size())
-            core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
-                               "declared, but the data end after " + core::ToText(row) + " rows");
+          if (at + static_cast<size_t>(p.count_size) > data.size()) ThrowDataEnd(path, e, row);
           entries = ReadUnsigned(bytes + at, p.count_size, big, p.count_signed);
           if (entries < 0 || entries > kMaxCount)
             core::ThrowInvalid(path, e.name + " " + p.name + " length", core::ToText(entries),
                                "must be in [0, " + core::ToText(kMaxCount) + "]");
           at += static_cast<size_t>(p.count_size);
-          if (e.name == "face" && entries < 3)  // assimp's triangulation asserts on fewer
-            core::ThrowInvalid(path, "face " + core::ToText(row),
-                               core::ToText(entries) + " corners", "a face needs at least 3");
+          if (e.name == "face") RequireCorners(path, "face " + core::ToText(row), entries);
         }
         const size_t need = static_cast<size_t>(entries) * static_cast<size_t>(p.size);
-        if (need > data.size() - std::min(at, data.size()))
-          core::ThrowInvalid(path, "element " + e.name, core::ToText(e.count),
-                             "declared, but the data end after " + core::ToText(row) + " rows");
+        if (need > data.size() - std::min(at, data.size())) ThrowDataEnd(path, e, row);
         at += need;
       }
     }
@@ -260,9 +259,7 @@ void CheckOff(const std::string& path, const std::vector<char>& data) {
     std::string n;
     row >> n;
     const long long k = ParseCount(path, "face " + core::ToText(f) + " size", n);
-    if (k < 3)
-      core::ThrowInvalid(path, "face " + core::ToText(f), core::ToText(k) + " corners",
-                         "a face needs at least 3");
+    RequireCorners(path, "face " + core::ToText(f), k);
     for (long long j = 0; j < k; ++j) {
       std::string idx;
       if (!(row >> idx))
@@ -326,9 +323,7 @@ void CheckObj(const std::string& path, std::vector<char> data) {
         q = stop;
         while (q < eol && !blank(*q)) ++q;  // the /texture/normal parts
       }
-      if (corners < 3)
-        core::ThrowInvalid(path, "line " + core::ToText(line), core::ToText(corners) + " corners",
-                           "a face needs at least 3");
+      RequireCorners(path, "line " + core::ToText(line), corners);
     }
     p = eol + 1;
   }

@@ -490,9 +490,9 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     if (!r.reconstruction_accuracy) {
       eval::AccuracyOptions ao = options.accuracy;
       ao.carve_hull = false;
-      const auto& rec = *r.reconstruction;
-      own = eval::EvaluateReconstruction(views, r.silhouettes, rec.surface.positions, rec.Mesh(),
-                                         nullptr, ao);
+      // No truth and no dense hull: the surface mesh is not needed.
+      own = eval::EvaluateReconstruction(views, r.silhouettes, r.reconstruction->surface.positions,
+                                         mesh::TriangleMesh(), nullptr, ao);
     }
     const eval::ReconstructionAccuracy& a = own ? *own : *r.reconstruction_accuracy;
     r.timing.evaluation_ms += MsSince(t);

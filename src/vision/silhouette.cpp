@@ -130,14 +130,14 @@ Silhouette SilhouetteFromMask(core::Image mask) {
 
 namespace {
 
-// A view's 0/255 mask made into its silhouette: opened and closed (unless it is a given mask),
-// dilated and eroded, its largest component kept and its holes filled, all on the region
-// around the foreground; then its statistics. Throws for an empty or a full silhouette.
-// `fill`: fill the holes (when options.fill_holes; the automatic segmentation fills its own).
 bool UsesMask(const camera::View& view, const SilhouetteOptions& o) {
   return !view.mask.empty() && (o.prefer_masks || view.image.empty());
 }
 
+// A view's 0/255 mask made into its silhouette: opened and closed (unless it is a given mask),
+// dilated and eroded, its largest component kept and its holes filled, all on the region
+// around the foreground; then its statistics. Throws for an empty or a full silhouette.
+// `fill`: fill the holes (when options.fill_holes; the automatic segmentation fills its own).
 Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const SilhouetteOptions& o,
                       bool morphology, bool fill = true) {
   // Everything works on the region around the foreground only: the object covers a small part

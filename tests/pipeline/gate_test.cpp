@@ -62,7 +62,9 @@ TEST(Gate, OneWrongCameraIsNamed) {
   ASSERT_EQ(r.status, RunStatus::kSilhouettesDisagree) << r.message;
   EXPECT_NE(r.message.find("part of view_007"), std::string::npos) << r.message;
   for (size_t i = 0; i < r.view_support.size(); ++i) {
-    if (i != 7) EXPECT_LT(r.view_support[7], r.view_support[i]) << i;
+    if (i != 7) {
+      EXPECT_LT(r.view_support[7], r.view_support[i]) << i;
+    }
   }
 }
 
