@@ -19,6 +19,13 @@ else()
 endif()
 option(VISGRASP_BUILD_PYTHON "Build the Python package (python/)" ${VISGRASP_PYTHON_DEFAULT})
 
+# The readers' fuzz harnesses (tests/fuzz, docs/fuzzing.md): clang's libFuzzer, in the
+# AddressSanitizer build only; the readers' sources carry its coverage instrumentation.
+option(VISGRASP_FUZZ "Build the libFuzzer harnesses (clang, VISGRASP_SANITIZE=address)" OFF)
+if(VISGRASP_FUZZ AND NOT (CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND VISGRASP_SANITIZE STREQUAL "address"))
+  message(FATAL_ERROR "VISGRASP_FUZZ needs clang (CXX=clang++-14) and VISGRASP_SANITIZE=address")
+endif()
+
 if(VISGRASP_SANITIZE STREQUAL "address")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

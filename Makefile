@@ -4,7 +4,7 @@
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps release debug demo test bench sanitize tsan clean format
+.PHONY: all deps release debug demo test bench sanitize fuzz tsan clean format
 
 all: release
 
@@ -34,9 +34,13 @@ bench: release
 # 49 s).
 SANITIZER_FLAGS = "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 
+# The AddressSanitizer build is clang's (Debian's clang-14): the same build carries the readers'
+# libFuzzer harnesses (VISGRASP_FUZZ, tests/fuzz, docs/fuzzing.md), so the fuzzers cost CI no
+# second build.
 build/sanitize/CMakeCache.txt: | deps
-	@cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=address \
-	  -DVISGRASP_BUILD_BENCHMARKS=OFF $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
+	@CC=clang-14 CXX=clang++-14 cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DVISGRASP_SANITIZE=address -DVISGRASP_FUZZ=ON -DVISGRASP_BUILD_BENCHMARKS=OFF \
+	  $(SANITIZER_FLAGS) $(CMAKE_FLAGS) >/dev/null
 
 # The sanitizers skip the synthetic segmentation suite (SegmentationSuite: 13 views of 640 x 480
 # per scene, 1.5 minutes in release) and the end-to-end runs on the Middlebury dino's 16 views
@@ -50,6 +54,16 @@ sanitize: deps build/sanitize/CMakeCache.txt
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) \
 	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe|Reconstruction\.Every|Preshape\.EllipsoidWrapsEvery|Objects\.EveryProcedural'
+
+# The readers' fuzzers (docs/fuzzing.md): each runs FUZZ_SECONDS from its seeds (tests/fuzz/seeds)
+# and the corpus it grew before (build/sanitize/fuzz/READER), FUZZ_JOBS at a time; a finding is
+# saved as build/sanitize/fuzz/READER-crash-* and fails the target. FUZZERS picks some.
+FUZZ_SECONDS ?= 300
+FUZZ_JOBS ?= $(JOBS)
+FUZZERS ?= views middlebury calibration colmap config mesh urdf image ros
+fuzz: deps build/sanitize/CMakeCache.txt
+	@cmake --build build/sanitize -j $(JOBS) --target visgrasp_fuzzers
+	@bash scripts/fuzz.sh build/sanitize $(FUZZ_SECONDS) $(FUZZ_JOBS) $(FUZZERS)
 
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \

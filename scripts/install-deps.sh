@@ -16,6 +16,7 @@ packages=(
   libmujoco-dev libgl-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-dask python3-distributed
   chromium colmap
+  clang-14 libclang-rt-14-dev
 )
 # npm fetches V-HACD's header (below); Debian's npm when the machine has none.
 command -v npm >/dev/null || packages+=(npm)

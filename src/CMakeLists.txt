@@ -73,6 +73,13 @@ file(RELATIVE_PATH VISGRASP_LIB_TO_DATA "/${CMAKE_INSTALL_LIBDIR}" "/${CMAKE_INS
 file(RELATIVE_PATH VISGRASP_PC_TO_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
 target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   VISGRASP_RELATIVE_DATA_DIR="${VISGRASP_LIB_TO_DATA}")
+# The readers of a user's files carry libFuzzer's coverage instrumentation in the fuzz build
+# (the rest of the library only the sanitizers, so the test suite runs at their speed).
+if(VISGRASP_FUZZ)
+  set_property(SOURCE core/image.cpp camera/camera.cpp camera/view_set.cpp mesh/mesh.cpp
+    mesh/precheck.cpp hand/hand_model.cpp pipeline/config.cpp traj/ros.cpp
+    APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endif()
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.
 set_source_files_properties(mesh/implicit.cpp mesh/distance.cpp PROPERTIES COMPILE_OPTIONS "-Wno-pedantic")
 # V-HACD's header: its own code, built without our warnings or the sanitizers (its arithmetic is

@@ -84,3 +84,7 @@ if(VISGRASP_NODE)
 else()
   message(STATUS "node not found: the browser viewer's test (Viewer.HeadlessChromium) is not registered")
 endif()
+
+# The readers' fuzz harnesses: their seeds and every input a fuzzer found, replayed here; the
+# libFuzzer executables themselves in the fuzz build (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)

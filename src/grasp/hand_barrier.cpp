@@ -16,17 +16,21 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 void HandBarrierOptions::Validate() const {
   core::Validator v("HandBarrierOptions");
-  v.Require(delta_f >= 0, "delta_f", delta_f, "must be >= 0 m")
-      .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
-      .Require(g_max > 0, "g_max", g_max, "must be > 0")
-      .Require(reach_pull >= 0, "reach_pull", reach_pull, "must be >= 0")
+  v.Require(delta_f >= 0 && delta_f <= 1, "delta_f", delta_f, "must be in [0, 1] m")
+      .Require(k_b >= 0 && k_b <= 1e6, "k_b", k_b, "must be in [0, 1e6]")
+      .Require(g_max > 0 && g_max <= 1e6, "g_max", g_max, "must be in (0, 1e6]")
+      .Require(reach_pull >= 0 && reach_pull <= 1e6, "reach_pull", reach_pull,
+               "must be in [0, 1e6]")
       .Require(joint_reference > 0 && joint_reference <= 1, "joint_reference", joint_reference,
                "must be in (0, 1]")
       .Require(singularity_reference > 0 && singularity_reference <= 1, "singularity_reference",
                singularity_reference, "must be in (0, 1]")
-      .Require(safety_distance >= 0, "safety_distance", safety_distance, "must be >= 0 m")
-      .Require(collision_reference > 0, "collision_reference", collision_reference, "must be > 0 m")
-      .Require(table_reference > 0, "table_reference", table_reference, "must be > 0 m")
+      .Require(safety_distance >= 0 && safety_distance <= 0.1, "safety_distance", safety_distance,
+               "must be in [0, 0.1] m")
+      .Require(collision_reference > 0 && collision_reference <= 1, "collision_reference",
+               collision_reference, "must be in (0, 1] m")
+      .Require(table_reference > 0 && table_reference <= 1, "table_reference", table_reference,
+               "must be in (0, 1] m")
       .Require(ring_cells > 0 && ring_cells <= 2, "ring_cells", ring_cells, "must be in (0, 2]")
       .Require(ring_skip_margin >= 1, "ring_skip_margin", ring_skip_margin, "must be >= 1")
       .Require(guard_overshoot >= 0 && guard_overshoot <= 0.1, "guard_overshoot", guard_overshoot,

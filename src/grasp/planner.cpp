@@ -51,19 +51,24 @@ PlannerOptions PlannerOptions::Paper() {
 }
 
 void PlannerOptions::Validate() const {
+  // The weights scale dimensionless forces that are summed and normalised: beyond 1e6 one term
+  // only drowns the others (and near 1e308 their sum overflows).
+  constexpr double kMaxWeight = 1e6;
   core::Validator v("PlannerOptions");
-  v.Require(k_plane >= 0, "k_plane", k_plane, "must be >= 0")
-      .Require(k_cm >= 0, "k_cm", k_cm, "must be >= 0")
-      .Require(k_e >= 0, "k_e", k_e, "must be >= 0")
-      .Require(k_a >= 0, "k_a", k_a, "must be >= 0")
-      .Require(k_b >= 0, "k_b", k_b, "must be >= 0")
-      .Require(k_n >= 0, "k_n", k_n, "must be >= 0")
+  v.Require(k_plane >= 0 && k_plane <= kMaxWeight, "k_plane", k_plane, "must be in [0, 1e6]")
+      .Require(k_cm >= 0 && k_cm <= kMaxWeight, "k_cm", k_cm, "must be in [0, 1e6]")
+      .Require(k_e >= 0 && k_e <= kMaxWeight, "k_e", k_e, "must be in [0, 1e6]")
+      .Require(k_a >= 0 && k_a <= kMaxWeight, "k_a", k_a, "must be in [0, 1e6]")
+      .Require(k_b >= 0 && k_b <= kMaxWeight, "k_b", k_b, "must be in [0, 1e6]")
+      .Require(k_n >= 0 && k_n <= kMaxWeight, "k_n", k_n, "must be in [0, 1e6]")
       .Require(sigma_f > 0, "sigma_f", sigma_f, "must be > 0")
       .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
       .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
       .Require(max_ik_solves >= 0, "max_ik_solves", max_ik_solves, "must be >= 0 (0: no cap)")
-      .Require(table_clearance >= 0, "table_clearance", table_clearance, "must be >= 0 m")
-      .Require(length_scale >= 0, "length_scale", length_scale, "must be >= 0 m (0: automatic)")
+      .Require(table_clearance >= 0 && table_clearance <= 1, "table_clearance", table_clearance,
+               "must be in [0, 1] m")
+      .Require(length_scale >= 0 && length_scale <= 10, "length_scale", length_scale,
+               "must be in [0, 10] m (0: automatic)")
       .Require(stationary_tolerance >= 0, "stationary_tolerance", stationary_tolerance,
                "must be >= 0 m")
       .Require(stationary_iterations >= 1, "stationary_iterations", stationary_iterations,
@@ -295,6 +300,14 @@ SnapshotPlan PlanOnSnapshot(const recon::Snapshot& s, PlannerState& st, const Pl
         f += hand->Force(i, p[i], v, t1, t2, hand->options().ring_cells * cell);
       }
       fp[i] = f - f.dot(v) * v;
+      if (!fp[i].allFinite()) {
+        // Finite weights and a finite surface give finite forces: a bug or a surface gone bad.
+        core::ThrowInvalid("", "planner force", "contact " + std::to_string(i),
+                           "not finite at iteration " + std::to_string(it) + " on snapshot " +
+                               std::to_string(s.step) +
+                               " (the surface or an option is not "
+                               "finite)");
+      }
       max_force = std::max(max_force, fp[i].norm());
     }
     out.max_force = max_force;

@@ -158,6 +158,11 @@ IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vecto
   const Eigen::VectorXd lo = f.Lower(), hi = f.Upper();
   IkResult best;
   best.residual_m = std::numeric_limits<double>::infinity();
+  // Whatever happens below (a target at infinity or NaN gives NaN residuals that never beat
+  // infinity), the result holds a configuration of the finger's size within its limits.
+  best.q = q0.cwiseMax(lo).cwiseMin(hi);
+  best.status = IkStatus::kUnreachable;
+  if (!target.allFinite()) return best;
   for (int attempt = 0; attempt <= o.restarts; ++attempt) {
     Eigen::VectorXd q;
     if (attempt == 0) {

@@ -106,6 +106,31 @@ void ReconstructionOptions::Validate() const {
                "must be in [0, 1)")
       .Require(snapshot_every >= 0, "snapshot_every", snapshot_every, "must be >= 0");
   v.Throw();
+  // Stability of the semi-implicit Euler step on the spring network. Per mode of the network's
+  // Laplacian (eigenvalue lambda): x'' = -(k lambda / m) x - (b / m) x'; the step
+  // v += dt a, x += dt v is stable iff dt^2 k lambda / m + 2 dt b / m < 4 and dt b / m < 2 (the
+  // Jury conditions of its 2 x 2 update). lambda is bounded by the largest d_u + d_v over the
+  // springs (Anderson and Morley): a pole holds `meridians` springs, every other point 4.
+  // The velocity reset at a crossing is not part of that linear analysis and pumps energy in
+  // near the bound: measured on the sphere, the teddy and the bottle (500 points, b 0), 0.45
+  // and 0.5 of the bound settle, 0.6 and 0.7 send points off at 4 to 460 m/s. Half the bound is
+  // the limit (the defaults use 4e-7 of it).
+  const double lambda = std::max(8.0, grid.meridians + 4.0);
+  const double stiff = dt * dt * stiffness * lambda / mass, damp = dt * damping / mass;
+  const double stability = stiff + 2 * damp;
+  if (!(stability < 2)) {
+    // Named after the larger of the two terms.
+    const bool by_damping = 2 * damp >= stiff;
+    core::ThrowInvalid(
+        "", by_damping ? "ReconstructionOptions.damping" : "ReconstructionOptions.stiffness",
+        core::ToText(by_damping ? damping : stiffness),
+        "the surface's step is unstable with mass " + core::ToText(mass) + " kg, k " +
+            core::ToText(stiffness) + " N/m, b " + core::ToText(damping) + " N s/m and dt " +
+            core::ToText(dt) + " s: dt^2 k lambda / m + 2 dt b / m = " + core::ToText(stability) +
+            " must be < 2 (lambda " + core::ToText(lambda) +
+            ": half the linear stability bound, "
+            "docs/reconstruction.md); lower k, b or dt, or raise m");
+  }
 }
 
 const char* ToString(ReconstructionStatus s) {
@@ -240,6 +265,19 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
     entry[i] = x[i];
   }
   std::vector<Eigen::Vector3d> checkpoint = x;
+  // One step from rest moves a point by F_a dt^2 / m: more than the preshape's smallest
+  // semi-axis and the first step jumps across the object.
+  const double first_step = o.force * o.dt * o.dt * (1.0 / o.mass);
+  if (!(first_step < e.semi_axes.minCoeff())) {
+    core::ThrowInvalid(
+        "", "ReconstructionOptions.force", core::ToText(o.force),
+        "one step from rest moves a point by F_a dt^2 / m = " + core::ToText(first_step) +
+            " m, more than the preshape's smallest "
+            "semi-axis (" +
+            core::ToText(e.semi_axes.minCoeff()) + " m); lower F_a or dt, or raise m");
+  }
+  // A point this far from the centroid has left every hull: the integration diverged.
+  const double diverged_radius = 100 * e.semi_axes.maxCoeff();
   const double orphan_radius = o.orphan_fraction * e.semi_axes.minCoeff();
   const double inv_m = 1.0 / o.mass;
   ReconstructionResult r;
@@ -323,10 +361,22 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
     }
     if (o.snapshot_every > 0 && step % o.snapshot_every == 0) publish(step, false);
     if (step % o.settle_steps == 0) {
-      double max_motion = 0, max_force = 0;
+      double max_motion = 0, max_force = 0, max_radius = 0;
       for (size_t i = 0; i < n; ++i) {
         max_motion = std::max(max_motion, (x[i] - checkpoint[i]).norm());
         if (!orphan[i]) max_force = std::max(max_force, std::abs(alpha[i]) * o.force);
+        const double radius = (x[i] - c).norm();
+        if (!(radius <= max_radius)) max_radius = radius;  // NaN sticks
+      }
+      if (!(max_radius <= diverged_radius)) {
+        core::ThrowInvalid("", "ReconstructionOptions", "step " + std::to_string(step),
+                           "the surface diverged (a point " + core::ToText(max_radius) +
+                               " m from the centroid, 100 times the preshape's largest "
+                               "semi-axis); " +
+                               (o.reset_velocity_on_crossing
+                                    ? std::string("check mass, stiffness, damping, force and dt")
+                                    : std::string("the paper's equations taken literally "
+                                                  "(--literal) do: docs/reconstruction.md")));
       }
       checkpoint = x;
       r.stats.max_settle_motion = max_motion;

@@ -361,6 +361,16 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     return t < t1 ? wrist_at(floating.moves ? floating.law.At(t).first : 1.0) : mo.final_wrist;
   };
 
+  // Bounded work: a million control steps (over 16 minutes at 1 kHz) and no more.
+  constexpr double kMaxControlSteps = 1e6;
+  if (!(out.duration_s * o.control_rate <= kMaxControlSteps)) {
+    core::ThrowInvalid("", "TrajectoryOptions", "duration " + core::ToText(out.duration_s) + " s",
+                       "at " + core::ToText(o.control_rate) +
+                           " Hz that is more than 1e6 control steps: raise max_speed (" +
+                           core::ToText(o.max_speed) + " m/s), max_acceleration (" +
+                           core::ToText(o.max_acceleration) + " m/s^2) or guard_speed (" +
+                           core::ToText(o.guard_speed) + " m/s), or lower control_rate");
+  }
   // 4. CLIK per finger.
   const double Ts = 1.0 / o.control_rate;
   const long steps = static_cast<long>(std::ceil(out.duration_s * o.control_rate));

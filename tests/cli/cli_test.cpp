@@ -315,6 +315,43 @@ TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {
   EXPECT_FALSE(fs::exists(dir + "/x/result.json"));
 }
 
+// Issue 20's numeric class: options that are numbers but not usable ones (infinite, or finite
+// and far outside what the stage can integrate or bound) crashed planning with SIGSEGV, or hung.
+// Each is now one line naming the option, exit 2, and no result.
+TEST(Cli, OptionsThatWouldCrashOrHangAStageAreNamedUpFront) {
+  const std::string dir = testing::TempDir("cli_numeric");
+  struct Case {
+    std::string args, expect;
+  };
+  const Case cases[] = {
+      // Reconstruction: the semi-implicit step's stability (dt^2 k lambda / m + 2 dt b / m < 4).
+      {"--stiffness 1e6",
+       "ReconstructionOptions.stiffness = 1e+06: the surface's step is unstable"},
+      {"--damping 3e9", "ReconstructionOptions.damping = 3e+09: the surface's step is unstable"},
+      {"--mass 1e-300", "the surface's step is unstable with mass 1e-300 kg"},
+      {"--force 1e308", "ReconstructionOptions.force = 1e+308: one step from rest moves a point"},
+      {"--epsilon inf", "ReconstructionOptions.epsilon = inf: not a finite number"},
+      // Planning: weights and lengths with documented ranges, infinity never.
+      {"--kcm inf", "PlannerOptions.k_cm = inf: not a finite number"},
+      {"--ka 1e308", "PlannerOptions.k_a = 1e+308: must be in [0, 1e6]"},
+      {"--delta-f 1e308", "HandBarrierOptions.delta_f = 1e+308: must be in [0, 1] m"},
+      {"--safety nan", "HandBarrierOptions.safety_distance = nan: not a finite number"},
+      // Trajectories: at most a million control steps (these hung).
+      {"--max-speed 1e-300", "more than 1e6 control steps"},
+      {"--max-accel 1e-300", "more than 1e6 control steps"},
+      {"--control-rate 1e308", "more than 1e6 control steps"},
+  };
+  for (const Case& c : cases) {
+    const Outcome o = RunCli("run -q --object sphere --num-views 6 --points 500 --hand radial3 " +
+                             c.args + " --out " + dir + "/x");
+    EXPECT_EQ(o.code, 2) << c.args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << c.args << "\n" << o.out;
+    EXPECT_NE(o.out.find(c.expect), std::string::npos) << c.args << "\n" << o.out;
+    EXPECT_EQ(o.out.find("nan m"), std::string::npos) << o.out;
+    EXPECT_FALSE(fs::exists(dir + "/x/result.json")) << c.args;
+  }
+}
+
 TEST(Cli, HandPrintsFingersAndEvaluatesOne) {
   const Outcome o = RunCli("hand --hand radial3");
   ASSERT_EQ(o.code, 0) << o.out;

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "test_support.hpp"
 #include "visgrasp/core/image.hpp"
@@ -33,6 +35,21 @@ TEST(Validator, ReportsFirstViolatedConstraint) {
   EXPECT_EQ(v.Message(), "Options.mass = -0.5: must be > 0");
   VISGRASP_EXPECT_ERROR(v.Throw(), ErrorKind::kInvalidInput,
                         "config.yaml: Options.mass = -0.5: must be > 0");
+}
+
+TEST(Validator, NonFiniteNumbersFailEveryRule) {
+  // "must be >= 0" holds for infinity: a floating-point value must be finite as well.
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::nan("");
+  Validator a("Options");
+  a.Require(inf >= 0, "k", inf, "must be >= 0");
+  EXPECT_EQ(a.Message(), "Options.k = inf: not a finite number (must be >= 0)");
+  Validator b("Options");
+  b.Require(!(nan < 0), "k", nan, "must be >= 0");
+  EXPECT_EQ(b.Message(), "Options.k = nan: not a finite number (must be >= 0)");
+  Validator c("Options");
+  c.Require(true, "n", 1000000000, "an integer is only held to its rule")
+      .Require(true, "x", -std::numeric_limits<double>::max(), "finite however large");
+  EXPECT_TRUE(c.ok());
 }
 
 TEST(Validator, PassesWhenEverythingHolds) {

@@ -4,7 +4,9 @@
 
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
 
 #include "visgrasp/core/error.hpp"
@@ -90,6 +92,20 @@ TEST(Kinematics, UnreachableTargetIsAStatus) {
   EXPECT_EQ(r.status, IkStatus::kUnreachable);
   EXPECT_GT(r.residual_m, 0.5);
   EXPECT_STREQ(ToString(r.status), "unreachable");
+}
+
+TEST(Kinematics, ANonFiniteTargetIsUnreachableWithAConfigurationOfTheFingersSize) {
+  // The planner once handed IK a target at infinity (an option of 1e308): the result held no
+  // configuration and the joint-limit margin read past its end.
+  const HandModel h = LoadHandByName("radial4");
+  HandData d(h);
+  for (const double bad : {std::numeric_limits<double>::infinity(), std::nan("")}) {
+    const IkResult r = SolveIk(h, d, 0, Eigen::Vector3d(bad, 0, 0.1), h.fingers[0].MidRange());
+    EXPECT_EQ(r.status, IkStatus::kUnreachable);
+    ASSERT_EQ(r.q.size(), h.fingers[0].dofs());
+    EXPECT_TRUE(r.q.allFinite());
+    EXPECT_GE(JointLimitMargin(h.fingers[0], r.q), 0.0);
+  }
 }
 
 TEST(Kinematics, MarginsAndSingularity) {

@@ -218,6 +218,41 @@ TEST(Reconstruction, DegenerateOptionsAreNamed) {
   EXPECT_EQ(message(o), "Grid.parallels = 2: must be >= 3 (n_s too small for a grid)");
 }
 
+TEST(Reconstruction, AnUnstableStepIsRefusedAndAStableOneJustBelowTheBoundSettles) {
+  // The semi-implicit step on the spring network is stable iff dt^2 k lambda / m + 2 dt b / m < 4
+  // (lambda <= meridians + 4 on our grid); with the velocity reset, half of that is the limit.
+  // Just above it Validate refuses; at 90 % of it the surface settles onto the sphere's hull.
+  const Scene s = MakeScene(scene::MakeProceduralObject("sphere"));
+  ReconstructionOptions o;
+  o.grid = Grid::FromPoints(500);
+  o.damping = 0;
+  const double lambda = o.grid.meridians + 4.0;
+  const double k_bound = 2 * o.mass / (o.dt * o.dt * lambda);
+  o.stiffness = 1.01 * k_bound;
+  try {
+    o.Validate();
+    ADD_FAILURE() << "k " << o.stiffness << " above the bound " << k_bound << " was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "ReconstructionOptions.stiffness");
+    EXPECT_NE(std::string(e.what()).find("must be < 2"), std::string::npos) << e.what();
+  }
+  o.stiffness = 0.9 * k_bound;
+  o.damping = 0.05 * o.mass / o.dt;  // 2 dt b / m = 0.1: with 1.8, under 2
+  const ReconstructionResult r = RunSurface(s, o);
+  EXPECT_EQ(r.status, ReconstructionStatus::kConverged) << r.message;
+  for (const auto& p : r.surface.positions) ASSERT_TRUE(p.allFinite());
+  EXPECT_LT(r.stats.max_excursion, 0.01) << r.message;  // measured 4 mm (1 cm from 0.6 on)
+  // A force whose first step from rest crosses the whole preshape is refused by name.
+  ReconstructionOptions f;
+  f.force = 1e6;
+  try {
+    RunSurface(s, f);
+    ADD_FAILURE() << "F_a 1e6 was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "ReconstructionOptions.force");
+  }
+}
+
 TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
   const Scene s = MakeScene(scene::MakeProceduralObject("bottle"), 8);
   const vision::SilhouetteLookup hull(s.views, s.silhouettes);

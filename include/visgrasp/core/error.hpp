@@ -66,12 +66,16 @@ class Validator {
   explicit Validator(std::string owner, std::string file = {})
       : owner_(std::move(owner)), file_(std::move(file)) {}
 
+  /// A floating-point value must also be finite: NaN and infinity fail every rule (a rule
+  /// such as "must be >= 0" would otherwise let infinity through into the arithmetic).
   template <typename T>
   Validator& Require(bool ok, const std::string& field, const T& value, const std::string& rule) {
-    if (!ok && message_.empty()) {
+    bool finite = true;
+    if constexpr (std::is_floating_point_v<T>) finite = value - value == 0;  // false: NaN, inf
+    if ((!ok || !finite) && message_.empty()) {
       field_ = owner_.empty() ? field : owner_ + "." + field;
       value_ = ToText(value);
-      message_ = rule;
+      message_ = finite ? rule : "not a finite number (" + rule + ")";
     }
     return *this;
   }

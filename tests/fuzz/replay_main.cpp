@@ -1,0 +1,49 @@
+// Replays files through one fuzz harness without libFuzzer (the normal build and its test
+// suite: the seeds and every input a fuzzer once found, tests/fuzz/regressions/READER/). Each
+// argument is a file or a folder of files; after --valid, each must also be read without an
+// error (the seeds: a harness whose seeds all fail would fuzz nothing). Exit 0 when every input
+// ends as the harness expects.
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+extern "C" int LLVMFuzzerInitialize(int* argc, char*** argv);
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
+extern "C" const char* VisgraspFuzzLastError();
+
+int main(int argc, char** argv) {
+  LLVMFuzzerInitialize(&argc, &argv);
+  std::vector<std::pair<std::filesystem::path, bool>> files;  // (file, must be valid)
+  bool valid = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::filesystem::path p = argv[i];
+    if (p == "--valid") {
+      valid = true;
+    } else if (std::filesystem::is_directory(p)) {
+      for (const auto& e : std::filesystem::directory_iterator(p))
+        if (e.is_regular_file()) files.emplace_back(e.path(), valid);
+    } else if (std::filesystem::exists(p)) {
+      files.emplace_back(p, valid);
+    } else {
+      std::fprintf(stderr, "replay: %s: no such file or folder\n", argv[i]);
+      return 1;
+    }
+  }
+  int failed = 0;
+  for (const auto& [f, must_be_valid] : files) {
+    std::ifstream in(f, std::ios::binary);
+    const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(data.data()), data.size());
+    if (must_be_valid && *VisgraspFuzzLastError() != 0) {
+      std::fprintf(stderr, "replay: %s: a seed that does not read: %s\n", f.c_str(),
+                   VisgraspFuzzLastError());
+      ++failed;
+    }
+  }
+  std::printf("replayed %zu inputs\n", files.size());
+  return files.empty() || failed > 0 ? 1 : 0;
+}
