@@ -152,7 +152,8 @@ std::string Resolve(const fs::path& base, const std::string& rel) {
 
 }  // namespace
 
-Intrinsics ReadIntrinsicsYaml(const std::string& path) {
+namespace {
+Intrinsics ReadIntrinsicsYamlUnchecked(const std::string& path) {
   YAML::Node root = LoadYamlFile(path);
   if (!root.IsMap()) ThrowParse(path, "", "not a YAML map of calibration fields");
   Intrinsics in;
@@ -192,8 +193,14 @@ Intrinsics ReadIntrinsicsYaml(const std::string& path) {
   ValidateCamera(probe, path, "");
   return in;
 }
+}  // namespace
 
-ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& options) {
+Intrinsics ReadIntrinsicsYaml(const std::string& path) {
+  return internal::WithYamlErrors(path, [&] { return ReadIntrinsicsYamlUnchecked(path); });
+}
+
+namespace {
+ViewSet ReadViewsYamlUnchecked(const std::string& yaml_path, const ReadViewsOptions& options) {
   const std::string& file = yaml_path;
   YAML::Node root = LoadYamlFile(file);
   if (!root.IsMap()) ThrowParse(file, "", "not a YAML map");
@@ -265,6 +272,12 @@ ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& opti
     set.views.push_back(std::move(view));
   }
   return set;
+}
+}  // namespace
+
+ViewSet ReadViewsYaml(const std::string& yaml_path, const ReadViewsOptions& options) {
+  return internal::WithYamlErrors(yaml_path,
+                                  [&] { return ReadViewsYamlUnchecked(yaml_path, options); });
 }
 
 ViewSet ReadMiddlebury(const std::string& par_path, const ReadViewsOptions& options) {

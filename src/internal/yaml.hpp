@@ -47,4 +47,17 @@ inline double YamlDouble(const YAML::Node& node, const std::string& file,
   }
 }
 
+/// Runs a reader of `path`, turning a yaml-cpp exception that escapes it (operator[] on a
+/// scalar, a conversion of a map) into the one-line core::Error naming the file and the line:
+/// every YAML reader's outermost call goes through it.
+template <typename Read>
+auto WithYamlErrors(const std::string& path, Read&& read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const YAML::Exception& e) {
+    core::ThrowParse(path, e.mark.is_null() ? "" : "line " + core::ToText(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
+  }
+}
+
 }  // namespace visgrasp::internal

@@ -6,11 +6,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "internal/yaml.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::pipeline {
 
-std::vector<ConfigEntry> ParseConfig(const std::string& text, const std::string& path) {
+namespace {
+std::vector<ConfigEntry> ParseConfigUnchecked(const std::string& text, const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -60,6 +62,11 @@ std::vector<ConfigEntry> ParseConfig(const std::string& text, const std::string&
     entries.push_back(std::move(e));
   }
   return entries;
+}
+}  // namespace
+
+std::vector<ConfigEntry> ParseConfig(const std::string& text, const std::string& path) {
+  return internal::WithYamlErrors(path, [&] { return ParseConfigUnchecked(text, path); });
 }
 
 std::vector<ConfigEntry> ReadConfig(const std::string& path) {

@@ -1,10 +1,12 @@
 #include "visgrasp/pipeline/result.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "visgrasp/camera/view_set.hpp"
 #include "visgrasp/core/error.hpp"
@@ -426,7 +428,33 @@ std::string PhysicsJson(const physics::PhysicsResult& p, const std::string& obje
   return j.dump();
 }
 
-std::string ResultJson(const RunResult& r) { return ResultToJson(r, RunFiles(r)).dump(2) + "\n"; }
+namespace {
+
+// No NaN or infinity ever reaches result.json (nlohmann writes them as null, which a reader
+// takes for "not computed"): a non-finite number here is a bug upstream, named by its path.
+void RequireFinite(const json& j, const std::string& path) {
+  if (j.is_number_float()) {
+    if (!std::isfinite(j.get<double>()))
+      throw std::logic_error("result.json " + (path.empty() ? "/" : path) + " = " + j.dump() +
+                             " is not a finite number (a bug: please report it)");
+  } else if (j.is_object()) {
+    for (const auto& [k, v] : j.items()) RequireFinite(v, path + "/" + k);
+  } else if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i) RequireFinite(j[i], path + "/" + std::to_string(i));
+  }
+}
+
+json CheckedResultJson(const RunResult& r, const std::map<std::string, std::string>& files) {
+  json j = ResultToJson(r, files);
+  RequireFinite(j, "");
+  return j;
+}
+
+}  // namespace
+
+std::string ResultJson(const RunResult& r) {
+  return CheckedResultJson(r, RunFiles(r)).dump(2) + "\n";
+}
 
 void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
   const fs::path dir(dir_name);
@@ -466,9 +494,10 @@ void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
   for (const auto& [name, image] : r.figures) core::WriteImage((dir / name).string(), image);
   // Last: result.json names only files that exist.
   const std::string path = (dir / "result.json").string();
+  const json result = CheckedResultJson(r, files);
   std::ofstream f(path);
   if (!f) core::ThrowIo(path, "cannot open for writing");
-  f << ResultToJson(r, files).dump(2) << "\n";
+  f << result.dump(2) << "\n";
   if (!f) core::ThrowIo(path, "write failed");
 }
 

@@ -92,7 +92,8 @@ void WriteJointTrajectoryYaml(const std::string& path, const Trajectory& t,
   if (!f) core::ThrowIo(path, "write failed");
 }
 
-Trajectory ReadJointTrajectoryYaml(const std::string& path) {
+namespace {
+Trajectory ReadJointTrajectoryYamlUnchecked(const std::string& path) {
   const YAML::Node root = internal::LoadYamlFile(path);
   if (!root.IsMap()) ThrowParse(path, "", "not a JointTrajectory message (a mapping expected)");
   Trajectory t;
@@ -137,6 +138,11 @@ Trajectory ReadJointTrajectoryYaml(const std::string& path) {
   }
   if (!t.points.empty()) t.duration_s = t.points.back().time_from_start;
   return t;
+}
+}  // namespace
+
+Trajectory ReadJointTrajectoryYaml(const std::string& path) {
+  return internal::WithYamlErrors(path, [&] { return ReadJointTrajectoryYamlUnchecked(path); });
 }
 
 namespace {
@@ -232,7 +238,8 @@ void WriteMoveItGraspYaml(const std::string& path, const MoveItGrasp& g) {
   if (!f) core::ThrowIo(path, "write failed");
 }
 
-MoveItGrasp ReadMoveItGraspYaml(const std::string& path) {
+namespace {
+MoveItGrasp ReadMoveItGraspYamlUnchecked(const std::string& path) {
   const YAML::Node root = internal::LoadYamlFile(path);
   if (!root.IsMap()) ThrowParse(path, "", "not a moveit_msgs/Grasp message (a mapping expected)");
   MoveItGrasp g;
@@ -273,6 +280,11 @@ MoveItGrasp ReadMoveItGraspYaml(const std::string& path) {
   if (ato && ato.IsSequence())
     for (size_t k = 0; k < ato.size(); ++k) g.allowed_touch_objects.push_back(ato[k].Scalar());
   return g;
+}
+}  // namespace
+
+MoveItGrasp ReadMoveItGraspYaml(const std::string& path) {
+  return internal::WithYamlErrors(path, [&] { return ReadMoveItGraspYamlUnchecked(path); });
 }
 
 }  // namespace visgrasp::traj

@@ -2,9 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <zlib.h>
+
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "test_support.hpp"
 #include "visgrasp/core/image.hpp"
@@ -77,6 +82,63 @@ TEST(Image, CorruptFileIsAParseError) {
   VISGRASP_EXPECT_ERROR(ReadImage(dir + "/bad.png"), ErrorKind::kParse, "bad.png");
   VISGRASP_EXPECT_ERROR(ReadImage(dir + "/missing.png"), ErrorKind::kIo,
                         "missing.png: no such image file");
+}
+
+// Issue 20: libpng printed "libpng error: ..." on stderr before our one line, and a truncated
+// JPEG was decoded with grey rows. Each damage is named (the chunk, the byte) and nothing else
+// is printed.
+TEST(Image, DamagedPngAndJpegFilesAreNamedAndPrintNothing) {
+  const std::string dir = testing::TempDir("image_damaged");
+  Image img(64, 48, 3);
+  for (size_t i = 0; i < img.pixels.size(); ++i)
+    img.pixels[i] = static_cast<uint8_t>(i * 7919 % 251);
+  WriteImage(dir + "/ok.png", img);
+  std::string png;
+  {
+    std::ifstream in(dir + "/ok.png", std::ios::binary);
+    png.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  ASSERT_GT(png.size(), 100u);
+  auto write = [&](const std::string& name, const std::string& bytes) {
+    std::ofstream(dir + "/" + name, std::ios::binary) << bytes;
+    return dir + "/" + name;
+  };
+  std::string flipped = png;
+  flipped[png.size() / 2] = static_cast<char>(flipped[png.size() / 2] ^ 0x20);  // inside IDAT
+  std::string huge = png;  // IHDR claims 100000 x 100000 pixels, its CRC made right
+  for (int k : {16, 20}) {
+    huge[k] = 0, huge[k + 1] = 1, huge[k + 2] = static_cast<char>(0x86),
+    huge[k + 3] = static_cast<char>(0xa0);
+  }
+  const auto crc = crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(&huge[12]), 17);
+  for (int k = 0; k < 4; ++k) huge[29 + k] = static_cast<char>((crc >> (24 - 8 * k)) & 0xff);
+  struct Case {
+    std::string file;
+    ErrorKind kind;
+    std::string expect;
+  };
+  const Case cases[] = {
+      {write("truncated.png", png.substr(0, png.size() / 2)), ErrorKind::kParse,
+       "chunk IDAT at byte 33: length"},
+      {write("flipped.png", flipped), ErrorKind::kParse, "CRC mismatch"},
+      {write("no_end.png", png.substr(0, png.size() - 12)), ErrorKind::kParse, "no IEND"},
+      {write("huge.png", huge), ErrorKind::kInvalidInput, "100000 x 100000 pixels"},
+      {write("empty.png", ""), ErrorKind::kParse, "an empty file"},
+  };
+  for (const Case& c : cases) {
+    ::testing::internal::CaptureStderr();
+    VISGRASP_EXPECT_ERROR(ReadImage(c.file), c.kind, c.expect);
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << c.file;
+  }
+  // A JPEG cut short: libjpeg would fill the missing rows with grey, silently.
+  cv::Mat m(48, 64, CV_8UC3);
+  cv::randu(m, 0, 255);
+  std::vector<uchar> jpg;
+  ASSERT_TRUE(cv::imencode(".jpg", m, jpg));
+  const std::string whole(jpg.begin(), jpg.end());
+  EXPECT_EQ(ReadImage(write("ok.jpg", whole)).width, 64);
+  VISGRASP_EXPECT_ERROR(ReadImage(write("cut.jpg", whole.substr(0, whole.size() / 2))),
+                        ErrorKind::kParse, "no end-of-image marker");
 }
 
 }  // namespace

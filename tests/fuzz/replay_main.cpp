@@ -28,10 +28,10 @@ int main(int argc, char** argv) {
         if (e.is_regular_file()) files.emplace_back(e.path(), valid);
     } else if (std::filesystem::exists(p)) {
       files.emplace_back(p, valid);
-    } else {
+    } else if (valid) {  // the seeds must be there
       std::fprintf(stderr, "replay: %s: no such file or folder\n", argv[i]);
       return 1;
-    }
+    }  // else a reader without regressions yet
   }
   int failed = 0;
   for (const auto& [f, must_be_valid] : files) {

@@ -26,8 +26,13 @@ struct Image {
   }
 };
 
-/// Reads a PNG/JPEG/... image file (OpenCV's imgcodecs); 1 or 3 channels as stored.
-/// Throws core::Error (kIo when missing, kParse when undecodable).
+/// The largest image ReadImage takes: 100 megapixels (a 12-bit 100 MP camera's frame).
+inline constexpr double kMaxImagePixels = 1e8;
+
+/// Reads a PNG/JPEG/... image file (OpenCV's imgcodecs); 1 or 3 channels as stored. A PNG's
+/// chunk structure and CRCs are checked first (a damaged PNG is named, with the chunk and the
+/// byte, and libpng never prints its own lines). Throws core::Error (kIo when missing, kParse
+/// when damaged or undecodable, kInvalidInput beyond kMaxImagePixels).
 Image ReadImage(const std::string& path);
 /// Writes an image; the format follows the extension (.png recommended). Throws on failure.
 void WriteImage(const std::string& path, const Image& image);
