@@ -63,13 +63,15 @@ sanitize: deps build/sanitize/CMakeCache.txt
 
 # The readers' fuzzers (docs/fuzzing.md): each runs FUZZ_SECONDS from its seeds (tests/fuzz/seeds)
 # and the corpus it grew before (build/sanitize/fuzz/READER), FUZZ_JOBS at a time; a finding is
-# saved as build/sanitize/fuzz/READER-crash-* and fails the target. FUZZERS picks some.
+# saved as build/sanitize/fuzz/READER-crash-* and fails the target. FUZZERS picks some;
+# FUZZ_SEED fixes libFuzzer's seed (0: a new one each run).
 FUZZ_SECONDS ?= 300
 FUZZ_JOBS ?= $(JOBS)
 FUZZERS ?= views middlebury calibration colmap config mesh urdf image ros
+FUZZ_SEED ?= 0
 fuzz: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS) --target visgrasp_fuzzers
-	@bash scripts/fuzz.sh build/sanitize $(FUZZ_SECONDS) $(FUZZ_JOBS) $(FUZZERS)
+	@FUZZ_SEED=$(FUZZ_SEED) bash scripts/fuzz.sh build/sanitize $(FUZZ_SECONDS) $(FUZZ_JOBS) $(FUZZERS)
 
 build/tsan/CMakeCache.txt: | deps
 	@cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVISGRASP_SANITIZE=thread \

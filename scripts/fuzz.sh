@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Runs the readers' libFuzzer harnesses (docs/fuzzing.md): scripts/fuzz.sh BUILD SECONDS JOBS READER...
+# FUZZ_SEED (environment): libFuzzer's -seed; 0 or unset, a new one each run. CI sets one, so
+# that a short run tries the same inputs each time (a finding there is reproducible).
 # Each READER's fuzzer runs SECONDS from its seeds (tests/fuzz/seeds/READER), the inputs that
 # once crashed it (tests/fuzz/regressions/READER) and the corpus it grew before
 # (BUILD/fuzz/READER), JOBS fuzzers at a time. Prints one line per fuzzer (executions, corpus,
@@ -22,7 +24,7 @@ run_one() {
   # -timeout: one input over 10 s is a hang; -rss_limit_mb: over 2 GiB is a finding (the
   # readers' documented limits keep every valid input far below both).
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
-    "$build/bin/fuzz_$reader" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+    "$build/bin/fuzz_$reader" -max_total_time="$seconds" -seed="${FUZZ_SEED:-0}" -timeout=10 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$out/$reader-" "${dirs[@]}" >"$out/$reader.log" 2>&1 || rc=$?
   local execs corpus
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$reader.log" | tail -1)

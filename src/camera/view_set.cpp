@@ -88,8 +88,14 @@ std::vector<double> GetMatrixMap(const YAML::Node& node, const std::string& file
   if (!node.IsMap()) ThrowParse(file, field, "not a matrix");
   const int r = GetInt(node["rows"], file, field + ".rows");
   const int c = GetInt(node["cols"], file, field + ".cols");
-  if (r * c <= 0) ThrowInvalid(file, field, ToText(r) + "x" + ToText(c), "empty matrix");
-  return GetNumbers(node["data"], file, field + ".data", static_cast<size_t>(r * c));
+  // The declared shape must be the one asked for: a 1 x 5 "camera_matrix" with its 5 numbers
+  // was read as 3 x 3, past the end of its data (found by fuzz_calibration).
+  if (r != rows || (cols_or_any > 0 && c != cols_or_any) || c <= 0) {
+    ThrowInvalid(file, field, ToText(r) + "x" + ToText(c),
+                 "wrong shape: expected " + ToText(rows) + "x" +
+                     (cols_or_any > 0 ? ToText(cols_or_any) : std::string("N")));
+  }
+  return GetNumbers(node["data"], file, field + ".data", static_cast<size_t>(r) * c);
 }
 
 Eigen::Matrix<double, 5, 1> DistortionFrom(const std::vector<double>& d, const std::string& file,
@@ -112,7 +118,10 @@ std::vector<double> GetDistortionList(const YAML::Node& node, const std::string&
   if (node.IsMap()) {
     const int r = GetInt(node["rows"], file, field + ".rows");
     const int c = GetInt(node["cols"], file, field + ".cols");
-    return GetNumbers(node["data"], file, field + ".data", static_cast<size_t>(std::max(0, r * c)));
+    if (r < 1 || c < 1 || (r != 1 && c != 1)) {  // (and r * c could overflow an int)
+      ThrowInvalid(file, field, ToText(r) + "x" + ToText(c), "wrong shape: expected 1xN or Nx1");
+    }
+    return GetNumbers(node["data"], file, field + ".data", static_cast<size_t>(r) * c);
   }
   if (!node.IsSequence()) ThrowParse(file, field, "not a list of numbers");
   return GetNumbers(node, file, field, node.size());

@@ -98,6 +98,18 @@ long long ReadUnsigned(const unsigned char* p, int size, bool big_endian, bool i
   return static_cast<long long>(v);
 }
 
+// A text format holds no NUL byte: assimp's parsers stop a line at one where ours do not, and
+// the two then read different counts (a NUL inside a PLY property name ended in assimp's
+// TriangulateProcess assert; found by fuzz_mesh).
+void RejectNul(const std::string& path, const std::vector<char>& data, size_t from) {
+  const auto nul =
+      std::find(data.begin() + static_cast<long>(std::min(from, data.size())), data.end(), '\0');
+  if (nul != data.end()) {
+    core::ThrowParse(path, "byte " + core::ToText(nul - data.begin()),
+                     "a NUL byte in a text file (or in a PLY header)");
+  }
+}
+
 void CheckPly(const std::string& path, const std::vector<char>& data) {
   // The header: lines up to end_header, within kMaxHeaderBytes.
   size_t pos = 0;
@@ -120,6 +132,16 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
     core::ThrowParse(path, "end_header",
                      "the PLY header has no end_header line in its first " +
                          core::ToText(std::min(data.size(), kMaxHeaderBytes)) + " bytes");
+  for (size_t i = 0; i < lines.size(); ++i) {
+    for (const char ch : lines[i]) {
+      const auto c = static_cast<unsigned char>(ch);
+      if ((c < 0x20 && c != '\t') || c >= 0x7f) {
+        core::ThrowParse(
+            path, "header line " + core::ToText(i + 1),
+            "byte " + core::ToText(static_cast<int>(c)) + ": a PLY header is plain ASCII text");
+      }
+    }
+  }
   std::string format;
   std::vector<PlyElement> elements;
   for (size_t i = 1; i < lines.size(); ++i) {
@@ -167,6 +189,7 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
                        "must be ascii, binary_little_endian or binary_big_endian");
 
   if (format == "ascii") {
+    RejectNul(path, data, pos);
     // Each row: one token per scalar, a length and that many entries per list.
     std::istringstream in(std::string(data.begin() + static_cast<long>(pos), data.end()));
     std::string tok;
@@ -216,6 +239,7 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
 // OFF: "OFF" (or COFF, NOFF, ...), the vertex, face and edge counts, a line per vertex (three
 // coordinates first), a line per face (its size, then that many vertex indices).
 void CheckOff(const std::string& path, const std::vector<char>& data) {
+  RejectNul(path, data, 0);
   std::istringstream in(std::string(data.begin(), data.end()));
   std::vector<std::string> rows;
   std::string line;
@@ -276,6 +300,7 @@ void CheckOff(const std::string& path, const std::vector<char>& data) {
 // OBJ: coordinates must be numbers ("0,5" is not), face indices must name vertices. One pass
 // over the bytes (a 40 000-line YCB mesh in a few milliseconds).
 void CheckObj(const std::string& path, std::vector<char> data) {
+  RejectNul(path, data, 0);
   data.push_back('\0');  // strtod and strtoll stop at it
   const char* p = data.data();
   const char* const end = p + data.size() - 1;

@@ -177,6 +177,30 @@ distortion_coefficients: !!opencv-matrix
   EXPECT_EQ(in.distortion[4], 0.003);
 }
 
+// Found by fuzz_calibration: a matrix map's declared shape was checked only against its own
+// data, so a 1 x 5 camera_matrix was read as 3 x 3, past its end; rows x cols could overflow.
+TEST(Intrinsics, AMatrixOfTheWrongDeclaredShapeIsNamed) {
+  const std::string dir = testing::TempDir("ocv_shape");
+  const std::string head = "image_width: 640\nimage_height: 480\n";
+  Write(dir + "/k.yml", head + "camera_matrix: {rows: 1, cols: 5, data: [1, 0, 0, 0, 0]}\n");
+  try {
+    ReadIntrinsicsYaml(dir + "/k.yml");
+    ADD_FAILURE() << "a 1 x 5 camera matrix was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "camera_matrix");
+    EXPECT_EQ(e.value(), "1x5");
+  }
+  Write(dir + "/d.yml", head +
+                            "camera_matrix: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
+                            "distortion_coefficients: {rows: 65536, cols: 65536, data: [0]}\n");
+  try {
+    ReadIntrinsicsYaml(dir + "/d.yml");
+    ADD_FAILURE() << "a 65536 x 65536 distortion was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_EQ(e.field(), "distortion_coefficients");
+  }
+}
+
 TEST(Intrinsics, ViewsYamlCanReferToACalibrationFile) {
   const std::string dir = testing::TempDir("views_intr");
   ViewSet set = SmallSet();
