@@ -62,7 +62,7 @@ void CheckPng(const std::string& path, const std::vector<unsigned char>& b) {
       const int depth = body[8], colour = body[9];
       const bool valid_depth =
           (colour == 0 && (depth == 1 || depth == 2 || depth == 4 || depth == 8 || depth == 16)) ||
-          (colour == 3 && depth <= 8 && (depth & (depth - 1)) == 0) ||
+          (colour == 3 && depth >= 1 && depth <= 8 && (depth & (depth - 1)) == 0) ||
           ((colour == 2 || colour == 4 || colour == 6) && (depth == 8 || depth == 16));
       if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu)
         ThrowParse(path, "PNG IHDR", ToText(w) + " x " + ToText(h) + " pixels: not an image size");
