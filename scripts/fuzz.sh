@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Runs the readers' libFuzzer harnesses (docs/fuzzing.md): scripts/fuzz.sh BUILD SECONDS JOBS READER...
+# FUZZ_RUNS (environment): stop a fuzzer after this many executions (or SECONDS, whichever
+# comes first); unset, SECONDS alone.
 # FUZZ_SEED (environment): libFuzzer's -seed; 0 or unset, a new one each run. CI sets one, so
 # that a short run tries the same inputs each time (a finding there is reproducible).
 # Each READER's fuzzer runs SECONDS from its seeds (tests/fuzz/seeds/READER), the inputs that
@@ -20,17 +22,26 @@ run_one() {
   mkdir -p "$out/$reader"
   local dirs=("$out/$reader" "$seeds")
   [[ -d "$regressions" ]] && dirs+=("$regressions")
+  # The reader's dictionary (tests/fuzz/dicts): keywords that random mutation would take long to
+  # spell (YAML keys, PLY headers, URDF tags, PNG chunk types).
+  local dict
+  case $reader in
+    views | calibration | config | ros) dict=yaml ;;
+    middlebury | colmap) dict=text ;;
+    *) dict=$reader ;;
+  esac
   local rc=0
   # -timeout: one input over 10 s is a hang; -rss_limit_mb: over 2 GiB is a finding (the
   # readers' documented limits keep every valid input far below both).
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
     "$build/bin/fuzz_$reader" -max_total_time="$seconds" -seed="${FUZZ_SEED:-0}" -timeout=10 -rss_limit_mb=2048 \
-    -print_final_stats=1 -artifact_prefix="$out/$reader-" "${dirs[@]}" >"$out/$reader.log" 2>&1 || rc=$?
+    -runs="${FUZZ_RUNS:--1}" \
+    -dict="$root/tests/fuzz/dicts/$dict.dict" -print_final_stats=1 -artifact_prefix="$out/$reader-" "${dirs[@]}" >"$out/$reader.log" 2>&1 || rc=$?
   local execs corpus
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$reader.log" | tail -1)
   corpus=$(find "$out/$reader" -type f | wc -l)
   if [[ $rc -eq 0 ]]; then
-    echo "fuzz $reader: ${execs:-0} executions in $seconds s, corpus $corpus, no finding"
+    echo "fuzz $reader: ${execs:-0} executions in $(sed -n 's/^Done [0-9]* runs in \([0-9]*\) second.*/\1/p' "$out/$reader.log" | tail -1) s (limit $seconds s), corpus $corpus, no finding"
   else
     echo "fuzz $reader: FINDING after ${execs:-?} executions (exit $rc): $(ls "$out/$reader"-* 2>/dev/null | head -1); report in $out/$reader.log"
     grep -m3 -E "ERROR|SUMMARY|runtime error|deadly signal|terminate" "$out/$reader.log" | sed 's/^/  /' || true

@@ -17,6 +17,9 @@ namespace {
 using core::ToText;
 using Eigen::Vector3d;
 
+// Cameras closer together than this, or a bounding polyhedron thinner than this, bound no object.
+constexpr double kMinBaseline = 1e-6;  // m
+
 void Dedupe(std::vector<Vector3d>& pts, double tol) {
   std::vector<Vector3d> out;
   for (const auto& p : pts) {
@@ -388,10 +391,37 @@ InitialGrasp InitialGraspConfiguration(const Ellipsoid& e, int fingers,
 PreshapeResult Preshape(const camera::ViewSet& views, const std::vector<vision::Silhouette>& sil,
                         const PreshapeOptions& o) {
   o.Validate();
+  // Cameras at one position see the scene along rays from one point: their cones meet only
+  // there, and no view set of them bounds an object (a common cause: camera-from-world poses
+  // given where world-from-camera ones are expected, with the cameras looking at the origin).
+  if (views.size() >= 2) {
+    const Vector3d c0 = views.views[0].camera.Centre();
+    double baseline = 0;
+    for (const auto& v : views.views)
+      baseline = std::max(baseline, (v.camera.Centre() - c0).norm());
+    if (!(baseline > kMinBaseline)) {
+      core::ThrowInvalid(
+          views.source, "views",
+          ToText(views.size()) + " cameras at (" + ToText(c0.x()) + ", " + ToText(c0.y()) + ", " +
+              ToText(c0.z()) + ")",
+          "the cameras are at one position (" + ToText(baseline) +
+              " m apart at most): a visual hull needs views from different positions");
+    }
+  }
   PreshapeResult r;
   r.centroid = vision::TriangulateCentroid(views, sil);
   r.half_spaces = BoundingHalfSpaces(views, sil, o.use_support_plane);
   r.vertices = PolyhedronVertices(r.half_spaces, views.source);
+  {
+    Vector3d lo = r.vertices[0], hi = r.vertices[0];
+    for (const auto& x : r.vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    if (!((hi - lo).minCoeff() > kMinBaseline)) {
+      core::ThrowInvalid(views.source, "bounding polyhedron",
+                         ToText((hi - lo).minCoeff()) + " m thick",
+                         "the views' cones meet in a point, a line or a plane, not a volume: the "
+                         "cameras do not surround one object (check their poses)");
+    }
+  }
   // The centroid should lie inside the polyhedron; if the triangulation is off (silhouettes cut
   // by the border shift their centroids) fall back to the polyhedron's vertex mean.
   Vector3d centre = r.centroid.point;

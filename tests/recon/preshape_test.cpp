@@ -184,6 +184,19 @@ TEST(Preshape, InconsistentCalibrationGivesAnEmptyPolyhedron) {
                                 "views.yaml: bounding polyhedron = empty");
 }
 
+TEST(Preshape, CamerasAtOnePositionAreNamedAsSuch) {
+  // Each camera keeps its orientation and its silhouette, but all stand where the first one
+  // does: the cones meet only in that point (before, this was "SilhouetteSupport.box = 0").
+  const scene::Object sphere = scene::MakeProceduralObject("sphere");
+  camera::ViewSet views = Render(sphere, 8, 0.5);
+  const auto sil = vision::ExtractSilhouettes(views);
+  for (auto& v : views.views)
+    v.camera.T_world_cam.translation = views.views[0].camera.T_world_cam.translation;
+  views.source = "views.yaml";
+  VISGRASP_EXPECT_THROW_MESSAGE(Preshape(views, sil), "views.yaml: views = 8 cameras at (");
+  VISGRASP_EXPECT_THROW_MESSAGE(Preshape(views, sil), "the cameras are at one position");
+}
+
 // An offset section: every contact on the ellipsoid, in the plane `offset` semi-axes along
 // the plane's axis on the side away from the support, equally spaced in angle about the
 // section's centre; offset 0 is the central section.
