@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
-  libcdd-dev libqhull-dev zlib1g-dev
+  libcdd-dev libqhull-dev zlib1g-dev libpng-dev libjpeg62-turbo-dev
   liburdfdom-dev liborocos-kdl-dev
   libassimp-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev

@@ -62,17 +62,20 @@ void PrintPlan(const pipeline::RunResult& r) {
       std::snprintf(table, sizeof table, "links %.1f mm above the table",
                     1e3 * h.min_table_clearance_m);
     }
+    char palm[48] = "no palm box";  // a URDF whose palm link has no geometry
+    if (std::isfinite(h.min_palm_distance_m))
+      std::snprintf(palm, sizeof palm, "palm %.1f mm", 1e3 * h.min_palm_distance_m);
     char object[96] = "clear of the object at the approach";
     if (h.object_penetration_m > 0) {
       std::snprintf(object, sizeof object, "%s %.1f mm inside the object at the approach",
                     h.object_penetration_part.c_str(), 1e3 * h.object_penetration_m);
     }
     std::printf(
-        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, palm %.1f mm, %s, "
+        "hand %s: %s (worst IK residual %.2f mm), %s, fingers apart %.1f mm, %s, %s, "
         "%s; %d IK solves\n",
         h.hand.c_str(), h.reachable ? "every floating contact reachable" : "NOT reachable",
         1e3 * worst, h.within_limits ? "inside the joint limits" : "OUTSIDE the joint limits",
-        1e3 * h.min_finger_distance_m, 1e3 * h.min_palm_distance_m, table, object, pl.ik_solves);
+        1e3 * h.min_finger_distance_m, palm, table, object, pl.ik_solves);
   }
   if (!pl.attempts.empty()) {
     const pipeline::PlanningAttempt& kept = pl.attempts[static_cast<size_t>(pl.chosen_attempt)];

@@ -1,8 +1,15 @@
 #include "visgrasp/core/image.hpp"
 
+#include <cstdio>  // jpeglib.h uses FILE and size_t
+
+#include <jpeglib.h>  // before jerror.h, which uses its types
+#include <jerror.h>
+#include <png.h>
 #include <zlib.h>
 
 #include <cctype>
+#include <csetjmp>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -22,15 +29,20 @@ std::uint32_t BigEndian32(const unsigned char* p) {
          std::uint32_t{p[3]};
 }
 
-// A PNG's chunk structure, before libpng sees it: libpng reports a damaged file on stderr by
-// itself ("libpng error: ...") before OpenCV returns nothing, so the damage is found here and
-// named instead: the signature, each chunk's length and CRC, IHDR first with a valid header and
-// a size within kMaxImagePixels, an IDAT, and IEND. (The IDAT's zlib stream is left to libpng:
-// inflating it twice would double the decoding time, and a damaged stream with intact CRCs is
-// only made on purpose.)
+bool IsPng(const std::vector<unsigned char>& b) {
+  return b.size() >= 8 && std::memcmp(b.data(), "\x89PNG\r\n\x1a\n", 8) == 0;
+}
+
+bool IsJpeg(const std::vector<unsigned char>& b) {
+  return b.size() >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff;
+}
+
+// A PNG's chunk structure, before libpng sees it, so that damage is named with the chunk and the
+// byte: the signature, each chunk's length and CRC, IHDR first with a valid header and a size
+// within kMaxImagePixels, an IDAT, and IEND. (Damage inside the IDAT's zlib stream under intact
+// CRCs is left to DecodePng, which reports libpng's reason.)
 void CheckPng(const std::string& path, const std::vector<unsigned char>& b) {
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (b.size() < 8 || std::memcmp(b.data(), kSignature, 8) != 0) return;  // not a PNG
+  if (!IsPng(b)) return;
   size_t at = 8;
   bool header = false, data = false;
   while (true) {
@@ -89,13 +101,167 @@ void CheckPng(const std::string& path, const std::vector<unsigned char>& b) {
 // A JPEG must end with its end-of-image marker: libjpeg decodes a truncated file silently, the
 // missing rows grey.
 void CheckJpeg(const std::string& path, const std::vector<unsigned char>& b) {
-  if (b.size() < 3 || b[0] != 0xff || b[1] != 0xd8 || b[2] != 0xff) return;  // not a JPEG
+  if (!IsJpeg(b)) return;
   size_t end = b.size();
   while (end > 2 && b[end - 1] == 0) --end;  // some writers pad
   if (end < 4 || b[end - 2] != 0xff || b[end - 1] != 0xd9) {
     ThrowParse(path, "JPEG",
                "no end-of-image marker: the file is truncated (" + ToText(b.size()) + " bytes)");
   }
+}
+
+// PNG and JPEG are decoded here, with libpng and libjpeg(-turbo) directly rather than through
+// OpenCV: OpenCV leaves both libraries' default message handlers in place, which print on stderr
+// ("libpng error: IDAT: incorrect data check", "Corrupt JPEG data: ...") and, for JPEG, go on
+// decoding damaged data into grey rows. Here each library's error and warning goes to a handler
+// that keeps the message, and the error leaves the decoder by longjmp (the libraries are C: a C++
+// exception must not unwind through them). The functions that call setjmp hold no object with a
+// destructor; the pixels live in the caller's Image.
+
+struct PngSource {
+  const unsigned char* data;
+  size_t size;
+  size_t at;
+  char message[200];
+};
+
+void PngError(png_structp png, png_const_charp text) {
+  auto* src = static_cast<PngSource*>(png_get_error_ptr(png));
+  std::snprintf(src->message, sizeof src->message, "%s", text);
+  png_longjmp(png, 1);
+}
+
+void PngWarning(png_structp, png_const_charp) {}  // ancillary trouble (a bad tEXt, gAMA): ignored
+
+void PngRead(png_structp png, png_bytep out, png_size_t n) {
+  auto* src = static_cast<PngSource*>(png_get_io_ptr(png));
+  if (n > src->size - src->at) png_error(png, "the file ends inside a chunk");
+  std::memcpy(out, src->data + src->at, n);
+  src->at += n;
+}
+
+// The PNG's pixels as stored: grey (1 channel) or colour (3, RGB); palettes expanded, alpha
+// dropped, 16 bits scaled to 8 (rounded: v / 257), 1, 2 and 4-bit grey expanded to 0-255.
+// Returns false with src->message on damage.
+bool DecodePngInto(PngSource* src, Image* image) {
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, src, PngError, PngWarning);
+  if (png == nullptr)
+    return std::snprintf(src->message, sizeof src->message, "out of memory"), false;
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, info ? &info : nullptr, nullptr);
+    return false;
+  }
+  png_set_read_fn(png, src, PngRead);
+  png_read_info(png, info);
+  const int colour = png_get_color_type(png, info), depth = png_get_bit_depth(png, info);
+  if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+  if ((colour & PNG_COLOR_MASK_COLOR) == 0 && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+  if (colour & PNG_COLOR_MASK_ALPHA) png_set_strip_alpha(png);
+  if (depth == 16) png_set_scale_16(png);
+  const int passes = png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  const int channels = png_get_channels(png, info);
+  const png_uint_32 width = png_get_image_width(png, info),
+                    height = png_get_image_height(png, info);
+  if ((channels != 1 && channels != 3) || png_get_rowbytes(png, info) != width * channels) {
+    std::snprintf(src->message, sizeof src->message, "%d channels after expansion", channels);
+    png_destroy_read_struct(&png, &info, nullptr);
+    return false;
+  }
+  // Image's constructor may throw std::bad_alloc: the pixels are sized before the rows are read,
+  // and a throw here leaves libpng's structures to the caller's catch (they are then leaked
+  // once, for an image CheckPng already bounded to kMaxImagePixels).
+  *image = Image(static_cast<int>(width), static_cast<int>(height), channels);
+  for (int pass = 0; pass < passes; ++pass) {
+    for (png_uint_32 v = 0; v < height; ++v)
+      png_read_row(png, image->pixels.data() + static_cast<size_t>(v) * width * channels, nullptr);
+  }
+  png_read_end(png, nullptr);
+  png_destroy_read_struct(&png, &info, nullptr);
+  return true;
+}
+
+Image DecodePng(const std::string& path, const std::vector<unsigned char>& b) {
+  PngSource src{b.data(), b.size(), 0, ""};
+  Image image;
+  if (!DecodePngInto(&src, &image))
+    ThrowParse(path, "PNG", std::string("damaged image data (libpng: ") + src.message + ")");
+  return image;
+}
+
+struct JpegErrors {
+  jpeg_error_mgr manager;  // first: libjpeg hands this struct's address back as cinfo->err
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX];
+  bool refused;  // message is why the JPEG is refused, not libjpeg's reason for damage
+};
+
+void JpegFail(j_common_ptr cinfo) {
+  auto* e = reinterpret_cast<JpegErrors*>(cinfo->err);
+  (*cinfo->err->format_message)(cinfo, e->message);
+  std::longjmp(e->jump, 1);
+}
+
+// libjpeg's warnings are corrupt data it decodes past ("Corrupt JPEG data: premature end of data
+// segment", a bad Huffman code): an error here, but for bytes after the image's end, which some
+// cameras write and which change no pixel.
+void JpegMessage(j_common_ptr cinfo, int level) {
+  if (level < 0 && cinfo->err->msg_code != JWRN_EXTRANEOUS_DATA) JpegFail(cinfo);
+}
+
+void JpegOutput(j_common_ptr) {}
+
+// The JPEG's pixels: grey (1 channel) or RGB (3). Returns false with e->message on damage.
+bool DecodeJpegInto(const std::vector<unsigned char>& b, JpegErrors* e, Image* image) {
+  jpeg_decompress_struct cinfo;
+  cinfo.err = jpeg_std_error(&e->manager);
+  e->manager.error_exit = JpegFail;
+  e->manager.emit_message = JpegMessage;
+  e->manager.output_message = JpegOutput;
+  if (setjmp(e->jump)) {
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  jpeg_create_decompress(&cinfo);
+  jpeg_mem_src(&cinfo, b.data(), static_cast<unsigned long>(b.size()));
+  jpeg_read_header(&cinfo, TRUE);
+  if (cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK) {
+    std::snprintf(e->message, sizeof e->message, "a CMYK JPEG: save it as RGB or grey");
+    e->refused = true;
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  cinfo.out_color_space = cinfo.num_components == 1 ? JCS_GRAYSCALE : JCS_RGB;
+  if (static_cast<double>(cinfo.image_width) * cinfo.image_height > kMaxImagePixels) {
+    std::snprintf(e->message, sizeof e->message,
+                  "%u x %u pixels: more than the %.0e an image may have", cinfo.image_width,
+                  cinfo.image_height, kMaxImagePixels);
+    e->refused = true;
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  jpeg_start_decompress(&cinfo);
+  const int w = static_cast<int>(cinfo.output_width), h = static_cast<int>(cinfo.output_height),
+            c = cinfo.output_components;
+  *image = Image(w, h, c);
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW row = image->pixels.data() + static_cast<size_t>(cinfo.output_scanline) * w * c;
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_decompress(&cinfo);
+  jpeg_destroy_decompress(&cinfo);
+  return true;
+}
+
+Image DecodeJpeg(const std::string& path, const std::vector<unsigned char>& b) {
+  JpegErrors e{};
+  Image image;
+  if (!DecodeJpegInto(b, &e, &image)) {
+    if (e.refused) ThrowInvalid(path, "JPEG", e.message, "not an image this reader takes");
+    ThrowParse(path, "JPEG", std::string("damaged image data (libjpeg: ") + e.message + ")");
+  }
+  return image;
 }
 
 }  // namespace
@@ -112,7 +278,9 @@ Image ReadImage(const std::string& path) {
   if (bytes.empty()) ThrowParse(path, "", "an empty file: not an image");
   CheckPng(path, bytes);
   CheckJpeg(path, bytes);
-  cv::Mat mat;
+  if (IsPng(bytes)) return DecodePng(path, bytes);
+  if (IsJpeg(bytes)) return DecodeJpeg(path, bytes);
+  cv::Mat mat;  // the other formats OpenCV reads (BMP, TIFF, PNM, WebP, ...)
   try {
     mat = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception&) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -18,6 +19,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+// A distance to nothing (no table in the scene: views without a support plane; no other finger
+// or no palm to keep clear of) is infinite in the planner: null in result.json, as
+// docs/results.md says. A NaN stays a number, for RequireFinite to refuse.
+json Unbounded(double d) {
+  return d == std::numeric_limits<double>::infinity() ? json(nullptr) : json(d);
+}
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
@@ -292,9 +300,9 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
              {"ik_residual_m", m.ik_residual_m},
              {"joint_limit_margin", m.joint},
              {"inverse_condition", m.inverse_condition},
-             {"palm_distance_m", m.palm_distance_m},
-             {"finger_distance_m", m.finger_distance_m},
-             {"table_clearance_m", m.table_clearance_m},
+             {"palm_distance_m", Unbounded(m.palm_distance_m)},
+             {"finger_distance_m", Unbounded(m.finger_distance_m)},
+             {"table_clearance_m", Unbounded(m.table_clearance_m)},
              {"margin", m.margin},
              {"closing", i < h.closing.size() ? Closing(h.closing[i]) : json(nullptr)}});
       }
@@ -308,9 +316,9 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"urdf", urdf},
                    {"standoff_m", h.standoff_m},
                    {"fingers", fingers},
-                   {"min_finger_distance_m", h.min_finger_distance_m},
-                   {"min_palm_distance_m", h.min_palm_distance_m},
-                   {"min_table_clearance_m", h.min_table_clearance_m},
+                   {"min_finger_distance_m", Unbounded(h.min_finger_distance_m)},
+                   {"min_palm_distance_m", Unbounded(h.min_palm_distance_m)},
+                   {"min_table_clearance_m", Unbounded(h.min_table_clearance_m)},
                    {"reachable", h.reachable},
                    {"within_limits", h.within_limits},
                    {"object_penetration_m", h.object_penetration_m},

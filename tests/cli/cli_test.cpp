@@ -481,6 +481,31 @@ TEST(Cli, AViewThatTheOthersDoNotBackStopsTheRunWithExitOne) {
   EXPECT_EQ(off.code, 0) << off.out;
 }
 
+// Views without a support plane (the Middlebury dino's, any view set without `support_plane`)
+// have no table: the hand's clearances to it are infinite in the planner and null in
+// result.json. Before, result.json's finiteness check took them for a bug (exit 3), and the
+// dino with the defaults ended there.
+TEST(Cli, ViewsWithoutATableGiveNullTableClearances) {
+  const std::string dir = testing::TempDir("cli_no_table");
+  ASSERT_EQ(RunCli("render --object sphere --num-views 8 --out " + dir + "/scene").code, 0);
+  std::string yaml = Slurp(dir + "/scene/views.yaml");
+  const size_t at = yaml.find("support_plane:");
+  ASSERT_NE(at, std::string::npos);
+  yaml.erase(at, yaml.find('\n', at) + 1 - at);
+  std::ofstream(dir + "/scene/views.yaml") << yaml;
+  const Outcome o =
+      RunCli("plan --views " + dir + "/scene --hand radial3 --fingers 3 --out " + dir + "/p");
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_NE(o.out.find(", no table,"), std::string::npos) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/p/result.json"));
+  const nlohmann::json& h = r["grasp"]["hand"];
+  EXPECT_TRUE(h["min_table_clearance_m"].is_null());
+  for (const auto& f : h["fingers"]) {
+    EXPECT_TRUE(f["table_clearance_m"].is_null());
+    EXPECT_GT(f["palm_distance_m"].get<double>(), 0);  // a palm box is there: a number
+  }
+}
+
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
   const std::string dir = testing::TempDir("cli_unreachable");
   const Outcome o = RunCli(

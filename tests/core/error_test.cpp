@@ -10,6 +10,8 @@
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "test_support.hpp"
 #include "visgrasp/core/image.hpp"
@@ -139,6 +141,75 @@ TEST(Image, DamagedPngAndJpegFilesAreNamedAndPrintNothing) {
   EXPECT_EQ(ReadImage(write("ok.jpg", whole)).width, 64);
   VISGRASP_EXPECT_ERROR(ReadImage(write("cut.jpg", whole.substr(0, whole.size() / 2))),
                         ErrorKind::kParse, "no end-of-image marker");
+  // Damage the CRCs and the end marker do not show: a byte of the PNG's zlib stream changed and
+  // the chunk's CRC made right again (libpng: "incorrect data check" or the like), and a JPEG's
+  // scan cut in the middle with its end marker put back (libjpeg's "premature end of data
+  // segment", a warning it decodes past). Both were printed by the libraries, the JPEG decoded.
+  std::string inflated = png;
+  const size_t idat = png.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  const size_t idat_length =
+      (static_cast<unsigned char>(png[idat - 2]) << 8) | static_cast<unsigned char>(png[idat - 1]);
+  ASSERT_GT(idat_length, 20u);
+  inflated[idat + 4 + idat_length / 2] =
+      static_cast<char>(inflated[idat + 4 + idat_length / 2] ^ 0x55);
+  const auto idat_crc = crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(&inflated[idat]),
+                              static_cast<uInt>(idat_length + 4));
+  for (int k = 0; k < 4; ++k)
+    inflated[idat + 4 + idat_length + k] = static_cast<char>((idat_crc >> (24 - 8 * k)) & 0xff);
+  const std::string scan_cut = whole.substr(0, whole.size() * 2 / 3) + "\xff\xd9";
+  for (const auto& [file, expect] :
+       {std::pair{write("zlib.png", inflated), std::string("PNG: damaged image data (libpng: ")},
+        std::pair{write("scan.jpg", scan_cut),
+                  std::string("JPEG: damaged image data (libjpeg: ")}}) {
+    ::testing::internal::CaptureStderr();
+    VISGRASP_EXPECT_ERROR(ReadImage(file), ErrorKind::kParse, expect);
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << file;
+  }
+}
+
+// PNG and JPEG are decoded with libpng and libjpeg directly (so that neither prints): the pixels
+// are those OpenCV's reader gives, for every layout OpenCV writes (grey, colour, alpha, 16 bits,
+// 1 bit; a JPEG in grey and colour). OpenCV's path: IMREAD_UNCHANGED, 16 bits scaled by 1/257,
+// BGR(A) to RGB.
+TEST(Image, PngAndJpegDecodeToOpenCvsPixels) {
+  const std::string dir = testing::TempDir("image_layouts");
+  cv::RNG rng(7);
+  auto reference = [](const std::string& file) {
+    cv::Mat m = cv::imread(file, cv::IMREAD_UNCHANGED);
+    if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
+    if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2RGB);
+    if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2RGB);
+    return m;
+  };
+  struct Layout {
+    std::string name;
+    int type;
+    std::vector<int> params;
+  };
+  const Layout layouts[] = {{"grey8.png", CV_8UC1, {}},
+                            {"grey16.png", CV_16UC1, {}},
+                            {"rgb8.png", CV_8UC3, {}},
+                            {"rgb16.png", CV_16UC3, {}},
+                            {"rgba8.png", CV_8UC4, {}},
+                            {"bilevel.png", CV_8UC1, {cv::IMWRITE_PNG_BILEVEL, 1}},
+                            {"grey.jpg", CV_8UC1, {cv::IMWRITE_JPEG_QUALITY, 90}},
+                            {"rgb.jpg", CV_8UC3, {cv::IMWRITE_JPEG_QUALITY, 90}}};
+  for (const Layout& l : layouts) {
+    cv::Mat m(37, 53, l.type);
+    rng.fill(m, cv::RNG::UNIFORM, 0, l.type == CV_16UC1 || l.type == CV_16UC3 ? 65536 : 256);
+    if (l.name == "bilevel.png") m = (m > 127) & 255;
+    const std::string file = dir + "/" + l.name;
+    ASSERT_TRUE(cv::imwrite(file, m, l.params)) << file;
+    const cv::Mat want = reference(file);
+    const Image got = ReadImage(file);
+    ASSERT_EQ(got.width, want.cols) << file;
+    ASSERT_EQ(got.height, want.rows) << file;
+    ASSERT_EQ(got.channels, want.channels()) << file;
+    const cv::Mat wrapped(got.height, got.width, CV_8UC(got.channels),
+                          const_cast<uint8_t*>(got.pixels.data()));
+    EXPECT_EQ(cv::norm(wrapped, want, cv::NORM_INF), 0) << file;
+  }
 }
 
 }  // namespace
