@@ -63,7 +63,8 @@ void PlannerOptions::Validate() const {
       .Require(k_n >= 0 && k_n <= kMaxWeight, "k_n", k_n, "must be in [0, 1e6]")
       .Require(sigma_f > 0, "sigma_f", sigma_f, "must be > 0")
       .Require(step > 0 && step <= max_step, "step", step, "must be in (0, max_step]")
-      .Require(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1")
+      .Require(max_iterations >= 1 && max_iterations <= 100000, "max_iterations", max_iterations,
+               "must be in [1, 100000] (bounded work: docs/cli.md)")
       .Require(max_ik_solves >= 0, "max_ik_solves", max_ik_solves, "must be >= 0 (0: no cap)")
       .Require(table_clearance >= 0 && table_clearance <= 1, "table_clearance", table_clearance,
                "must be in [0, 1] m")

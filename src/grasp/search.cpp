@@ -48,8 +48,8 @@ void SearchOptions::Validate() const {
       .Require(refine_iterations >= 1, "refine_iterations", refine_iterations, "must be >= 1")
       .Require(refine_ik_solves >= 0, "refine_ik_solves", refine_ik_solves,
                "must be >= 0 (0: no cap)")
-      .Require(polish_iterations >= 0, "polish_iterations", polish_iterations,
-               "must be >= 0 (0: none)")
+      .Require(polish_iterations >= 0 && polish_iterations <= 100000, "polish_iterations",
+               polish_iterations, "must be in [0, 100000] (0: none)")
       .Require(std::isfinite(fingertip_radius_m) && fingertip_radius_m >= 0, "fingertip_radius_m",
                fingertip_radius_m, "must be >= 0 m")
       .Require(std::isfinite(rim_sure_m) && rim_sure_m >= 0, "rim_sure_m", rim_sure_m,

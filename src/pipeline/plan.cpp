@@ -59,7 +59,10 @@ void PlanningOptions::Validate() const {
   core::Validator("PlanningOptions")
       .Require(iterations_per_snapshot >= 1, "iterations_per_snapshot", iterations_per_snapshot,
                "must be >= 1")
-      .Require(snapshot_queue >= 1, "snapshot_queue", snapshot_queue, "must be >= 1")
+      .Require(iterations_per_snapshot <= 100000, "iterations_per_snapshot",
+               iterations_per_snapshot, "must be <= 100000 (bounded work: docs/cli.md)")
+      .Require(snapshot_queue >= 1 && snapshot_queue <= 100000, "snapshot_queue", snapshot_queue,
+               "must be in [1, 100000]")
       .Throw();
   search.Validate();
 }

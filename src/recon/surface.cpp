@@ -98,7 +98,14 @@ void ReconstructionOptions::Validate() const {
       .Require(force > 0 && std::isfinite(force), "force", force, "must be > 0 N")
       .Require(epsilon > 0 && epsilon < 1, "epsilon", epsilon, "must be in (0, 1)")
       .Require(dt > 0 && dt <= 0.01, "dt", dt, "must be in (0, 0.01] s")
-      .Require(max_steps >= 1, "max_steps", max_steps, "must be >= 1")
+      .Require(max_steps >= 1 && max_steps <= kMaxSteps, "max_steps", max_steps,
+               "must be in [1, " + core::ToText(kMaxSteps) + "]")
+      .Require(static_cast<double>(grid.size()) * max_steps <= kMaxPointSteps, "max_steps",
+               max_steps,
+               "times the " + core::ToText(grid.size()) + " surface points must be at most " +
+                   core::ToText(kMaxPointSteps) +
+                   " (a reconstruction's bounded work: docs/cli.md, \"How long\"); lower "
+                   "--max-steps or --points")
       .Require(force_tolerance > 0, "force_tolerance", force_tolerance, "must be > 0 N")
       .Require(length_tolerance > 0, "length_tolerance", length_tolerance, "must be > 0 m")
       .Require(settle_steps >= 1, "settle_steps", settle_steps, "must be >= 1")

@@ -340,6 +340,11 @@ TEST(Cli, OptionsThatWouldCrashOrHangAStageAreNamedUpFront) {
       {"--max-speed 1e-300", "more than 1e6 control steps"},
       {"--max-accel 1e-300", "more than 1e6 control steps"},
       {"--control-rate 1e308", "more than 1e6 control steps"},
+      // Bounded work: step and iteration caps have upper bounds (docs/cli.md, "How long").
+      {"--max-steps 2000000000",
+       "ReconstructionOptions.max_steps = 2000000000: must be in [1, 1000000]"},
+      {"--snapshot-iterations 2000000000",
+       "PlanningOptions.iterations_per_snapshot = 2000000000: must be <= 100000"},
   };
   for (const Case& c : cases) {
     const Outcome o = RunCli("run -q --object sphere --num-views 6 --points 500 --hand radial3 " +

@@ -5,6 +5,7 @@
 // values that are finite and consistent. Anything else - another exception, a signal, a
 // sanitizer report, a hang past -timeout - is a finding.
 #include <unistd.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <cstdint>
@@ -76,6 +77,21 @@ void Check(bool ok, const char* what) {
     Check(t.minCoeff() >= 0 && t.maxCoeff() < n, "a face index out of range");
 }
 
+// Recomputes the CRC of every whole chunk of a PNG (nothing for another file).
+[[maybe_unused]] void FixPngCrcs(std::string* b) {
+  if (b->size() < 8 || b->compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return;
+  auto u8 = [&](size_t i) { return static_cast<uint32_t>(static_cast<unsigned char>((*b)[i])); };
+  for (size_t at = 8; b->size() - at >= 12;) {
+    const uint32_t length = u8(at) << 24 | u8(at + 1) << 16 | u8(at + 2) << 8 | u8(at + 3);
+    if (length > b->size() - at - 12) return;
+    const auto crc = static_cast<uint32_t>(crc32(
+        crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(b->data() + at + 4), length + 4));
+    for (int k = 0; k < 4; ++k)
+      (*b)[at + 8 + length + k] = static_cast<char>((crc >> (24 - 8 * k)) & 0xff);
+    at += 12 + length;
+  }
+}
+
 void ReadOne(const uint8_t* data, size_t size) {
 #if VISGRASP_FUZZ_READER == 1  // views.yaml (cameras only: the images it names are not there)
   const std::string p = Write("views.yaml", data, size);
@@ -110,7 +126,13 @@ void ReadOne(const uint8_t* data, size_t size) {
   const hand::HandModel h = hand::LoadHandFromString(xml, "fuzz.urdf");
   Check(!h.fingers.empty(), "a hand without fingers");
 #elif VISGRASP_FUZZ_READER == 8  // images and masks (PNG, JPEG, ... by content)
-  const std::string p = Write("image.png", data, size);
+  // A mutated PNG chunk fails its CRC, so that few inputs would reach libpng's decoding: for
+  // inputs of even size the harness makes every chunk's CRC right again (the odd ones keep the
+  // CRC check itself under the fuzzer).
+  std::string bytes(reinterpret_cast<const char*>(data), size);
+  if (size % 2 == 0) FixPngCrcs(&bytes);
+  const std::string p =
+      Write("image.png", reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
   const core::Image im = core::ReadImage(p);
   Check(im.width > 0 && im.height > 0 &&
             im.pixels.size() == static_cast<size_t>(im.width) * im.height * im.channels,

@@ -216,6 +216,20 @@ TEST(Reconstruction, DegenerateOptionsAreNamed) {
   o = {};
   o.grid = Grid::FromPoints(10);
   EXPECT_EQ(message(o), "Grid.parallels = 2: must be >= 3 (n_s too small for a grid)");
+  // Bounded work: at most a million steps, and points times steps at most 1e9.
+  o = {};
+  o.max_steps = kMaxSteps + 1;
+  EXPECT_EQ(message(o), "ReconstructionOptions.max_steps = 1000001: must be in [1, 1000000]");
+  o = {};
+  o.grid = Grid::FromPoints(1000 * 1000 + 2);  // 1e6 points
+  EXPECT_EQ(o.grid.size(), 1000002);
+  o.max_steps = 1000;  // 1e9 point-steps and a little: refused
+  EXPECT_NE(message(o).find("ReconstructionOptions.max_steps = 1000: times the 1000002 surface "
+                            "points must be at most 1e+09"),
+            std::string::npos)
+      << message(o);
+  o.max_steps = 999;
+  EXPECT_EQ(message(o), "valid");
 }
 
 TEST(Reconstruction, AnUnstableStepIsRefusedAndAStableOneJustBelowTheBoundSettles) {

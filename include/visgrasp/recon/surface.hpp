@@ -49,6 +49,13 @@ mesh::TriangleMesh GridMesh(const Grid& grid, const std::vector<Eigen::Vector3d>
 std::vector<Eigen::Vector3d> GridNormals(const Grid& grid, const std::vector<Eigen::Vector3d>& p,
                                          const Eigen::Vector3d& centre);
 
+/// The bounds on a reconstruction's work (docs/cli.md, "How long each command takes"): at most
+/// kMaxSteps steps, and surface points times steps at most kMaxPointSteps (with 13 views, about
+/// 25 ns per point and view per step on our machine: about 5 minutes at the bound; the default
+/// scene's equilibrium takes about 100 steps of 1500 points).
+inline constexpr int kMaxSteps = 1000000;
+inline constexpr double kMaxPointSteps = 1e9;
+
 struct ReconstructionOptions {
   Grid grid;
   double mass = 1e-3;         ///< m, kg (the paper's)
