@@ -2,6 +2,7 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "mujoco_model.hpp"
 #include "visgrasp/core/error.hpp"
@@ -98,6 +99,22 @@ void PhysicsOptions::Validate() const {
       .Require(positive(shake_periods) && shake_periods / shake_hz <= 60, "shake_periods",
                shake_periods, "must be > 0 (and at most 60 s of shaking)")
       .Throw();
+  // Bounded work (docs/cli.md, "How long each command takes"): every phase at most a minute of
+  // simulated time, and the whole simulation (six disturbance directions) at most 1e7 steps.
+  core::Validator v("PhysicsOptions");
+  for (const auto& [name, seconds] : {std::pair{"approach_s", approach_s},
+                                      {"squeeze_s", squeeze_s},
+                                      {"settle_s", settle_s},
+                                      {"disturbance_s", disturbance_s},
+                                      {"lift_s", lift_s}})
+    v.Require(seconds <= 60, name, seconds, "must be at most 60 s of simulated time");
+  v.Throw();
+  const double simulated =
+      approach_s + squeeze_s + settle_s + 6 * disturbance_s + lift_s + shake_periods / shake_hz;
+  v.Require(simulated / timestep_s <= 1e7, "timestep_s", timestep_s,
+            "gives more than 1e7 steps over the " + core::ToText(simulated) +
+                " s simulated (bounded work)");
+  v.Throw();
 }
 
 PhysicsResult SimulateGrasp(const mesh::TriangleMesh& object, const std::vector<Vector3d>& contacts,

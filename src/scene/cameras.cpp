@@ -4,6 +4,7 @@
 #include <random>
 
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/core/image.hpp"
 
 namespace visgrasp::scene {
 
@@ -23,6 +24,17 @@ void CameraRigOptions::Validate() const {
       .Require(azimuth_range_deg > 0 && azimuth_range_deg <= 360, "azimuth_range_deg",
                azimuth_range_deg, "must be in (0, 360] degrees")
       .Require(jitter >= 0 && jitter <= 0.2, "jitter", jitter, "must be in [0, 0.2]");
+  v.Throw();
+  // What ReadImage reads back, and bounded work: rendering costs about 0.45 us a pixel here
+  // (docs/cli.md, "How long each command takes").
+  const double pixels = static_cast<double>(width) * height;
+  v.Require(pixels <= core::kMaxImagePixels, "width", width,
+            "times height " + core::ToText(height) + " must be at most " +
+                core::ToText(core::kMaxImagePixels) + " pixels (the largest image ReadImage reads)")
+      .Require(pixels * views <= kMaxRenderPixels, "views", views,
+               "times " + core::ToText(width) + " x " + core::ToText(height) +
+                   " pixels must be at most " + core::ToText(kMaxRenderPixels) +
+                   " pixels in all (bounded work: about 2 minutes)");
   v.Throw();
 }
 

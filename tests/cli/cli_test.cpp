@@ -96,6 +96,11 @@ TEST(Cli, BadInputExitsTwoWithOneLineNamingTheFile) {
       {"views --views " + dir + "/bad_yaml", dir + "/bad_yaml/views.yaml: malformed YAML"},
       {"views --views " + dir + "/missing", dir + "/missing: no such file or folder"},
       {"render --out " + dir + "/o4", "--object is required"},
+      // Bounded work, and images ReadImage reads back (docs/cli.md, "How long").
+      {"render --object sphere --width 16384 --height 16384 --out " + dir + "/o5",
+       "CameraRigOptions.width = 16384: times height 16384 must be at most 1e+08 pixels"},
+      {"render --object sphere --width 3840 --height 2160 --num-views 40 --out " + dir + "/o6",
+       "CameraRigOptions.views = 40: times 3840 x 2160 pixels must be at most 2.5e+08 pixels"},
   };
   for (const Case& c : cases) {
     Outcome o = RunCli(c.args);

@@ -191,6 +191,17 @@ TEST(Physics, BadInputIsNamed) {
   shake.shake_hz = 0;
   VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, shake),
                         core::ErrorKind::kInvalidInput, "PhysicsOptions.shake_hz = 0: must be > 0");
+  // Bounded work: a phase of an hour, or a step so small that the simulation takes 1e7 steps.
+  PhysicsOptions hour;
+  hour.settle_s = 3600;
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, hour),
+                        core::ErrorKind::kInvalidInput,
+                        "PhysicsOptions.settle_s = 3600: must be at most 60 s of simulated time");
+  PhysicsOptions tiny;
+  tiny.timestep_s = 1e-9;
+  VISGRASP_EXPECT_ERROR(SimulateGrasp(box, {kCentre}, {Vector3d::UnitX()}, tiny),
+                        core::ErrorKind::kInvalidInput,
+                        "PhysicsOptions.timestep_s = 1e-09: gives more than 1e7 steps");
   VISGRASP_EXPECT_ERROR(Decompose(mesh::TriangleMesh{}), core::ErrorKind::kInvalidInput,
                         "nothing to decompose");
 }

@@ -10,6 +10,10 @@
 
 namespace visgrasp::scene {
 
+/// A rendered view set holds at most this many pixels over all its views (rendering and writing
+/// cost about 0.45 us a pixel on our machine: about 2 minutes at the bound).
+inline constexpr double kMaxRenderPixels = 2.5e8;
+
 struct CameraRigOptions {
   int views = 13;
   int width = 640;       ///< pixels
