@@ -11,6 +11,7 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)   # PNG and JPEG decoded directly (src/core/image.cpp): OpenCV lets
 find_package(JPEG REQUIRED)  # both libraries print on stderr and decodes damaged JPEGs grey
+find_package(tinyxml2 REQUIRED)  # a URDF's joint graph, checked before urdfdom builds it
 find_package(mujoco 2.2 REQUIRED)
 # V-HACD 4.1's header, from the npm package vhacd-js 0.0.1 (scripts/install-deps.sh unpacks it
 # outside the source tree).

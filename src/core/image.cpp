@@ -2,8 +2,8 @@
 
 #include <cstdio>  // jpeglib.h uses FILE and size_t
 
-#include <jpeglib.h>  // before jerror.h, which uses its types
 #include <jerror.h>
+#include <jpeglib.h>  // before jerror.h, which uses its types
 #include <png.h>
 #include <zlib.h>
 
@@ -35,6 +35,23 @@ bool IsPng(const std::vector<unsigned char>& b) {
 
 bool IsJpeg(const std::vector<unsigned char>& b) {
   return b.size() >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff;
+}
+
+// What a file that is neither PNG nor JPEG looks like, for the message.
+std::string FormatName(const std::vector<unsigned char>& b) {
+  auto starts = [&](const char* magic, size_t n, size_t at = 0) {
+    return b.size() >= at + n && std::memcmp(b.data() + at, magic, n) == 0;
+  };
+  if (starts("BM", 2)) return "a BMP image";
+  if (starts("II*\0", 4) || starts("MM\0*", 4)) return "a TIFF image";
+  if (starts("RIFF", 4) && starts("WEBP", 4, 8)) return "a WebP image";
+  if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '7') return "a PNM image";
+  if (starts("\0\0\0\x0cjP  ", 8) || starts("\xff\x4f\xff\x51", 4)) return "a JPEG 2000 image";
+  if (starts("DICM", 4, 128)) return "a DICOM file";
+  if (starts("#?RADIANCE", 10) || starts("#?RGBE", 6)) return "a Radiance HDR image";
+  if (starts("\x76\x2f\x31\x01", 4)) return "an OpenEXR image";
+  if (starts("GIF8", 4)) return "a GIF image";
+  return "not a PNG or JPEG file";
 }
 
 // A PNG's chunk structure, before libpng sees it, so that damage is named with the chunk and the
@@ -280,43 +297,13 @@ Image ReadImage(const std::string& path) {
   CheckJpeg(path, bytes);
   if (IsPng(bytes)) return DecodePng(path, bytes);
   if (IsJpeg(bytes)) return DecodeJpeg(path, bytes);
-  cv::Mat mat;  // the other formats OpenCV reads (BMP, TIFF, PNM, WebP, ...)
-  try {
-    mat = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    mat.release();
-  }
-  if (mat.empty()) ThrowParse(path, "", "not a decodable image");
-  if (static_cast<double>(mat.total()) > kMaxImagePixels) {
-    ThrowInvalid(path, "image", ToText(mat.cols) + " x " + ToText(mat.rows) + " pixels",
-                 "more than the " + ToText(kMaxImagePixels) + " pixels an image may have");
-  }
-  if (mat.depth() != CV_8U) {
-    cv::Mat converted;
-    double scale = mat.depth() == CV_16U ? 1.0 / 257.0 : 1.0;
-    mat.convertTo(converted, CV_8U, scale);
-    mat = converted;
-  }
-  cv::Mat rgb;
-  switch (mat.channels()) {
-    case 1:
-      rgb = mat;
-      break;
-    case 3:
-      cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB);
-      break;
-    case 4:
-      cv::cvtColor(mat, rgb, cv::COLOR_BGRA2RGB);
-      break;
-    default:
-      ThrowParse(path, "channels", "unsupported channel count " + ToText(mat.channels()));
-  }
-  Image image(rgb.cols, rgb.rows, rgb.channels());
-  for (int v = 0; v < rgb.rows; ++v) {
-    std::memcpy(&image.pixels[static_cast<size_t>(v) * rgb.cols * rgb.channels()], rgb.ptr(v),
-                static_cast<size_t>(rgb.cols) * rgb.channels());
-  }
-  return image;
+  // Other formats are not read: OpenCV's decoders for them (BMP, TIFF, WebP, PNM, JPEG 2000,
+  // DICOM, HDR, ...) print on stderr when a file is damaged ("imdecode_(...): can't read
+  // header", GDCM's and OpenJPEG's own lines; found by fuzz_image) and some write temporary
+  // files, so a damaged one could not be the one-line error.
+  ThrowParse(path, "image format",
+             FormatName(bytes) + ": visgrasp reads PNG and JPEG images " +
+                 "and masks (convert it, e.g. `convert FILE out.png`)");
 }
 
 void WriteImage(const std::string& path, const Image& image) {

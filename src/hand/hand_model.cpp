@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 
 #include <console_bridge/console.h>
+#include <tinyxml2.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Eigenvalues>
@@ -535,6 +536,58 @@ int XmlDepth(const std::string& xml) {
   return deepest;
 }
 
+// urdfdom builds the link tree before it checks it: a joint whose parent is its own child, or a
+// cycle of joints, links the links to each other by shared pointers (child_links), and when
+// urdfdom then gives up (no root link) the model it drops never frees (found by fuzz_urdf:
+// LeakSanitizer). So the joint graph is checked first, on the XML: no link is its own parent,
+// none has two parents, and no chain of parents loops. What is not a joint with a parent and a
+// child link is left to urdfdom, which names it.
+void CheckJointGraph(const std::string& xml, const std::string& source) {
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(xml.data(), xml.size()) != tinyxml2::XML_SUCCESS) return;
+  const tinyxml2::XMLElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) return;
+  struct Parent {
+    std::string link, joint;
+  };
+  std::map<std::string, Parent> parent_of;  // child link -> its parent link and joint
+  for (const tinyxml2::XMLElement* j = robot->FirstChildElement("joint"); j != nullptr;
+       j = j->NextSiblingElement("joint")) {
+    const tinyxml2::XMLElement* p = j->FirstChildElement("parent");
+    const tinyxml2::XMLElement* c = j->FirstChildElement("child");
+    const char* parent = p != nullptr ? p->Attribute("link") : nullptr;
+    const char* child = c != nullptr ? c->Attribute("link") : nullptr;
+    if (parent == nullptr || child == nullptr) continue;
+    const std::string at =
+        std::string("joint ") + (j->Attribute("name") ? j->Attribute("name") : "?");
+    if (std::string(parent) == child)
+      core::ThrowInvalid(source, at + " child", child,
+                         "the joint's parent and child are the same link: a URDF is a tree");
+    if (const auto [it, fresh] = parent_of.emplace(child, Parent{parent, at}); !fresh)
+      core::ThrowInvalid(
+          source, at + " child", child,
+          "the link already has a parent (" + it->second.joint + "): a URDF is a tree");
+  }
+  // One parent each: a cycle is a chain of parents that comes back to a link of its own walk.
+  // Each link is walked once (0 not yet, 1 on the current walk, 2 done).
+  std::map<std::string, int> state;
+  for (const auto& [start, unused] : parent_of) {
+    std::vector<std::string> walk;
+    std::string at = start;
+    while (state[at] == 0) {
+      state[at] = 1;
+      walk.push_back(at);
+      const auto it = parent_of.find(at);
+      if (it == parent_of.end()) break;
+      at = it->second.link;
+      if (state[at] == 1)
+        core::ThrowInvalid(source, parent_of.at(at).joint + " child", at,
+                           "the joints form a cycle: a URDF is a tree");
+    }
+    for (const auto& link : walk) state[link] = 2;
+  }
+}
+
 void CheckLength(const std::string& source, const std::string& field, double v, bool positive) {
   if (!std::isfinite(v) || std::abs(v) > kMaxLength || (positive && !(v > 0)))
     core::ThrowInvalid(source, field, ToText(v),
@@ -714,6 +767,7 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
   if (const int depth = XmlDepth(xml); depth > kMaxXmlDepth)
     core::ThrowInvalid(source, "xml", "nesting depth " + ToText(depth),
                        "elements nested too deep (at most " + ToText(kMaxXmlDepth) + ")");
+  CheckJointGraph(xml, source);
   {
     std::lock_guard<std::mutex> lock(console_mutex);
     CollectingHandler handler;

@@ -81,7 +81,24 @@ TEST(Image, WriteReadRoundTripIsExactForPng) {
 TEST(Image, CorruptFileIsAParseError) {
   const std::string dir = testing::TempDir("image_bad");
   { std::ofstream(dir + "/bad.png") << "not a png"; }
-  VISGRASP_EXPECT_ERROR(ReadImage(dir + "/bad.png"), ErrorKind::kParse, "bad.png");
+  VISGRASP_EXPECT_ERROR(ReadImage(dir + "/bad.png"), ErrorKind::kParse,
+                        "bad.png: image format: not a PNG or JPEG file");
+  // Other formats are refused by name, printing nothing: OpenCV's decoders for them print on
+  // stderr when a file is damaged (found by fuzz_image: BMP, DICOM, JPEG 2000, HDR).
+  cv::Mat m(8, 8, CV_8UC3, cv::Scalar(1, 2, 3));
+  ASSERT_TRUE(cv::imwrite(dir + "/image.bmp", m));
+  std::string bmp;
+  {
+    std::ifstream in(dir + "/image.bmp", std::ios::binary);
+    bmp.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  std::ofstream(dir + "/cut.bmp", std::ios::binary) << bmp.substr(0, 30);
+  for (const char* name : {"/image.bmp", "/cut.bmp"}) {
+    ::testing::internal::CaptureStderr();
+    VISGRASP_EXPECT_ERROR(ReadImage(dir + name), ErrorKind::kParse,
+                          "image format: a BMP image: visgrasp reads PNG and JPEG");
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << name;
+  }
   VISGRASP_EXPECT_ERROR(ReadImage(dir + "/missing.png"), ErrorKind::kIo,
                         "missing.png: no such image file");
 }

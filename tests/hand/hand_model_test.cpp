@@ -239,6 +239,15 @@ TEST(HandModel, NonsenseNumbersAndShapesAreRefused) {
             "link=\"c1\"/><child link=\"c2\"/></joint><joint name=\"b\" type=\"fixed\"><parent "
             "link=\"c2\"/><child link=\"c1\"/></joint></robot>"),
        "the joints form a cycle: a URDF is a tree"},
+      // A joint whose parent is its own child, and a cycle that leaves two root links: urdfdom
+      // gives up on both after linking the links in a loop of shared pointers, which then never
+      // freed (fuzz_urdf: LeakSanitizer); they are refused before urdfdom reads the file.
+      {with("<parent link=\"f0_middle\"/><child link=\"f0_distal\"/>",
+            "<parent link=\"f0_middle\"/><child link=\"f0_middle\"/>"),
+       "joint f0_flexion3 child = f0_middle: the joint's parent and child are the same link"},
+      {with("<parent link=\"f0_knuckle\"/><child link=\"f0_proximal\"/>",
+            "<parent link=\"f0_distal\"/><child link=\"f0_proximal\"/>"),
+       "the joints form a cycle: a URDF is a tree"},
   };
   for (const Case& c : cases) {
     const std::string e = ErrorOf(c.xml);

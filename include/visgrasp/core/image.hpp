@@ -29,10 +29,11 @@ struct Image {
 /// The largest image ReadImage takes: 100 megapixels (a 12-bit 100 MP camera's frame).
 inline constexpr double kMaxImagePixels = 1e8;
 
-/// Reads a PNG/JPEG/... image file (OpenCV's imgcodecs); 1 or 3 channels as stored. A PNG's
-/// chunk structure and CRCs are checked first (a damaged PNG is named, with the chunk and the
-/// byte, and libpng never prints its own lines). Throws core::Error (kIo when missing, kParse
-/// when damaged or undecodable, kInvalidInput beyond kMaxImagePixels).
+/// Reads a PNG or JPEG image or mask (libpng and libjpeg, their messages kept: nothing is
+/// printed); 1 or 3 channels as stored (docs/formats.md, "Images and masks"). A PNG's chunk
+/// structure and CRCs are checked first (a damaged PNG is named, with the chunk and the byte).
+/// Other formats are refused by name. Throws core::Error (kIo when missing, kParse when damaged,
+/// undecodable or another format, kInvalidInput beyond kMaxImagePixels).
 Image ReadImage(const std::string& path);
 /// Writes an image; the format follows the extension (.png recommended). Throws on failure.
 void WriteImage(const std::string& path, const Image& image);
