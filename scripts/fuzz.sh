@@ -40,6 +40,16 @@ run_one() {
   local execs corpus
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$reader.log" | tail -1)
   corpus=$(find "$out/$reader" -type f | wc -l)
+  # The one-line contract: a reader prints nothing itself (its error is the caller's one line).
+  # Lines in the log that are not libFuzzer's (its progress, INFO, stats, the recommended
+  # dictionary) or the sanitizers' (==PID==) were printed by a reader or a library under it.
+  local printed
+  printed=$(awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/ {n++} /^###### End of recommended dictionary/ {skip = 0} END {print n + 0}' "$out/$reader.log")
+  if [[ $rc -eq 0 && $printed -gt 0 ]]; then
+    echo "fuzz $reader: FINDING: $printed lines printed by the reader (one line on stderr is the caller's), e.g.:"
+    awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/' "$out/$reader.log" | head -3 | sed 's/^/  /'
+    return 1
+  fi
   if [[ $rc -eq 0 ]]; then
     echo "fuzz $reader: ${execs:-0} executions in $(sed -n 's/^Done [0-9]* runs in \([0-9]*\) second.*/\1/p' "$out/$reader.log" | tail -1) s (limit $seconds s), corpus $corpus, no finding"
   else
