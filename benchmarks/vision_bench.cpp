@@ -2,7 +2,15 @@
 // n = 13 (target 1 ms), and the visual-hull test the reconstruction calls n_s x n times a step.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
 #include "bench_support.hpp"
+#include "visgrasp/camera/view_set.hpp"
+#include "visgrasp/core/image.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
@@ -25,6 +33,36 @@ static void BM_Silhouettes13Images(benchmark::State& state) {
   state.SetLabel("13 shaded images 640x480, background threshold + open + close + CC + holes");
 }
 BENCHMARK(BM_Silhouettes13Images)->Unit(benchmark::kMillisecond);
+
+// Reading the default scene's 13 images and 13 masks (PNG, as `visgrasp render` writes them):
+// core::ReadImage (libpng directly, issue 20) against OpenCV's reader (imread, then BGR to RGB:
+// what ReadImage did before), in one binary.
+static void BM_ReadImages13(benchmark::State& state) {
+  static const std::vector<std::string> files = [] {
+    const std::string dir =
+        (std::filesystem::temp_directory_path() / "visgrasp_bench_read_images").string();
+    camera::WriteViewSet(dir, DefaultScene());
+    std::vector<std::string> f;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+      if (e.path().extension() == ".png") f.push_back(e.path().string());
+    return f;
+  }();
+  const bool opencv = state.range(0) == 1;
+  for (auto _ : state) {
+    for (const std::string& f : files) {
+      if (opencv) {
+        cv::Mat m = cv::imread(f, cv::IMREAD_UNCHANGED);
+        if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2RGB);
+        benchmark::DoNotOptimize(m.data);
+      } else {
+        benchmark::DoNotOptimize(core::ReadImage(f).pixels.data());
+      }
+    }
+  }
+  state.SetLabel(std::to_string(files.size()) + " PNG files, " +
+                 (opencv ? "OpenCV imread" : "core::ReadImage"));
+}
+BENCHMARK(BM_ReadImages13)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Issue 19: the automatic segmentation (the default for images) of 13 views together.
 static void BM_SegmentAuto13(benchmark::State& state) {
