@@ -220,11 +220,24 @@ void JpegFail(j_common_ptr cinfo) {
   std::longjmp(e->jump, 1);
 }
 
-// libjpeg's warnings are corrupt data it decodes past ("Corrupt JPEG data: premature end of data
-// segment", a bad Huffman code): an error here, but for bytes after the image's end, which some
-// cameras write and which change no pixel.
+// libjpeg's warnings about the entropy-coded data are corrupt data it decodes past ("Corrupt
+// JPEG data: premature end of data segment", a bad Huffman or arithmetic code, a lost restart
+// marker, the file's end inside the scan): errors here. The others change no pixel and some
+// cameras' files carry them: bytes after the image's end, an unknown JFIF revision or Adobe
+// transform code, a damaged ICC profile (the pixels are read as stored), SOS parameters of a
+// non-sequential file.
 void JpegMessage(j_common_ptr cinfo, int level) {
-  if (level < 0 && cinfo->err->msg_code != JWRN_EXTRANEOUS_DATA) JpegFail(cinfo);
+  if (level >= 0) return;  // trace messages
+  switch (cinfo->err->msg_code) {
+    case JWRN_EXTRANEOUS_DATA:
+    case JWRN_JFIF_MAJOR:
+    case JWRN_ADOBE_XFORM:
+    case JWRN_BOGUS_ICC:
+    case JWRN_NOT_SEQUENTIAL:
+      return;
+    default:
+      JpegFail(cinfo);
+  }
 }
 
 void JpegOutput(j_common_ptr) {}

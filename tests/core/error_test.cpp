@@ -187,7 +187,7 @@ TEST(Image, DamagedPngAndJpegFilesAreNamedAndPrintNothing) {
 
 // PNG and JPEG are decoded with libpng and libjpeg directly (so that neither prints): the pixels
 // are those OpenCV's reader gives, for every layout OpenCV writes (grey, colour, alpha, 16 bits,
-// 1 bit; a JPEG in grey and colour). OpenCV's path: IMREAD_UNCHANGED, 16 bits scaled by 1/257,
+// 1 bit; a JPEG in grey and colour, progressive, with restart markers). OpenCV's path: IMREAD_UNCHANGED, 16 bits scaled by 1/257,
 // BGR(A) to RGB.
 TEST(Image, PngAndJpegDecodeToOpenCvsPixels) {
   const std::string dir = testing::TempDir("image_layouts");
@@ -211,7 +211,9 @@ TEST(Image, PngAndJpegDecodeToOpenCvsPixels) {
                             {"rgba8.png", CV_8UC4, {}},
                             {"bilevel.png", CV_8UC1, {cv::IMWRITE_PNG_BILEVEL, 1}},
                             {"grey.jpg", CV_8UC1, {cv::IMWRITE_JPEG_QUALITY, 90}},
-                            {"rgb.jpg", CV_8UC3, {cv::IMWRITE_JPEG_QUALITY, 90}}};
+                            {"rgb.jpg", CV_8UC3, {cv::IMWRITE_JPEG_QUALITY, 90}},
+                            {"progressive.jpg", CV_8UC3, {cv::IMWRITE_JPEG_PROGRESSIVE, 1}},
+                            {"restarts.jpg", CV_8UC3, {cv::IMWRITE_JPEG_RST_INTERVAL, 2}}};
   for (const Layout& l : layouts) {
     cv::Mat m(37, 53, l.type);
     rng.fill(m, cv::RNG::UNIFORM, 0, l.type == CV_16UC1 || l.type == CV_16UC3 ? 65536 : 256);
