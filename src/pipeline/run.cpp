@@ -80,8 +80,9 @@ void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
 void SetReconstructionStatus(RunResult& r) {
   const recon::ReconstructionResult& rec = *r.reconstruction;
   if (rec.status == recon::ReconstructionStatus::kConverged) return;
-  r.status = rec.status == recon::ReconstructionStatus::kCancelled
-                 ? RunStatus::kCancelled
+  r.status = rec.status == recon::ReconstructionStatus::kCancelled ? RunStatus::kCancelled
+             : rec.status == recon::ReconstructionStatus::kDiverged
+                 ? RunStatus::kReconstructionDiverged
                  : RunStatus::kReconstructionNotConverged;
   r.message = std::string("reconstruction ") + recon::ToString(rec.status) + ": " + rec.message;
 }
@@ -219,6 +220,8 @@ const char* ToString(RunStatus status) {
       return "cancelled";
     case RunStatus::kSilhouettesDisagree:
       return "the silhouettes disagree";
+    case RunStatus::kReconstructionDiverged:
+      return "reconstruction diverged";
   }
   return "?";
 }
@@ -233,6 +236,7 @@ int ExitCode(RunStatus status) {
     case RunStatus::kNoTrajectory:
     case RunStatus::kCancelled:
     case RunStatus::kSilhouettesDisagree:
+    case RunStatus::kReconstructionDiverged:
       return 1;
   }
   return 1;
@@ -544,6 +548,12 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   r.hand_name = hand->name;
   r.stage = Stage::kPlan;
   evaluate_reconstruction();
+  if (r.reconstruction->status == recon::ReconstructionStatus::kDiverged) {
+    // What the planner did on the snapshots before is not a grasp of this object.
+    SetReconstructionStatus(r);
+    r.planning.reset();
+    return finish();
+  }
   if (!reconstruction_gate()) return finish();
   if (truth && options.evaluate) {
     const auto t = Clock::now();

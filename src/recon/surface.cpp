@@ -148,6 +148,8 @@ const char* ToString(ReconstructionStatus s) {
       return "step cap reached";
     case ReconstructionStatus::kCancelled:
       return "cancelled";
+    case ReconstructionStatus::kDiverged:
+      return "diverged";
   }
   return "?";
 }
@@ -297,6 +299,7 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
   publish(0, false);
   std::vector<Eigen::Vector3d> force(n);
   int step = 0;
+  double diverged_at = 0;  // m from the centroid, when the surface diverged
   r.status = ReconstructionStatus::kStepCap;
   while (step < o.max_steps) {
     ++step;
@@ -376,14 +379,13 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
         if (!(radius <= max_radius)) max_radius = radius;  // NaN sticks
       }
       if (!(max_radius <= diverged_radius)) {
-        core::ThrowInvalid("", "ReconstructionOptions", "step " + std::to_string(step),
-                           "the surface diverged (a point " + core::ToText(max_radius) +
-                               " m from the centroid, 100 times the preshape's largest "
-                               "semi-axis); " +
-                               (o.reset_velocity_on_crossing
-                                    ? std::string("check mass, stiffness, damping, force and dt")
-                                    : std::string("the paper's equations taken literally "
-                                                  "(--literal) do: docs/reconstruction.md")));
+        // The surface is the last one inside the bound (the previous check's), and it is not
+        // handed to a planner: the final snapshot is never published.
+        r.status = ReconstructionStatus::kDiverged;
+        diverged_at = max_radius;
+        x = checkpoint;
+        std::fill(v.begin(), v.end(), Eigen::Vector3d::Zero());  // the stats: no infinite speed
+        break;
       }
       checkpoint = x;
       r.stats.max_settle_motion = max_motion;
@@ -413,7 +415,8 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
     r.stats.unknown_tests += unknown > 0 ? 1 : 0;
   }
   r.crossings = std::move(crossings);
-  r.surface = *publish(step, true);
+  r.surface = r.status == ReconstructionStatus::kDiverged ? *MakeSnapshot(g, x, c, step, true)
+                                                          : *publish(step, true);
   r.stats.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   switch (r.status) {
@@ -429,6 +432,17 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
       break;
     case ReconstructionStatus::kCancelled:
       r.message = "cancelled at step " + std::to_string(step);
+      break;
+    case ReconstructionStatus::kDiverged:
+      r.message = "the surface diverged at step " + std::to_string(step) + " (a point " +
+                  core::ToText(diverged_at) +
+                  " m from the centroid, 100 times the preshape's largest semi-axis; the "
+                  "surface kept is the one " +
+                  std::to_string(o.settle_steps) + " steps before): " +
+                  (o.reset_velocity_on_crossing
+                       ? std::string("check mass, stiffness, damping, force and dt")
+                       : std::string("the paper's equations taken literally (--literal) do, "
+                                     "docs/reconstruction.md"));
       break;
   }
   return r;

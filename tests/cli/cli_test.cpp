@@ -516,6 +516,33 @@ TEST(Cli, ViewsWithoutATableGiveNullTableClearances) {
   }
 }
 
+// The paper's equations taken literally diverge (docs/reconstruction.md): a valid choice that
+// ends without a grasp, so exit 1 with result.json saying so (it was exit 2, an input error),
+// the surface kept the last one inside the bound, every number in result.json finite.
+TEST(Cli, TheLiteralEquationsDivergeAndTheRunSaysSoWithExitOne) {
+  const std::string dir = testing::TempDir("cli_literal");
+  const Outcome o = RunCli(
+      "run -q --object sphere --num-views 8 --points 500 --literal --hand "
+      "radial3 --out " +
+      dir + "/r");
+  EXPECT_EQ(o.code, 1) << o.out;
+  EXPECT_EQ(Lines(o.out), 1) << o.out;
+  const nlohmann::json r = nlohmann::json::parse(Slurp(dir + "/r/result.json"));
+  EXPECT_EQ(r["status"].get<std::string>().rfind("reconstruction diverged: the surface diverged "
+                                                 "at step ",
+                                                 0),
+            0u)
+      << r["status"];
+  EXPECT_EQ(r["reconstruction"]["status"], "diverged");
+  EXPECT_EQ(r["reconstruction"]["converged"], false);
+  EXPECT_FALSE(r.contains("grasp"));
+  EXPECT_FALSE(r.contains("trajectory"));
+  // The kept surface: within 100 preshape semi-axes of the centroid (about 7.5 m here).
+  const mesh::TriangleMesh kept = mesh::LoadMesh(dir + "/r/reconstruction.ply");
+  ASSERT_FALSE(kept.vertices.empty());
+  for (const auto& x : kept.vertices) ASSERT_LT(x.norm(), 10.0);
+}
+
 TEST(Cli, AnUnreachableGraspExitsOneWithAResultThatSaysWhy) {
   const std::string dir = testing::TempDir("cli_unreachable");
   const Outcome o = RunCli(

@@ -42,6 +42,9 @@ enum class RunStatus {
   /// The consistency gate after the preshape: some view's silhouette is not backed by the
   /// others (a wrong silhouette or a wrong camera); the run stops before the reconstruction.
   kSilhouettesDisagree,
+  /// The elastic surface diverged (recon::ReconstructionStatus::kDiverged: `--literal` does, the
+  /// paper's equations as written); no grasp is planned on it.
+  kReconstructionDiverged,
 };
 const char* ToString(RunStatus status);
 /// The command-line exit code of a status: 0 for a result that holds a grasp (ok, or a stage

@@ -86,7 +86,10 @@ struct ReconstructionOptions {
   void Validate() const;
 };
 
-enum class ReconstructionStatus { kConverged, kStepCap, kCancelled };
+/// kDiverged: a point left 100 times the preshape's largest semi-axis (or is not finite); the
+/// result's surface is the last one within that bound and no final snapshot is published (a
+/// planner reading the buffer sees it closed instead).
+enum class ReconstructionStatus { kConverged, kStepCap, kCancelled, kDiverged };
 const char* ToString(ReconstructionStatus s);
 
 /// What a reader in another thread sees: positions, normals, centre of mass, step counter.
