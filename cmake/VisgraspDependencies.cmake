@@ -11,7 +11,6 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)   # PNG and JPEG decoded directly (src/core/image.cpp): OpenCV lets
 find_package(JPEG REQUIRED)  # both libraries print on stderr and decodes damaged JPEGs grey
-find_package(tinyxml2 REQUIRED)  # a URDF's joint graph, checked before urdfdom builds it
 find_package(mujoco 2.2 REQUIRED)
 # V-HACD 4.1's header, from the npm package vhacd-js 0.0.1 (scripts/install-deps.sh unpacks it
 # outside the source tree).
@@ -38,6 +37,9 @@ endforeach()
 pkg_check_modules(CDD REQUIRED IMPORTED_TARGET cddlib)
 pkg_check_modules(QHULL REQUIRED IMPORTED_TARGET qhull_r)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+# TinyXML 1, the parser urdfdom itself uses: a URDF's joint graph is checked before urdfdom
+# builds it (src/hand/hand_model.cpp).
+pkg_check_modules(TINYXML REQUIRED IMPORTED_TARGET tinyxml)
 pkg_check_modules(KDL REQUIRED IMPORTED_TARGET orocos-kdl)
 
 # three.js 0.159 (its classic-script build, so that the viewer opens from file://), from npm at

@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
   libcdd-dev libqhull-dev zlib1g-dev libpng-dev libjpeg62-turbo-dev
-  liburdfdom-dev libtinyxml2-dev liborocos-kdl-dev
+  liburdfdom-dev libtinyxml-dev liborocos-kdl-dev
   libassimp-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libcgal-dev

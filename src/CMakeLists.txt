@@ -66,7 +66,7 @@ target_link_libraries(visgrasp
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE opencv::core opencv::imgproc opencv::imgcodecs ZLIB::ZLIB PNG::PNG JPEG::JPEG
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
-          assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM tinyxml2::tinyxml2
+          assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM PkgConfig::TINYXML
           PkgConfig::KDL mujoco::mujoco)
 # The shipped data: beside the installed library (share/visgrasp), else the source tree's.
 file(RELATIVE_PATH VISGRASP_LIB_TO_DATA "/${CMAKE_INSTALL_LIBDIR}" "/${CMAKE_INSTALL_DATADIR}/visgrasp")

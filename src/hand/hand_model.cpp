@@ -3,7 +3,7 @@
 #include <dlfcn.h>
 
 #include <console_bridge/console.h>
-#include <tinyxml2.h>
+#include <tinyxml.h>  // TinyXML 1, the parser urdfdom itself uses
 #include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Eigenvalues>
@@ -539,27 +539,29 @@ int XmlDepth(const std::string& xml) {
 // urdfdom builds the link tree before it checks it: a joint whose parent is its own child, or a
 // cycle of joints, links the links to each other by shared pointers (child_links), and when
 // urdfdom then gives up (no root link) the model it drops never frees (found by fuzz_urdf:
-// LeakSanitizer). So the joint graph is checked first, on the XML: no link is its own parent,
-// none has two parents, and no chain of parents loops. What is not a joint with a parent and a
-// child link is left to urdfdom, which names it.
+// LeakSanitizer). So the joint graph is checked first, on the XML as urdfdom's own parser
+// (TinyXML 1, lenient where tinyxml2 is not) reads it: no link is its own parent, none has two
+// parents, and no chain of parents loops. What is not a joint with a parent and a child link is
+// left to urdfdom, which names it.
 void CheckJointGraph(const std::string& xml, const std::string& source) {
-  tinyxml2::XMLDocument doc;
-  if (doc.Parse(xml.data(), xml.size()) != tinyxml2::XML_SUCCESS) return;
-  const tinyxml2::XMLElement* robot = doc.FirstChildElement("robot");
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  if (doc.Error()) return;
+  const TiXmlElement* robot = doc.FirstChildElement("robot");
   if (robot == nullptr) return;
   struct Parent {
     std::string link, joint;
   };
   std::map<std::string, Parent> parent_of;  // child link -> its parent link and joint
-  for (const tinyxml2::XMLElement* j = robot->FirstChildElement("joint"); j != nullptr;
+  for (const TiXmlElement* j = robot->FirstChildElement("joint"); j != nullptr;
        j = j->NextSiblingElement("joint")) {
-    const tinyxml2::XMLElement* p = j->FirstChildElement("parent");
-    const tinyxml2::XMLElement* c = j->FirstChildElement("child");
+    const TiXmlElement* p = j->FirstChildElement("parent");
+    const TiXmlElement* c = j->FirstChildElement("child");
     const char* parent = p != nullptr ? p->Attribute("link") : nullptr;
     const char* child = c != nullptr ? c->Attribute("link") : nullptr;
     if (parent == nullptr || child == nullptr) continue;
-    const std::string at =
-        std::string("joint ") + (j->Attribute("name") ? j->Attribute("name") : "?");
+    const char* name = j->Attribute("name");
+    const std::string at = std::string("joint ") + (name != nullptr ? name : "?");
     if (std::string(parent) == child)
       core::ThrowInvalid(source, at + " child", child,
                          "the joint's parent and child are the same link: a URDF is a tree");
