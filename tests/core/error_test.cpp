@@ -187,8 +187,8 @@ TEST(Image, DamagedPngAndJpegFilesAreNamedAndPrintNothing) {
 
 // PNG and JPEG are decoded with libpng and libjpeg directly (so that neither prints): the pixels
 // are those OpenCV's reader gives, for every layout OpenCV writes (grey, colour, alpha, 16 bits,
-// 1 bit; a JPEG in grey and colour, progressive, with restart markers). OpenCV's path: IMREAD_UNCHANGED, 16 bits scaled by 1/257,
-// BGR(A) to RGB.
+// 1 bit; a JPEG in grey and colour, progressive, with restart markers). OpenCV's path:
+// IMREAD_UNCHANGED, 16 bits scaled by 1/257, BGR(A) to RGB.
 TEST(Image, PngAndJpegDecodeToOpenCvsPixels) {
   const std::string dir = testing::TempDir("image_layouts");
   cv::RNG rng(7);
