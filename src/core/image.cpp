@@ -174,7 +174,9 @@ bool DecodePngInto(PngSource* src, Image* image) {
   const int colour = png_get_color_type(png, info), depth = png_get_bit_depth(png, info);
   if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if ((colour & PNG_COLOR_MASK_COLOR) == 0 && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
-  if (colour & PNG_COLOR_MASK_ALPHA) png_set_strip_alpha(png);
+  // Every alpha channel goes: the file's own, and the one a tRNS chunk gives a palette (its
+  // expansion adds one) or a grey or RGB image.
+  png_set_strip_alpha(png);
   if (depth == 16) png_set_scale_16(png);
   const int passes = png_set_interlace_handling(png);
   png_read_update_info(png, info);

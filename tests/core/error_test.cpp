@@ -231,5 +231,90 @@ TEST(Image, PngAndJpegDecodeToOpenCvsPixels) {
   }
 }
 
+// Palette PNGs (OpenCV does not write them), built chunk by chunk: without and with a tRNS chunk
+// (libpng's palette expansion then adds an alpha channel, which is dropped), interlaced, and a
+// grey image with a tRNS colour key. Each reads as the palette's colours (grey values), as
+// OpenCV's reader gives them for the palette ones.
+TEST(Image, PalettePngsWithTransparencyReadAsTheirColours) {
+  const std::string dir = testing::TempDir("image_palette");
+  auto chunk = [](const std::string& type, const std::string& data) {
+    std::string c;
+    for (int k = 3; k >= 0; --k) c += static_cast<char>((data.size() >> (8 * k)) & 0xff);
+    const std::string body = type + data;
+    c += body;
+    const auto crc = crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(body.data()),
+                           static_cast<uInt>(body.size()));
+    for (int k = 3; k >= 0; --k) c += static_cast<char>((crc >> (8 * k)) & 0xff);
+    return c;
+  };
+  constexpr int kW = 5, kH = 3;
+  const unsigned char palette[4][3] = {{10, 20, 30}, {200, 0, 50}, {0, 255, 0}, {90, 90, 250}};
+  auto index = [](int u, int v) { return (u + 2 * v) % 4; };
+  auto png = [&](int colour, bool trns, bool interlaced) {
+    std::string ihdr;
+    for (int size : {kW, kH})
+      for (int k = 3; k >= 0; --k) ihdr += static_cast<char>((size >> (8 * k)) & 0xff);
+    ihdr += std::string{8, static_cast<char>(colour), 0, 0, static_cast<char>(interlaced)};
+    // Raw rows, filter type 0; an Adam7 image's passes, each its own rows of its own pixels.
+    std::string raw;
+    auto pixel = [&](int u, int v) {
+      return static_cast<char>(colour == 3 ? index(u, v) : 40 * index(u, v));
+    };
+    if (!interlaced) {
+      for (int v = 0; v < kH; ++v) {
+        raw += '\0';
+        for (int u = 0; u < kW; ++u) raw += pixel(u, v);
+      }
+    } else {
+      const int x0[7] = {0, 4, 0, 2, 0, 1, 0}, y0[7] = {0, 0, 4, 0, 2, 0, 1},
+                dx[7] = {8, 8, 4, 4, 2, 2, 1}, dy[7] = {8, 8, 8, 4, 4, 2, 2};
+      for (int p = 0; p < 7; ++p) {
+        if (x0[p] >= kW || y0[p] >= kH) continue;
+        for (int v = y0[p]; v < kH; v += dy[p]) {
+          raw += '\0';
+          for (int u = x0[p]; u < kW; u += dx[p]) raw += pixel(u, v);
+        }
+      }
+    }
+    std::string z(compressBound(static_cast<uLong>(raw.size())), '\0');
+    uLongf zsize = static_cast<uLongf>(z.size());
+    EXPECT_EQ(compress(reinterpret_cast<Bytef*>(z.data()), &zsize,
+                       reinterpret_cast<const Bytef*>(raw.data()), static_cast<uLong>(raw.size())),
+              Z_OK);
+    z.resize(zsize);
+    std::string file = "\x89PNG\r\n\x1a\n" + chunk("IHDR", ihdr);
+    if (colour == 3) file += chunk("PLTE", std::string(reinterpret_cast<const char*>(palette), 12));
+    if (trns)
+      file += chunk("tRNS", colour == 3 ? std::string("\xff\x80\x00\x40", 4)
+                                        : std::string("\x00\x28", 2));  // grey 40: clear
+    return file + chunk("IDAT", z) + chunk("IEND", "");
+  };
+  struct Case {
+    std::string name;
+    int colour;
+    bool trns, interlaced;
+  };
+  for (const Case& c :
+       {Case{"palette.png", 3, false, false}, Case{"palette_trns.png", 3, true, false},
+        Case{"palette_trns_adam7.png", 3, true, true}, Case{"grey_trns.png", 0, true, false}}) {
+    const std::string file = dir + "/" + c.name;
+    std::ofstream(file, std::ios::binary) << png(c.colour, c.trns, c.interlaced);
+    const Image got = ReadImage(file);
+    ASSERT_EQ(got.width, kW) << c.name;
+    ASSERT_EQ(got.height, kH) << c.name;
+    ASSERT_EQ(got.channels, c.colour == 3 ? 3 : 1) << c.name;
+    for (int v = 0; v < kH; ++v)
+      for (int u = 0; u < kW; ++u)
+        for (int k = 0; k < got.channels; ++k)
+          EXPECT_EQ(got.at(u, v, k), c.colour == 3 ? palette[index(u, v)][k] : 40 * index(u, v))
+              << c.name << " at " << u << ", " << v;
+    if (c.colour == 3) {  // OpenCV's reader: the same colours (BGR or BGRA)
+      cv::Mat m = cv::imread(file, cv::IMREAD_UNCHANGED);
+      ASSERT_FALSE(m.empty()) << c.name;
+      EXPECT_EQ(m.at<uchar>(1, 0 * m.channels() + 2), palette[index(0, 1)][0]) << c.name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace visgrasp::core
