@@ -54,6 +54,15 @@ std::string FormatName(const std::vector<unsigned char>& b) {
   return "not a PNG or JPEG file";
 }
 
+// At most kMaxImagePixels, for every format.
+void CheckPixelCount(const std::string& path, const std::string& field, std::uint32_t w,
+                     std::uint32_t h) {
+  if (static_cast<double>(w) * h > kMaxImagePixels) {
+    ThrowInvalid(path, field, ToText(w) + " x " + ToText(h) + " pixels",
+                 "more than the " + ToText(kMaxImagePixels) + " pixels an image may have");
+  }
+}
+
 // A PNG's chunk structure, before libpng sees it, so that damage is named with the chunk and the
 // byte: the signature, each chunk's length and CRC, IHDR first with a valid header and a size
 // within kMaxImagePixels, an IDAT, and IEND. (Damage inside the IDAT's zlib stream under intact
@@ -95,10 +104,7 @@ void CheckPng(const std::string& path, const std::vector<unsigned char>& b) {
           ((colour == 2 || colour == 4 || colour == 6) && (depth == 8 || depth == 16));
       if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu)
         ThrowParse(path, "PNG IHDR", ToText(w) + " x " + ToText(h) + " pixels: not an image size");
-      if (static_cast<double>(w) * h > kMaxImagePixels) {
-        ThrowInvalid(path, "PNG IHDR", ToText(w) + " x " + ToText(h) + " pixels",
-                     "more than the " + ToText(kMaxImagePixels) + " pixels an image may have");
-      }
+      CheckPixelCount(path, "PNG IHDR", w, h);
       if (!valid_depth || body[10] != 0 || body[11] != 0 || body[12] > 1) {
         ThrowParse(path, "PNG IHDR",
                    "bit depth " + ToText(depth) + ", colour type " + ToText(colour) +
@@ -213,7 +219,8 @@ struct JpegErrors {
   jpeg_error_mgr manager;  // first: libjpeg hands this struct's address back as cinfo->err
   std::jmp_buf jump;
   char message[JMSG_LENGTH_MAX];
-  bool refused;  // message is why the JPEG is refused, not libjpeg's reason for damage
+  bool refused;              // message is why the JPEG is refused, not libjpeg's reason for damage
+  JDIMENSION width, height;  // the header's size, when refused for it (message empty)
 };
 
 void JpegFail(j_common_ptr cinfo) {
@@ -266,9 +273,7 @@ bool DecodeJpegInto(const std::vector<unsigned char>& b, JpegErrors* e, Image* i
   }
   cinfo.out_color_space = cinfo.num_components == 1 ? JCS_GRAYSCALE : JCS_RGB;
   if (static_cast<double>(cinfo.image_width) * cinfo.image_height > kMaxImagePixels) {
-    std::snprintf(e->message, sizeof e->message,
-                  "%u x %u pixels: more than the %.0e an image may have", cinfo.image_width,
-                  cinfo.image_height, kMaxImagePixels);
+    e->width = cinfo.image_width, e->height = cinfo.image_height;
     e->refused = true;
     jpeg_destroy_decompress(&cinfo);
     return false;
@@ -290,6 +295,7 @@ Image DecodeJpeg(const std::string& path, const std::vector<unsigned char>& b) {
   JpegErrors e{};
   Image image;
   if (!DecodeJpegInto(b, &e, &image)) {
+    if (e.refused && e.message[0] == 0) CheckPixelCount(path, "JPEG", e.width, e.height);
     if (e.refused) ThrowInvalid(path, "JPEG", e.message, "not an image this reader takes");
     ThrowParse(path, "JPEG", std::string("damaged image data (libjpeg: ") + e.message + ")");
   }
