@@ -32,8 +32,11 @@ void PrintReconstruct(const pipeline::RunResult& r) {
               rec.stats.steps, rec.surface.positions.size(), r.timing.reconstruction_ms);
   if (r.reconstruction_accuracy) {
     const auto& a = *r.reconstruction_accuracy;
-    std::printf("  image-consistent %.1f %% of points; dense visual hull %.3f mm mean (%.2f px)",
-                100 * a.consistent_fraction, a.to_hull_mean_mm, a.to_hull_mean_px);
+    std::printf("  image-consistent %.1f %% of points", 100 * a.consistent_fraction);
+    if (a.hull_voxels > 0) {  // not carved with --no-dense-hull
+      std::printf("; dense visual hull %.3f mm mean (%.2f px)", a.to_hull_mean_mm,
+                  a.to_hull_mean_px);
+    }
     if (a.truth_known)
       std::printf("; true surface %.2f mm mean, %.2f mm max", a.to_truth_mean_mm,
                   a.to_truth_max_mm);
@@ -67,7 +70,8 @@ void PrintPlan(const pipeline::RunResult& r) {
       std::snprintf(palm, sizeof palm, "palm %.1f mm", 1e3 * h.min_palm_distance_m);
     char object[96] = "clear of the object at the approach";
     if (h.object_penetration_m > 0) {
-      std::snprintf(object, sizeof object, "%s %.1f mm inside the object at the approach",
+      // %.2g: a few hundredths of a millimetre are not "0.0 mm" (the check is > 0).
+      std::snprintf(object, sizeof object, "%s %.2g mm inside the object at the approach",
                     h.object_penetration_part.c_str(), 1e3 * h.object_penetration_m);
     }
     std::printf(

@@ -263,11 +263,14 @@ double InverseConditionNumber(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J)
     es.computeDirect(A, Eigen::EigenvaluesOnly);
     lo = es.eigenvalues()[0];
     hi = es.eigenvalues()[2];
+  } else if (J.cols() == 2) {
+    // The 2 x 2 Gram matrix [a b; b c]: eigenvalues (a + c)/2 -+ sqrt(((a - c)/2)^2 + b^2).
+    const double a = J.col(0).squaredNorm(), b = J.col(0).dot(J.col(1)), c = J.col(1).squaredNorm();
+    const double mean = 0.5 * (a + c), radius = std::hypot(0.5 * (a - c), b);
+    lo = mean - radius;
+    hi = mean + radius;
   } else {
-    const Eigen::MatrixXd A = J.transpose() * J;
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A, Eigen::EigenvaluesOnly);
-    lo = es.eigenvalues()[0];
-    hi = es.eigenvalues()[es.eigenvalues().size() - 1];
+    lo = hi = J.col(0).squaredNorm();
   }
   if (!(hi > 0)) return 0;
   return std::sqrt(std::max(lo, 0.0) / hi);

@@ -190,24 +190,64 @@ void CheckPly(const std::string& path, const std::vector<char>& data) {
 
   if (format == "ascii") {
     RejectNul(path, data, pos);
-    // Each row: one token per scalar, a length and that many entries per list.
-    std::istringstream in(std::string(data.begin() + static_cast<long>(pos), data.end()));
-    std::string tok;
+    // One row per line, as assimp reads them (it takes a line per row and ignores what is left
+    // on it): a row that needs more values than its line holds, a line with values left over,
+    // or a blank line among the rows (assimp skips one, and reads two, or a line of spaces, as
+    // a row) would make the two parsers read different rows. Read token by token across lines,
+    // such files passed here: one sent assimp's PLY loader down a path that leaks its mesh
+    // (found by fuzz_mesh), two blank lines made it read a face of no corners and abort on its
+    // triangulation's assert.
+    size_t at = pos;
+    long long line_no = static_cast<long long>(lines.size()) + 1;  // end_header's line
+    std::vector<std::string> tokens;
+    auto next_row = [&](const PlyElement& e, long long row) {
+      if (at < data.size()) {
+        const size_t nl =
+            std::find(data.begin() + static_cast<long>(at), data.end(), '\n') - data.begin();
+        tokens.clear();
+        for (size_t i = at; i < nl;) {  // whitespace-separated tokens of the line
+          while (i < nl && std::isspace(static_cast<unsigned char>(data[i]))) ++i;
+          const size_t start = i;
+          while (i < nl && !std::isspace(static_cast<unsigned char>(data[i]))) ++i;
+          if (i > start) tokens.emplace_back(data.data() + start, i - start);
+        }
+        at = nl + 1;
+        ++line_no;
+        if (!tokens.empty()) return true;
+        core::ThrowInvalid(path, "line " + core::ToText(line_no), "a blank line",
+                           e.name + " row " + core::ToText(row) +
+                               " expected there (one row per line, no blank lines)");
+      }
+      return false;
+    };
     for (const PlyElement& e : elements) {
       for (long long row = 0; row < e.count; ++row) {
+        if (!next_row(e, row)) ThrowDataEnd(path, e, row);
+        const std::string where =
+            e.name + " row " + core::ToText(row) + " (line " + core::ToText(line_no) + ")";
+        size_t k = 0;
+        auto take = [&]() -> const std::string& {
+          if (k >= tokens.size())
+            core::ThrowInvalid(path, where, core::ToText(tokens.size()) + " values",
+                               "too few for the element's properties (one row per line)");
+          return tokens[k++];
+        };
         for (const PlyProperty& p : e.properties) {
           long long entries = 1;
           if (p.count_size > 0) {
-            if (!(in >> tok)) ThrowDataEnd(path, e, row);
-            entries = ParseCount(path, e.name + " " + p.name + " length", tok);
+            entries = ParseCount(path, e.name + " " + p.name + " length", take());
             if (e.name == "face") RequireCorners(path, "face " + core::ToText(row), entries);
           }
-          for (long long k = 0; k < entries; ++k) {
-            if (!(in >> tok)) ThrowDataEnd(path, e, row);
+          for (long long j = 0; j < entries; ++j) {
+            const std::string& tok = take();
             if (!IsNumber(tok))
               core::ThrowInvalid(path, e.name + " " + p.name, tok, "is not a number");
           }
         }
+        if (k < tokens.size())
+          core::ThrowInvalid(path, where, core::ToText(tokens.size()) + " values",
+                             "more than the element's properties take (" + core::ToText(k) +
+                                 "; one row per line)");
       }
     }
     return;

@@ -286,9 +286,21 @@ TEST(Cli, ReconstructWritesTheSurfaceSnapshotsAndResult) {
   EXPECT_NE(json.find("\"stage\": \"reconstruct\""), std::string::npos);
   EXPECT_NE(json.find("\"converged\": true"), std::string::npos);
   EXPECT_NE(json.find("\"consistent_fraction\""), std::string::npos);
+  EXPECT_NE(json.find("\"dense_hull\""), std::string::npos);
+  EXPECT_NE(o.out.find("dense visual hull"), std::string::npos) << o.out;
   const mesh::TriangleMesh surface = mesh::LoadMesh(dir + "/reconstruction.ply");
   EXPECT_EQ(surface.vertices.size(), 22u * 22u + 2u);
   EXPECT_EQ(mesh::CountBoundaryOrNonManifoldEdges(surface), 0u);
+  // Without the dense hull there is no figure for it, neither in result.json nor printed (it
+  // once printed "dense visual hull 0.000 mm").
+  const Outcome bare = RunCli(
+      "reconstruct --object sphere --num-views 8 --points 500 "
+      "--no-dense-hull --out " +
+      dir + "/bare");
+  ASSERT_EQ(bare.code, 0) << bare.out;
+  EXPECT_EQ(bare.out.find("dense visual hull"), std::string::npos) << bare.out;
+  EXPECT_EQ(Slurp(dir + "/bare/result.json").find("\"dense_hull\""), std::string::npos);
+  EXPECT_NE(bare.out.find("image-consistent"), std::string::npos) << bare.out;
 }
 
 TEST(Cli, ReconstructStepCapIsReportedAndBadParametersExitTwo) {

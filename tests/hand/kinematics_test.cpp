@@ -130,6 +130,23 @@ TEST(Kinematics, MarginsAndSingularity) {
   EXPECT_GT(InverseConditionNumber(d.J), 0.05);
 }
 
+TEST(Kinematics, InverseConditionNumberOfFingersWithOneOrTwoJointsIsTheSvdsRatio) {
+  // Fingers with fewer joints than 3 have rank <= 2: the ratio is of their own singular values.
+  Eigen::Matrix<double, 3, Eigen::Dynamic> J(3, 2);
+  J << 0.03, -0.01, 0.02, 0.05, -0.04, 0.005;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+  EXPECT_NEAR(InverseConditionNumber(J), svd.singularValues()[1] / svd.singularValues()[0], 1e-12);
+  // Two parallel columns: singular, to the square root of machine epsilon.
+  J.col(1) = -2 * J.col(0);
+  EXPECT_LT(InverseConditionNumber(J), 1e-7);
+  // One column is always perfectly conditioned; a zero column is singular.
+  Eigen::Matrix<double, 3, Eigen::Dynamic> one(3, 1);
+  one << 0.01, 0.02, -0.03;
+  EXPECT_DOUBLE_EQ(InverseConditionNumber(one), 1.0);
+  one.setZero();
+  EXPECT_EQ(InverseConditionNumber(one), 0.0);
+}
+
 TEST(Kinematics, SegmentAndCollisionDistances) {
   EXPECT_NEAR(SegmentDistance({0, 0, 0}, {1, 0, 0}, {0.5, 1, 0}, {0.5, 2, 0}), 1.0, 1e-15);
   EXPECT_NEAR(SegmentDistance({0, 0, 0}, {1, 0, 0}, {2, 0, 1}, {3, 0, 1}), std::sqrt(2.0), 1e-15);

@@ -123,6 +123,33 @@ TEST(Mesh, MalformedPlyOffAndObjFilesAreClearErrors) {
   VISGRASP_EXPECT_THROW_MESSAGE(
       LoadMesh(write("short.ply", "ply\nformat ascii 1.0\n" + tri_header + "end_header\n0 0 0\n")),
       "short.ply: element vertex = 3: declared, but the data end after 1 rows");
+  // One row per line, as assimp reads them: a value left over or one missing on a row's line
+  // (read across lines, the first kind made assimp's PLY loader leak; found by fuzz_mesh).
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("extra.ply", "ply\nformat ascii 1.0\n" + tri_header +
+                                      "end_header\n0 0 0 7\n1 0 0\n0 1 0\n3 0 1 2\n")),
+      "extra.ply: vertex row 0 (line 10) = 4 values: more than the element's properties take (3;");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("split.ply", "ply\nformat ascii 1.0\n" + tri_header +
+                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n2\n")),
+      "split.ply: face row 0 (line 13) = 3 values: too few for the element's properties");
+  // A blank line among the rows: assimp skips one, but reads two, or a line of spaces, as a
+  // row (two made it read a face of no corners and abort on its triangulation's assert).
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("blank.ply", "ply\nformat ascii 1.0\n" + tri_header +
+                                      "end_header\n0 0 0\n1 0 0\n\n\n0 1 0\n3 0 1 2\n")),
+      "blank.ply: line 12 = a blank line: vertex row 2 expected there (one row per line, no "
+      "blank lines)");
+  VISGRASP_EXPECT_THROW_MESSAGE(
+      LoadMesh(write("spaces.ply", "ply\nformat ascii 1.0\n" + tri_header +
+                                       "end_header\n0 0 0\n1 0 0\n0 1 0\n \t\n3 0 1 2\n")),
+      "spaces.ply: line 13 = a blank line: face row 0 expected there");
+  // CRLF line ends, and blank lines after the last row, are fine.
+  EXPECT_EQ(LoadMesh(write("crlf.ply", "ply\r\nformat ascii 1.0\r\n" + tri_header +
+                                           "end_header\r\n0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 "
+                                           "2\r\n\n\n"))
+                .triangles.size(),
+            1u);
   VISGRASP_EXPECT_THROW_MESSAGE(
       LoadMesh(write("huge.ply", "ply\nformat ascii 1.0\nelement vertex 1e12\nend_header\n")),
       "huge.ply: element vertex = 1e12: must be a whole number");
