@@ -54,12 +54,18 @@ build/sanitize/CMakeCache.txt: | deps
 # browser's own test of the viewer page (Viewer.HeadlessChromium: JavaScript; the page's writer
 # runs in Cli.View*), and Planning.SphereAndEllipsoidWithBothRadialHands, whose 1-degree
 # equilateral bound the ellipsoid with radial3 misses under clang by 0.17 degrees (the compiler's
-# arithmetic; release and GCC's builds pass it).
+# arithmetic; release and GCC's builds pass it). And three accuracy checks whose code paths
+# other tests run under the sanitizers (45-60 s each there, to keep CI under 45 minutes): the
+# default scene's grasp on the true bear (Run.TheDefaultScenesGraspHoldsTheTrueBear; the same
+# scene end to end is Cli.DemoWritesThirteenImagesMasksAndViewsYaml), the paper's teddy and
+# bottle experiments (Planning.TeddyAndBottleForBothCentreOfMassWeights) and the teddy's
+# consistency above 0.98 (Gate.AGoodReconstructionPassesTheSecondGate; the gate's other tests
+# run).
 sanitize: deps build/sanitize/CMakeCache.txt
 	@cmake --build build/sanitize -j $(JOBS)
 	@cd build/sanitize && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) \
-	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe|Reconstruction\.Every|Preshape\.EllipsoidWrapsEvery|Objects\.EveryProcedural|Cli\.AnUnreachableGrasp|Planning\.AHandThatCannotReach|Viewer\.HeadlessChromium|Planning\.SphereAndEllipsoidWithBothRadialHands'
+	  -E 'SegmentationSuite\.|Gate\.TheMiddleburyDino|Gate\.ABackdrop|Silhouette\.MiddleburyDinoWithItsRecipe|Reconstruction\.Every|Preshape\.EllipsoidWrapsEvery|Objects\.EveryProcedural|Cli\.AnUnreachableGrasp|Planning\.AHandThatCannotReach|Viewer\.HeadlessChromium|Planning\.SphereAndEllipsoidWithBothRadialHands|Run\.TheDefaultScenesGraspHoldsTheTrueBear|Planning\.TeddyAndBottleForBothCentreOfMassWeights|Gate\.AGoodReconstructionPassesTheSecondGate'
 
 # The readers' fuzzers (docs/fuzzing.md): each runs FUZZ_SECONDS from its seeds (tests/fuzz/seeds)
 # and the corpus it grew before (build/sanitize/fuzz/READER), FUZZ_JOBS at a time; a finding is

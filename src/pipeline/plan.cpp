@@ -140,6 +140,12 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction_wait_ms = buffer.WaitMs();
     out.reconstruction_ms = out.reconstruction.stats.time_ms - out.reconstruction_wait_ms;
   }
+  // A surface that flew apart is not the object: the hand check and the global search on it
+  // would be thrown away (Run() reports no grasp and drops the planning).
+  if (out.reconstruction.status == recon::ReconstructionStatus::kDiverged) {
+    out.wall_ms = Ms(t0, std::chrono::steady_clock::now());
+    return out;
+  }
   // The final surface's distance queries: the hand check tests the hand against it.
   std::unique_ptr<mesh::MeshDistance> final_distance;
   if (final_surface && hand) {

@@ -534,8 +534,11 @@ TEST(Cli, ViewsWithoutATableGiveNullTableClearances) {
 TEST(Cli, TheLiteralEquationsDivergeAndTheRunSaysSoWithExitOne) {
   const std::string dir = testing::TempDir("cli_literal");
   const Outcome o = RunCli(
-      "run -q --object sphere --num-views 8 --points 500 --literal --hand "
-      "radial3 --out " +
+      // One planner iteration per snapshot and no dense hull: the planner, which takes every
+      // snapshot of the surface flying apart, and the hull are most of this run's time (3.0 ->
+      // 1.7 s in release, more under the sanitizers); the reconstruction does not depend on them.
+      "run -q --object sphere --num-views 8 --points 500 --literal --hand radial3 "
+      "--snapshot-iterations 1 --no-dense-hull --out " +
       dir + "/r");
   EXPECT_EQ(o.code, 1) << o.out;
   EXPECT_EQ(Lines(o.out), 1) << o.out;

@@ -112,7 +112,10 @@ struct PlanningResult {
 /// \brief Runs the reconstruction from the preshape and the planner from its initial grasp.
 /// In parallel mode the planner follows the newest snapshot until the reconstruction has
 /// finished and it has converged on the final surface. `hand` (may be null: floating contacts
-/// only) adds its kinematic barrier; it is read only and must outlive the call.
+/// only) adds its kinematic barrier; it is read only and must outlive the call. When the
+/// reconstruction diverged (recon::ReconstructionStatus::kDiverged) planning stops with it:
+/// no hand check, no global search and no attempts (a surface that flew apart is not the
+/// object; `status` is the planner's on the last snapshot it took).
 PlanningResult ReconstructAndPlan(const recon::PreshapeResult& preshape,
                                   const vision::SilhouetteLookup& hull,
                                   const std::optional<Eigen::Vector4d>& support_plane,
