@@ -3,13 +3,16 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <string>
 #include <unordered_map>
 
 #include "internal/mesh_precheck.hpp"
@@ -52,6 +55,36 @@ struct Vec3Hash {
     return h;
   }
 };
+// What assimp may open besides the mesh file. A file names others (an OBJ's `mtllib`, a glTF's
+// buffers): assimp opened whatever they named, a directory or a device too, and on a directory
+// its OBJ loader threw and leaked the stream (found by fuzz_mesh); /dev/zero would never end.
+// So only regular files are opened, and never an OBJ's material library: visgrasp drops
+// materials, and without one assimp gives the OBJ its default material.
+class RegularFilesOnly : public Assimp::DefaultIOSystem {
+ public:
+  explicit RegularFilesOnly(std::string mesh) : mesh_(std::move(mesh)) {}
+  bool Exists(const char* file) const override {
+    return Allowed(file) && Assimp::DefaultIOSystem::Exists(file);
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (!Allowed(file) || std::string(mode).find_first_of("wa+") != std::string::npos)
+      return nullptr;
+    return Assimp::DefaultIOSystem::Open(file, mode);
+  }
+
+ private:
+  bool Allowed(const char* file) const {
+    if (file == nullptr) return false;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) return false;
+    if (file == mesh_) return true;
+    std::string ext = std::filesystem::path(file).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return ext != ".mtl";
+  }
+  std::string mesh_;
+};
+
 struct Vec3Eq {
   bool operator()(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const { return a == b; }
 };
@@ -63,6 +96,7 @@ TriangleMesh LoadMesh(const std::string& path) {
   if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such mesh file");
   detail::PrecheckMeshFile(path);  // assimp trusts declared counts: loops, asserts, overreads
   Assimp::Importer importer;
+  importer.SetIOHandler(new RegularFilesOnly(path));  // the importer owns it
   // Normals and UVs are dropped before joining so that vertices differing only there merge.
   importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS | aiComponent_TEXCOORDS |
                                                           aiComponent_COLORS |

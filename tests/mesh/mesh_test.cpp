@@ -178,6 +178,16 @@ TEST(Mesh, MalformedPlyOffAndObjFilesAreClearErrors) {
   VISGRASP_EXPECT_THROW_MESSAGE(
       LoadMesh(write("comma.obj", "v 0,5 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")),
       "comma.obj: line 1 = 0,5: is not a number");
+  // An OBJ's material library is never opened (visgrasp drops materials): one naming a folder
+  // was "File read error" and leaked assimp's stream (found by fuzz_mesh); a missing one, a
+  // device or a real one next to the mesh change nothing.
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  write("real.mtl", "newmtl m\nKd 1 0 0\n");
+  for (const char* lib : {"./", "/", "/dev/zero", "missing.mtl", "real.mtl"})
+    EXPECT_EQ(LoadMesh(write("lib.obj", std::string("mtllib ") + lib + "\nusemtl m\n" + tri))
+                  .triangles.size(),
+              1u)
+        << lib;
   VISGRASP_EXPECT_THROW_MESSAGE(
       LoadMesh(write("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")),
       "index.obj: line 4 = 7: must name one of the 3 vertices");
