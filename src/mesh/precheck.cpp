@@ -369,8 +369,21 @@ void CheckObj(const std::string& path, std::vector<char> data) {
         q = stop;
       }
       ++vertices;
-    } else if (p + 1 < eol && p[0] == 'f' && blank(p[1])) {
+    } else if (p < eol && (p[0] == 'f' || p[0] == 'l' || p[0] == 'p')) {
+      // Assimp takes every line that begins with f, l or p for a face, a polyline or points,
+      // whatever follows the letter ("fo", "f(", "property"): a line it reads so, with an index
+      // naming no vertex, made it throw after it had built a mesh, which then leaked (found by
+      // fuzz_mesh). So such a line must be one of the three statements, checked as a face.
+      const char kind = p[0];
       const char* q = p + 1;
+      if (!token_end(q)) {
+        const char* t = q;
+        while (t < eol && !blank(*t)) ++t;
+        core::ThrowParse(path, "line " + core::ToText(line),
+                         "'" + std::string(p, t) +
+                             "': not an OBJ statement, and assimp would read it as a face, a "
+                             "line or points (f, l, p)");
+      }
       int corners = 0;
       while (true) {
         while (q < eol && blank(*q)) ++q;
@@ -388,7 +401,12 @@ void CheckObj(const std::string& path, std::vector<char> data) {
         q = stop;
         while (q < eol && !blank(*q)) ++q;  // the /texture/normal parts
       }
-      RequireCorners(path, "line " + core::ToText(line), corners);
+      if (kind == 'f') {
+        RequireCorners(path, "line " + core::ToText(line), corners);
+      } else if (corners < (kind == 'l' ? 2 : 1)) {
+        core::ThrowInvalid(path, "line " + core::ToText(line), core::ToText(corners) + " vertices",
+                           kind == 'l' ? "a line needs at least 2" : "points need at least 1");
+      }
     }
     p = eol + 1;
   }

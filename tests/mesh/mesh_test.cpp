@@ -188,6 +188,16 @@ TEST(Mesh, MalformedPlyOffAndObjFilesAreClearErrors) {
                   .triangles.size(),
               1u)
         << lib;
+  // Assimp reads every line that begins with f, l or p as a face, a line or points: an index
+  // on one naming no vertex made it throw after building a mesh, which leaked (fuzz_mesh).
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("fo.obj", tri + "fo 1 2 44\n")),
+                                "fo.obj: line 5: 'fo': not an OBJ statement, and assimp would "
+                                "read it as a face, a line or points (f, l, p)");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("points.obj", tri + "o b\np 9\n")),
+                                "points.obj: line 6 = 9: must name one of the 3 vertices");
+  VISGRASP_EXPECT_THROW_MESSAGE(LoadMesh(write("line.obj", tri + "o b\nl 1\n")),
+                                "line.obj: line 6 = 1 vertices: a line needs at least 2");
+  EXPECT_EQ(LoadMesh(write("lines.obj", tri + "l 1 2 3\np 1\n")).triangles.size(), 1u);
   VISGRASP_EXPECT_THROW_MESSAGE(
       LoadMesh(write("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")),
       "index.obj: line 4 = 7: must name one of the 3 vertices");
