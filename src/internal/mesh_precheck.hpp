@@ -12,4 +12,7 @@ namespace visgrasp::mesh::detail {
 /// Other formats pass unchecked.
 void PrecheckMeshFile(const std::string& path);
 
+/// The file's extension in lower case, with its dot (".ply"; "" without one).
+std::string LowerExtension(const std::string& path);
+
 }  // namespace visgrasp::mesh::detail

@@ -6,7 +6,6 @@
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <bit>
-#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -78,9 +77,7 @@ class RegularFilesOnly : public Assimp::DefaultIOSystem {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(file, ec)) return false;
     if (file == mesh_) return true;
-    std::string ext = std::filesystem::path(file).extension().string();
-    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return ext != ".mtl";
+    return detail::LowerExtension(file) != ".mtl";
   }
   std::string mesh_;
 };

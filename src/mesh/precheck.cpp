@@ -26,11 +26,6 @@ namespace {
 constexpr long long kMaxCount = 50'000'000;  // elements of one kind, or list entries
 constexpr size_t kMaxHeaderBytes = 64 * 1024;
 
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 std::vector<char> ReadAll(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) core::ThrowIo(path, "cannot open mesh file");
@@ -419,13 +414,19 @@ void CheckObj(const std::string& path, std::vector<char> data) {
 
 }  // namespace
 
+std::string LowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
 void PrecheckMeshFile(const std::string& path) {
   const std::vector<char> data = ReadAll(path);
   auto starts = [&](const char* magic) {
     const size_t n = std::strlen(magic);
     return data.size() >= n && std::memcmp(data.data(), magic, n) == 0;
   };
-  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  const std::string ext = LowerExtension(path);
   if (starts("ply\n") || starts("ply\r\n")) {
     CheckPly(path, data);
   } else if (ext == ".ply") {
