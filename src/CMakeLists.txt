@@ -5,7 +5,7 @@ add_library(visgrasp SHARED
   camera/camera.cpp
   camera/view_set.cpp
   mesh/mesh.cpp
-  mesh/precheck.cpp
+  mesh/readers.cpp
   mesh/implicit.cpp
   mesh/distance.cpp
   scene/objects.cpp
@@ -77,7 +77,7 @@ target_compile_definitions(visgrasp PRIVATE VISGRASP_DEFAULT_DATA_DIR="${PROJECT
 # (the rest of the library only the sanitizers, so the test suite runs at their speed).
 if(VISGRASP_FUZZ)
   set_property(SOURCE core/image.cpp camera/camera.cpp camera/view_set.cpp mesh/mesh.cpp
-    mesh/precheck.cpp hand/hand_model.cpp pipeline/config.cpp traj/ros.cpp
+    mesh/readers.cpp hand/hand_model.cpp pipeline/config.cpp traj/ros.cpp
     APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
 # CGAL's headers are heavy and warn under -Wpedantic: keep the one file that needs them quiet.

@@ -27,7 +27,8 @@ set(VISGRASP_TESTS
   pipeline/gate_test.cpp
 )
 add_executable(visgrasp_tests ${VISGRASP_TESTS} test_main.cpp)
-target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# ${PROJECT_SOURCE_DIR}/src: the mesh tests compare visgrasp's readers with assimp's (internal/).
+target_include_directories(visgrasp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(visgrasp_tests PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(visgrasp_tests PRIVATE
   VISGRASP_SHARED_DATA="${VISGRASP_SHARED_DATA}"

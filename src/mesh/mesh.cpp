@@ -14,7 +14,7 @@
 #include <string>
 #include <unordered_map>
 
-#include "internal/mesh_precheck.hpp"
+#include "internal/mesh_readers.hpp"
 #include "visgrasp/core/error.hpp"
 
 namespace visgrasp::mesh {
@@ -88,10 +88,8 @@ struct Vec3Eq {
 
 }  // namespace
 
-TriangleMesh LoadMesh(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such mesh file");
-  detail::PrecheckMeshFile(path);  // assimp trusts declared counts: loops, asserts, overreads
+namespace detail {
+TriangleMesh LoadWithAssimp(const std::string& path) {
   Assimp::Importer importer;
   importer.SetIOHandler(new RegularFilesOnly(path));  // the importer owns it
   // Normals and UVs are dropped before joining so that vertices differing only there merge.
@@ -108,6 +106,15 @@ TriangleMesh LoadMesh(const std::string& path) {
   }
   TriangleMesh mesh;
   CollectNode(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+  return mesh;
+}
+}  // namespace detail
+
+TriangleMesh LoadMesh(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) core::ThrowIo(path, "no such mesh file");
+  TriangleMesh mesh;
+  if (!detail::ReadOwnFormat(path, mesh)) mesh = detail::LoadWithAssimp(path);
   for (const auto& v : mesh.vertices) {
     if (!v.allFinite()) core::ThrowParse(path, "vertices", "non-finite coordinate");
   }

@@ -1,5 +1,6 @@
-// Triangle meshes: loading (OBJ/PLY/STL/OFF through assimp), binary PLY and OBJ writing, and the
-// solid properties the pipeline and the evaluation need (volume, centre of mass, bounding box).
+// Triangle meshes: loading (OBJ, PLY, STL and OFF by visgrasp's own readers, other formats
+// through assimp), binary PLY and OBJ writing, and the solid properties the pipeline and the
+// evaluation need (volume, centre of mass, bounding box).
 #pragma once
 
 #include <Eigen/Core>
@@ -30,8 +31,9 @@ struct Box {
   Eigen::Vector3d Centre() const { return 0.5 * (min + max); }
 };
 
-/// \brief Loads OBJ, PLY, STL or OFF (anything assimp reads), all parts merged into one mesh,
-/// triangulated, with vertices at identical positions merged and degenerate triangles dropped.
+/// \brief Loads OBJ, PLY, STL or OFF (read by visgrasp, in double precision) or any other
+/// format assimp reads, all parts merged into one mesh, triangulated, only the vertices the
+/// triangles use kept, vertices at identical positions merged and degenerate triangles dropped.
 /// Throws core::Error: kIo for a missing file, kParse for an unreadable one, kInvalidInput for a
 /// file with no triangles.
 TriangleMesh LoadMesh(const std::string& path);
