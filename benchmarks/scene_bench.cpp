@@ -1,7 +1,14 @@
 // Rendering benchmarks: the synthetic-scene generator must stay cheap (13 masks of a 10k-triangle
-// mesh, target 20 ms on one core).
+// mesh, target 20 ms on one core); and loading meshes.
 #include <benchmark/benchmark.h>
 
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "internal/mesh_readers.hpp"
+#include "visgrasp/mesh/mesh.hpp"
 #include "visgrasp/scene/cameras.hpp"
 #include "visgrasp/scene/objects.hpp"
 #include "visgrasp/scene/render.hpp"
@@ -75,3 +82,50 @@ static void BM_MeshTeddy(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_MeshTeddy)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Loading the procedural teddy (written as OBJ, binary PLY or binary STL) by visgrasp's own
+// readers (Arg 0) and by assimp, which read these formats before (Arg 1), with the merging and
+// normals LoadMesh adds.
+static void BM_LoadMesh(benchmark::State& state) {
+  static const char* const kExt[] = {".obj", ".ply", ".stl"};
+  const scene::Object teddy = scene::MakeProceduralObject("teddy");
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("visgrasp_bench_teddy" + std::string(kExt[state.range(0)])))
+                               .string();
+  if (state.range(0) == 0) mesh::WriteObj(path, teddy.mesh);
+  if (state.range(0) == 1) mesh::WritePly(path, teddy.mesh);
+  if (state.range(0) == 2) {  // binary STL: a soup of float triangles
+    std::ofstream f(path, std::ios::binary);
+    f << std::string(80, ' ');
+    const auto n = static_cast<std::uint32_t>(teddy.mesh.triangles.size());
+    f.write(reinterpret_cast<const char*>(&n), 4);
+    for (const auto& t : teddy.mesh.triangles) {
+      float row[12] = {};
+      for (int k = 0; k < 3; ++k)
+        for (int a = 0; a < 3; ++a)
+          row[3 + 3 * k + a] =
+              static_cast<float>(teddy.mesh.vertices[static_cast<size_t>(t[k])][a]);
+      f.write(reinterpret_cast<const char*>(row), sizeof row);
+      f.write("\0\0", 2);
+    }
+  }
+  const bool assimp = state.range(1) != 0;
+  size_t triangles = 0;
+  for (auto _ : state) {
+    mesh::TriangleMesh m;
+    if (assimp) {
+      m = mesh::detail::LoadWithAssimp(path);
+      mesh::MergeDuplicateVertices(m);
+      mesh::ComputeVertexNormals(m);
+    } else {
+      m = mesh::LoadMesh(path);
+    }
+    triangles = m.triangles.size();
+    benchmark::DoNotOptimize(m.vertices.data());
+  }
+  state.counters["triangles"] = static_cast<double>(triangles);
+  state.SetLabel(std::string("teddy") + kExt[state.range(0)] +
+                 (assimp ? ", assimp" : ", visgrasp"));
+  std::filesystem::remove(path);
+}
+BENCHMARK(BM_LoadMesh)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);

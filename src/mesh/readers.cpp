@@ -15,10 +15,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <numeric>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "internal/mesh_readers.hpp"
@@ -31,9 +31,14 @@ constexpr long long kMaxCount = 50'000'000;  // elements of one kind, or list en
 constexpr size_t kMaxHeaderBytes = 64 * 1024;
 
 std::vector<char> ReadAll(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) core::ThrowIo(path, "cannot open mesh file");
-  return std::vector<char>(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  const std::streamoff size = f.tellg();
+  std::vector<char> data(size > 0 ? static_cast<size_t>(size) : 0);
+  f.seekg(0);
+  if (!f.read(data.data(), static_cast<std::streamsize>(data.size())))
+    core::ThrowIo(path, "cannot read mesh file");
+  return data;
 }
 
 // A whole token as a number (no trailing characters: "0,5" is not one).
@@ -44,19 +49,33 @@ bool ParseNumber(const std::string& t, double* value) {
   return end == t.c_str() + t.size();
 }
 
-long long ParseCount(const std::string& path, const std::string& field, const std::string& t) {
+// A field's name, built only for an error message (the readers name a row's field per row).
+template <class F>
+std::string FieldText(const F& field) {
+  if constexpr (std::is_invocable_v<const F&>) {
+    return field();
+  } else {
+    return std::string(field);
+  }
+}
+
+template <class F>
+long long ParseCount(const std::string& path, const F& field, const std::string& t) {
   char* end = nullptr;
   errno = 0;
   const long long n = std::strtoll(t.c_str(), &end, 10);
   if (t.empty() || end != t.c_str() + t.size() || errno != 0 || n < 0 || n > kMaxCount)
-    core::ThrowInvalid(path, field, t,
+    core::ThrowInvalid(path, FieldText(field), t,
                        "must be a whole number in [0, " + core::ToText(kMaxCount) + "]");
   return n;
 }
 
-void RequireCorners(const std::string& path, const std::string& field, long long corners) {
+// `what` and `number` name the face: "face 3", "line 12".
+void RequireCorners(const std::string& path, const char* what, long long number,
+                    long long corners) {
   if (corners < 3)
-    core::ThrowInvalid(path, field, core::ToText(corners) + " corners", "a face needs at least 3");
+    core::ThrowInvalid(path, std::string(what) + " " + core::ToText(number),
+                       core::ToText(corners) + " corners", "a face needs at least 3");
 }
 
 // A text format holds no NUL byte (a file with one is not text; a NUL in a PLY property name
@@ -99,9 +118,13 @@ void TriangulatePolygon(const std::vector<Eigen::Vector3d>& v, const int* index,
     for (size_t k = 1; k + 1 < ring.size(); ++k)
       out.emplace_back(index[ring[0]], index[ring[k]], index[ring[k + 1]]);
   };
+  if (n == 3) {
+    out.emplace_back(index[0], index[1], index[2]);
+    return;
+  }
   std::vector<int> ring(static_cast<size_t>(n));
   std::iota(ring.begin(), ring.end(), 0);
-  if (n == 3 || n > kMaxEarClipCorners) return fan(ring);
+  if (n > kMaxEarClipCorners) return fan(ring);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int k = 0; k < n; ++k) centre += v[static_cast<size_t>(index[k])];
   centre /= n;
@@ -272,7 +295,7 @@ class PlyMeaning {
   }
   void EndRow(const PlyElement& e, long long row) {
     if (e.name == "face") {
-      RequireCorners(path_, "face " + core::ToText(row), static_cast<long long>(list_.size()));
+      RequireCorners(path_, "face", row, static_cast<long long>(list_.size()));
       out.Add(list_.data(), static_cast<int>(list_.size()));
       list_.clear();
     } else if (e.name == "tristrips") {
@@ -406,12 +429,13 @@ Polygons ReadPly(const std::string& path, const std::vector<char>& data) {
       for (long long row = 0; row < e.count; ++row) {
         if (!next_row(e, row)) ThrowDataEnd(path, e, row);
         meaning.BeginRow(e);
-        const std::string where =
-            e.name + " row " + core::ToText(row) + " (line " + core::ToText(line_no) + ")";
+        auto where = [&] {
+          return e.name + " row " + core::ToText(row) + " (line " + core::ToText(line_no) + ")";
+        };
         size_t k = 0;
         auto take = [&]() -> const std::string& {
           if (k >= tokens.size())
-            core::ThrowInvalid(path, where, core::ToText(tokens.size()) + " values",
+            core::ThrowInvalid(path, where(), core::ToText(tokens.size()) + " values",
                                "too few for the element's properties (one row per line)");
           return tokens[k++];
         };
@@ -419,9 +443,9 @@ Polygons ReadPly(const std::string& path, const std::vector<char>& data) {
           const PlyProperty& p = e.properties[i];
           long long entries = 1;
           if (p.count.size > 0) {
-            entries = ParseCount(path, e.name + " " + p.name + " length", take());
-            if (roles[i] == 3 && e.name == "face")
-              RequireCorners(path, "face " + core::ToText(row), entries);
+            entries = ParseCount(
+                path, [&] { return e.name + " " + p.name + " length"; }, take());
+            if (roles[i] == 3 && e.name == "face") RequireCorners(path, "face", row, entries);
           }
           for (long long j = 0; j < entries; ++j) {
             const std::string& tok = take();
@@ -436,7 +460,7 @@ Polygons ReadPly(const std::string& path, const std::vector<char>& data) {
           }
         }
         if (k < tokens.size())
-          core::ThrowInvalid(path, where, core::ToText(tokens.size()) + " values",
+          core::ThrowInvalid(path, where(), core::ToText(tokens.size()) + " values",
                              "more than the element's properties take (" + core::ToText(k) +
                                  "; one row per line)");
         meaning.EndRow(e, row);
@@ -462,8 +486,7 @@ Polygons ReadPly(const std::string& path, const std::vector<char>& data) {
                                "must be in [0, " + core::ToText(kMaxCount) + "]");
           entries = static_cast<long long>(length);
           at += static_cast<size_t>(p.count.size);
-          if (roles[i] == 3 && e.name == "face")
-            RequireCorners(path, "face " + core::ToText(row), entries);
+          if (roles[i] == 3 && e.name == "face") RequireCorners(path, "face", row, entries);
         }
         const size_t need = static_cast<size_t>(entries) * static_cast<size_t>(p.value.size);
         if (need > data.size() - std::min(at, data.size())) ThrowDataEnd(path, e, row);
@@ -542,15 +565,17 @@ Polygons ReadOff(const std::string& path, const std::vector<char>& data) {
     std::istringstream row(rows[next_row + static_cast<size_t>(nv + f)]);
     std::string n;
     row >> n;
-    const long long k = ParseCount(path, "face " + core::ToText(f) + " size", n);
-    RequireCorners(path, "face " + core::ToText(f), k);
+    const long long k = ParseCount(
+        path, [&] { return "face " + core::ToText(f) + " size"; }, n);
+    RequireCorners(path, "face", f, k);
     face.clear();
     for (long long j = 0; j < k; ++j) {
       std::string idx;
       if (!(row >> idx))
         core::ThrowInvalid(path, "face " + core::ToText(f), core::ToText(k),
                            "vertices declared, fewer given");
-      const long long i = ParseCount(path, "face " + core::ToText(f) + " index", idx);
+      const long long i = ParseCount(
+          path, [&] { return "face " + core::ToText(f) + " index"; }, idx);
       if (i >= nv)
         core::ThrowInvalid(path, "face " + core::ToText(f) + " index", idx,
                            "must be below the vertex count " + core::ToText(nv));
@@ -633,7 +658,7 @@ Polygons ReadObj(const std::string& path, std::vector<char> data) {
       }
       const int corners = static_cast<int>(face.size());
       if (kind == 'f') {
-        RequireCorners(path, "line " + core::ToText(line), corners);
+        RequireCorners(path, "line", line, corners);
         out.Add(face.data(), corners);
       } else if (corners < (kind == 'l' ? 2 : 1)) {
         core::ThrowInvalid(path, "line " + core::ToText(line), core::ToText(corners) + " vertices",
@@ -709,36 +734,37 @@ Polygons ReadStl(const std::string& path, const std::vector<char>& data) {
   bool in_facet = false;
   long long facets = 0;
   while (next(&word)) {
-    const std::string where = "line " + core::ToText(line);
+    const long long word_line = line;
+    auto where = [&] { return "line " + core::ToText(word_line); };
     if (word == "solid" || word == "endsolid") {
-      if (in_facet) core::ThrowParse(path, where, "'" + word + "' inside a facet");
+      if (in_facet) core::ThrowParse(path, where(), "'" + word + "' inside a facet");
       rest_of_line();
     } else if (word == "facet") {
-      if (in_facet) core::ThrowParse(path, where, "a facet inside a facet");
+      if (in_facet) core::ThrowParse(path, where(), "a facet inside a facet");
       in_facet = true;
       facet.clear();
       std::string normal;  // normal nx ny nz: checked, then dropped (normals are recomputed)
       double value = 0;
       if (!next(&normal) || normal != "normal")
-        core::ThrowParse(path, where, "'facet' must be followed by 'normal' and 3 numbers");
+        core::ThrowParse(path, where(), "'facet' must be followed by 'normal' and 3 numbers");
       for (int k = 0; k < 3; ++k) {
         if (!next(&normal) || !ParseNumber(normal, &value))
-          core::ThrowInvalid(path, where, normal.empty() ? "(nothing)" : normal.substr(0, 40),
+          core::ThrowInvalid(path, where(), normal.empty() ? "(nothing)" : normal.substr(0, 40),
                              "is not a number (a facet normal has 3)");
       }
     } else if (word == "outer") {
-      if (!in_facet) core::ThrowParse(path, where, "'outer' outside a facet");
+      if (!in_facet) core::ThrowParse(path, where(), "'outer' outside a facet");
       if (!next(&word) || word != "loop")
-        core::ThrowParse(path, where, "'outer' must be followed by 'loop'");
+        core::ThrowParse(path, where(), "'outer' must be followed by 'loop'");
     } else if (word == "endloop") {
-      if (!in_facet) core::ThrowParse(path, where, "'endloop' outside a facet");
+      if (!in_facet) core::ThrowParse(path, where(), "'endloop' outside a facet");
     } else if (word == "vertex") {
-      if (!in_facet) core::ThrowParse(path, where, "a vertex outside a facet");
+      if (!in_facet) core::ThrowParse(path, where(), "a vertex outside a facet");
       Eigen::Vector3d x;
       for (int k = 0; k < 3; ++k) {
         std::string number;
         if (!next(&number) || !ParseNumber(number, &x[k]))
-          core::ThrowInvalid(path, where, number.empty() ? "(nothing)" : number.substr(0, 40),
+          core::ThrowInvalid(path, where(), number.empty() ? "(nothing)" : number.substr(0, 40),
                              "is not a number (a vertex needs 3 coordinates)");
       }
       if (out.vertices.size() >= static_cast<size_t>(kMaxCount))
@@ -747,13 +773,13 @@ Polygons ReadStl(const std::string& path, const std::vector<char>& data) {
       facet.push_back(static_cast<int>(out.vertices.size()));
       out.vertices.push_back(x);
     } else if (word == "endfacet") {
-      if (!in_facet) core::ThrowParse(path, where, "'endfacet' outside a facet");
-      RequireCorners(path, "facet " + core::ToText(facets), static_cast<long long>(facet.size()));
+      if (!in_facet) core::ThrowParse(path, where(), "'endfacet' outside a facet");
+      RequireCorners(path, "facet", facets, static_cast<long long>(facet.size()));
       out.Add(facet.data(), static_cast<int>(facet.size()));
       in_facet = false;
       ++facets;
     } else {
-      core::ThrowParse(path, where, "'" + word.substr(0, 40) + "': not an STL keyword");
+      core::ThrowParse(path, where(), "'" + word.substr(0, 40) + "': not an STL keyword");
     }
   }
   if (in_facet) core::ThrowParse(path, "facet " + core::ToText(facets), "the file ends inside it");
