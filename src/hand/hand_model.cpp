@@ -639,7 +639,7 @@ void CheckGeometry(const std::string& source, const std::string& field,
   }
 }
 
-// Every number and the tree of a parsed URDF, before it is converted.
+// Every number of a parsed URDF, before it is converted.
 void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
   if (u.links_.size() > kMaxLinks)
     core::ThrowInvalid(source, "links", ToText(u.links_.size()),
@@ -658,14 +658,11 @@ void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
       CheckGeometry(source, at + " visual", v->geometry);
     }
   }
-  std::map<std::string, std::string> parent_joint;  // child link -> its joint
+  // The tree (one parent a link, no cycle) was checked on the XML before urdfdom read it
+  // (CheckJointGraph).
   for (const auto& [name, j] : u.joints_) {
     if (!j) continue;
     const std::string at = "joint " + name;
-    if (const auto [it, fresh] = parent_joint.emplace(j->child_link_name, name); !fresh)
-      core::ThrowInvalid(
-          source, at + " child", j->child_link_name,
-          "the link already has a parent (joint " + it->second + "): a URDF is a tree");
     CheckPose(source, at + " origin", j->parent_to_joint_origin_transform);
     if (!std::isfinite(j->axis.x) || !std::isfinite(j->axis.y) || !std::isfinite(j->axis.z))
       core::ThrowInvalid(source, at + " axis", "non-finite", "must be finite");
@@ -692,18 +689,6 @@ void ValidateUrdf(const urdf::ModelInterface& u, const std::string& source) {
       core::ThrowInvalid(source, at + " mimic",
                          ToText(j->mimic->multiplier) + " " + ToText(j->mimic->offset),
                          "multiplier and offset must be finite, at most 1000");
-  }
-  // No cycle: from every link, parents lead to a link without one within the link count.
-  for (const auto& [name, link] : u.links_) {
-    std::string at = name;
-    for (size_t steps = 0;; ++steps) {
-      const auto it = parent_joint.find(at);
-      if (it == parent_joint.end()) break;
-      if (steps > u.links_.size())
-        core::ThrowInvalid(source, "joint " + it->second, at,
-                           "the joints form a cycle: a URDF is a tree");
-      at = u.joints_.at(it->second)->parent_link_name;
-    }
   }
 }
 

@@ -690,6 +690,9 @@ Polygons ReadStl(const std::string& path, const std::vector<char>& data) {
     std::uint32_t n = 0;
     for (int k = 3; k >= 0; --k) n = (n << 8) | static_cast<unsigned char>(data[80 + k]);
     if (84 + 50 * static_cast<std::uint64_t>(n) == data.size()) {
+      if (n > kMaxCount)
+        core::ThrowInvalid(path, "triangle count", core::ToText(n),
+                           "must be at most " + core::ToText(kMaxCount));
       const auto* bytes = reinterpret_cast<const unsigned char*>(data.data());
       const PlyType f32{4, true, true};
       for (std::uint32_t t = 0; t < n; ++t) {
