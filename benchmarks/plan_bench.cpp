@@ -179,6 +179,40 @@ static void BM_EvaluateReconstruction(benchmark::State& state) {
 }
 BENCHMARK(BM_EvaluateReconstruction)->Unit(benchmark::kMillisecond);
 
+// The second consistency gate as every run computes it (pipeline::Run, even with evaluate =
+// false): the reconstruction's points against the 13 silhouettes' signed distances, no dense
+// hull, no truth.
+static void BM_ReconstructionGate(benchmark::State& state) {
+  const Prepared p = DefaultScene();
+  eval::AccuracyOptions o;
+  o.carve_hull = false;
+  for (auto _ : state) {
+    const auto a = eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
+                                                mesh::TriangleMesh(), nullptr, o);
+    benchmark::DoNotOptimize(a.consistent_fraction);
+  }
+  state.SetLabel("13 views 640x480, 1446 points: consistent fraction (the run's second gate)");
+}
+BENCHMARK(BM_ReconstructionGate)->Unit(benchmark::kMillisecond);
+
+// The signed distances behind it: the 13 views' distance maps over the whole frame (Arg 0) or
+// over each view's region of the silhouette and the points (Arg 1, what the gate uses), then
+// every point against every view.
+static void BM_SilhouetteDistances(benchmark::State& state) {
+  const Prepared p = DefaultScene();
+  const std::vector<Eigen::Vector3d>& points = p.rec.surface.positions;
+  for (auto _ : state) {
+    const eval::SilhouetteDistances sd(p.views, p.sil, state.range(0) ? &points : nullptr);
+    double sum = 0;
+    for (const auto& x : points)
+      for (size_t i = 0; i < sd.size(); ++i) sum += sd.Signed(i, x).value_or(0);
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetLabel(state.range(0) ? "13 views, maps over the silhouette's and points' region"
+                                : "13 views, maps over the whole 640x480 frame");
+}
+BENCHMARK(BM_SilhouetteDistances)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 static void BM_EvaluateOnTruth(benchmark::State& state) {
   const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
   const Prepared p = DefaultScene();

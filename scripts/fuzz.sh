@@ -42,12 +42,13 @@ run_one() {
   corpus=$(find "$out/$reader" -type f | wc -l)
   # The one-line contract: a reader prints nothing itself (its error is the caller's one line).
   # Lines in the log that are not libFuzzer's (its progress, INFO, stats, the recommended
-  # dictionary) or the sanitizers' (==PID==) were printed by a reader or a library under it.
+  # dictionary, "Loaded 1024/3024 files from" for a corpus of over 1024 files) or the
+  # sanitizers' (==PID==) were printed by a reader or a library under it.
   local printed
-  printed=$(awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/ {n++} /^###### End of recommended dictionary/ {skip = 0} END {print n + 0}' "$out/$reader.log")
+  printed=$(awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Loaded [0-9]+\/[0-9]+ files from |^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/ {n++} /^###### End of recommended dictionary/ {skip = 0} END {print n + 0}' "$out/$reader.log")
   if [[ $rc -eq 0 && $printed -gt 0 ]]; then
     echo "fuzz $reader: FINDING: $printed lines printed by the reader (one line on stderr is the caller's), e.g.:"
-    awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/' "$out/$reader.log" | head -3 | sed 's/^/  /'
+    awk '/^###### Recommended dictionary/ {skip = 1} !skip && !/^#[0-9]+\t|^INFO:|^stat::|^Done [0-9]+ runs|^Loaded [0-9]+\/[0-9]+ files from |^Dictionary:|^[ \t]*NEW_FUNC|^==[0-9]+==|^[ \t]*$/' "$out/$reader.log" | head -3 | sed 's/^/  /'
     return 1
   fi
   if [[ $rc -eq 0 ]]; then

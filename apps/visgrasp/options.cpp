@@ -26,10 +26,11 @@ pipeline::SceneSource SceneFlags::Source() const {
 void AddObjectOptions(CLI::App* cmd, SceneFlags& s, bool required) {
   std::string names;
   for (const auto& n : scene::ProceduralObjectNames()) names += (names.empty() ? "" : ", ") + n;
-  auto* opt = cmd->add_option("--object", s.source.object,
-                              "procedural object (" + names +
-                                  ", gen:N for the generated development set) or a mesh file "
-                                  "(OBJ/PLY/STL/OFF)");
+  auto* opt =
+      cmd->add_option("--object", s.source.object,
+                      "procedural object (" + names +
+                          ", gen:N for the generated development set) or a mesh file "
+                          "(OBJ, PLY, STL, OFF, or another format assimp reads: docs/formats.md)");
   if (required) opt->required();
   auto& rig = s.source.rig;
   cmd->add_option("--size", s.source.size,

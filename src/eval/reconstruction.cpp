@@ -25,23 +25,73 @@ void AccuracyOptions::Validate() const {
 }
 
 SilhouetteDistances::SilhouetteDistances(const camera::ViewSet& views,
-                                         const std::vector<vision::Silhouette>& sil) {
+                                         const std::vector<vision::Silhouette>& sil,
+                                         const std::vector<Eigen::Vector3d>* points) {
   for (size_t i = 0; i < views.size(); ++i) {
-    cameras_.push_back(views.views[i].camera);
+    const camera::Camera& cam = views.views[i].camera;
+    cameras_.push_back(cam);
     const core::Image& m = sil[i].mask;
-    cv::Mat mask(m.height, m.width, CV_8UC1, const_cast<std::uint8_t*>(m.pixels.data()));
+    Map map;
+    map.width = m.width;
+    map.height = m.height;
+    if (points != nullptr) {
+      // The region: the object's pixels and the points' projections, 2 pixels around (the
+      // bilinear lookup reads the next pixel; the border ring is background).
+      int x0 = m.width, y0 = m.height, x1 = -1, y1 = -1;
+      auto take = [&](int u, int v) {
+        x0 = std::min(x0, u), y0 = std::min(y0, v), x1 = std::max(x1, u), y1 = std::max(y1, v);
+      };
+      for (int v = 0; v < m.height; ++v) {
+        const std::uint8_t* row = m.pixels.data() + static_cast<size_t>(v) * m.width;
+        for (int u = 0; u < m.width; ++u)
+          if (row[u] != 0) take(u, v);
+      }
+      if (x1 >= 0) {  // no object pixel: the whole frame, as without points
+        for (const Eigen::Vector3d& p : *points) {
+          Eigen::Vector2d uv;
+          if (cam.Project(p, &uv) && uv.x() >= 0 && uv.y() >= 0 && uv.x() <= m.width - 1 &&
+              uv.y() <= m.height - 1)
+            take(static_cast<int>(uv.x()), static_cast<int>(uv.y()));
+        }
+        map.x0 = std::max(0, x0 - 2);
+        map.y0 = std::max(0, y0 - 2);
+        map.width = std::min(m.width, x1 + 3) - map.x0;
+        map.height = std::min(m.height, y1 + 3) - map.y0;
+      }
+    }
+    const cv::Mat full(m.height, m.width, CV_8UC1, const_cast<std::uint8_t*>(m.pixels.data()));
+    const cv::Mat mask = full(cv::Rect(map.x0, map.y0, map.width, map.height));
     cv::Mat inv = mask == 0, d_bg, d_obj;
     cv::distanceTransform(mask, d_bg, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // inside: to background
     cv::distanceTransform(inv, d_obj, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // outside: to object
-    std::vector<float> sdf(static_cast<size_t>(m.width) * m.height);
-    for (int v = 0; v < m.height; ++v)
-      for (int u = 0; u < m.width; ++u) {
-        const size_t k = static_cast<size_t>(v) * m.width + u;
+    map.sdf.resize(static_cast<size_t>(map.width) * map.height);
+    for (int v = 0; v < map.height; ++v)
+      for (int u = 0; u < map.width; ++u) {
         // Pixel centres: the outline lies half a pixel beyond the last object pixel.
-        sdf[k] = m.pixels[k] != 0 ? -(d_bg.at<float>(v, u) - 0.5f) : d_obj.at<float>(v, u) - 0.5f;
+        map.sdf[static_cast<size_t>(v) * map.width + u] = mask.at<std::uint8_t>(v, u) != 0
+                                                              ? -(d_bg.at<float>(v, u) - 0.5f)
+                                                              : d_obj.at<float>(v, u) - 0.5f;
       }
-    sdf_.push_back(std::move(sdf));
+    if (map.width != m.width || map.height != m.height) map.mask = m;
+    maps_.push_back(std::move(map));
   }
+}
+
+float SilhouetteDistances::At(size_t view, int u, int v) const {
+  const Map& m = maps_[view];
+  const int x = u - m.x0, y = v - m.y0;
+  if (x >= 0 && y >= 0 && x < m.width && y < m.height)
+    return m.sdf[static_cast<size_t>(y) * m.width + x];
+  // Beyond the region: background, at the distance of the nearest object pixel (as the
+  // distance transform computes it: in float, from the squared integer distance).
+  long best = std::numeric_limits<long>::max();
+  for (int y = 0; y < m.mask.height; ++y)
+    for (int x = 0; x < m.mask.width; ++x)
+      if (m.mask.pixels[static_cast<size_t>(y) * m.mask.width + x] != 0) {
+        const long dx = x - u, dy = y - v;
+        best = std::min(best, dx * dx + dy * dy);
+      }
+  return std::sqrt(static_cast<float>(best)) - 0.5f;
 }
 
 std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3d& p) const {
@@ -53,10 +103,7 @@ std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3
   const int u0 = std::min(static_cast<int>(uv.x()), c.width - 2),
             v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
   const double fu = uv.x() - u0, fv = uv.y() - v0;
-  const auto& s = sdf_[i];
-  auto at = [&](int u, int v) {
-    return static_cast<double>(s[static_cast<size_t>(v) * c.width + u]);
-  };
+  auto at = [&](int u, int v) { return static_cast<double>(At(i, u, v)); };
   return (1 - fv) * ((1 - fu) * at(u0, v0) + fu * at(u0 + 1, v0)) +
          fv * ((1 - fu) * at(u0, v0 + 1) + fu * at(u0 + 1, v0 + 1));
 }
@@ -125,7 +172,7 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
   o.Validate();
   ReconstructionAccuracy a;
   a.points = static_cast<int>(points.size());
-  const SilhouetteDistances sd(views, sil);
+  const SilhouetteDistances sd(views, sil, &points);
   // Pixel-equivalent at the object.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (const auto& p : points) centre += p;
