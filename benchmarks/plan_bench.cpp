@@ -196,20 +196,22 @@ static void BM_ReconstructionGate(benchmark::State& state) {
 BENCHMARK(BM_ReconstructionGate)->Unit(benchmark::kMillisecond);
 
 // The signed distances behind it: the 13 views' distance maps over the whole frame (Arg 0) or
-// over each view's region of the silhouette and the points (Arg 1, what the gate uses), then
-// every point against every view.
+// the edge pixels' lookup (Arg 1, what the gate uses), then every point against every view.
 static void BM_SilhouetteDistances(benchmark::State& state) {
   const Prepared p = DefaultScene();
   const std::vector<Eigen::Vector3d>& points = p.rec.surface.positions;
   for (auto _ : state) {
-    const eval::SilhouetteDistances sd(p.views, p.sil, state.range(0) ? &points : nullptr);
+    const eval::SilhouetteDistances sd(p.views, p.sil,
+                                       state.range(0)
+                                           ? eval::SilhouetteDistances::Lookup::kNearestEdge
+                                           : eval::SilhouetteDistances::Lookup::kDistanceMaps);
     double sum = 0;
     for (const auto& x : points)
       for (size_t i = 0; i < sd.size(); ++i) sum += sd.Signed(i, x).value_or(0);
     benchmark::DoNotOptimize(sum);
   }
-  state.SetLabel(state.range(0) ? "13 views, maps over the silhouette's and points' region"
-                                : "13 views, maps over the whole 640x480 frame");
+  state.SetLabel(state.range(0) ? "13 views, nearest edge pixels"
+                                : "13 views, distance maps over the whole 640x480 frame");
 }
 BENCHMARK(BM_SilhouetteDistances)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 

@@ -24,74 +24,110 @@ void AccuracyOptions::Validate() const {
   v.Throw();
 }
 
+namespace {
+constexpr int kEdgeCell = 8;  // pixels a side of an edge grid's cell
+}  // namespace
+
 SilhouetteDistances::SilhouetteDistances(const camera::ViewSet& views,
                                          const std::vector<vision::Silhouette>& sil,
-                                         const std::vector<Eigen::Vector3d>* points) {
+                                         Lookup lookup) {
   for (size_t i = 0; i < views.size(); ++i) {
-    const camera::Camera& cam = views.views[i].camera;
-    cameras_.push_back(cam);
+    cameras_.push_back(views.views[i].camera);
     const core::Image& m = sil[i].mask;
-    Map map;
-    map.width = m.width;
-    map.height = m.height;
-    if (points != nullptr) {
-      // The region: the object's pixels and the points' projections, 2 pixels around (the
-      // bilinear lookup reads the next pixel; the border ring is background).
-      int x0 = m.width, y0 = m.height, x1 = -1, y1 = -1;
-      auto take = [&](int u, int v) {
-        x0 = std::min(x0, u), y0 = std::min(y0, v), x1 = std::max(x1, u), y1 = std::max(y1, v);
-      };
-      for (int v = 0; v < m.height; ++v) {
-        const std::uint8_t* row = m.pixels.data() + static_cast<size_t>(v) * m.width;
-        for (int u = 0; u < m.width; ++u)
-          if (row[u] != 0) take(u, v);
-      }
-      if (x1 >= 0) {  // no object pixel: the whole frame, as without points
-        for (const Eigen::Vector3d& p : *points) {
-          Eigen::Vector2d uv;
-          if (cam.Project(p, &uv) && uv.x() >= 0 && uv.y() >= 0 && uv.x() <= m.width - 1 &&
-              uv.y() <= m.height - 1)
-            take(static_cast<int>(uv.x()), static_cast<int>(uv.y()));
+    const int w = m.width, h = m.height;
+    auto object = [&](int u, int v) { return m.pixels[static_cast<size_t>(v) * w + u] != 0; };
+    View view;
+    view.width = w;
+    if (lookup == Lookup::kNearestEdge) {
+      // The edges lie within the object's box and one pixel around it.
+      int x0 = w, y0 = h, x1 = -1, y1 = -1;
+      size_t count = 0;
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u)
+          if (object(u, v)) {
+            x0 = std::min(x0, u), y0 = std::min(y0, v), x1 = std::max(x1, u), y1 = std::max(y1, v);
+            ++count;
+          }
+      std::vector<Eigen::Vector2i> object_edge, background_edge;
+      for (int v = std::max(0, y0 - 1); v <= std::min(h - 1, y1 + 1); ++v)
+        for (int u = std::max(0, x0 - 1); u <= std::min(w - 1, x1 + 1); ++u) {
+          const bool here = object(u, v);
+          if ((u > 0 && object(u - 1, v) != here) || (u + 1 < w && object(u + 1, v) != here) ||
+              (v > 0 && object(u, v - 1) != here) || (v + 1 < h && object(u, v + 1) != here))
+            (here ? object_edge : background_edge).emplace_back(u, v);
         }
-        map.x0 = std::max(0, x0 - 2);
-        map.y0 = std::max(0, y0 - 2);
-        map.width = std::min(m.width, x1 + 3) - map.x0;
-        map.height = std::min(m.height, y1 + 3) - map.y0;
+      // A silhouette of one kind only (empty, or the whole frame) has no edge: the maps.
+      if (count > 0 && count < static_cast<size_t>(w) * h) {
+        auto bucket = [&](std::vector<Eigen::Vector2i>& px, EdgeGrid& g) {
+          g.cells_x = (w + kEdgeCell - 1) / kEdgeCell;
+          g.cells_y = (h + kEdgeCell - 1) / kEdgeCell;
+          g.start.assign(static_cast<size_t>(g.cells_x) * g.cells_y + 1, 0);
+          auto cell = [&](const Eigen::Vector2i& p) {
+            return static_cast<size_t>(p.y() / kEdgeCell) * g.cells_x + p.x() / kEdgeCell;
+          };
+          for (const auto& p : px) ++g.start[cell(p) + 1];
+          for (size_t c = 1; c < g.start.size(); ++c) g.start[c] += g.start[c - 1];
+          g.pixels.resize(px.size());
+          std::vector<int> fill(g.start.begin(), g.start.end() - 1);
+          for (const auto& p : px) g.pixels[static_cast<size_t>(fill[cell(p)]++)] = p;
+        };
+        bucket(object_edge, view.object_edge);
+        bucket(background_edge, view.background_edge);
+        view.mask = m;
+        views_.push_back(std::move(view));
+        continue;
       }
     }
-    const cv::Mat full(m.height, m.width, CV_8UC1, const_cast<std::uint8_t*>(m.pixels.data()));
-    const cv::Mat mask = full(cv::Rect(map.x0, map.y0, map.width, map.height));
+    const cv::Mat mask(h, w, CV_8UC1, const_cast<std::uint8_t*>(m.pixels.data()));
     cv::Mat inv = mask == 0, d_bg, d_obj;
     cv::distanceTransform(mask, d_bg, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // inside: to background
     cv::distanceTransform(inv, d_obj, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // outside: to object
-    map.sdf.resize(static_cast<size_t>(map.width) * map.height);
-    for (int v = 0; v < map.height; ++v)
-      for (int u = 0; u < map.width; ++u) {
+    view.sdf.resize(static_cast<size_t>(w) * h);
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
         // Pixel centres: the outline lies half a pixel beyond the last object pixel.
-        map.sdf[static_cast<size_t>(v) * map.width + u] = mask.at<std::uint8_t>(v, u) != 0
-                                                              ? -(d_bg.at<float>(v, u) - 0.5f)
-                                                              : d_obj.at<float>(v, u) - 0.5f;
+        view.sdf[static_cast<size_t>(v) * w + u] =
+            object(u, v) ? -(d_bg.at<float>(v, u) - 0.5f) : d_obj.at<float>(v, u) - 0.5f;
       }
-    if (map.width != m.width || map.height != m.height) map.mask = m;
-    maps_.push_back(std::move(map));
+    views_.push_back(std::move(view));
   }
 }
 
-float SilhouetteDistances::At(size_t view, int u, int v) const {
-  const Map& m = maps_[view];
-  const int x = u - m.x0, y = v - m.y0;
-  if (x >= 0 && y >= 0 && x < m.width && y < m.height)
-    return m.sdf[static_cast<size_t>(y) * m.width + x];
-  // Beyond the region: background, at the distance of the nearest object pixel (as the
-  // distance transform computes it: in float, from the squared integer distance).
-  long best = std::numeric_limits<long>::max();
-  for (int y = 0; y < m.mask.height; ++y)
-    for (int x = 0; x < m.mask.width; ++x)
-      if (m.mask.pixels[static_cast<size_t>(y) * m.mask.width + x] != 0) {
-        const long dx = x - u, dy = y - v;
-        best = std::min(best, dx * dx + dy * dy);
+void SilhouetteDistances::EdgeGrid::NearestSquared(const Eigen::Vector2i* q, int n,
+                                                   long* best) const {
+  // The cells around the first pixel, ring by ring; the others lie within a pixel of it.
+  const int cu = q[0].x() / kEdgeCell, cv = q[0].y() / kEdgeCell;
+  for (int k = 0; k < n; ++k) best[k] = std::numeric_limits<long>::max();
+  auto visit = [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= cells_x || y >= cells_y) return;
+    const size_t c = static_cast<size_t>(y) * cells_x + x;
+    for (int e = start[c]; e < start[c + 1]; ++e) {
+      const Eigen::Vector2i& p = pixels[static_cast<size_t>(e)];
+      for (int k = 0; k < n; ++k) {
+        const long dx = p.x() - q[k].x(), dy = p.y() - q[k].y();
+        best[k] = std::min(best[k], dx * dx + dy * dy);
       }
-  return std::sqrt(static_cast<float>(best)) - 0.5f;
+    }
+  };
+  for (int r = 0; r <= std::max(cells_x, cells_y); ++r) {
+    for (int dy = -r; dy <= r; ++dy) {
+      if (dy == -r || dy == r) {
+        for (int dx = -r; dx <= r; ++dx) visit(cu + dx, cv + dy);
+      } else {
+        visit(cu - r, cv + dy);
+        visit(cu + r, cv + dy);
+      }
+    }
+    // A pixel of a cell beyond ring r lies at least r cells' width from each query pixel (the
+    // first is in the centre cell, the others at most a pixel further on).
+    const long reach = static_cast<long>(r) * kEdgeCell;
+    if (*std::max_element(best, best + n) <= reach * reach) break;
+  }
+}
+
+float SilhouetteDistances::At(size_t i, int u, int v) const {
+  const View& view = views_[i];
+  return view.sdf[static_cast<size_t>(v) * view.width + u];
 }
 
 std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3d& p) const {
@@ -103,9 +139,31 @@ std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3
   const int u0 = std::min(static_cast<int>(uv.x()), c.width - 2),
             v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
   const double fu = uv.x() - u0, fv = uv.y() - v0;
-  auto at = [&](int u, int v) { return static_cast<double>(At(i, u, v)); };
-  return (1 - fv) * ((1 - fu) * at(u0, v0) + fu * at(u0 + 1, v0)) +
-         fv * ((1 - fu) * at(u0, v0 + 1) + fu * at(u0 + 1, v0 + 1));
+  double d[4];  // (u0, v0), (u0 + 1, v0), (u0, v0 + 1), (u0 + 1, v0 + 1)
+  const View& view = views_[i];
+  if (!view.sdf.empty()) {
+    for (int k = 0; k < 4; ++k) d[k] = At(i, u0 + (k & 1), v0 + (k >> 1));
+  } else {
+    // As the distance transform computes it: the square root, in float, of the squared
+    // integer distance to the nearest pixel of the other kind; the outline half a pixel beyond.
+    Eigen::Vector2i inside[4], outside[4];
+    int n_in = 0, n_out = 0, slot[4];
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2i q(u0 + (k & 1), v0 + (k >> 1));
+      const bool object = view.mask.pixels[static_cast<size_t>(q.y()) * view.width + q.x()] != 0;
+      slot[k] = object ? n_in : n_out;
+      (object ? inside[n_in++] : outside[n_out++]) = q;
+      d[k] = object ? -1 : 1;  // the sign, until the distance is known
+    }
+    long d_in[4], d_out[4];
+    if (n_in > 0) view.background_edge.NearestSquared(inside, n_in, d_in);
+    if (n_out > 0) view.object_edge.NearestSquared(outside, n_out, d_out);
+    for (int k = 0; k < 4; ++k) {
+      const long d2 = d[k] < 0 ? d_in[slot[k]] : d_out[slot[k]];
+      d[k] = d[k] * (std::sqrt(static_cast<float>(d2)) - 0.5f);
+    }
+  }
+  return (1 - fv) * ((1 - fu) * d[0] + fu * d[1]) + fv * ((1 - fu) * d[2] + fu * d[3]);
 }
 
 namespace {
@@ -172,7 +230,7 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
   o.Validate();
   ReconstructionAccuracy a;
   a.points = static_cast<int>(points.size());
-  const SilhouetteDistances sd(views, sil, &points);
+  const SilhouetteDistances sd(views, sil, SilhouetteDistances::Lookup::kNearestEdge);
   // Pixel-equivalent at the object.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (const auto& p : points) centre += p;

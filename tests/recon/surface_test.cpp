@@ -105,23 +105,25 @@ TEST(Reconstruction, SphereEndsOnTheVisualHull) {
   EXPECT_LT(acc.to_truth_mean_mm, 1.5);
 }
 
-// The distance maps over each view's region of the silhouette and the points give exactly the
-// whole frame's values: at the points, and at points beyond the regions (answered from the
-// silhouette's pixels), a metre off and under the table.
-TEST(Reconstruction, SilhouetteDistancesOverARegionEqualTheWholeFrames) {
+// The signed distances looked up among the silhouettes' edge pixels are exactly the distance
+// maps' values: at the reconstruction's points, far off the object, and under the table; and
+// for a view whose silhouette is empty (no edge: the maps).
+TEST(Reconstruction, SilhouetteDistancesFromTheEdgeEqualTheDistanceMaps) {
   const Scene s = MakeScene(scene::MakeProceduralObject("sphere"));
   const ReconstructionResult r = RunSurface(s);
+  std::vector<vision::Silhouette> sil = s.silhouettes;
+  std::fill(sil[3].mask.pixels.begin(), sil[3].mask.pixels.end(), 0);
+  const eval::SilhouetteDistances maps(s.views, sil);
+  const eval::SilhouetteDistances edge(s.views, sil,
+                                       eval::SilhouetteDistances::Lookup::kNearestEdge);
   std::vector<Eigen::Vector3d> points = r.surface.positions;
-  points.emplace_back(0.3, 0.1, 0.05);  // far off the object, inside the regions
-  const eval::SilhouetteDistances whole(s.views, s.silhouettes);
-  const eval::SilhouetteDistances region(s.views, s.silhouettes, &points);
-  std::vector<Eigen::Vector3d> beyond = points;
-  beyond.emplace_back(-0.4, 0.25, 0.0);
-  beyond.emplace_back(0.05, -0.3, 0.02);
+  points.emplace_back(0.3, 0.1, 0.05);
+  points.emplace_back(-0.4, 0.25, 0.0);
+  points.emplace_back(0.05, -0.3, -0.02);
   int compared = 0;
-  for (const auto& p : beyond) {
-    for (size_t i = 0; i < whole.size(); ++i) {
-      const auto a = whole.Signed(i, p), b = region.Signed(i, p);
+  for (const auto& p : points) {
+    for (size_t i = 0; i < maps.size(); ++i) {
+      const auto a = maps.Signed(i, p), b = edge.Signed(i, p);
       ASSERT_EQ(a.has_value(), b.has_value());
       if (!a) continue;
       EXPECT_EQ(*a, *b) << "view " << i << " at " << p.transpose();

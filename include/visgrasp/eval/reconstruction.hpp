@@ -47,31 +47,44 @@ struct ReconstructionAccuracy {
 };
 
 /// \brief Signed pixel distance of `p_world` to view i's silhouette outline (negative inside),
-/// bilinear in the distance transform; nullopt when it projects outside the image.
+/// bilinear in the exact Euclidean distance transform of the silhouette (a pixel's distance to
+/// the nearest pixel of the other kind); nullopt when it projects outside the image.
 ///
-/// Given `points`, each view's distance maps cover only its region that holds the silhouette's
-/// pixels and those points' projections (plus 2 pixels): the exact Euclidean distance transform
-/// there equals the whole frame's, for every object pixel lies inside it and every pixel beyond
-/// it is background no nearer than the region's border. The run's second gate evaluates the
-/// reconstruction's points so: 2.3 times cheaper on the default scene (BM_SilhouetteDistances).
-/// A point that projects outside its view's region is answered from the silhouette's pixels
-/// directly (exact, slower).
+/// kDistanceMaps computes each view's transform over the whole frame (OpenCV's), for many
+/// queries per view. kNearestEdge computes none: a pixel's nearest pixel of the other kind is
+/// always one on the silhouette's edge (beside a pixel of the first kind), so each query looks
+/// it up among the edge pixels, bucketed in cells of 8 pixels, the four pixels of a bilinear
+/// lookup at once. The values are the same (test
+/// Reconstruction.SilhouetteDistancesFromTheEdgeEqualTheDistanceMaps); the run's second gate
+/// evaluates the reconstruction's points so, 2.8 times faster on the default scene
+/// (BM_SilhouetteDistances). A silhouette without an edge (empty, or the whole frame) gets the
+/// distance maps either way.
 class SilhouetteDistances {
  public:
+  enum class Lookup { kDistanceMaps, kNearestEdge };
   SilhouetteDistances(const camera::ViewSet& views, const std::vector<vision::Silhouette>& sil,
-                      const std::vector<Eigen::Vector3d>* points = nullptr);
+                      Lookup lookup = Lookup::kDistanceMaps);
   std::optional<double> Signed(size_t view, const Eigen::Vector3d& p_world) const;
-  size_t size() const { return maps_.size(); }
+  size_t size() const { return views_.size(); }
 
  private:
-  struct Map {
-    int x0 = 0, y0 = 0, width = 0, height = 0;  // the region, in the image's pixels
-    std::vector<float> sdf;                     // row-major over the region
-    core::Image mask;  // the silhouette, for queries beyond the region (empty: none needed)
+  // Edge pixels of one kind, bucketed in square cells.
+  struct EdgeGrid {
+    int cells_x = 0, cells_y = 0;
+    std::vector<int> start;  // per cell, its first pixel in `pixels`; one more at the end
+    std::vector<Eigen::Vector2i> pixels;
+    /// The squared distance of each of the n query pixels to its nearest edge pixel.
+    void NearestSquared(const Eigen::Vector2i* q, int n, long* best) const;
+  };
+  struct View {
+    int width = 0;
+    std::vector<float> sdf;  // kDistanceMaps, or a silhouette without an edge: row-major
+    core::Image mask;        // kNearestEdge: which kind each pixel is
+    EdgeGrid object_edge, background_edge;
   };
   float At(size_t view, int u, int v) const;
   std::vector<camera::Camera> cameras_;
-  std::vector<Map> maps_;
+  std::vector<View> views_;
 };
 
 /// \brief Evaluates reconstruction points (and its surface mesh, for the truth distances).
