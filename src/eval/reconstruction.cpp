@@ -125,11 +125,6 @@ void SilhouetteDistances::EdgeGrid::NearestSquared(const Eigen::Vector2i* q, int
   }
 }
 
-float SilhouetteDistances::At(size_t i, int u, int v) const {
-  const View& view = views_[i];
-  return view.sdf[static_cast<size_t>(v) * view.width + u];
-}
-
 std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3d& p) const {
   const camera::Camera& c = cameras_[i];
   Eigen::Vector2d uv;
@@ -142,7 +137,8 @@ std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3
   double d[4];  // (u0, v0), (u0 + 1, v0), (u0, v0 + 1), (u0 + 1, v0 + 1)
   const View& view = views_[i];
   if (!view.sdf.empty()) {
-    for (int k = 0; k < 4; ++k) d[k] = At(i, u0 + (k & 1), v0 + (k >> 1));
+    for (int k = 0; k < 4; ++k)
+      d[k] = view.sdf[static_cast<size_t>(v0 + (k >> 1)) * view.width + u0 + (k & 1)];
   } else {
     // As the distance transform computes it: the square root, in float, of the squared
     // integer distance to the nearest pixel of the other kind; the outline half a pixel beyond.

@@ -82,7 +82,6 @@ class SilhouetteDistances {
     core::Image mask;        // kNearestEdge: which kind each pixel is
     EdgeGrid object_edge, background_edge;
   };
-  float At(size_t view, int u, int v) const;
   std::vector<camera::Camera> cameras_;
   std::vector<View> views_;
 };
