@@ -214,7 +214,7 @@ FingerMargins HandBarrier::Evaluate(size_t i, const Vector3d& target_world, bool
   m.joint = hand::JointLimitMargin(finger, ik.q);
   hand::FingertipJacobian(*model_, data_, f, ik.q);
   m.inverse_condition = hand::InverseConditionNumber(data_.J);
-  std::vector<hand::PlacedCapsule> caps = hand::PlaceCapsules(*model_, data_, f, ik.q);
+  std::vector<hand::PlacedCapsule> caps = hand::PlaceCapsulesAtFrames(*model_, data_, f);
   m.palm_distance_m = hand::FingerPalmDistance(*model_, caps);
   m.finger_distance_m = kInf;
   for (size_t j = 0; j < caps_.size(); ++j) {

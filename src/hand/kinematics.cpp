@@ -24,13 +24,52 @@ Eigen::Isometry3d Motion(const Joint& j, double q) {
   return M;
 }
 
-Eigen::Vector3d Forward(const Finger& f, HandData& d, const Eigen::VectorXd& full) {
+// The index into the independent joint vector of joint j (-1: a mimic). Fingers have a handful of
+// joints: a scan is cheaper than the table Finger::Expand builds.
+int SlotOf(const Finger& f, int j) {
+  for (int i = 0; i < f.dofs(); ++i)
+    if (f.independent[static_cast<size_t>(i)] == j) return i;
+  return -1;
+}
+
+// The value of joint k from the independent q: Finger::Expand's, one joint at a time (no
+// allocation).
+double JointValue(const Finger& f, const Eigen::VectorXd& q, int k) {
+  const int s = SlotOf(f, k);
+  if (s >= 0) return q[s];
+  const Joint& jt = f.joints[static_cast<size_t>(k)];
+  return jt.multiplier * q[SlotOf(f, jt.mimic_of)] + jt.offset;
+}
+
+// Forward kinematics from the independent q: fills d.frames, returns the fingertip.
+Eigen::Vector3d Forward(const Finger& f, HandData& d, const Eigen::VectorXd& q) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   for (size_t k = 0; k < f.joints.size(); ++k) {
-    T = T * f.joints[k].origin * Motion(f.joints[k], full[static_cast<int>(k)]);
+    T = T * f.joints[k].origin * Motion(f.joints[k], JointValue(f, q, static_cast<int>(k)));
     d.frames[k] = T;
   }
   return T * (f.tip_origin * f.tip_point);
+}
+
+// The fingertip Jacobian (independent joints, mimics folded in) into d.J from the frames the last
+// Forward call left, p being the fingertip it returned.
+void JacobianOfFrames(const Finger& f, HandData& d, const Eigen::Vector3d& p) {
+  const int n = static_cast<int>(f.joints.size());
+  if (d.J.cols() != f.dofs()) d.J.resize(3, f.dofs());
+  d.J.setZero();
+  for (int k = 0; k < n; ++k) {
+    const Joint& j = f.joints[k];
+    const Eigen::Vector3d z = d.frames[k].linear() * j.axis;
+    const Eigen::Vector3d col = j.type == JointType::kPrismatic
+                                    ? z
+                                    : Eigen::Vector3d(z.cross(p - d.frames[k].translation()));
+    const int s = SlotOf(f, k);
+    if (s >= 0) {
+      d.J.col(s) += col;
+    } else {
+      d.J.col(SlotOf(f, j.mimic_of)) += j.multiplier * col;
+    }
+  }
 }
 
 const Finger& FingerOf(const HandModel& m, int f) {
@@ -51,31 +90,15 @@ Eigen::Vector3d FingertipPosition(const HandModel& model, HandData& data, int fi
                                   const Eigen::VectorXd& q) {
   const Finger& f = FingerOf(model, fi);
   CheckSize(f, q);
-  return Forward(f, data, f.Expand(q));
+  return Forward(f, data, q);
 }
 
 Eigen::Vector3d FingertipJacobian(const HandModel& model, HandData& data, int fi,
                                   const Eigen::VectorXd& q) {
   const Finger& f = FingerOf(model, fi);
   CheckSize(f, q);
-  const Eigen::Vector3d p = Forward(f, data, f.Expand(q));
-  const int n = static_cast<int>(f.joints.size());
-  data.J.resize(3, f.dofs());
-  data.J.setZero();
-  std::vector<int> slot(f.joints.size(), -1);
-  for (int i = 0; i < f.dofs(); ++i) slot[f.independent[i]] = i;
-  for (int k = 0; k < n; ++k) {
-    const Joint& j = f.joints[k];
-    const Eigen::Vector3d z = data.frames[k].linear() * j.axis;
-    const Eigen::Vector3d col = j.type == JointType::kPrismatic
-                                    ? z
-                                    : Eigen::Vector3d(z.cross(p - data.frames[k].translation()));
-    if (slot[k] >= 0) {
-      data.J.col(slot[k]) += col;
-    } else {
-      data.J.col(slot[j.mimic_of]) += j.multiplier * col;
-    }
-  }
+  const Eigen::Vector3d p = Forward(f, data, q);
+  JacobianOfFrames(f, data, p);
   return p;
 }
 
@@ -125,8 +148,19 @@ namespace {
 double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target,
                Eigen::VectorXd& q, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
                const IkOptions& o, int* iterations) {
+  const Finger& f = FingerOf(model, fi);
   double lambda = o.damping;
-  Eigen::Vector3d p = FingertipJacobian(model, d, fi, q);
+  Eigen::Vector3d p;
+  if (d.start_finger == fi && d.start_q.size() == q.size() && d.start_q == q) {
+    p = d.start_p;  // the same values FingertipJacobian gives (the frames are not restored)
+    d.J = d.start_J;
+  } else {
+    p = FingertipJacobian(model, d, fi, q);
+    d.start_finger = fi;
+    d.start_q = q;
+    d.start_p = p;
+    d.start_J = d.J;
+  }
   double err = (target - p).norm();
   for (int it = 0; it < o.max_iterations && err > o.tolerance; ++it) {
     ++*iterations;
@@ -137,13 +171,14 @@ double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3
     const double en = (target - pn).norm();
     if (en < err) {
       q = qn;
-      p = FingertipJacobian(model, d, fi, q);
+      p = pn;
+      JacobianOfFrames(f, d, p);  // the frames are qn's
       err = en;
       lambda = std::max(lambda * 0.3, 1e-9);
     } else {
+      // d.J is still q's (the step only read it); the frames are left at qn.
       lambda *= 5;
       if (lambda > 10) break;
-      FingertipJacobian(model, d, fi, q);
     }
   }
   return err;
@@ -289,9 +324,15 @@ double JointLimitMargin(const Finger& f, const Eigen::VectorXd& q) {
 
 std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& d, int fi,
                                          const Eigen::VectorXd& q) {
-  const Finger& f = FingerOf(model, fi);
   FingertipPosition(model, d, fi, q);
+  return PlaceCapsulesAtFrames(model, d, fi);
+}
+
+std::vector<PlacedCapsule> PlaceCapsulesAtFrames(const HandModel& model, const HandData& d,
+                                                 int fi) {
+  const Finger& f = FingerOf(model, fi);
   std::vector<PlacedCapsule> out;
+  out.reserve(f.capsules.size());
   for (const auto& c : f.capsules) {
     const Eigen::Isometry3d& T = d.frames[static_cast<size_t>(c.link)];
     out.push_back({T * c.a, T * c.b, c.radius, c.link, c.palm_attached});
@@ -328,28 +369,58 @@ double SegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
   return ((p0 + s * d1) - (q0 + t * d2)).norm();
 }
 
+namespace {
+
+// A capsule's bounding sphere: its segment's midpoint, half its length plus its radius.
+struct Bound {
+  Eigen::Vector3d centre;
+  double extent;
+};
+Bound BoundOf(const PlacedCapsule& x) {
+  return {0.5 * (x.a + x.b), 0.5 * (x.b - x.a).norm() + x.radius};
+}
+
+// The bounding spheres give a lower bound of two capsules' surface distance, |c_x - c_y| - e_x -
+// e_y; less 1 nm for rounding, a pair whose bound is at least the smallest distance so far cannot
+// lower it and is not measured (the minimum is the same).
+bool CannotBeCloser(const Bound& x, const Bound& y, double best) {
+  if (!(best < std::numeric_limits<double>::infinity())) return false;
+  const double r = x.extent + y.extent + best + 1e-9;
+  return r <= 0 || (x.centre - y.centre).squaredNorm() >= r * r;
+}
+
+// The smallest surface distance over the pairs of a and b that `skip` does not exclude.
+template <typename Skip>
+double SmallestDistance(const std::vector<PlacedCapsule>& a, const std::vector<PlacedCapsule>& b,
+                        Skip skip) {
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<Bound> bb(b.size());
+  for (size_t j = 0; j < b.size(); ++j) bb[j] = BoundOf(b[j]);
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Bound ba = BoundOf(a[i]);
+    for (size_t j = 0; j < b.size(); ++j) {
+      if (skip(i, j) || CannotBeCloser(ba, bb[j], best)) continue;
+      best = std::min(best,
+                      SegmentDistance(a[i].a, a[i].b, b[j].a, b[j].b) - a[i].radius - b[j].radius);
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
                             const std::vector<PlacedCapsule>& b) {
-  double best = std::numeric_limits<double>::infinity();
-  for (const auto& x : a)
-    for (const auto& y : b)
-      best = std::min(best, SegmentDistance(x.a, x.b, y.a, y.b) - x.radius - y.radius);
-  return best;
+  return SmallestDistance(a, b, [](size_t, size_t) { return false; });
 }
 
 double FingerFingerDistance(const HandModel& model, int fa, const std::vector<PlacedCapsule>& a,
                             int fb, const std::vector<PlacedCapsule>& b) {
-  double best = std::numeric_limits<double>::infinity();
-  if (model.Separate(fa, fb)) return best;
-  for (size_t i = 0; i < a.size(); ++i)
-    for (size_t j = 0; j < b.size(); ++j) {
-      if (!model.touching_pairs.empty() &&
-          model.Touching(fa, static_cast<int>(i), fb, static_cast<int>(j)))
-        continue;
-      best = std::min(best,
-                      SegmentDistance(a[i].a, a[i].b, b[j].a, b[j].b) - a[i].radius - b[j].radius);
-    }
-  return best;
+  if (model.Separate(fa, fb)) return std::numeric_limits<double>::infinity();
+  return SmallestDistance(a, b, [&](size_t i, size_t j) {
+    return !model.touching_pairs.empty() &&
+           model.Touching(fa, static_cast<int>(i), fb, static_cast<int>(j));
+  });
 }
 
 double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsule>& finger) {

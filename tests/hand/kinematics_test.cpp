@@ -24,8 +24,15 @@ std::vector<std::pair<std::string, HandModel>> Hands() {
   const std::string barrett = testing::SharedData("hands/barrett_hand/bhand_model.urdf");
   if (std::filesystem::exists(allegro)) out.emplace_back("allegro", LoadHand(allegro));
   if (std::filesystem::exists(barrett)) out.emplace_back("barrett", LoadHand(barrett));
+  // Mimic joints: Shadow's distal joints, every Ability finger's second joint.
+  const std::string shadow = testing::SharedData("hands/shadow_hand/shadow_hand_right.urdf");
+  const std::string ability = testing::SharedData("hands/ability_hand/ability_hand_right.urdf");
+  if (std::filesystem::exists(shadow)) out.emplace_back("shadow", LoadHand(shadow));
+  if (std::filesystem::exists(ability)) out.emplace_back("ability", LoadHand(ability));
   return out;
 }
+
+double u01(std::mt19937& rng) { return std::uniform_real_distribution<double>(0, 1)(rng); }
 
 Eigen::VectorXd RandomQ(const Finger& f, std::mt19937& rng) {
   Eigen::VectorXd q(f.dofs());
@@ -161,6 +168,65 @@ TEST(Kinematics, SegmentAndCollisionDistances) {
   // Curled fully, a finger's distal link comes down towards the palm.
   const auto curled = PlaceCapsules(h, d, 0, h.fingers[0].Upper());
   EXPECT_LT(FingerPalmDistance(h, curled), FingerPalmDistance(h, a));
+}
+
+// FingerFingerDistance skips the capsule pairs whose bounding spheres are farther apart than the
+// smallest distance so far: the minimum must be the brute force's, to the last bit, whether the
+// capsules overlap (negative distances), touch or lie far apart.
+TEST(Kinematics, FingerDistanceSkipsOnlyPairsThatCannotBeCloser) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.05, 0.05), r(0.001, 0.02);
+  int multi_pair_cases = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double spread = trial % 3 == 0 ? 0.2 : 1.0;  // crowded sets overlap
+    auto capsules = [&](int n, const Eigen::Vector3d& at) {
+      std::vector<PlacedCapsule> out;
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d a = at + spread * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        const Eigen::Vector3d b =
+            trial % 7 == 0 ? a : Eigen::Vector3d(a + Eigen::Vector3d(u(rng), u(rng), u(rng)));
+        out.push_back({a, b, r(rng), i, false});
+      }
+      return out;
+    };
+    const auto a = capsules(1 + trial % 5, Eigen::Vector3d::Zero());
+    const auto b = capsules(1 + trial % 4, Eigen::Vector3d(0.08 * (trial % 2), 0, 0));
+    double brute = std::numeric_limits<double>::infinity();
+    for (const auto& x : a)
+      for (const auto& y : b)
+        brute = std::min(brute, SegmentDistance(x.a, x.b, y.a, y.b) - x.radius - y.radius);
+    EXPECT_EQ(FingerFingerDistance(a, b), brute) << "trial " << trial;
+    if (a.size() * b.size() > 1) ++multi_pair_cases;
+  }
+  EXPECT_GT(multi_pair_cases, 1000);
+}
+
+// SolveIk remembers the fingertip and Jacobian of the configuration its last descent started
+// from (the barrier's ring warm-starts eight solves from one): a solve with that memo must equal,
+// to the last bit, the same solve on fresh scratch data.
+TEST(Kinematics, IkFromARememberedStartEqualsAFreshSolve) {
+  std::mt19937 rng(13);
+  for (const auto& [name, h] : Hands()) {
+    HandData warm(h);
+    for (int trial = 0; trial < 200; ++trial) {
+      const int f = trial % static_cast<int>(h.size());
+      const Finger& finger = h.fingers[f];
+      const Eigen::VectorXd q0 = RandomQ(finger, rng);
+      for (int k = 0; k < 3; ++k) {  // three targets from the same start
+        const Eigen::Vector3d target =
+            FingertipPosition(h, warm, f, RandomQ(finger, rng)) +
+            Eigen::Vector3d(u01(rng), u01(rng), u01(rng)) * (k == 2 ? 0.05 : 0.0);
+        IkOptions o;
+        o.restarts = k;
+        const IkResult a = SolveIk(h, warm, f, target, q0, o);
+        HandData fresh(h);
+        const IkResult b = SolveIk(h, fresh, f, target, q0, o);
+        EXPECT_EQ(a.q, b.q) << name << " finger " << f << " trial " << trial;
+        EXPECT_EQ(a.residual_m, b.residual_m);
+        EXPECT_EQ(a.iterations, b.iterations);
+      }
+    }
+  }
 }
 
 TEST(Kinematics, ChooseFingersSpreadsThem) {

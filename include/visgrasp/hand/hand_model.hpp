@@ -181,6 +181,12 @@ struct HandData {
   std::vector<Eigen::Isometry3d> frames;  ///< after each joint, palm frame
   Eigen::Matrix<double, 3, Eigen::Dynamic> J_full;
   Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+  /// SolveIk's memo: the fingertip and Jacobian of the last configuration a descent started
+  /// from (warm starts repeat it: the barrier's ring starts eight solves from one solution).
+  int start_finger = -1;
+  Eigen::VectorXd start_q;
+  Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 3, Eigen::Dynamic> start_J;
   explicit HandData(const HandModel& model);
 };
 

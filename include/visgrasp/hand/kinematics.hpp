@@ -46,7 +46,8 @@ struct IkResult {
 
 /// \brief Position IK of finger `f` by our own damped least squares (Levenberg-Marquardt
 /// damping, joint limits enforced by clamping and freezing joints pushed against them), warm
-/// started from `q0`. Never throws for an unreachable target: it returns kUnreachable.
+/// started from `q0`. Never throws for an unreachable target: it returns kUnreachable. `data` is
+/// scratch: its frames and Jacobian afterwards need not be the solution's.
 IkResult SolveIk(const HandModel& model, HandData& data, int f, const Eigen::Vector3d& target_palm,
                  const Eigen::VectorXd& q0, const IkOptions& options = {});
 
@@ -96,6 +97,11 @@ struct PlacedCapsule {
 };
 std::vector<PlacedCapsule> PlaceCapsules(const HandModel& model, HandData& data, int f,
                                          const Eigen::VectorXd& q);
+/// The same at the configuration of the last FingertipPosition or FingertipJacobian call on
+/// `data` for finger f (its frames), without computing them again. (After SolveIk the frames are
+/// not the solution's.)
+std::vector<PlacedCapsule> PlaceCapsulesAtFrames(const HandModel& model, const HandData& data,
+                                                 int f);
 
 /// Smallest surface distance between two fingers' capsules (negative when they overlap), m.
 double FingerFingerDistance(const std::vector<PlacedCapsule>& a,
