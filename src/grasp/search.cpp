@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/grasp/planner.hpp"
 #include "visgrasp/mesh/mesh.hpp"
@@ -148,18 +149,23 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   }
   std::vector<double> sections = {0.0};
   if (o.palm_section > 0) sections.push_back(o.palm_section);
-  std::vector<GraspStart> all;
-  std::vector<double> screen_eps;
-  std::vector<int> plane_key;  // per start: which plane (normal and section) it lies in
-  int key = 0;
-  for (auto [n, principal] : plane_normals) {
+  // Each plane (normal and section) on its own, in the worker threads; gathered in order.
+  struct PlaneStarts {
+    std::vector<GraspStart> starts;
+    std::vector<double> proxy;
+  };
+  const size_t n_sections = sections.size();
+  std::vector<PlaneStarts> per_plane(plane_normals.size() * n_sections);
+  internal::ParallelFor(plane_normals.size(), o.threads, [&](size_t p) {
+    auto [n, principal] = plane_normals[p];
     if (plane && n.dot(plane->head<3>()) < 0) n = -n;
     double extent = 0;
     for (const auto& x : s.positions) extent = std::max(extent, n.dot(x - com));
     Vector3d u, v;
     mesh::PlaneBasis(n, &u, &v);
-    for (const double section : sections) {
-      ++key;
+    for (size_t si = 0; si < n_sections; ++si) {
+      PlaneStarts& out = per_plane[p * n_sections + si];
+      const double section = sections[si];
       const Vector3d c = com + section * extent * n;
       const mesh::RadialCaster caster(m, c);
       // The section's mean radius, for the polygon's angles.
@@ -194,15 +200,25 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
         // The cheap proxy: the worst cosine between an inward normal and the direction to the
         // contacts' centroid (a polygon whose normals all point inwards can balance).
         Vector3d centroid = Vector3d::Zero();
-        for (const auto& p : g.points) centroid += p;
+        for (const auto& q : g.points) centroid += q;
         centroid /= static_cast<double>(g.points.size());
         double worst = 1;
         for (size_t k = 0; k < g.points.size(); ++k)
           worst = std::min(worst, inward[k].dot((centroid - g.points[k]).normalized()));
-        all.push_back(std::move(g));
-        screen_eps.push_back(worst);
-        plane_key.push_back(key);
+        out.starts.push_back(std::move(g));
+        out.proxy.push_back(worst);
       }
+    }
+  });
+  std::vector<GraspStart> all;
+  std::vector<double> screen_eps;
+  std::vector<int> plane_key;  // per start: which plane (normal and section) it lies in
+  const int key = static_cast<int>(per_plane.size());
+  for (size_t k = 0; k < per_plane.size(); ++k) {
+    for (size_t j = 0; j < per_plane[k].starts.size(); ++j) {
+      all.push_back(std::move(per_plane[k].starts[j]));
+      screen_eps.push_back(per_plane[k].proxy[j]);
+      plane_key.push_back(static_cast<int>(k) + 1);
     }
   }
   // The best by the proxy get epsilon with 4-edge cones on the facets, the best of those the
@@ -224,25 +240,26 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
     idx = std::move(one);
   }
   idx.resize(std::min(idx.size(), static_cast<size_t>(6 * std::max(1, o.refine))));
-  for (const size_t i : idx) {
+  internal::ParallelFor(idx.size(), o.threads, [&](size_t j) {
+    const size_t i = idx[j];
     std::vector<Vector3d> inward;
     for (const auto& n : all[i].normals) inward.push_back(-n);
     screen_eps[i] =
         eval::QualityOfWrenches(eval::ContactWrenches(all[i].points, inward, com, rho, screen))
             .epsilon;
-  }
+  });
   std::stable_sort(idx.begin(), idx.end(),
                    [&](size_t a, size_t b) { return screen_eps[a] > screen_eps[b]; });
   idx.resize(std::min(idx.size(), static_cast<size_t>(3 * std::max(1, o.refine))));
-  std::vector<GraspStart> scored;
-  for (const size_t i : idx) {
-    GraspStart g = std::move(all[i]);
+  std::vector<GraspStart> scored(idx.size());
+  internal::ParallelFor(idx.size(), o.threads, [&](size_t j) {
+    GraspStart& g = scored[j];
+    g = std::move(all[idx[j]]);
     std::vector<Vector3d> normals;
     for (const auto& p : g.points)
       normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
     g.score = ScoreGrasp(s, g.points, normals, hull, screen, o);  // 4 edges: a ranking
-    scored.push_back(std::move(g));
-  }
+  });
   std::stable_sort(scored.begin(), scored.end(), [](const GraspStart& a, const GraspStart& b) {
     if (a.score.sure() != b.score.sure()) return a.score.sure();
     return a.score.value() > b.score.value();

@@ -109,6 +109,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     out.reconstruction =
         recon::Reconstruct(pre.ellipsoid, pre.centroid.point, hull, ro, nullptr, true, o.progress);
     out.reconstruction_ms = out.reconstruction.stats.time_ms;
+    if (o.on_reconstructed) o.on_reconstructed(out.reconstruction);
     for (const auto& s : out.reconstruction.history) plan_on(s, s->final);
   } else {
     recon::SnapshotBuffer buffer(o.every_snapshot ? recon::SnapshotBuffer::Handover::kEverySnapshot
@@ -135,8 +136,18 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       throw;
     }
     buffer.Close();
+    // The caller's work on the reconstruction, beside the planner's last steps.
+    std::exception_ptr caller_error;
+    if (o.on_reconstructed) {
+      try {
+        o.on_reconstructed(out.reconstruction);
+      } catch (...) {
+        caller_error = std::current_exception();
+      }
+    }
     planner.join();
     if (planner_error) std::rethrow_exception(planner_error);
+    if (caller_error) std::rethrow_exception(caller_error);
     out.reconstruction_wait_ms = buffer.WaitMs();
     out.reconstruction_ms = out.reconstruction.stats.time_ms - out.reconstruction_wait_ms;
   }
@@ -212,8 +223,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       // Reachable starts first, in their robust order.
       std::vector<const grasp::GraspStart*> ranked;
       {
-        std::vector<std::pair<int, const grasp::GraspStart*>> by_reach;
-        for (const auto& st : starts) {
+        std::vector<std::pair<int, const grasp::GraspStart*>> by_reach(starts.size());
+        std::vector<int> reach_solves(starts.size(), 0);
+        internal::ParallelFor(starts.size(), o.search.threads, [&](size_t k) {
+          const grasp::GraspStart& st = starts[k];
           int reach = 1;
           if (hand) {
             grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
@@ -231,10 +244,11 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
               all = m.ik_converged && m.margin > 0;
             }
             reach = all ? 1 : 0;
-            out.ik_solves += hb.ik_solves();
+            reach_solves[k] = hb.ik_solves();
           }
-          by_reach.emplace_back(reach, &st);
-        }
+          by_reach[k] = {reach, &st};
+        });
+        for (const int n : reach_solves) out.ik_solves += n;
         std::stable_sort(by_reach.begin(), by_reach.end(),
                          [](const auto& a, const auto& b) { return a.first > b.first; });
         for (const auto& [reach, st] : by_reach) {
@@ -294,7 +308,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         }
       };
       // Each job alone, so the result does not depend on the thread count.
-      internal::StridedFor(jobs.size(), o.search.threads, refine);
+      internal::ParallelFor(jobs.size(), o.search.threads, refine);
       for (auto& r : refined) {
         out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
         out.attempts.push_back(r.attempt);

@@ -473,33 +473,35 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
 
   const vision::SilhouetteLookup hull(views, r.silhouettes);
   const recon::PreshapeResult& pre = *r.preshape;
-  auto evaluate_reconstruction = [&]() {
-    if (!options.evaluate) return;
-    const auto t = Clock::now();
-    const auto& rec = *r.reconstruction;
-    r.reconstruction_accuracy = eval::EvaluateReconstruction(
-        views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth, options.accuracy);
-    r.timing.evaluation_ms += MsSince(t);
-  };
   // The gate after the reconstruction: silhouettes that agree on a wrong volume (a backdrop in
   // every view) pass the first gate, but the surface cannot settle on a hull that runs out of
-  // the frames: most of its points end off every silhouette's border. True when it passes.
-  auto reconstruction_gate = [&]() {
-    // An unconverged surface (the step cap, a cancel) is reported as such instead.
-    if (!(options.min_consistent_fraction > 0) ||
-        r.reconstruction->status != recon::ReconstructionStatus::kConverged)
-      return true;
+  // the frames: most of its points end off every silhouette's border. An unconverged surface
+  // (the step cap, a cancel) is reported as such instead.
+  auto gate_applies = [&](const recon::ReconstructionResult& rec) {
+    return options.min_consistent_fraction > 0 &&
+           rec.status == recon::ReconstructionStatus::kConverged;
+  };
+  // The reconstruction measured against the silhouettes: with the truth and the dense hull when
+  // `evaluate`, else only the points against the silhouettes, for the gate (no mesh needed).
+  std::optional<eval::ReconstructionAccuracy> gate_accuracy;
+  auto measure_reconstruction = [&](const recon::ReconstructionResult& rec) {
     const auto t = Clock::now();
-    std::optional<eval::ReconstructionAccuracy> own;
-    if (!r.reconstruction_accuracy) {
+    if (options.evaluate) {
+      r.reconstruction_accuracy = eval::EvaluateReconstruction(
+          views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth, options.accuracy);
+    } else if (gate_applies(rec)) {
       eval::AccuracyOptions ao = options.accuracy;
       ao.carve_hull = false;
-      // No truth and no dense hull: the surface mesh is not needed.
-      own = eval::EvaluateReconstruction(views, r.silhouettes, r.reconstruction->surface.positions,
-                                         mesh::TriangleMesh(), nullptr, ao);
+      gate_accuracy = eval::EvaluateReconstruction(views, r.silhouettes, rec.surface.positions,
+                                                   mesh::TriangleMesh(), nullptr, ao);
     }
-    const eval::ReconstructionAccuracy& a = own ? *own : *r.reconstruction_accuracy;
     r.timing.evaluation_ms += MsSince(t);
+  };
+  // True when the reconstruction passes the gate.
+  auto reconstruction_gate = [&]() {
+    if (!gate_applies(*r.reconstruction)) return true;
+    const eval::ReconstructionAccuracy& a =
+        gate_accuracy ? *gate_accuracy : *r.reconstruction_accuracy;
     r.consistent_fraction = a.consistent_fraction;
     if (a.consistent_fraction >= options.min_consistent_fraction) return true;
     r.status = RunStatus::kSilhouettesDisagree;
@@ -528,7 +530,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
                            options.outputs.snapshots, options.progress);
     r.timing.reconstruction_ms = MsSince(t0);
     r.stage = Stage::kReconstruction;
-    evaluate_reconstruction();
+    measure_reconstruction(*r.reconstruction);
     if (!reconstruction_gate()) return finish();
     SetReconstructionStatus(r);
     return finish();
@@ -537,6 +539,9 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   PlanningOptions po = options.planning;
   po.keep_history = options.outputs.snapshots;
   po.progress = options.progress;
+  // The gate's own measure (no truth, no dense hull) beside the planner; the evaluation's, which
+  // takes longer, after it (the planning's wall time is then the planning's own).
+  if (!options.evaluate) po.on_reconstructed = measure_reconstruction;
   t0 = Clock::now();
   PlanningResult pl =
       ReconstructAndPlan(pre, hull, views.support_plane, hand, options.reconstruction, po);
@@ -547,7 +552,7 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
   r.planning = std::move(pl);
   r.hand_name = hand->name;
   r.stage = Stage::kPlan;
-  evaluate_reconstruction();
+  if (options.evaluate) measure_reconstruction(*r.reconstruction);
   if (r.reconstruction->status == recon::ReconstructionStatus::kDiverged) {
     // What the planner did on the snapshots before is not a grasp of this object.
     SetReconstructionStatus(r);

@@ -297,7 +297,7 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
                   const std::function<Silhouette(size_t, const cv::Mat&)>& finish) {
   if (which.empty()) return;
   std::vector<cv::Mat> initial(views.size()), shadowed(views.size());
-  internal::StridedFor(which.size(), o.threads, [&](size_t j) {
+  internal::ParallelFor(which.size(), o.threads, [&](size_t j) {
     initial[which[j]] = BorderModelForeground(views.views[which[j]]);
     // Cast shadows fall on the table: without one the test is left out.
     if (views.support_plane) shadowed[which[j]] = ShadowedBackground(views.views[which[j]]);
@@ -335,7 +335,7 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
     const SilhouetteLookup lookup(views, sil);
     const Carving c = Carve(views, lookup, lo, hi, o.voxel_grid);
     std::vector<Silhouette> next(which.size());
-    internal::StridedFor(which.size(), o.threads, [&](size_t j) {
+    internal::ParallelFor(which.size(), o.threads, [&](size_t j) {
       const size_t i = which[j];
       const camera::View& view = views.views[i];
       const cv::Mat img = Rgb(view);

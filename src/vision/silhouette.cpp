@@ -254,7 +254,7 @@ std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
     }
   }
   // An error is the first bad view's, whatever the thread count.
-  internal::StridedFor(alone.size(), o.threads, [&](size_t j) {
+  internal::ParallelFor(alone.size(), o.threads, [&](size_t j) {
     out[alone[j]] = ExtractSilhouette(views.views[alone[j]], o);
   });
   detail::SegmentViews(views, together, o, out, [&](size_t i, const cv::Mat& bin) {

@@ -30,8 +30,9 @@ struct SearchOptions {
   double palm_section = 0.4;
   /// Starts refined by the local descent with the hand (at most), best robust start first.
   int refine = 4;
-  /// Worker threads for the refinement (1: in the calling thread). The result does not depend
-  /// on it: every start is refined alone and the choice is made in the starts' order.
+  /// Worker threads for the search's planes and scores, the hand's reach at each start and the
+  /// refinement (1: in the calling thread). The result does not depend on it: every plane, start
+  /// and refinement is computed alone and the choices are made in the starts' order.
   int threads = 2;
   /// Iteration cap of a refinement (the planner's own cap when lower).
   int refine_iterations = 600;
@@ -112,7 +113,7 @@ struct GraspStart {
 /// cheap proxy, the best 6 `options.refine` of those by epsilon (4-edge cones), the best 3
 /// `options.refine` by the robust score, mutually distinct, best first (sure ones first). The
 /// caller ranks them by the hand's reach and refines `options.refine`. `principal_axes`: the
-/// preshape's axes (major first).
+/// preshape's axes (major first). `angles` is called from `options.threads` threads at once.
 std::vector<GraspStart> SearchStarts(const recon::Snapshot& surface, int n_f,
                                      const std::function<std::vector<double>(double)>& angles,
                                      const std::vector<Eigen::Vector3d>& principal_axes,

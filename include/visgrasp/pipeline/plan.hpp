@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -58,6 +59,11 @@ struct PlanningOptions {
   /// Called by the reconstruction (stage "reconstruction") at its settle checks; returning
   /// false stops it (kCancelled) and the planner then finishes on the last snapshot.
   core::ProgressCallback progress;
+  /// Called once, in the reconstruction's thread, with the reconstruction as soon as it has ended
+  /// (whatever its status), while the planner goes on with the last snapshots and the search:
+  /// pipeline::Run measures the reconstruction against the silhouettes there, beside the
+  /// planning. An exception from it is rethrown once the planner has stopped.
+  std::function<void(const recon::ReconstructionResult&)> on_reconstructed;
 
   /// Throws core::Error naming the first invalid field (its own, the planner's, the barrier's
   /// and the quality measure's).
