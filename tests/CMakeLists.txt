@@ -35,7 +35,8 @@ target_compile_definitions(visgrasp_tests PRIVATE
   VISGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VISGRASP_CLI="$<TARGET_FILE:visgrasp_cli>")
 target_link_libraries(visgrasp_tests PRIVATE visgrasp::visgrasp GTest::gtest
-  opencv::core opencv::calib3d opencv::imgproc opencv::imgcodecs ZLIB::ZLIB)
+  opencv::core opencv::calib3d opencv::imgproc opencv::imgcodecs ZLIB::ZLIB
+  PkgConfig::QHULL)  # GraspQuality compares with qhull's merged hull itself
 add_dependencies(visgrasp_tests visgrasp_cli)
 gtest_discover_tests(visgrasp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

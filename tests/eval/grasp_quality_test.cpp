@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "internal/qhull.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/scene/objects.hpp"
 
@@ -112,6 +113,56 @@ TEST(GraspQuality, SphereGraspsAndAnIndependentEpsilon) {
   o.cone_edges = 2;
   VISGRASP_EXPECT_THROW_MESSAGE(ContactWrenches(tri, inward(tri), Vector3d::Zero(), r, o),
                                 "QualityOptions.cone_edges = 2: must be >= 3");
+}
+
+// QualityOfWrenches takes qhull's hull without merging (fast) and falls back to the merged one
+// on a precision error: force closure and epsilon must be the merged hull's, to rounding, on
+// planar grasps of 3-5 contacts (4 and 8 edges, narrowed friction), nearly planar, with normals
+// off the centre, and with two nearly coincident contacts (where the unmerged hull fails).
+TEST(GraspQuality, TheUnmergedHullGivesTheMergedHullsEpsilon) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(0, 1);
+  int closures = 0;
+  for (int trial = 0; trial < 240; ++trial) {
+    const int nf = 3 + trial % 3, kind = (trial / 3) % 4;
+    const Vector3d pn = Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Vector3d a1 = pn.unitOrthogonal(), a2 = pn.cross(a1);
+    std::vector<Vector3d> p, n;
+    for (int i = 0; i < nf; ++i) {
+      const double a = 2 * M_PI * i / nf + 0.1 * g(rng), r = 0.03 + 0.03 * u(rng);
+      Vector3d x = r * (std::cos(a) * a1 + std::sin(a) * a2) + 0.002 * g(rng) * pn;
+      Vector3d normal = -x.normalized();
+      if (kind == 1) normal = (normal + 0.5 * Vector3d(g(rng), g(rng), g(rng))).normalized();
+      if (kind == 2 && i == 1) {
+        x = p[0] + 1e-6 * Vector3d(g(rng), g(rng), g(rng));
+        normal = n[0];
+      }
+      if (kind == 3) x -= x.dot(pn) * pn;  // exactly planar
+      p.push_back(x);
+      n.push_back(normal);
+    }
+    QualityOptions o;
+    o.cone_edges = trial % 2 ? 8 : 4;
+    std::vector<double> mu(static_cast<size_t>(nf));
+    for (auto& m : mu) m = 0.2 + 0.3 * u(rng);
+    const auto w = ContactWrenches(p, n, Vector3d(0.003 * g(rng), 0, 0), 0.06, mu, o);
+    const WrenchQuality q = QualityOfWrenches(w);
+    std::vector<double> coords;
+    for (const auto& x : w) coords.insert(coords.end(), x.data(), x.data() + 6);
+    internal::Qhull merged(6, coords, "Qt");
+    ASSERT_TRUE(merged.ok()) << "trial " << trial;
+    double eps = std::numeric_limits<double>::infinity();
+    qhT* qh = merged.qh();
+    facetT* facet;
+    FORALLfacets { eps = std::min(eps, -facet->offset); }
+    EXPECT_EQ(q.force_closure, eps > 1e-12) << "trial " << trial << " kind " << kind;
+    if (q.force_closure) {
+      ++closures;
+      EXPECT_NEAR(q.epsilon, eps, 1e-11 * eps) << "trial " << trial << " kind " << kind;
+    }
+  }
+  EXPECT_GT(closures, 150);
 }
 
 TEST(GraspQuality, FingertipsCloseOntoTheTrueSurface) {
