@@ -3,6 +3,9 @@
 // threads (target 40 ms wall).
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <string>
+
 #include "bench_support.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/eval/oracle.hpp"
@@ -230,6 +233,30 @@ static void BM_EvaluateOnTruth(benchmark::State& state) {
   state.SetLabel("20k-triangle teddy: 3 brute-force rays, centre of mass, rho, 6-D hull");
 }
 BENCHMARK(BM_EvaluateOnTruth)->Unit(benchmark::kMillisecond);
+
+// Force closure and epsilon of n_f contacts (Arg 0) with cones of 4 or 8 edges (Arg 1): a planar
+// grasp, contacts 120 (or 90, 72) degrees apart on a 5 cm circle, normals towards the centre.
+static void BM_QualityOfWrenches(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<Eigen::Vector3d> p, normals;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n + 0.1 * std::sin(3.0 * i);
+    p.push_back(0.05 * Eigen::Vector3d(std::cos(a), std::sin(a), 0.002 * std::cos(5.0 * i)));
+    normals.push_back(-p.back().normalized());
+  }
+  eval::QualityOptions o;
+  o.cone_edges = static_cast<int>(state.range(1));
+  const std::vector<eval::Wrench> w =
+      eval::ContactWrenches(p, normals, Eigen::Vector3d::Zero(), 0.06, o);
+  eval::WrenchQuality q;
+  for (auto _ : state) {
+    q = eval::QualityOfWrenches(w);
+    benchmark::DoNotOptimize(q.epsilon);
+  }
+  state.counters["facets"] = q.facets;
+  state.SetLabel(std::to_string(w.size()) + " wrenches, 6-D hull");
+}
+BENCHMARK(BM_QualityOfWrenches)->ArgsProduct({{3, 4, 5}, {4, 8}})->Unit(benchmark::kMicrosecond);
 
 static void BM_Oracle(benchmark::State& state) {
   const pipeline::Scene& scene = bench::Teddy();

@@ -83,17 +83,20 @@ static void BM_SegmentAuto13(benchmark::State& state) {
 }
 BENCHMARK(BM_SegmentAuto13)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-// Issue 19's consistency gate on the default scene (28 voxels per side, as in a run).
+// Issue 19's consistency gate on the default scene (28 voxels per side, as in a run), on 1 and
+// 2 threads.
 static void BM_Gate13(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();
   const auto& sil = DefaultSilhouettes();
   const recon::PreshapeResult& pre = *bench::RunUpTo(pipeline::Stage::kPreshape).preshape;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const auto& x : pre.vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  const int threads = static_cast<int>(state.range(0));
   for (auto _ : state)
-    benchmark::DoNotOptimize(vision::SilhouetteSupport(views, sil, lo, hi, 28).data());
+    benchmark::DoNotOptimize(vision::SilhouetteSupport(views, sil, lo, hi, 28, threads).data());
+  state.SetLabel(threads == 1 ? "one thread" : "two threads (a run's default)");
 }
-BENCHMARK(BM_Gate13)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Gate13)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_Silhouettes13Masks(benchmark::State& state) {
   const camera::ViewSet& views = DefaultScene();

@@ -416,7 +416,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     // The gate: a view that the others do not back has a wrong silhouette or a wrong camera.
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const auto& x : r.preshape->vertices) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
-    r.view_support = vision::SilhouetteSupport(views, r.silhouettes, lo, hi, options.gate_voxels);
+    r.view_support = vision::SilhouetteSupport(views, r.silhouettes, lo, hi, options.gate_voxels,
+                                               options.silhouettes.threads);
     std::vector<size_t> order(views.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(),
@@ -431,8 +432,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
         if (r.view_support[j] >= options.min_view_support) break;
         std::vector<vision::Silhouette> rest = r.silhouettes;
         std::fill(rest[j].mask.pixels.begin(), rest[j].mask.pixels.end(), 255);
-        const std::vector<double> s =
-            vision::SilhouetteSupport(views, rest, lo, hi, options.gate_voxels);
+        const std::vector<double> s = vision::SilhouetteSupport(
+            views, rest, lo, hi, options.gate_voxels, options.silhouettes.threads);
         double worst = 1;
         for (size_t i = 0; i < s.size(); ++i)
           if (i != j) worst = std::min(worst, s[i]);

@@ -36,8 +36,12 @@ struct Carving {
   }
 };
 
+// Each voxel's count of views that see it outside their silhouette and inside it. Counting stops
+// at `enough` views outside (the callers reject a voxel from a number of views outside on, and
+// then read neither count further); z slabs in `threads` threads.
 Carving Carve(const camera::ViewSet& views, const SilhouetteLookup& lookup, const Vector3d& lo,
-              const Vector3d& hi, int n) {
+              const Vector3d& hi, int n, int enough = std::numeric_limits<int>::max(),
+              int threads = 1) {
   Carving c;
   c.n = n;
   c.step = (hi - lo).maxCoeff() / n;
@@ -47,7 +51,8 @@ Carving Carve(const camera::ViewSet& views, const SilhouetteLookup& lookup, cons
   c.inside.assign(total, 0);
   std::optional<Eigen::Vector4d> plane;
   if (views.support_plane) plane = *views.support_plane / views.support_plane->head<3>().norm();
-  for (int z = 0; z < n; ++z)
+  internal::ParallelFor(static_cast<size_t>(n), threads, [&](size_t zs) {
+    const int z = static_cast<int>(zs);
     for (int y = 0; y < n; ++y)
       for (int x = 0; x < n; ++x) {
         const size_t k = c.Index(x, y, z);
@@ -56,7 +61,7 @@ Carving Carve(const camera::ViewSet& views, const SilhouetteLookup& lookup, cons
           c.outside[k] = std::numeric_limits<std::uint16_t>::max();  // on or under the table
           continue;
         }
-        for (size_t i = 0; i < lookup.size(); ++i) {
+        for (size_t i = 0; i < lookup.size() && c.outside[k] < enough; ++i) {
           const Membership m = lookup.Test(i, p);
           if (m == Membership::kInside) {
             ++c.inside[k];
@@ -65,6 +70,7 @@ Carving Carve(const camera::ViewSet& views, const SilhouetteLookup& lookup, cons
           }
         }
       }
+  });
   return c;
 }
 
@@ -314,8 +320,8 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
     // the voxels, padded by two of those voxels; the rounds carve it at full resolution.
     const SilhouetteLookup lookup(views, sil);
     const int coarse = std::max(16, o.voxel_grid / 2);
-    const Carving c = Carve(views, lookup, lo, hi, coarse);
     const int tolerance = std::max(1, static_cast<int>(views.size()) / 4);
+    const Carving c = Carve(views, lookup, lo, hi, coarse, tolerance + 1, o.threads);
     Vector3d a = Vector3d::Constant(std::numeric_limits<double>::infinity()), b = -a;
     for (int z = 0; z < coarse; ++z)
       for (int y = 0; y < coarse; ++y)
@@ -333,7 +339,9 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
   std::vector<long> rejected(views.size(), 0);
   for (int round = 0; round < o.auto_rounds; ++round) {
     const SilhouetteLookup lookup(views, sil);
-    const Carving c = Carve(views, lookup, lo, hi, o.voxel_grid);
+    // Its projections below read no voxel more views see outside than a quarter and two.
+    const Carving c = Carve(views, lookup, lo, hi, o.voxel_grid,
+                            std::max(1, static_cast<int>(views.size()) / 4) + 2, o.threads);
     std::vector<Silhouette> next(which.size());
     internal::ParallelFor(which.size(), o.threads, [&](size_t j) {
       const size_t i = which[j];
@@ -389,7 +397,8 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
       sil[which[j]].segmentation = info;
     }
   }
-  const std::vector<double> support = SilhouetteSupport(views, sil, lo, hi, o.voxel_grid);
+  const std::vector<double> support =
+      SilhouetteSupport(views, sil, lo, hi, o.voxel_grid, o.threads);
   for (const size_t i : which) {
     sil[i].segmentation.rejected_px = rejected[i];
     sil[i].segmentation.support = support[i];
@@ -427,7 +436,8 @@ void CommonViewBox(const camera::ViewSet& views, Vector3d* lo, Vector3d* hi) {
 
 std::vector<double> SilhouetteSupport(const camera::ViewSet& views,
                                       const std::vector<Silhouette>& silhouettes,
-                                      const Vector3d& lo, const Vector3d& hi, int grid) {
+                                      const Vector3d& lo, const Vector3d& hi, int grid,
+                                      int threads) {
   VISGRASP_ASSERT(views.size() == silhouettes.size());
   core::Validator("SilhouetteSupport")
       .Require(grid >= 8 && grid <= 512, "grid", grid, "must be in [8, 512]")
@@ -435,14 +445,15 @@ std::vector<double> SilhouetteSupport(const camera::ViewSet& views,
                (hi - lo).minCoeff(), "must be a finite box of positive size")
       .Throw();
   const SilhouetteLookup lookup(views, silhouettes);
-  const Carving c = Carve(views, lookup, lo, hi, grid);
+  // ProjectAgreed with no tolerance reads no voxel that two views see outside.
+  const Carving c = Carve(views, lookup, lo, hi, grid, 2, threads);
   std::vector<double> out(views.size(), 1.0);
-  for (size_t i = 0; i < views.size(); ++i) {
+  internal::ParallelFor(views.size(), threads, [&](size_t i) {
     const cv::Mat backed = ProjectAgreed(views, lookup, c, i, 0);
     const cv::Mat mask = internal::Wrap(silhouettes[i].mask);
     const double area = cv::countNonZero(mask);
     out[i] = area > 0 ? cv::countNonZero(mask & backed) / area : 0.0;
-  }
+  });
   return out;
 }
 

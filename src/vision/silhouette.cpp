@@ -287,9 +287,7 @@ SilhouetteLookup::SilhouetteLookup(const camera::ViewSet& views,
     d.distorted = c.HasDistortion();
     d.width = c.width;
     d.height = c.height;
-    const auto& m = silhouettes[i].mask.pixels;
-    d.mask.resize(m.size());
-    for (size_t k = 0; k < m.size(); ++k) d.mask[k] = m[k] != 0 ? 1 : 0;
+    d.mask = silhouettes[i].mask.pixels;  // one copy; Test reads any non-zero as inside
     views_.push_back(std::move(d));
   }
 }

@@ -99,10 +99,11 @@ std::vector<Silhouette> ExtractSilhouettes(const camera::ViewSet& views,
 /// `[lo, hi]`; points under the support plane excluded; a view that cannot see a voxel does not
 /// carve it). Silhouettes of one object from correct cameras give about 1 (the voxels' size
 /// blurs the border by a voxel); a wrong silhouette or a wrong camera gives its view much less.
+/// `threads`: worker threads (the result does not depend on them).
 std::vector<double> SilhouetteSupport(const camera::ViewSet& views,
                                       const std::vector<Silhouette>& silhouettes,
                                       const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                                      int grid = 64);
+                                      int grid = 64, int threads = 1);
 
 /// The box that every camera sees: about the point nearest the optical axes, as large as the
 /// largest sphere there that lies in every view's field of view. Throws core::Error when the
@@ -154,7 +155,7 @@ class SilhouetteLookup {
     const camera::Camera* camera;   // for distorted cameras: points into cameras_
     bool distorted;
     int width, height;
-    std::vector<std::uint8_t> mask;  // 0 / 1
+    std::vector<std::uint8_t> mask;  // 0 outside, else inside (the silhouette's own values)
   };
   std::vector<ViewData> views_;
   std::vector<camera::Camera> cameras_;
