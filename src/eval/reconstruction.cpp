@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
+#include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/mesh/distance.hpp"
 
@@ -20,7 +21,8 @@ void AccuracyOptions::Validate() const {
       .Require(voxel_m > 1e-5 && voxel_m <= 0.001, "voxel_m", voxel_m,
                "must be in (1e-5, 0.001] m (1 mm or finer)")
       .Require(coverage_tolerance_px > 0, "coverage_tolerance_px", coverage_tolerance_px,
-               "must be > 0");
+               "must be > 0")
+      .Require(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]");
   v.Throw();
 }
 
@@ -310,21 +312,28 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   auto centre_of = [&](int x, int y, int z) {
     return Eigen::Vector3d(box.min + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5));
   };
-  for (int z = 0; z < n.z(); ++z)
+  // z slabs in the worker threads; each slab's counts and samples gathered in slab order.
+  std::vector<long> slab_voxels(static_cast<size_t>(n.z()), 0);
+  internal::ParallelFor(static_cast<size_t>(n.z()), o.threads, [&](size_t zs) {
+    const int z = static_cast<int>(zs);
     for (int y = 0; y < n.y(); ++y)
       for (int x = 0; x < n.x(); ++x) {
         const Eigen::Vector3d p = centre_of(x, y, z);
         if (hull.InsideHull(p)) {
           in[idx(x, y, z)] = 1;
-          ++a.hull_voxels;
+          ++slab_voxels[zs];
         }
       }
+  });
+  for (const long v : slab_voxels) a.hull_voxels += v;
   // Hull boundary samples: on every voxel edge from an inside to an outside centre, the
   // crossing found by bisection with the hull test itself (to h / 2^12).
-  std::vector<Eigen::Vector3d> boundary;
+  std::vector<std::vector<Eigen::Vector3d>> slab_boundary(static_cast<size_t>(n.z()));
   const Eigen::Vector3i steps[3] = {Eigen::Vector3i(1, 0, 0), Eigen::Vector3i(0, 1, 0),
                                     Eigen::Vector3i(0, 0, 1)};
-  for (int z = 0; z < n.z(); ++z)
+  internal::ParallelFor(static_cast<size_t>(n.z()), o.threads, [&](size_t zs) {
+    const int z = static_cast<int>(zs);
+    std::vector<Eigen::Vector3d>& out = slab_boundary[zs];
     for (int y = 0; y < n.y(); ++y)
       for (int x = 0; x < n.x(); ++x) {
         const bool here = in[idx(x, y, z)];
@@ -338,9 +347,12 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
             const Eigen::Vector3d mid = 0.5 * (a_in + b_out);
             (hull.InsideHull(mid) ? a_in : b_out) = mid;
           }
-          boundary.push_back(0.5 * (a_in + b_out));
+          out.push_back(0.5 * (a_in + b_out));
         }
       }
+  });
+  std::vector<Eigen::Vector3d> boundary;
+  for (const auto& b : slab_boundary) boundary.insert(boundary.end(), b.begin(), b.end());
   // Point-to-hull distance: to the plane fitted to the nearest boundary samples (the samples are
   // about one voxel apart, so the nearest sample alone would be up to h / 2 off).
   const PointGrid grid(boundary, 4 * h);

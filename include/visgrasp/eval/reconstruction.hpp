@@ -22,6 +22,7 @@ struct AccuracyOptions {
   double coverage_tolerance_px = 3;  ///< true surface within this (pixel-equivalents) is covered
   bool carve_hull = true;            ///< (the dense hull uses the view set's support plane, as the
                                      ///< reconstruction's hull test does)
+  int threads = 2;  ///< worker threads of the dense hull (the result does not depend on them)
 
   void Validate() const;
 };
