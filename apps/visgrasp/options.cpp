@@ -107,7 +107,8 @@ void AddSilhouetteOptions(CLI::App* cmd, vision::SilhouetteOptions& o) {
       "--from-images", [&o](std::int64_t) { o.prefer_masks = false; },
       "threshold the images even where masks are given");
   cmd->add_option("--silhouette-threads", o.threads,
-                  "worker threads extracting the silhouettes (the result does not depend on it)")
+                  "worker threads extracting the silhouettes and carving the consistency gate "
+                  "(the result does not depend on it)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
 }
@@ -178,8 +179,8 @@ void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
                 "no global search over other starts on the final reconstruction "
                 "(docs/planner.md)");
   cmd->add_option("--search-threads", o.search.threads,
-                  "worker threads refining the search's starts (the result does not depend on "
-                  "it)")
+                  "worker threads of the global search: its planes, scores, the hand's reach at "
+                  "each start and the refinements (the result does not depend on it)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   cmd->add_flag("--discrete", f.discrete,

@@ -26,9 +26,12 @@ WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
   for (size_t i = 0; i < w.size(); ++i) M.col(static_cast<Eigen::Index>(i)) = w[i];
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
   if (svd.singularValues()[5] < 1e-9 * std::max(svd.singularValues()[0], 1e-300)) return q;
-  std::vector<coordT> coords;
-  coords.reserve(6 * w.size());
-  for (const auto& x : w) coords.insert(coords.end(), x.data(), x.data() + 6);
+  auto coordinates = [&w] {  // qhull may reorder them: one copy per hull
+    std::vector<coordT> c;
+    c.reserve(6 * w.size());
+    for (const auto& x : w) c.insert(c.end(), x.data(), x.data() + 6);
+    return c;
+  };
   // Qhull without merging first ("Q0"). Each friction cone's edges lie on an ellipse in a plane
   // of the wrench space, which makes many coplanar facets; merging them, qhull's default in 6-D,
   // is most of its time (3 contacts of 8 edges: 2.3 ms merged, 0.3 ms not). Triangulated ("Qt"),
@@ -37,7 +40,6 @@ WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
   // near-coincident contacts) force closure agreed in every case and epsilon within 8e-13 of the
   // merged hull's. Where the unmerged hull meets a precision error (1.7 % of those, nearly
   // coincident contacts), the merged one is computed.
-  std::vector<coordT> again = coords;
   auto smallest_offset = [&](internal::Qhull& hull) {
     qhT* qh = hull.qh();  // FORALLfacets reads `qh`
     facetT* facet;
@@ -50,11 +52,13 @@ WrenchQuality QualityOfWrenches(const std::vector<Wrench>& w) {
   };
   double eps = 0;
   {
+    std::vector<coordT> coords = coordinates();
     internal::Qhull fast(6, coords, "Qt Q0");
     if (fast.ok()) eps = smallest_offset(fast);
   }
   if (q.facets == 0) {
-    internal::Qhull merged(6, again, "Qt");
+    std::vector<coordT> coords = coordinates();
+    internal::Qhull merged(6, coords, "Qt");
     if (!merged.ok()) return q;  // degenerate (flat) hull
     eps = smallest_offset(merged);
   }

@@ -723,18 +723,23 @@ Eigen::VectorXd Finger::Upper() const {
 }
 Eigen::VectorXd Finger::MidRange() const { return 0.5 * (Lower() + Upper()); }
 
+int Finger::Slot(int j) const {
+  for (int i = 0; i < dofs(); ++i)
+    if (independent[static_cast<size_t>(i)] == j) return i;
+  return -1;
+}
+
+double Finger::JointValue(const Eigen::VectorXd& q, int k) const {
+  const int s = Slot(k);
+  if (s >= 0) return q[s];
+  const Joint& jt = joints[static_cast<size_t>(k)];
+  return jt.multiplier * q[Slot(jt.mimic_of)] + jt.offset;
+}
+
 Eigen::VectorXd Finger::Expand(const Eigen::VectorXd& q) const {
   Eigen::VectorXd full(static_cast<int>(joints.size()));
-  std::vector<int> slot(joints.size(), -1);
-  for (int i = 0; i < dofs(); ++i) slot[independent[i]] = i;
-  for (size_t j = 0; j < joints.size(); ++j) {
-    if (slot[j] >= 0) {
-      full[static_cast<int>(j)] = q[slot[j]];
-    } else {
-      const Joint& jt = joints[j];
-      full[static_cast<int>(j)] = jt.multiplier * q[slot[jt.mimic_of]] + jt.offset;
-    }
-  }
+  for (size_t j = 0; j < joints.size(); ++j)
+    full[static_cast<int>(j)] = JointValue(q, static_cast<int>(j));
   return full;
 }
 

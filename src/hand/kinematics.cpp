@@ -24,28 +24,11 @@ Eigen::Isometry3d Motion(const Joint& j, double q) {
   return M;
 }
 
-// The index into the independent joint vector of joint j (-1: a mimic). Fingers have a handful of
-// joints: a scan is cheaper than the table Finger::Expand builds.
-int SlotOf(const Finger& f, int j) {
-  for (int i = 0; i < f.dofs(); ++i)
-    if (f.independent[static_cast<size_t>(i)] == j) return i;
-  return -1;
-}
-
-// The value of joint k from the independent q: Finger::Expand's, one joint at a time (no
-// allocation).
-double JointValue(const Finger& f, const Eigen::VectorXd& q, int k) {
-  const int s = SlotOf(f, k);
-  if (s >= 0) return q[s];
-  const Joint& jt = f.joints[static_cast<size_t>(k)];
-  return jt.multiplier * q[SlotOf(f, jt.mimic_of)] + jt.offset;
-}
-
 // Forward kinematics from the independent q: fills d.frames, returns the fingertip.
 Eigen::Vector3d Forward(const Finger& f, HandData& d, const Eigen::VectorXd& q) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   for (size_t k = 0; k < f.joints.size(); ++k) {
-    T = T * f.joints[k].origin * Motion(f.joints[k], JointValue(f, q, static_cast<int>(k)));
+    T = T * f.joints[k].origin * Motion(f.joints[k], f.JointValue(q, static_cast<int>(k)));
     d.frames[k] = T;
   }
   return T * (f.tip_origin * f.tip_point);
@@ -63,11 +46,11 @@ void JacobianOfFrames(const Finger& f, HandData& d, const Eigen::Vector3d& p) {
     const Eigen::Vector3d col = j.type == JointType::kPrismatic
                                     ? z
                                     : Eigen::Vector3d(z.cross(p - d.frames[k].translation()));
-    const int s = SlotOf(f, k);
+    const int s = f.Slot(k);
     if (s >= 0) {
       d.J.col(s) += col;
     } else {
-      d.J.col(SlotOf(f, j.mimic_of)) += j.multiplier * col;
+      d.J.col(f.Slot(j.mimic_of)) += j.multiplier * col;
     }
   }
 }

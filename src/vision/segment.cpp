@@ -339,9 +339,10 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
   std::vector<long> rejected(views.size(), 0);
   for (int round = 0; round < o.auto_rounds; ++round) {
     const SilhouetteLookup lookup(views, sil);
-    // Its projections below read no voxel more views see outside than a quarter and two.
-    const Carving c = Carve(views, lookup, lo, hi, o.voxel_grid,
-                            std::max(1, static_cast<int>(views.size()) / 4) + 2, o.threads);
+    // What a quarter of the views may have missed (the wide projection below); the projections
+    // read no voxel that more views than that and two see outside.
+    const int wide = std::max(1, static_cast<int>(views.size()) / 4);
+    const Carving c = Carve(views, lookup, lo, hi, o.voxel_grid, wide + 2, o.threads);
     std::vector<Silhouette> next(which.size());
     internal::ParallelFor(which.size(), o.threads, [&](size_t j) {
       const size_t i = which[j];
@@ -355,10 +356,9 @@ void SegmentViews(const camera::ViewSet& views, const std::vector<size_t>& which
       if (round == 0) rejected[i] = cv::countNonZero(current & ~agreed);
       cv::Mat labels(img.rows, img.cols, CV_8UC1, cv::Scalar(cv::GC_BGD));
       // Possible object: what a quarter of the views may have missed, down to the table.
-      cv::Mat wide =
-          ProjectAgreed(views, lookup, c, i, std::max(1, static_cast<int>(views.size()) / 4));
-      cv::dilate(wide, wide, disc);
-      labels.setTo(cv::GC_PR_BGD, wide | agreed);
+      cv::Mat possible = ProjectAgreed(views, lookup, c, i, wide);
+      cv::dilate(possible, possible, disc);
+      labels.setTo(cv::GC_PR_BGD, possible | agreed);
       // The first round trusts the views' agreement over the colour model (which misses an
       // object the colour of the backdrop behind it, in several views); later rounds refine the
       // last cut inside it.

@@ -82,6 +82,10 @@ struct Finger {
   Eigen::VectorXd MidRange() const;
   /// The full joint vector (mimics filled in) from the independent one.
   Eigen::VectorXd Expand(const Eigen::VectorXd& q) const;
+  /// Joint k's entry of Expand(q), without building the vector.
+  double JointValue(const Eigen::VectorXd& q, int k) const;
+  /// The index of joint j in the independent vector (-1: a mimic).
+  int Slot(int j) const;
 };
 
 /// The palm as an oriented box in the palm frame (the union of its collision boxes).
