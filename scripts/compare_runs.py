@@ -5,16 +5,29 @@
 #   scripts/compare_runs.py A B --rtol R   numbers equal within R relative (and 1e-300 absolute),
 #                                          everything else identical; the largest difference is
 #                                          printed
+#   scripts/compare_runs.py A B --ignore K1,K2   keys K1, K2 left out wherever they are (a field
+#                                          one build adds, e.g. closed)
 import json, sys, os, csv
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 rtol = None
 if "--rtol" in sys.argv:
     rtol = float(sys.argv[sys.argv.index("--rtol") + 1])
     args = [a for a in args if a != sys.argv[sys.argv.index("--rtol") + 1]]
+ignore = set()
+if "--ignore" in sys.argv:
+    value = sys.argv[sys.argv.index("--ignore") + 1]
+    ignore = set(value.split(","))
+    args = [a for a in args if a != value]
 worst = [0.0, ""]
+def drop(j):
+    if isinstance(j, dict):
+        return {k: drop(v) for k, v in j.items() if k not in ignore}
+    if isinstance(j, list):
+        return [drop(v) for v in j]
+    return j
 def strip(j):
     j.pop("timing_ms", None)
-    return j
+    return drop(j)
 def same(x, y, where):
     if rtol is not None and isinstance(x, (int, float)) and isinstance(y, (int, float)) \
             and not isinstance(x, bool) and not isinstance(y, bool):

@@ -20,6 +20,7 @@ add_library(visgrasp SHARED
   grasp/planner.cpp
   grasp/hand_barrier.cpp
   grasp/search.cpp
+  grasp/hand_first.cpp
   traj/ros.cpp
   traj/trajectory.cpp
   viz/figures.cpp

@@ -16,6 +16,7 @@ set(VISGRASP_TESTS
   hand/kinematics_test.cpp
   grasp/planner_test.cpp
   grasp/hand_barrier_test.cpp
+  grasp/hand_first_test.cpp
   physics/physics_test.cpp
   physics/hand_physics_test.cpp
   traj/trajectory_test.cpp

@@ -178,6 +178,11 @@ void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
                 "keep the grasp planned from the preshape's plane (the paper's single start): "
                 "no global search over other starts on the final reconstruction "
                 "(docs/planner.md)");
+  cmd->add_flag("--no-closing", f.no_closing,
+                "no grasps closed the hand's way (the hand placed around the final "
+                "reconstruction, each finger closed until it touches), which the search otherwise "
+                "tries for a hand with a finger of fewer than 3 joints when its best grasp is not "
+                "executable with force closure and sure (docs/planner.md)");
   cmd->add_option("--search-threads", o.search.threads,
                   "worker threads of the global search: its planes, scores, the hand's reach at "
                   "each start and the refinements (the result does not depend on it)")
@@ -236,6 +241,7 @@ pipeline::RunOptions StageFlags::Finish(pipeline::Stage stage) const {
   o.planning.parallel = !serial;
   o.planning.every_snapshot = !newest;
   o.planning.search.enabled = !no_fallback && !paper;
+  o.planning.closing.enabled = !no_closing;
   return o;
 }
 
@@ -332,6 +338,8 @@ void AddEvalOptions(CLI::App* cmd, EvalFlags& f) {
       ->delimiter(',');
   cmd->add_option("--kn", f.k_n, "normal-alignment weight k_n (as plan --kn)")
       ->capture_default_str();
+  cmd->add_flag("--no-closing", f.no_closing,
+                "as plan --no-closing: no grasps closed the hand's way");
   cmd->add_option("--guard-overshoot", f.guard_overshoot, "as plan --guard-overshoot (m)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 0.1));
@@ -370,6 +378,7 @@ std::vector<pipeline::BatchCase> EvalCases(const EvalFlags& ef) {
 pipeline::RunOptions EvalRunOptions(const EvalFlags& ef) {
   StageFlags f;
   f.k_n = ef.k_n;
+  f.no_closing = ef.no_closing;
   f.no_figures = true;
   pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
   options.oracle = !ef.no_oracle;

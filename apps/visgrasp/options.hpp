@@ -35,6 +35,7 @@ struct StageFlags {
   bool serial = false;
   bool newest = false;
   bool no_fallback = false;
+  bool no_closing = false;
   bool discrete = false;
   bool paper = false;
   bool no_figures = false;
@@ -69,6 +70,7 @@ struct EvalFlags {
   double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
   int threads = 0;
   bool no_oracle = false;
+  bool no_closing = false;
   bool physics = false;
   physics::PhysicsOptions physics_options;
   std::string out;

@@ -112,6 +112,34 @@ FloatingContact NearestContact(const recon::Snapshot& s, const Vector3d& p) {
   return best;
 }
 
+FloatingContact ProjectContact(const recon::Snapshot& s, const Vector3d& p) {
+  FloatingContact c = NearestContact(s, p);
+  const double v_max = s.grid.parallels - 1.0;
+  ContactFrame f = EvaluateContact(s, c);
+  double best = (p - f.position).squaredNorm();
+  for (int it = 0; it < 20; ++it) {
+    Eigen::Matrix<double, 3, 2> T;
+    T.col(0) = f.t_u;
+    T.col(1) = f.t_v;
+    const Eigen::Matrix2d G = T.transpose() * T + 1e-12 * Eigen::Matrix2d::Identity();
+    Eigen::Vector2d d = G.ldlt().solve(T.transpose() * (p - f.position));
+    // At most half a cell per step (the patch's derivatives hold over one cell), halved until
+    // the distance falls: across a crease between patches the nearest point is on the crease.
+    const double m = d.cwiseAbs().maxCoeff();
+    if (m > 0.5) d *= 0.5 / m;
+    bool improved = false;
+    for (int half = 0; half < 6 && !improved; ++half, d *= 0.5) {
+      const FloatingContact next{Wrap(c.u + d.x(), s.grid.meridians),
+                                 std::clamp(c.v + d.y(), 0.0, v_max)};
+      const ContactFrame g = EvaluateContact(s, next);
+      const double e = (p - g.position).squaredNorm();
+      if (e < best) best = e, c = next, f = g, improved = true;
+    }
+    if (!improved || m < 1e-7) break;
+  }
+  return c;
+}
+
 GraspMetrics MeasureGrasp(const std::vector<Vector3d>& p, const Vector3d& com,
                           const Vector3d& hint) {
   GraspMetrics m;

@@ -121,6 +121,20 @@ RobustScore ScoreGrasp(const recon::Snapshot& s, const std::vector<Vector3d>& po
   return r;
 }
 
+std::vector<std::pair<Vector3d, int>> SearchPlaneNormals(
+    const std::vector<Vector3d>& principal_axes, int count) {
+  std::vector<std::pair<Vector3d, int>> out;
+  for (size_t k = 0; k < principal_axes.size(); ++k)
+    out.emplace_back(principal_axes[k].normalized(), static_cast<int>(k));
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (int i = 0; i < count; ++i) {
+    const double z = 1 - (i + 0.5) / count;
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    out.emplace_back(Vector3d(r * std::cos(golden * i), r * std::sin(golden * i), z), -1);
+  }
+  return out;
+}
+
 std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
                                      const std::function<std::vector<double>(double)>& angles,
                                      const std::vector<Vector3d>& principal_axes,
@@ -137,16 +151,9 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   if (support) plane = *support / support->head<3>().norm();
   eval::QualityOptions screen = quality;
   screen.cone_edges = std::min(4, quality.cone_edges);
-  // The plane normals: the principal axes, then the half sphere's spiral; on the palm's side.
-  std::vector<std::pair<Vector3d, int>> plane_normals;
-  for (size_t k = 0; k < principal_axes.size(); ++k)
-    plane_normals.emplace_back(principal_axes[k].normalized(), static_cast<int>(k));
-  const double golden = M_PI * (3 - std::sqrt(5.0));
-  for (int i = 0; i < o.plane_normals; ++i) {
-    const double z = 1 - (i + 0.5) / o.plane_normals;
-    const double r = std::sqrt(std::max(0.0, 1 - z * z));
-    plane_normals.emplace_back(Vector3d(r * std::cos(golden * i), r * std::sin(golden * i), z), -1);
-  }
+  // The plane normals (turned to the palm's side below).
+  const std::vector<std::pair<Vector3d, int>> plane_normals =
+      SearchPlaneNormals(principal_axes, o.plane_normals);
   std::vector<double> sections = {0.0};
   if (o.palm_section > 0) sections.push_back(o.palm_section);
   // Each plane (normal and section) on its own, in the worker threads; gathered in order.

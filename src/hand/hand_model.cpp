@@ -456,7 +456,11 @@ std::vector<Eigen::Vector3d> GeometryPoints(const Finger& f, const HandData& dat
 // The fingers that never touch (separate_fingers): each turns about one axis only (all its
 // joints parallel to within 1 degree), the two axes within 10 degrees of each other, and over
 // every sampled configuration (JointSamples) their geometry projected on the mean axis stays in
-// two slabs at least 1 mm apart.
+// two slabs that overlap by at most kSideBySideOverlap. Such fingers move in parallel planes:
+// however they flex, their links can come no closer than their slabs allow, so no clearance
+// between them can be lost in motion; the Ability hand's adjacent fingers, whose meshes' hulls
+// overlap by 0.1-0.4 mm across their common axis (they slide past each other), are such pairs.
+constexpr double kSideBySideOverlap = 0.001;
 void MarkSeparateFingers(HandModel& model, HandData& data) {
   model.separate_fingers.clear();
   const int nf = static_cast<int>(model.fingers.size());
@@ -495,7 +499,8 @@ void MarkSeparateFingers(HandModel& model, HandData& data) {
       };
       const auto [lo_a, hi_a] = interval(a);
       const auto [lo_b, hi_b] = interval(b);
-      if (hi_a + 0.001 < lo_b || hi_b + 0.001 < lo_a) model.separate_fingers.emplace_back(a, b);
+      if (hi_a - kSideBySideOverlap <= lo_b || hi_b - kSideBySideOverlap <= lo_a)
+        model.separate_fingers.emplace_back(a, b);
     }
   }
 }

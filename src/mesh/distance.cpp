@@ -5,6 +5,8 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
 
+#include <iterator>
+#include <limits>
 #include <vector>
 
 #include "visgrasp/core/error.hpp"
@@ -63,6 +65,34 @@ bool MeshDistance::Contains(const Eigen::Vector3d& p) const {
     votes += static_cast<int>(impl_->tree.number_of_intersected_primitives(ray) % 2);
   }
   return votes >= 2;
+}
+
+RayHit MeshDistance::FirstHit(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+  RayHit out;
+  const Eigen::Vector3d d = b - a;
+  const double length = d.norm();
+  if (!(length > 0)) return out;
+  const K::Segment_3 segment(K::Point_3(a.x(), a.y(), a.z()), K::Point_3(b.x(), b.y(), b.z()));
+  // The tree has no first intersection for segments: every triangle the segment crosses, the
+  // nearest kept (a fingertip's step crosses one or two).
+  std::vector<Tree::Intersection_and_primitive_id<K::Segment_3>::Type> hits;
+  impl_->tree.all_intersections(segment, std::back_inserter(hits));
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& [object, id] : hits) {
+    const K::Point_3* p = boost::get<K::Point_3>(&object);
+    if (!p) continue;  // the segment lies in the triangle's plane: grazing, not crossing
+    const Eigen::Vector3d x(p->x(), p->y(), p->z());
+    const double t = (x - a).dot(d) / length;
+    if (t >= best) continue;
+    best = t;
+    const K::Triangle_3& tri = *id;
+    const K::Vector_3 n = CGAL::cross_product(tri[1] - tri[0], tri[2] - tri[0]);
+    out.hit = true;
+    out.distance = t;
+    out.point = x;
+    out.normal = Eigen::Vector3d(n.x(), n.y(), n.z()).normalized();
+  }
+  return out;
 }
 
 }  // namespace visgrasp::mesh

@@ -352,6 +352,62 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           out.hand = check;
         }
       }
+      // Grasps closed the hand's way: each finger's contact is where it lands, so fingers with
+      // one or two joints, whose fingertips reach only a curve or a surface, reach them; the
+      // floating contacts above rarely lie there.
+      // Only for hands with such a finger among those used: on the tuning half the others
+      // (radial, Allegro, Shadow) gained no case from it and planned up to 0.9 s longer.
+      const PlanningAttempt& kept = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+      bool low_dof = false;
+      if (hand)
+        for (const int f : hand::ChooseFingers(*hand, n_f))
+          low_dof = low_dof || hand->fingers[static_cast<size_t>(f)].dofs() < 3;
+      if (hand && final_distance && o.closing.enabled && low_dof && kept.tier() < 3) {
+        const std::vector<grasp::ClosedGrasp> closed =
+            grasp::CloseHandGrasps(fs, *final_distance, *hand, n_f, axes, support, &hull, o.quality,
+                                   o.search, o.barrier, o.closing);
+        std::vector<Refined> checked(closed.size());
+        internal::ParallelFor(closed.size(), o.search.threads, [&](size_t j) {
+          const grasp::ClosedGrasp& cg = closed[j];
+          Refined& r = checked[j];
+          r.state = grasp::InitialState(fs, cg.points, cg.approach, o.planner);
+          for (size_t k = 0; k < cg.points.size(); ++k)
+            r.state.contacts[k] = grasp::ProjectContact(fs, cg.points[k]);
+          for (size_t k = 0; k < cg.points.size(); ++k) {
+            const grasp::ContactFrame f = grasp::EvaluateContact(fs, r.state.contacts[k]);
+            r.plan.positions.push_back(f.position);
+            r.plan.normals.push_back(f.normal);
+          }
+          r.plan.metrics = grasp::MeasureGrasp(r.plan.positions, fs.centre_of_mass, cg.approach);
+          r.plan.converged = true;
+          r.plan.status = grasp::PlanStatus::kConverged;
+          grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
+          hb.SetPlacement(cg.placement);
+          r.check = hb.Check(r.plan.positions, r.plan.normals, final_distance.get());
+          r.status =
+              r.check->reachable ? grasp::PlanStatus::kConverged : grasp::PlanStatus::kUnreachable;
+          r.plan.status = r.status;
+          r.ik_solves = hb.ik_solves();
+          r.attempt = judge(r.plan, r.status, r.check);
+          r.attempt.closed = true;
+          r.attempt.plane = -1;
+          r.attempt.plane_normal = cg.approach;
+          r.attempt.rotation_rad = cg.rotation_rad;
+          r.attempt.offset = cg.standoff_m;
+        });
+        for (auto& r : checked) {
+          out.ik_solves += r.ik_solves;
+          out.attempts.push_back(r.attempt);
+          if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
+            out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
+            out.state = std::move(r.state);
+            out.final_plan = r.plan;
+            out.status = r.status;
+            out.hand = r.check;
+            out.initial_plane = -1;
+          }
+        }
+      }
       out.planning_ms += Ms(a, std::chrono::steady_clock::now());
     }
   }

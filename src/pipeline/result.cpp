@@ -264,6 +264,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                           {"k_n", a.k_n},
                           {"resumed", a.resumed},
                           {"polished", a.polished},
+                          {"closed", a.closed},
                           {"status", grasp::ToString(a.status)},
                           {"executable", a.executable},
                           {"force_closure_on_reconstruction", a.quality.force_closure},

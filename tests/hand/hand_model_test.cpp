@@ -112,6 +112,26 @@ TEST(HandModel, AbilityHasFiveFingers) {
   EXPECT_EQ(h.palm_link, "base_link");  // the fingers branch below it through fixed joints
   ASSERT_EQ(h.size(), 5u);
   for (const auto& f : h.fingers) EXPECT_GE(f.joints.size(), 2u) << f.tip_link;
+  // Adjacent fingers turn about parallel hinges, their hulls' slabs overlapping by at most
+  // 0.4 mm: they slide past each other (never touch), as do the middle and little fingers; the
+  // index's hinge is turned too far from the ring and little fingers' (over 10 degrees), and the
+  // thumb is no hinge finger.
+  auto finger = [&](const std::string& tip) {
+    for (size_t f = 0; f < h.size(); ++f)
+      if (h.fingers[f].tip_link == tip) return static_cast<int>(f);
+    return -1;
+  };
+  const std::vector<std::string> tips = {"index_tip", "middle_tip", "ring_tip", "pinky_tip",
+                                         "thumb_tip"};
+  const std::set<std::pair<std::string, std::string>> separate = {{"index_tip", "middle_tip"},
+                                                                  {"middle_tip", "ring_tip"},
+                                                                  {"ring_tip", "pinky_tip"},
+                                                                  {"middle_tip", "pinky_tip"}};
+  for (size_t a = 0; a < tips.size(); ++a)
+    for (size_t b = a + 1; b < tips.size(); ++b)
+      EXPECT_EQ(h.Separate(finger(tips[a]), finger(tips[b])),
+                separate.count({tips[a], tips[b]}) > 0)
+          << tips[a] << " " << tips[b];
 }
 
 // A finger that ends in two leaves (its tip and a sensor frame), a camera on the palm, and a
@@ -371,8 +391,15 @@ TEST(HandModel, CapsulePairsTouchingInEveryConfigurationAreNotACollision) {
       if (!h.Touching(index, static_cast<int>(i), middle, static_cast<int>(j)))
         expected = std::min(
             expected, SegmentDistance(a[i].a, a[i].b, b[j].a, b[j].b) - a[i].radius - b[j].radius);
-  EXPECT_DOUBLE_EQ(FingerFingerDistance(h, index, a, middle, b), expected);
-  EXPECT_GE(FingerFingerDistance(h, index, a, middle, b), FingerFingerDistance(a, b));
+  // The two fingers are also side by side fingers that never touch (separate_fingers, their
+  // slabs overlapping by 0.4 mm): the model's distance between them is infinite. Without that,
+  // it skips the touching pairs.
+  EXPECT_TRUE(h.Separate(index, middle));
+  EXPECT_EQ(FingerFingerDistance(h, index, a, middle, b), std::numeric_limits<double>::infinity());
+  HandModel unseparated = h;
+  unseparated.separate_fingers.clear();
+  EXPECT_DOUBLE_EQ(FingerFingerDistance(unseparated, index, a, middle, b), expected);
+  EXPECT_GE(FingerFingerDistance(unseparated, index, a, middle, b), FingerFingerDistance(a, b));
   for (const std::string name : {"radial3", "radial4"})
     EXPECT_TRUE(LoadHandByName(name).touching_pairs.empty()) << name;
 }
@@ -423,8 +450,8 @@ TEST(HandModel, AMeshLinkIsFittedAlongItsOwnAxis) {
 // Two fingers side by side, each a hinge about y with a 30 x 16 x 50 mm box link 2-7 cm out
 // (a capsule of radius 15 mm, wider than the link across y), hinges 19 mm apart: the links'
 // slabs along y are 3 mm apart, so the fingers never touch, though their capsules overlap when
-// the fingers are bent alike. 2.2 mm closer (slabs 0.8 mm apart), or one hinge turned 20
-// degrees, they may.
+// the fingers are bent alike. Slabs that overlap by 0.8 mm (hinges 15.2 mm apart) still only
+// rub; overlapping by 1.2 mm (14.8 mm), or with one hinge turned 20 degrees, they may jam.
 TEST(HandModel, SideBySideFingersWithoutASpreadJointNeverTouch) {
   auto hand = [](double half_spacing, double tilt_deg) {
     auto finger = [&](const std::string& n, double y, double tilt) {
@@ -455,7 +482,8 @@ TEST(HandModel, SideBySideFingersWithoutASpreadJointNeverTouch) {
   EXPECT_NEAR(FingerFingerDistance(a, b), 0.019 - 0.03, 1e-9);  // the capsules overlap
   EXPECT_TRUE(apart.touching_pairs.empty());                    // not in every configuration
   EXPECT_EQ(FingerFingerDistance(apart, 0, a, 1, b), std::numeric_limits<double>::infinity());
-  EXPECT_FALSE(hand(0.0084, 0).Separate(0, 1));
+  EXPECT_TRUE(hand(0.0076, 0).Separate(0, 1));
+  EXPECT_FALSE(hand(0.0074, 0).Separate(0, 1));
   EXPECT_FALSE(hand(0.0095, 20).Separate(0, 1));
 }
 

@@ -225,6 +225,37 @@ TEST(Planning, ThePlannersOwnCheckTriesOtherStartsAndKeepsTheBest) {
   ExpectExecutable(r, "power drill radial3");
 }
 
+// The Ability hand's fingers have one joint each (and a coupled one), its thumb two: their
+// fingertips reach only arcs and a surface, and with 3 fingers no floating contact on the
+// 9 x 5 x 4 cm ellipsoid is one they all reach. Closed the hand's way, the grasp is executable,
+// in force closure on the reconstruction, and closed onto the true ellipsoid by the same paths
+// it holds it (force closure there too).
+TEST(Planning, TheAbilityHandClosesOntoTheEllipsoid) {
+  VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
+  const hand::HandModel ability =
+      hand::LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
+  const Prepared p = Prepare("ellipsoid", 3);
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.closing.enabled = false;
+  const PlanningResult without =
+      ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);
+  EXPECT_FALSE(without.attempts[static_cast<size_t>(without.chosen_attempt)].good());
+  for (const auto& a : without.attempts) EXPECT_FALSE(a.closed);
+  o.closing.enabled = true;
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);
+  const PlanningAttempt& kept = r.attempts[static_cast<size_t>(r.chosen_attempt)];
+  EXPECT_TRUE(kept.closed);
+  EXPECT_TRUE(kept.good());
+  for (const auto& a : r.attempts) EXPECT_FALSE(a.Better(kept));
+  ExpectExecutable(r, "ellipsoid ability 3");
+  ASSERT_TRUE(r.hand);
+  EXPECT_TRUE(r.hand->ok());
+  const eval::TrueGrasp truth = EvaluatePlanOnTruth(r, p.object.mesh, o.quality);
+  EXPECT_TRUE(truth.all_hit);
+  EXPECT_TRUE(truth.quality.force_closure);
+}
+
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
   const Prepared p = Prepare("sphere", 3);
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");

@@ -38,6 +38,10 @@ ContactFrame EvaluateContact(const recon::Snapshot& surface, const FloatingConta
 
 /// The grid coordinates of the node nearest to `p` (to seed contacts from world points).
 FloatingContact NearestContact(const recon::Snapshot& surface, const Eigen::Vector3d& p);
+/// The continuous grid coordinates of the surface point nearest to `p`: from the nearest node,
+/// Gauss-Newton steps on the bilinear patches (EvaluateContact) while they bring it nearer, the
+/// parallel clamped to the grid (the caps about the grid's poles have no coordinates).
+FloatingContact ProjectContact(const recon::Snapshot& surface, const Eigen::Vector3d& p);
 
 struct PlannerOptions {
   double k_plane = 1.0;  ///< k_Pi

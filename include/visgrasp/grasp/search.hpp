@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <functional>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "visgrasp/eval/grasp_quality.hpp"
@@ -97,6 +98,11 @@ RobustScore ScoreGrasp(const recon::Snapshot& surface,
 /// smallest over those views (0 when none).
 double TangentSegment(const vision::SilhouetteLookup& hull, const Eigen::Vector3d& point,
                       const Eigen::Vector3d& normal, double reach = 0.045);
+
+/// The search's plane normals: the principal axes (their index, 0-2), then `count` on the half
+/// sphere z >= 0 (a Fibonacci spiral; index -1). Not yet turned to the palm's side.
+std::vector<std::pair<Eigen::Vector3d, int>> SearchPlaneNormals(
+    const std::vector<Eigen::Vector3d>& principal_axes, int count);
 
 /// One start of the local descent.
 struct GraspStart {

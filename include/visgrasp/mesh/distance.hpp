@@ -22,6 +22,9 @@ class MeshDistance {
   Eigen::Vector3d Closest(const Eigen::Vector3d& p) const;
   /// `p` lies inside the (closed) mesh: mesh::Contains's three skew rays, through the tree.
   bool Contains(const Eigen::Vector3d& p) const;
+  /// The first surface point on the segment from `a` to `b` (through the tree), with the hit
+  /// triangle's unit normal by its winding; `distance` is from `a`.
+  RayHit FirstHit(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
 
  private:
   struct Impl;

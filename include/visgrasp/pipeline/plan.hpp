@@ -11,6 +11,7 @@
 #include "visgrasp/core/progress.hpp"
 #include "visgrasp/eval/grasp_quality.hpp"
 #include "visgrasp/grasp/hand_barrier.hpp"
+#include "visgrasp/grasp/hand_first.hpp"
 #include "visgrasp/grasp/planner.hpp"
 #include "visgrasp/grasp/search.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -55,6 +56,10 @@ struct PlanningOptions {
   /// best kept (PlanningAttempt::Better). Continuous mode only; `search.enabled = false` keeps
   /// the first grasp.
   grasp::SearchOptions search;
+  /// Grasps closed the hand's way (grasp/hand_first.hpp), given the hand's check when the
+  /// search's best is not executable with force closure and sure and a finger used has fewer
+  /// than 3 joints (with a hand, continuous mode, the search enabled).
+  grasp::ClosingOptions closing;
   eval::QualityOptions quality;
   /// Called by the reconstruction (stage "reconstruction") at its settle checks; returning
   /// false stops it (kCancelled) and the planner then finishes on the last snapshot.
@@ -82,6 +87,10 @@ struct PlanningAttempt {
   /// The kept grasp was not executable: it was moved into the hand's reach by the barrier and
   /// the reach pulls alone (the grasp's own forces off), from where it ended.
   bool polished = false;
+  /// Closed the hand's way (grasp::CloseHandGrasps): the hand placed around the final surface
+  /// and each finger closed until it touched; `plane_normal` is its approach, `rotation_rad` the
+  /// hand's turn about it, `offset` the palm's standoff (m).
+  bool closed = false;
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
   bool executable = false;      ///< converged or stationary, and the hand check passed
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
