@@ -402,23 +402,7 @@ std::vector<ClosedGrasp> CloseHandGrasps(
     g = std::move(screened[idx[j]].grasp);
     g.score = ScoreGrasp(s, g.points, g.normals, hull, screen, search);
   });
-  std::stable_sort(scored.begin(), scored.end(), [](const ClosedGrasp& a, const ClosedGrasp& b) {
-    if (a.score.sure() != b.score.sure()) return a.score.sure();
-    return a.score.value() > b.score.value();
-  });
-  std::vector<ClosedGrasp> out;
-  for (auto& g : scored) {
-    if (out.size() >= static_cast<size_t>(o.keep)) break;
-    bool same = false;
-    for (const auto& h : out) {
-      double worst = 0;
-      for (size_t k = 0; k < g.points.size(); ++k)
-        worst = std::max(worst, (g.points[k] - h.points[k]).norm());
-      same = same || worst < 0.01;
-    }
-    if (!same) out.push_back(std::move(g));
-  }
-  return out;
+  return DistinctBest(std::move(scored), static_cast<size_t>(o.keep));
 }
 
 }  // namespace visgrasp::grasp

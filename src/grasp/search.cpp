@@ -267,24 +267,8 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
       normals.push_back(EvaluateContact(s, NearestContact(s, p)).normal);
     g.score = ScoreGrasp(s, g.points, normals, hull, screen, o);  // 4 edges: a ranking
   });
-  std::stable_sort(scored.begin(), scored.end(), [](const GraspStart& a, const GraspStart& b) {
-    if (a.score.sure() != b.score.sure()) return a.score.sure();
-    return a.score.value() > b.score.value();
-  });
   // Mutually distinct: no two starts with every contact within 1 cm of the other's.
-  std::vector<GraspStart> out;
-  for (auto& g : scored) {
-    if (out.size() >= idx.size()) break;
-    bool same = false;
-    for (const auto& h : out) {
-      double worst = 0;
-      for (size_t k = 0; k < g.points.size(); ++k)
-        worst = std::max(worst, (g.points[k] - h.points[k]).norm());
-      same = same || worst < 0.01;
-    }
-    if (!same) out.push_back(std::move(g));
-  }
-  return out;
+  return DistinctBest(std::move(scored), idx.size());
 }
 
 }  // namespace visgrasp::grasp

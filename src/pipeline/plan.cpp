@@ -309,8 +309,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
       };
       // Each job alone, so the result does not depend on the thread count.
       internal::ParallelFor(jobs.size(), o.search.threads, refine);
-      for (auto& r : refined) {
-        out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
+      // One more attempt, kept when it is better than the one kept so far.
+      auto offer = [&](Refined& r) {
         out.attempts.push_back(r.attempt);
         if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
           out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
@@ -320,6 +320,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           out.hand = r.check;
           out.initial_plane = r.attempt.plane;
         }
+      };
+      for (auto& r : refined) {
+        out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
+        offer(r);
       }
       // The best grasp not executable, often by a few millimetres of one finger or by a link
       // under the table: slid into the hand's reach by the barrier and the reach pulls alone,
@@ -343,8 +347,10 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         polished.rotation_rad = best.rotation_rad;
         polished.k_n = 0;
         polished.polished = true;
+        // Compared before the push: `best` refers into the attempts.
+        const bool better = polished.Better(best);
         out.attempts.push_back(polished);
-        if (polished.Better(best)) {
+        if (better) {
           out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
           out.state = std::move(st);
           out.final_plan = plan;
@@ -397,15 +403,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         });
         for (auto& r : checked) {
           out.ik_solves += r.ik_solves;
-          out.attempts.push_back(r.attempt);
-          if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
-            out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
-            out.state = std::move(r.state);
-            out.final_plan = r.plan;
-            out.status = r.status;
-            out.hand = r.check;
-            out.initial_plane = -1;
-          }
+          offer(r);
         }
       }
       out.planning_ms += Ms(a, std::chrono::steady_clock::now());

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <functional>
 #include <optional>
 #include <utility>
@@ -98,6 +99,30 @@ RobustScore ScoreGrasp(const recon::Snapshot& surface,
 /// smallest over those views (0 when none).
 double TangentSegment(const vision::SilhouetteLookup& hull, const Eigen::Vector3d& point,
                       const Eigen::Vector3d& normal, double reach = 0.045);
+
+/// \brief Scored grasps (anything with `points` and a RobustScore `score`) best first: the sure
+/// ones, then by robust value; none whose every contact lies within 1 cm of a grasp kept before
+/// it; at most `count`.
+template <class Grasp>
+std::vector<Grasp> DistinctBest(std::vector<Grasp> scored, size_t count) {
+  std::stable_sort(scored.begin(), scored.end(), [](const Grasp& a, const Grasp& b) {
+    if (a.score.sure() != b.score.sure()) return a.score.sure();
+    return a.score.value() > b.score.value();
+  });
+  std::vector<Grasp> out;
+  for (auto& g : scored) {
+    if (out.size() >= count) break;
+    bool same = false;
+    for (const auto& h : out) {
+      double worst = 0;
+      for (size_t k = 0; k < g.points.size(); ++k)
+        worst = std::max(worst, (g.points[k] - h.points[k]).norm());
+      same = same || worst < 0.01;
+    }
+    if (!same) out.push_back(std::move(g));
+  }
+  return out;
+}
 
 /// The search's plane normals: the principal axes (their index, 0-2), then `count` on the half
 /// sphere z >= 0 (a Fibonacci spiral; index -1). Not yet turned to the palm's side.
