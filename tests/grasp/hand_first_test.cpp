@@ -105,8 +105,9 @@ TEST(HandFirst, ClosingPathsCurlTowardsThePalm) {
 // 0.25 mm chord error) at the postures found (to 0.2 mm), above the table, each finger on its
 // own arc; the best is in force closure with the cones narrowed and passes the hand's whole
 // check at its placement, which no floating contact of the paper's planner would (a one-joint
-// fingertip reaches only its arc). The same grasps with one thread and with three.
-TEST(HandFirst, OneJointFingersCloseOntoASphere) {
+// fingertip reaches only its arc). The same grasps with one thread and with three (a *Threads
+// suite: ThreadSanitizer runs it, make tsan).
+TEST(HandFirstThreads, OneJointFingersCloseOntoASphere) {
   std::string xml =
       "<robot name='claw'><link name='palm'><collision><origin xyz='0 0 -0.005'/><geometry>"
       "<box size='0.1 0.1 0.01'/></geometry></collision></link>";
