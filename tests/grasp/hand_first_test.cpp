@@ -53,18 +53,17 @@ TEST(MeshDistance, FirstHitOnASegment) {
 }
 
 // Points 0.3 mm off a 5 cm sphere (a fingertip at its contact) project onto its bilinear patches
-// within their 0.25 mm chord error of the sphere (cells up to 10 x 3.1 degrees) and on the point's own ray to 0.6 mm; points
-// 1 cm off, whose nearest patch point is often a grid node (the patches meet in creases), no
-// farther than the node NearestContact gives. Away from the grid's poles (on the major axis,
-// here x): the caps within 19 degrees of them have no grid coordinates.
+// within their 0.25 mm chord error of the sphere (cells up to 10 x 3.1 degrees) and on the point's
+// own ray to 0.6 mm; points 1 cm off, whose nearest patch point is often a grid node (the patches
+// meet in creases), no farther than the node NearestContact gives. Away from the grid's poles (on
+// the major axis, here x): the caps within 19 degrees of them have no grid coordinates.
 TEST(Planner, ProjectContactLandsOnTheSurfaceUnderThePoint) {
   const recon::Snapshot s = SphereSnapshot(0.05, 0);
   const Vector3d c = s.centre_of_mass;
   int tested = 0;
   for (int k = 0; k < 60; ++k) {
     const double z = -0.95 + 1.9 * (k + 0.5) / 60, phi = 2.4 * k;
-    const Vector3d d(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi),
-                     z);
+    const Vector3d d(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z);
     if (std::abs(d.x()) > std::cos(25 * M_PI / 180)) continue;
     ++tested;
     const Vector3d near = c + 0.0497 * d;
