@@ -258,14 +258,7 @@ std::vector<ClosedGrasp> CloseHandGrasps(
               ok = ok && hit;  // a finger that closes on nothing
             }
             if (!ok) continue;
-            // The cheap proxy of the search's starts.
-            Vector3d centroid = Vector3d::Zero();
-            for (const auto& x : g.points) centroid += x;
-            centroid /= static_cast<double>(g.points.size());
-            double worst = 1;
-            for (size_t k = 0; k < g.points.size(); ++k)
-              worst = std::min(worst, -g.normals[k].dot((centroid - g.points[k]).normalized()));
-            cand.proxy = worst;
+            cand.proxy = InwardProxy(g.points, g.normals);
             cand.normal = static_cast<int>(ni);
             cand.posture = static_cast<int>(pi);
             per_normal[ni].push_back(std::move(cand));

@@ -121,6 +121,16 @@ RobustScore ScoreGrasp(const recon::Snapshot& s, const std::vector<Vector3d>& po
   return r;
 }
 
+double InwardProxy(const std::vector<Vector3d>& points, const std::vector<Vector3d>& normals) {
+  Vector3d centroid = Vector3d::Zero();
+  for (const auto& q : points) centroid += q;
+  centroid /= static_cast<double>(std::max<size_t>(1, points.size()));
+  double worst = 1;
+  for (size_t k = 0; k < points.size(); ++k)
+    worst = std::min(worst, -normals[k].dot((centroid - points[k]).normalized()));
+  return worst;
+}
+
 std::vector<std::pair<Vector3d, int>> SearchPlaneNormals(
     const std::vector<Vector3d>& principal_axes, int count) {
   std::vector<std::pair<Vector3d, int>> out;
@@ -188,7 +198,6 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
         g.section = section;
         g.rotation_rad = j * step;
         bool ok = true;
-        std::vector<Vector3d> inward;
         for (int k = 0; k < n_f && ok; ++k) {
           const double a = g.rotation_rad + offsets[static_cast<size_t>(k)];
           const Vector3d d = std::cos(a) * u + std::sin(a) * v;
@@ -201,19 +210,11 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
             ok = false;
           g.points.push_back(h.point);
           g.normals.push_back(normal);
-          inward.push_back(-normal);
         }
         if (!ok) continue;
-        // The cheap proxy: the worst cosine between an inward normal and the direction to the
-        // contacts' centroid (a polygon whose normals all point inwards can balance).
-        Vector3d centroid = Vector3d::Zero();
-        for (const auto& q : g.points) centroid += q;
-        centroid /= static_cast<double>(g.points.size());
-        double worst = 1;
-        for (size_t k = 0; k < g.points.size(); ++k)
-          worst = std::min(worst, inward[k].dot((centroid - g.points[k]).normalized()));
+        const double proxy = InwardProxy(g.points, g.normals);
         out.starts.push_back(std::move(g));
-        out.proxy.push_back(worst);
+        out.proxy.push_back(proxy);
       }
     }
   });

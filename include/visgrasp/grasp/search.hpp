@@ -124,6 +124,12 @@ std::vector<Grasp> DistinctBest(std::vector<Grasp> scored, size_t count) {
   return out;
 }
 
+/// The search's cheap proxy of a grasp: the worst cosine between a contact's inward normal (the
+/// outward `normals` negated) and the direction to the contacts' centroid (a polygon whose
+/// normals all point inwards can balance).
+double InwardProxy(const std::vector<Eigen::Vector3d>& points,
+                   const std::vector<Eigen::Vector3d>& normals);
+
 /// The search's plane normals: the principal axes (their index, 0-2), then `count` on the half
 /// sphere z >= 0 (a Fibonacci spiral; index -1). Not yet turned to the palm's side.
 std::vector<std::pair<Eigen::Vector3d, int>> SearchPlaneNormals(
