@@ -390,17 +390,25 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
   }
 }
 
-void HandBarrier::SetPlacement(const hand::Placement& p) {
+void HandBarrier::SetPlacement(const hand::Placement& p, const std::vector<Eigen::VectorXd>* q) {
   core::Validator v("Placement");
   v.Require(p.fingers.size() == q_.size(), "fingers", static_cast<int>(p.fingers.size()),
             "must name one finger per contact");
   for (int f : p.fingers)
     v.Require(f >= 0 && f < static_cast<int>(model_->size()), "finger", f, "no such finger");
+  if (q) {
+    v.Require(q->size() == q_.size(), "q", static_cast<int>(q->size()),
+              "must hold one configuration per contact");
+    for (size_t i = 0; i < q->size() && i < p.fingers.size(); ++i)
+      if (p.fingers[i] >= 0 && p.fingers[i] < static_cast<int>(model_->size()))
+        v.Require((*q)[i].size() == model_->fingers[static_cast<size_t>(p.fingers[i])].dofs(), "q",
+                  static_cast<int>((*q)[i].size()), "must have the finger's joint count");
+  }
   v.Throw();
   placement_ = p;
   placed_ = true;
   for (size_t i = 0; i < q_.size(); ++i) {
-    q_[i] = model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
+    q_[i] = q ? (*q)[i] : model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
     caps_[i].clear();
   }
 }

@@ -65,7 +65,8 @@ void ClosingOptions::Validate() const {
       .Require(closing_segments >= 2 && closing_segments <= 1000, "closing_segments",
                closing_segments, "must be in [2, 1000]")
       .Require(postures >= 1 && postures <= 100, "postures", postures, "must be in [1, 100]")
-      .Require(keep >= 0 && keep <= 64, "keep", keep, "must be in [0, 64]");
+      .Require(keep >= 0 && keep <= 64, "keep", keep, "must be in [0, 64]")
+      .Require(screened >= 0 && screened <= 100000, "screened", screened, "must be in [0, 100000]");
   v.Throw();
 }
 
@@ -272,31 +273,25 @@ std::vector<ClosedGrasp> CloseHandGrasps(
     for (auto& c : v) all.push_back(std::move(c));
   std::stable_sort(all.begin(), all.end(),
                    [](const Candidate& a, const Candidate& b) { return a.proxy > b.proxy; });
-  // At most two per approach direction (the directions differ in what the hand meets), the
-  // best 8 keep by the proxy; then a finger's links at its contact must not cut into the object.
-  std::vector<Candidate> screened;
-  {
-    std::vector<int> per(normals.size(), 0);
-    for (auto& c : all) {
-      if (screened.size() >= static_cast<size_t>(8 * o.keep)) break;
-      if (per[static_cast<size_t>(c.normal)]++ >= 2) continue;
-      screened.push_back(std::move(c));
-    }
-  }
+  // The fit below is tested on the candidates best by the proxy first, a batch at a time, until
+  // enough fit: at most two per approach direction (the directions differ in what the hand
+  // meets) in a batch, fewer as a direction's fits accumulate; at most `options.screened` in all.
   // Each finger on the surface, at its contact, by secant steps along its closing path on the
   // signed distance to the surface's bilinear patches (the planner's and the check's surface;
   // the chord hit is on the triangles); then the fit: the links at the contact posture (the
   // distal one aside: the hand check measures the fingertip's own fit) and at the approach start
-  // no deeper in the object than the check allows, and the fingers clear of each other and of
-  // the palm at the contact postures.
-  std::vector<char> fits(screened.size(), 0);
+  // no deeper in the object than the check allows, the approach and the close on past the
+  // contact as long as the check asks, and the fingers clear of each other and of the palm.
+  std::vector<Candidate> screened;
+  std::vector<char> fits;
   const std::vector<Vector3d> palm_grid =
       model.palm.valid ? mesh::BoxSurfacePoints(model.palm.half_extents, 0.01)
                        : std::vector<Vector3d>{};
   eval::QualityOptions screen = quality;
   screen.cone_edges = std::min(4, quality.cone_edges);
-  internal::ParallelFor(screened.size(), search.threads, [&](size_t j) {
-    Candidate& cand = screened[j];
+  hand::IkOptions start_ik = barrier.ik;
+  start_ik.restarts = 0;
+  auto fit = [&](Candidate& cand) -> bool {
     ClosedGrasp& g = cand.grasp;
     const std::vector<FingerClosingPath>& paths = postures[static_cast<size_t>(cand.posture)];
     hand::HandData data(model);
@@ -321,7 +316,7 @@ std::vector<ClosedGrasp> CloseHandGrasps(
       // A contact the surface's grid coordinates cannot hold (the caps about the grid's poles
       // have none: their points project onto the first parallel) is not a floating contact.
       const Vector3d tip = T * hand::FingertipPosition(model, data, fp.finger, fp.At(t1));
-      if ((tip - f1.position).norm() > kOnSurface) return;
+      if ((tip - f1.position).norm() > kOnSurface) return false;
       g.points[k] = f1.position;
       g.normals[k] = f1.normal;
       g.q[k] = fp.At(t1);
@@ -342,25 +337,28 @@ std::vector<ClosedGrasp> CloseHandGrasps(
         }
       }
     };
-    std::vector<std::vector<hand::PlacedCapsule>> at_contact(g.q.size());
+    std::vector<std::vector<hand::PlacedCapsule>> at_contact(g.q.size()), at_start(g.q.size());
+    bool overshoots = true;
     for (size_t k = 0; k < g.q.size() && deepest <= barrier.max_object_penetration; ++k) {
       at_contact[k] = hand::PlaceCapsules(model, data, paths[k].finger, g.q[k]);
       int distal = -1;
       for (const auto& cap : at_contact[k]) distal = std::max(distal, cap.link);
       depth(at_contact[k], distal);
-      // The approach start: the first posture on the path back that clears the contact by
-      // delta_f along its normal.
-      double ta = 0;
-      for (int i = o.closing_segments; i >= 0; --i) {
-        const double t = static_cast<double>(i) / o.closing_segments;
-        if (t > cand.t[k]) continue;
-        if ((T * paths[k].tips[static_cast<size_t>(i)] - g.points[k]).dot(g.normals[k]) >=
-            barrier.delta_f) {
-          ta = t;
-          break;
-        }
-      }
-      depth(hand::PlaceCapsules(model, data, paths[k].finger, paths[k].At(ta)), -1);
+      // The approach and the guarded close as the hand check traces them (hand::TraceClosing
+      // along the normal from the contact posture): delta_f back, min_overshoot on past the
+      // contact; the links at the approach start, where the check also measures the clearances.
+      const Vector3d n_palm = (T.linear().transpose() * g.normals[k]).normalized();
+      const std::vector<Vector3d> back =
+          hand::TraceClosing(model, data, paths[k].finger, g.q[k], n_palm, barrier.delta_f);
+      const std::vector<Vector3d> on = hand::TraceClosing(model, data, paths[k].finger, g.q[k],
+                                                          -n_palm, barrier.min_overshoot + 1e-3);
+      overshoots = overshoots &&
+                   (back.back() - back.front()).dot(n_palm) >= barrier.delta_f - 1e-3 &&
+                   (on.back() - on.front()).dot(-n_palm) >= barrier.min_overshoot;
+      const hand::IkResult start =
+          hand::SolveIk(model, data, paths[k].finger, back.back(), g.q[k], start_ik);
+      at_start[k] = hand::PlaceCapsules(model, data, paths[k].finger, start.q);
+      depth(at_start[k], -1);
     }
     // The palm, on a 1 cm grid over its box (the approach above tested a few of its points).
     if (model.palm.valid && deepest <= barrier.max_object_penetration) {
@@ -369,20 +367,49 @@ std::vector<ClosedGrasp> CloseHandGrasps(
         if (object.Contains(x)) deepest = std::max(deepest, object.Distance(x));
       }
     }
-    if (deepest > barrier.max_object_penetration || !above) return;
-    for (size_t a = 0; a < at_contact.size(); ++a) {
-      if (hand::FingerPalmDistance(model, at_contact[a]) < barrier.safety_distance) return;
-      for (size_t b = a + 1; b < at_contact.size(); ++b)
-        if (hand::FingerFingerDistance(model, paths[a].finger, at_contact[a], paths[b].finger,
-                                       at_contact[b]) < barrier.safety_distance)
-          return;
+    if (deepest > barrier.max_object_penetration || !above || !overshoots) return false;
+    // Fingers and palm clear of each other at the contact postures and at the approach start
+    // (where the hand check measures a finger with fewer than 3 joints).
+    for (const auto* caps : {&at_contact, &at_start}) {
+      for (size_t a = 0; a < caps->size(); ++a) {
+        if (hand::FingerPalmDistance(model, (*caps)[a]) < barrier.safety_distance) return false;
+        for (size_t b = a + 1; b < caps->size(); ++b)
+          if (hand::FingerFingerDistance(model, paths[a].finger, (*caps)[a], paths[b].finger,
+                                         (*caps)[b]) < barrier.safety_distance)
+            return false;
+      }
     }
-    fits[j] = 1;
     std::vector<Vector3d> inward;
     for (const auto& x : g.normals) inward.push_back(-x);
     cand.epsilon =
         eval::QualityOfWrenches(eval::ContactWrenches(g.points, inward, com, rho, screen)).epsilon;
-  });
+    return true;
+  };
+  {
+    const size_t batch = static_cast<size_t>(8 * o.keep), wanted = static_cast<size_t>(3 * o.keep);
+    std::vector<int> fitted(normals.size(), 0);
+    std::vector<char> taken(all.size(), 0);
+    size_t next = 0, fit_count = 0;
+    while (fit_count < wanted && screened.size() < static_cast<size_t>(o.screened)) {
+      std::vector<int> in_batch = fitted;
+      const size_t first = screened.size();
+      for (size_t c = next; c < all.size() && screened.size() - first < batch &&
+                            screened.size() < static_cast<size_t>(o.screened);
+           ++c) {
+        if (taken[c] || in_batch[static_cast<size_t>(all[c].normal)] >= 2) continue;
+        ++in_batch[static_cast<size_t>(all[c].normal)];
+        taken[c] = 1;
+        screened.push_back(std::move(all[c]));
+      }
+      while (next < all.size() && taken[next]) ++next;
+      if (screened.size() == first) break;
+      fits.resize(screened.size(), 0);
+      internal::ParallelFor(screened.size() - first, search.threads,
+                            [&](size_t j) { fits[first + j] = fit(screened[first + j]) ? 1 : 0; });
+      for (size_t j = first; j < screened.size(); ++j)
+        if (fits[j]) ++fit_count, ++fitted[static_cast<size_t>(screened[j].normal)];
+    }
+  }
   std::vector<size_t> idx;
   for (size_t j = 0; j < screened.size(); ++j)
     if (fits[j]) idx.push_back(j);

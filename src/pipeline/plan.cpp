@@ -388,7 +388,7 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           r.plan.converged = true;
           r.plan.status = grasp::PlanStatus::kConverged;
           grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
-          hb.SetPlacement(cg.placement);
+          hb.SetPlacement(cg.placement, &cg.q);
           r.check = hb.Check(r.plan.positions, r.plan.normals, final_distance.get());
           r.status =
               r.check->reachable ? grasp::PlanStatus::kConverged : grasp::PlanStatus::kUnreachable;

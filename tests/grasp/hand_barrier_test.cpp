@@ -349,6 +349,14 @@ TEST(HandBarrier, BadOptionsAndPlacementAreNamed) {
   hand::Placement p = Identity(3);
   p.fingers[1] = 7;
   VISGRASP_EXPECT_THROW_MESSAGE(b.SetPlacement(p), "Placement.finger = 7: no such finger");
+  // Warm starts: one per contact, each of its finger's joint count.
+  const std::vector<Eigen::VectorXd> two(2, h.fingers[0].MidRange());
+  VISGRASP_EXPECT_THROW_MESSAGE(b.SetPlacement(Identity(3), &two),
+                                "Placement.q = 2: must hold one configuration per contact");
+  std::vector<Eigen::VectorXd> q(3, h.fingers[0].MidRange());
+  q[2] = Eigen::VectorXd::Zero(h.fingers[2].dofs() + 1);
+  VISGRASP_EXPECT_THROW_MESSAGE(b.SetPlacement(Identity(3), &q),
+                                "must have the finger's joint count");
 }
 
 }  // namespace

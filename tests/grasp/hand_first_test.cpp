@@ -157,14 +157,31 @@ TEST(HandFirstThreads, OneJointFingersCloseOntoASphere) {
     }
   }
   EXPECT_TRUE(one.front().score.force_closure);
-  HandBarrier b(h, 3, {}, kTable);
-  b.SetPlacement(one.front().placement);
-  const HandCheck check = b.Check(one.front().points, one.front().normals, &object);
-  EXPECT_TRUE(check.ok()) << "reachable " << check.reachable << " limits " << check.within_limits
-                          << " free " << check.collision_free << " closes " << check.closes
-                          << " object " << check.object_penetration_m << " "
-                          << check.object_penetration_part << " table "
-                          << check.min_table_clearance_m << " palm " << check.min_palm_distance_m;
+  // The fit traces the approach and the close on past the contact as the hand check does, so
+  // every grasp kept passes the whole check at its placement, from its own postures, and the
+  // check reaches each contact at the posture the closing found (to the IK's tolerance, 1 mm).
+  for (size_t g = 0; g < one.size(); ++g) {
+    const ClosedGrasp& c = one[g];
+    HandBarrier b(h, 3, {}, kTable);
+    b.SetPlacement(c.placement, &c.q);
+    const HandCheck check = b.Check(c.points, c.normals, &object);
+    EXPECT_TRUE(check.ok()) << g << ": reachable " << check.reachable << " limits "
+                            << check.within_limits << " free " << check.collision_free << " closes "
+                            << check.closes << " object " << check.object_penetration_m << " "
+                            << check.object_penetration_part << " table "
+                            << check.min_table_clearance_m << " palm " << check.min_palm_distance_m;
+    ASSERT_EQ(check.closing.size(), 3u);
+    for (size_t k = 0; k < 3; ++k) {
+      ASSERT_TRUE(check.closing[k].contact_reached) << g << " " << k;
+      const int f = c.placement.fingers[k];
+      const Vector3d tip =
+          c.placement.T_world_palm * hand::FingertipPosition(h, d, f, check.closing[k].q_contact);
+      EXPECT_LT((tip - c.points[k]).norm(), 1e-3) << g << " " << k;
+      EXPECT_GE(check.closing[k].approach_m, HandBarrierOptions{}.delta_f - 1e-3) << g << " " << k;
+      EXPECT_GE(check.closing[k].overshoot_m, HandBarrierOptions{}.min_overshoot - 1e-4)
+          << g << " " << k;
+    }
+  }
 }
 
 // Bad closing options are named.
@@ -181,6 +198,9 @@ TEST(HandFirst, BadOptionsAreNamed) {
   o = {};
   o.postures = 0;
   VISGRASP_EXPECT_ERROR(o.Validate(), core::ErrorKind::kInvalidInput, "postures");
+  o = {};
+  o.screened = -1;
+  VISGRASP_EXPECT_ERROR(o.Validate(), core::ErrorKind::kInvalidInput, "screened");
 }
 
 }  // namespace

@@ -143,8 +143,12 @@ class HandBarrier {
              const std::vector<Eigen::Vector3d>& normals, const Eigen::Vector3d& plane_normal,
              const Eigen::Vector3d& centre, bool wide);
   bool placed() const { return placed_; }
-  /// Uses a given placement (a wrist fixed by the arm); its `fingers` must match n_f.
-  void SetPlacement(const hand::Placement& placement);
+  /// Uses a given placement (a wrist fixed by the arm); its `fingers` must match n_f. The
+  /// fingers' IK starts from mid-range, or from `q` (one configuration per contact) when given:
+  /// a finger with fewer than 3 joints may reach a point in several ways, and a grasp closed
+  /// the hand's way knows which.
+  void SetPlacement(const hand::Placement& placement,
+                    const std::vector<Eigen::VectorXd>* q = nullptr);
 
   /// Margins of contact slot i with its floating target at `target_world`. `commit` keeps the
   /// configuration as the slot's current one (the warm start and the other fingers' obstacle).

@@ -37,6 +37,9 @@ struct ClosingOptions {
   /// Postures of the joints that do not close (spreads, a thumb's roll): at k / (postures + 1)
   /// of their range, k = 1 ... postures; each a separate set of placements.
   int postures = 3;
+  /// At most this many placements get the fit test (links in the object, fingers and palm
+  /// clear), best by the cheap proxy first, in batches of 8 `keep` until 3 `keep` fit.
+  int screened = 256;
   /// Closed grasps given the hand's full check (best robust first, mutually distinct).
   int keep = 4;
 
@@ -82,7 +85,11 @@ std::vector<FingerClosingPath> FingerClosingPaths(const hand::HandModel& model,
 /// when the palm is under the table, a finger closes on nothing, enters the surface from inside,
 /// lands under `search.table_clearance_m` or cannot back off delta_f along the normal on its own
 /// path, or when a link lies deeper in the object than `barrier.max_object_penetration` at the
-/// contact or the approach start, or fingers or palm come closer than `barrier.safety_distance`.
+/// contact or the approach start, the finger cannot approach delta_f and close on min_overshoot
+/// past the contact as HandBarrier::Check traces it (hand::TraceClosing along the normal), or
+/// fingers or palm come closer than `barrier.safety_distance` at the contact or the approach
+/// start. The fit is tested best proxy first, in batches, until 3 `keep` fit or
+/// `options.screened` were tested.
 /// Ranked as SearchStarts ranks its starts; best first. Deterministic, and the same for any
 /// `search.threads`.
 std::vector<ClosedGrasp> CloseHandGrasps(
