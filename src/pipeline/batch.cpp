@@ -1,6 +1,7 @@
 // Batches over objects x hands x finger counts (visgrasp eval, and any program that links the
-// library): scenes and hands loaded once, in order; cases run in worker threads; one row per
-// case in case order, so the tables do not depend on the number of threads.
+// library): hands loaded once, in order; one scene per object, then the cases, made and run in
+// worker threads; one row per case in case order, so the tables do not depend on the number of
+// threads.
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
@@ -8,9 +9,11 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <vector>
 
+#include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/pipeline/run.hpp"
 
@@ -75,8 +78,7 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
   core::Validator("BatchOptions")
       .Require(batch.threads >= 0, "threads", batch.threads, "must be >= 0 (0: every core)")
       .Throw();
-  // Bad input fails before any work: every hand loads, every object exists. Scenes are made in
-  // this thread, in case order, so that they do not depend on the number of threads.
+  // Bad input fails before any work: every hand loads, every object exists.
   std::map<std::string, hand::HandModel> hands;
   for (const auto& c : cases) {
     if (!hands.count(c.hand))
@@ -87,26 +89,40 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
     if (!scene::IsProceduralObjectName(c.object) && !fs::exists(c.object))
       core::ThrowIo(c.object, "no such procedural object or mesh file");
   }
+  const int threads = batch.threads > 0
+                          ? batch.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // One scene per object, made in the workers (each is a function of its object and the
+  // batch's scene options alone, so the scenes do not depend on the number of threads).
+  std::vector<std::string> objects;
+  for (const auto& c : cases)
+    if (std::find(objects.begin(), objects.end(), c.object) == objects.end())
+      objects.push_back(c.object);
+  std::vector<std::optional<Scene>> made(objects.size());
+  std::vector<std::string> scene_errors(objects.size());
+  internal::ParallelFor(objects.size(), threads, [&](size_t i) {
+    SceneSource source = batch.scene;
+    source.object = objects[i];
+    source.views_dir.clear();
+    try {
+      made[i] = LoadScene(source);
+    } catch (const core::Error& e) {
+      scene_errors[i] = std::string("error: ") + e.what();
+    }
+  });
   std::map<std::string, Scene> scenes;
   std::vector<BatchRow> rows(cases.size());
   std::vector<bool> ready(cases.size(), false);
+  for (size_t i = 0; i < objects.size(); ++i)
+    if (made[i]) scenes.emplace(objects[i], std::move(*made[i]));
   for (size_t k = 0; k < cases.size(); ++k) {
-    const BatchCase& c = cases[k];
-    if (scenes.count(c.object)) continue;
-    SceneSource source = batch.scene;
-    source.object = c.object;
-    source.views_dir.clear();
-    try {
-      scenes.emplace(c.object, LoadScene(source));
-    } catch (const core::Error& e) {
-      for (size_t i = k; i < cases.size(); ++i) {
-        if (cases[i].object != c.object) continue;
-        rows[i].c = cases[i];
-        rows[i].error = true;
-        rows[i].status = std::string("error: ") + e.what();
-        ready[i] = true;
-      }
-    }
+    const size_t i = static_cast<size_t>(
+        std::find(objects.begin(), objects.end(), cases[k].object) - objects.begin());
+    if (scene_errors[i].empty()) continue;
+    rows[k].c = cases[k];
+    rows[k].error = true;
+    rows[k].status = scene_errors[i];
+    ready[k] = true;
   }
   std::mutex lock;
   std::atomic<size_t> next{0};
@@ -146,9 +162,6 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
       rows[k] = std::move(row);
     }
   };
-  const int threads = batch.threads > 0
-                          ? batch.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   std::vector<std::thread> pool;
   for (int t = 1; t < std::min<int>(threads, static_cast<int>(cases.size())); ++t)
     pool.emplace_back(work);

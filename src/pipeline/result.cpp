@@ -87,6 +87,11 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
     timing["planning_search_starts"] = r.planning->search_ms;
   }
   if (r.trajectory) timing["trajectory"] = t.trajectory_ms;
+  if (r.reconstruction_accuracy || r.true_grasp) {
+    timing["evaluation"] = t.evaluation_ms;
+    timing["evaluation_reconstruction"] = t.evaluation_reconstruction_ms;
+    if (r.oracle) timing["evaluation_oracle"] = t.evaluation_oracle_ms;
+  }
   if (r.physics) timing["physics"] = t.physics_ms;
   j["timing_ms"] = timing;
   json files = json::object();

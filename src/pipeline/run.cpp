@@ -496,7 +496,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
       gate_accuracy = eval::EvaluateReconstruction(views, r.silhouettes, rec.surface.positions,
                                                    mesh::TriangleMesh(), nullptr, ao);
     }
-    r.timing.evaluation_ms += MsSince(t);
+    r.timing.evaluation_reconstruction_ms = MsSince(t);
+    r.timing.evaluation_ms += r.timing.evaluation_reconstruction_ms;
   };
   // True when the reconstruction passes the gate.
   auto reconstruction_gate = [&]() {
@@ -576,7 +577,9 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
         if (shape->hand_shaped())
           oo.angles = [&shape](double radius) { return shape->StartAngles(radius); };
       }
+      const auto t_oracle = Clock::now();
       r.oracle = eval::BestEquilateralGrasp(*truth, views.support_plane, oo);
+      r.timing.evaluation_oracle_ms = MsSince(t_oracle);
     }
     r.timing.evaluation_ms += MsSince(t);
   }

@@ -272,6 +272,10 @@ TEST(RunThreads, ABatchGivesTheSameRowsOnAnyNumberOfThreads) {
   one.on_result = [&](size_t k, const BatchCase&, RunResult& r) {
     seen.push_back(k);
     EXPECT_TRUE(r.planning);
+    // The evaluation's parts (result.json's timing_ms) are within it.
+    EXPECT_GT(r.timing.evaluation_reconstruction_ms, 0);
+    EXPECT_LE(r.timing.evaluation_reconstruction_ms + r.timing.evaluation_oracle_ms,
+              r.timing.evaluation_ms + 1e-9);
   };
   const std::vector<BatchRow> a = RunBatch(cases, o, one);
   BatchOptions two;

@@ -121,6 +121,10 @@ struct RunTimings {
   double reconstruction_and_planning_wall_ms = 0;
   double trajectory_ms = 0;
   double evaluation_ms = 0;  ///< reconstruction accuracy and the grasp on the true object
+  /// Of evaluation_ms: the reconstruction against the silhouettes, the dense visual hull and the
+  /// true surface (in the reconstruction's thread, beside the planning), and the oracle.
+  double evaluation_reconstruction_ms = 0;
+  double evaluation_oracle_ms = 0;
   double figures_ms = 0;
   double physics_ms = 0;  ///< the simulations and the object's decomposition
   double total_ms = 0;
