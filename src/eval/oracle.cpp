@@ -42,7 +42,7 @@ OracleGrasp BestEquilateralGrasp(const mesh::TriangleMesh& truth,
   if (truth.triangles.empty()) core::ThrowInvalid("", "truth", "empty", "the oracle needs a mesh");
   const Vector3d com = mesh::SolidCentreOfMass(truth);
   const double rho = LargestDistance(truth.vertices, com);
-  const mesh::RadialCaster caster(truth, com);
+  const mesh::RadialCaster caster(truth, com, /*binned=*/true);
   const double reach = 1.5 * rho + 1e-3;
   OracleGrasp out;
   // The coarse sweep scores with 4-edge cones (a 6-D hull of 4 n_f points instead of 8 n_f:

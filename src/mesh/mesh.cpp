@@ -4,6 +4,7 @@
 #include <assimp/scene.h>
 
 #include <assimp/DefaultIOSystem.h>
+#include <algorithm>
 #include <assimp/Importer.hpp>
 #include <bit>
 #include <cmath>
@@ -356,7 +357,7 @@ RayHit FirstHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen:
   return best;
 }
 
-RadialCaster::RadialCaster(const TriangleMesh& m, const Eigen::Vector3d& centre)
+RadialCaster::RadialCaster(const TriangleMesh& m, const Eigen::Vector3d& centre, bool binned)
     : m_(&m), c_(centre) {
   axes_.reserve(m.triangles.size());
   cos_.reserve(m.triangles.size());
@@ -378,6 +379,60 @@ RadialCaster::RadialCaster(const TriangleMesh& m, const Eigen::Vector3d& centre)
     axes_.push_back(axis);
     cos_.push_back(cos_r - 1e-9);
   }
+  if (!binned) return;
+  // The direction grid: about 2 triangles a cell on average (8 to 64 latitudes).
+  lat_ = std::clamp(static_cast<int>(std::sqrt(0.25 * static_cast<double>(axes_.size()))), 8, 64);
+  const int lon = 2 * lat_, cells = lat_ * lon;
+  const double dlat = M_PI / lat_, dlon = 2 * M_PI / lon;
+  // Per triangle, the cells its cone (axis, angular radius) overlaps, as latitude rows with a
+  // longitude range each (the exact bound of a cap's longitudes, asin(sin r / sin theta), plus a
+  // margin for rounding); a cone about a pole, or one always tested, takes whole rows.
+  struct Range {
+    int row0 = 0, row1 = 0, col0 = 0, col1 = 0;
+  };
+  std::vector<Range> ranges(axes_.size());
+  for (size_t i = 0; i < axes_.size(); ++i) {
+    Range& g = ranges[i];
+    g.row1 = lat_ - 1, g.col1 = lon - 1;
+    if (cos_[i] < -1.5) continue;
+    const Eigen::Vector3d& a = axes_[i];
+    const double r = std::acos(std::clamp(cos_[i], -1.0, 1.0)) + 1e-6;
+    const double theta = std::acos(std::clamp(a.z(), -1.0, 1.0));
+    g.row0 = std::max(0, static_cast<int>(std::floor((theta - r) / dlat)));
+    g.row1 = std::min(lat_ - 1, static_cast<int>(std::floor((theta + r) / dlat)));
+    if (theta - r <= 0 || theta + r >= M_PI) continue;
+    const double ratio = std::sin(r) / std::sin(theta);
+    if (ratio >= 1) continue;
+    const double phi = std::atan2(a.y(), a.x()), half = std::asin(ratio) + 1e-6;
+    const int col0 = static_cast<int>(std::floor((phi - half + M_PI) / dlon));
+    const int col1 = static_cast<int>(std::floor((phi + half + M_PI) / dlon));
+    if (col1 - col0 + 1 < lon) g.col0 = col0, g.col1 = col1;
+  }
+  auto for_cells = [&](size_t i, const auto& visit) {
+    const Range& g = ranges[i];
+    for (int row = g.row0; row <= g.row1; ++row)
+      for (int col = g.col0; col <= g.col1; ++col) visit(row * lon + ((col % lon) + lon) % lon);
+  };
+  cell_start_.assign(static_cast<size_t>(cells) + 1, 0);
+  for (size_t i = 0; i < axes_.size(); ++i)
+    for_cells(i, [&](int c) { ++cell_start_[static_cast<size_t>(c) + 1]; });
+  for (int c = 0; c < cells; ++c)
+    cell_start_[static_cast<size_t>(c) + 1] += cell_start_[static_cast<size_t>(c)];
+  cell_items_.resize(static_cast<size_t>(cell_start_.back()));
+  std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (size_t i = 0; i < axes_.size(); ++i)
+    for_cells(i, [&](int c) {
+      cell_items_[static_cast<size_t>(fill[static_cast<size_t>(c)]++)] = static_cast<int>(i);
+    });
+}
+
+int RadialCaster::Cell(const Eigen::Vector3d& u) const {
+  const int lon = 2 * lat_;
+  const double theta = std::acos(std::clamp(u.z() / u.norm(), -1.0, 1.0));
+  const double phi = std::atan2(u.y(), u.x());
+  const int row = std::min(lat_ - 1, static_cast<int>(std::floor(theta / (M_PI / lat_))));
+  const int col = static_cast<int>(std::floor((phi + M_PI) / (2 * M_PI / lon)));
+  return row * lon + ((col % lon) + lon) % lon;
 }
 
 std::pair<double, int> RadialCaster::MeanRadius(const Eigen::Vector3d& u, const Eigen::Vector3d& v,
@@ -397,7 +452,15 @@ RayHit RadialCaster::Cast(const Eigen::Vector3d& u, double reach) const {
   const Eigen::Vector3d o = c_ + reach * u;
   const Eigen::Vector3d dir = -u;
   double best_t = reach;
-  for (size_t i = 0; i < axes_.size(); ++i) {
+  // Binned: the cell's triangles, in increasing order; else every triangle.
+  const int cell = lat_ > 0 ? Cell(u) : 0;
+  const size_t count = lat_ > 0 ? static_cast<size_t>(cell_start_[static_cast<size_t>(cell) + 1] -
+                                                      cell_start_[static_cast<size_t>(cell)])
+                                : axes_.size();
+  const int* items =
+      lat_ > 0 ? cell_items_.data() + cell_start_[static_cast<size_t>(cell)] : nullptr;
+  for (size_t k = 0; k < count; ++k) {
+    const size_t i = items ? static_cast<size_t>(items[k]) : k;
     if (cos_[i] > -1.5 && axes_[i].dot(u) < cos_[i]) continue;
     const auto& t = m_->triangles[i];
     const Eigen::Vector3d& va = m_->vertices[static_cast<size_t>(t[0])];

@@ -4,10 +4,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "internal/mesh_readers.hpp"
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
+#include "visgrasp/scene/objects.hpp"
 
 namespace visgrasp::mesh {
 namespace {
@@ -34,6 +36,42 @@ TEST(Mesh, BoxVolumeCentreAreaExact) {
 }
 
 // Inside a closed box, and not outside it or just beyond a face.
+// The binned radial caster tests only the triangles binned with the ray's direction: it finds
+// the unbinned caster's hit to the bit and that of the test of every triangle (the outermost
+// surface point along each ray from the centre, FirstHit from outside inwards), on the teddy bear
+// (20 000 triangles, arms and ears in front of the body along many rays) and on a 12-triangle box
+// (whose triangles span whole cells), for 4000 random directions, the poles, and directions on the
+// grid's seam at longitude pi.
+TEST(Mesh, RadialCasterFindsTheHitOfEveryTriangle) {
+  for (const TriangleMesh& m : {scene::LoadObject("teddy").mesh, BoxMesh(0.1, 0.06, 0.03)}) {
+    const Eigen::Vector3d c = SolidCentreOfMass(m);
+    const RadialCaster caster(m, c, /*binned=*/true), every(m, c);
+    double reach = 0;
+    for (const auto& v : m.vertices) reach = std::max(reach, 1.5 * (v - c).norm());
+    std::vector<Eigen::Vector3d> dirs = {Eigen::Vector3d::UnitZ(), -Eigen::Vector3d::UnitZ()};
+    for (const double z : {-0.9, -0.3, 0.0, 0.4, 0.95})
+      dirs.emplace_back(-std::sqrt(1 - z * z), 0.0, z);  // longitude pi exactly
+    std::mt19937 rng(7);
+    std::normal_distribution<double> g;
+    for (int k = 0; k < 4000; ++k)
+      dirs.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+    int hits = 0;
+    for (const Eigen::Vector3d& u : dirs) {
+      const RayHit a = caster.Cast(u, reach);
+      const RayHit b = FirstHit(m, c + reach * u, -u, reach);
+      const RayHit e = every.Cast(u, reach);
+      ASSERT_EQ(a.hit, b.hit) << u.transpose();
+      ASSERT_EQ(a.hit, e.hit) << u.transpose();
+      EXPECT_EQ(a.point, e.point) << u.transpose();  // the same triangles in the same order
+      EXPECT_EQ(a.normal, e.normal) << u.transpose();
+      if (!a.hit) continue;
+      ++hits;
+      EXPECT_LT((a.point - b.point).norm(), 1e-12) << u.transpose();
+    }
+    EXPECT_EQ(hits, static_cast<int>(dirs.size()));  // both are closed around their centres
+  }
+}
+
 TEST(Mesh, ContainsTellsInsideFromOutside) {
   const TriangleMesh m = BoxMesh(0.1, 0.2, 0.3);
   EXPECT_TRUE(Contains(m, {0.05, 0.1, 0.15}));

@@ -114,7 +114,11 @@ inline void PlaneBasis(const Eigen::Vector3d& n, Eigen::Vector3d* u, Eigen::Vect
 /// of a 20k-triangle mesh). The mesh must outlive the caster.
 class RadialCaster {
  public:
-  RadialCaster(const TriangleMesh& mesh, const Eigen::Vector3d& centre);
+  /// `binned`: the triangles binned by their directions from the centre (a latitude-longitude
+  /// grid), so that a cast tests about a hundredth of them; it costs a few hundred casts to
+  /// build, so it pays for many casts (the oracle's thousands, not the search's tens). The
+  /// hits are the same either way.
+  RadialCaster(const TriangleMesh& mesh, const Eigen::Vector3d& centre, bool binned = false);
   /// The outermost surface point on the half-line centre + s u, 0 < s < reach (u unit): where a
   /// fingertip closing from outside along -u meets the surface; its normal by the winding.
   RayHit Cast(const Eigen::Vector3d& u, double reach) const;
@@ -129,6 +133,12 @@ class RadialCaster {
   Eigen::Vector3d c_;
   std::vector<Eigen::Vector3d> axes_;
   std::vector<double> cos_;
+  // Directions from the centre binned on a latitude-longitude grid (lat_ x 2 lat_ cells): each
+  // cell lists, in increasing order, the triangles whose cone of directions can reach into it
+  // (CSR: cell_start_, cell_items_), so a cast tests those alone, in the same order as all.
+  int lat_ = 0;  // 0: not binned
+  std::vector<int> cell_start_, cell_items_;
+  int Cell(const Eigen::Vector3d& u) const;
 };
 
 /// Flips every triangle (turns an inward-oriented surface outward).
