@@ -353,6 +353,9 @@ void AddEvalOptions(CLI::App* cmd, EvalFlags& f) {
   cmd->add_flag("--no-oracle", f.no_oracle,
                 "skip the oracle (the best equilateral grasp on the true mesh, epsilon*) and the "
                 "epsilon / epsilon* columns");
+  cmd->add_flag("--no-dense-hull", f.no_dense_hull,
+                "as run --no-dense-hull: no dense visual hull carved for each case (about a "
+                "quarter of a case's time); the hull (px) column is empty");
   cmd->add_flag("--physics", f.physics,
                 "simulate each case's grasp in MuJoCo (docs/physics.md): a physics column and the "
                 "summary's physics success rate");
@@ -382,6 +385,7 @@ pipeline::RunOptions EvalRunOptions(const EvalFlags& ef) {
   f.no_figures = true;
   pipeline::RunOptions options = f.Finish(pipeline::Stage::kTrajectory);
   options.oracle = !ef.no_oracle;
+  options.accuracy.carve_hull = !ef.no_dense_hull;
   options.physics = ef.physics;
   options.physics_options = ef.physics_options;
   options.planning.barrier.guard_overshoot = ef.guard_overshoot;

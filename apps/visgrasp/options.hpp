@@ -70,6 +70,7 @@ struct EvalFlags {
   double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
   int threads = 0;
   bool no_oracle = false;
+  bool no_dense_hull = false;
   bool no_closing = false;
   bool physics = false;
   physics::PhysicsOptions physics_options;

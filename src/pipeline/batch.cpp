@@ -53,6 +53,7 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
   row.mu = r.options.planning.quality.mu;
   row.cone_edges = r.options.planning.quality.cone_edges;
   if (r.reconstruction_accuracy) {
+    row.hull = r.reconstruction_accuracy->hull_voxels > 0;
     row.hull_mean_px = r.reconstruction_accuracy->to_hull_mean_px;
     row.true_surface_mean_mm = r.reconstruction_accuracy->to_truth_mean_mm;
   }
@@ -183,15 +184,16 @@ std::string BatchCsv(const std::vector<BatchRow>& rows) {
              "\",,,,,,,,0,,,,,,,\n";
       continue;
     }
-    csv += Format(
-        "%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%.2f,%.2f,%s,%s,%d,%s\n",
-        r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
-        r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
-        r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
-        1e4 * r.polygon_area_m2, r.force_closure ? 1 : 0, r.epsilon, r.hull_mean_px,
-        r.true_surface_mean_mm, r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
-        r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing,
-        r.physics_verdict.c_str());
+    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%s,%.2f,%s,%s,%d,%s\n",
+                  r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
+                  r.reconstruction_steps, r.timing.reconstruction_ms,
+                  r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
+                  r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
+                  r.force_closure ? 1 : 0, r.epsilon,
+                  r.hull ? Format("%.2f", r.hull_mean_px).c_str() : "", r.true_surface_mean_mm,
+                  r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
+                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing,
+                  r.physics_verdict.c_str());
   }
   return csv;
 }
@@ -234,11 +236,12 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
     mu = r.mu;
     edges = r.cone_edges;
     md += Format(
-        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %.2f | %.2f |",
+        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %s | %.2f |",
         object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
         r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
         r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
-        r.force_closure ? "yes" : "no", r.epsilon, r.hull_mean_px, r.true_surface_mean_mm);
+        r.force_closure ? "yes" : "no", r.epsilon,
+        r.hull ? Format("%.2f", r.hull_mean_px).c_str() : "", r.true_surface_mean_mm);
     if (r.oracle) {
       md += Format(" %.4f | %.2f |", r.epsilon_star, r.epsilon_ratio);
       ratios.push_back(r.epsilon_ratio);

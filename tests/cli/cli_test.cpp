@@ -649,11 +649,24 @@ TEST(Cli, PhysicsSaysWhetherTheGraspHolds) {
   EXPECT_NE(other.out.find("grasp.hand.name = radial3: the run was planned with another hand"),
             std::string::npos)
       << other.out;
-  const Outcome e =
-      RunCli("eval --objects sphere --hands radial3 --no-oracle --physics --out " + dir + "/e");
+  const Outcome e = RunCli(
+      "eval --objects sphere --hands radial3 --no-oracle --no-dense-hull "
+      "--physics --out " +
+      dir + "/e");
   ASSERT_EQ(e.code, 0) << e.out;
   const std::string csv = Slurp(dir + "/e/eval.csv");
   EXPECT_EQ(csv.substr(csv.size() - 6), ",held\n") << csv;
+  // --no-dense-hull: no hull column (hull_mean_px, the 14th), the true surface's distance kept.
+  {
+    std::vector<std::string> fields;
+    std::stringstream row(csv.substr(csv.find('\n') + 1));
+    for (std::string x; std::getline(row, x, ',');) fields.push_back(x);
+    ASSERT_GE(fields.size(), 15u) << csv;
+    EXPECT_EQ(fields[13], "") << csv;
+    EXPECT_NE(fields[14], "") << csv;
+    const auto j = nlohmann::json::parse(Slurp(dir + "/e/sphere-radial3-3/result.json"));
+    EXPECT_FALSE(j["evaluation"]["reconstruction"].contains("dense_hull")) << j.dump();
+  }
   EXPECT_NE(Slurp(dir + "/e/eval.md").find("held in 1 of 1 cases (100 %)"), std::string::npos);
 }
 

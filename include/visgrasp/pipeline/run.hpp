@@ -253,6 +253,7 @@ struct BatchRow {
   bool oracle = false;       ///< the oracle ran (and epsilon_star is its epsilon)
   double epsilon_star = 0;   ///< the best epsilon of the family on the true object
   double epsilon_ratio = 0;  ///< epsilon / epsilon_star (0 when epsilon_star is 0)
+  bool hull = false;         ///< the dense visual hull was carved (hull_mean_px holds)
   double hull_mean_px = 0;
   double true_surface_mean_mm = 0;
   double mu = 0;
