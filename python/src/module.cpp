@@ -278,7 +278,8 @@ py::tuple RowState(const pipeline::BatchRow& r) {
                      t.figures_ms, t.physics_ms, t.total_ms),
       py::make_tuple(r.equilateral_error_deg, r.com_plane_distance_m, r.polygon_area_m2,
                      r.force_closure, r.closes_on_nothing, r.epsilon, r.oracle, r.epsilon_star,
-                     r.epsilon_ratio, r.hull_mean_px, r.true_surface_mean_mm, r.mu, r.cone_edges),
+                     r.epsilon_ratio, r.hull_mean_px, r.true_surface_mean_mm, r.mu, r.cone_edges,
+                     r.hull),
       py::make_tuple(r.physics, r.physics_held, r.physics_verdict, r.physics_model));
 }
 
@@ -314,6 +315,7 @@ pipeline::BatchRow RowFromState(const py::tuple& s) {
   r.true_surface_mean_mm = q[10].cast<double>();
   r.mu = q[11].cast<double>();
   r.cone_edges = q[12].cast<int>();
+  r.hull = q[13].cast<bool>();
   r.physics = ph[0].cast<bool>();
   r.physics_held = ph[1].cast<bool>();
   r.physics_verdict = ph[2].cast<std::string>();
