@@ -339,7 +339,8 @@ std::vector<ClosedGrasp> CloseHandGrasps(
     };
     std::vector<std::vector<hand::PlacedCapsule>> at_contact(g.q.size()), at_start(g.q.size());
     bool overshoots = true;
-    for (size_t k = 0; k < g.q.size() && deepest <= barrier.max_object_penetration; ++k) {
+    for (size_t k = 0; k < g.q.size() && deepest <= barrier.max_object_penetration && overshoots;
+         ++k) {
       at_contact[k] = hand::PlaceCapsules(model, data, paths[k].finger, g.q[k]);
       int distal = -1;
       for (const auto& cap : at_contact[k]) distal = std::max(distal, cap.link);

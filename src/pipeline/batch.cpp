@@ -96,9 +96,9 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
   // One scene per object, made in the workers (each is a function of its object and the
   // batch's scene options alone, so the scenes do not depend on the number of threads).
   std::vector<std::string> objects;
+  std::map<std::string, size_t> object_index;
   for (const auto& c : cases)
-    if (std::find(objects.begin(), objects.end(), c.object) == objects.end())
-      objects.push_back(c.object);
+    if (object_index.emplace(c.object, objects.size()).second) objects.push_back(c.object);
   std::vector<std::optional<Scene>> made(objects.size());
   std::vector<std::string> scene_errors(objects.size());
   internal::ParallelFor(objects.size(), threads, [&](size_t i) {
@@ -117,8 +117,7 @@ std::vector<BatchRow> RunBatch(const std::vector<BatchCase>& cases, const RunOpt
   for (size_t i = 0; i < objects.size(); ++i)
     if (made[i]) scenes.emplace(objects[i], std::move(*made[i]));
   for (size_t k = 0; k < cases.size(); ++k) {
-    const size_t i = static_cast<size_t>(
-        std::find(objects.begin(), objects.end(), cases[k].object) - objects.begin());
+    const size_t i = object_index.at(cases[k].object);
     if (scene_errors[i].empty()) continue;
     rows[k].c = cases[k];
     rows[k].error = true;
