@@ -183,6 +183,13 @@ void AddPlanOptions(CLI::App* cmd, StageFlags& f) {
                 "reconstruction, each finger closed until it touches), which the search otherwise "
                 "tries for a hand with a finger of fewer than 3 joints when its best grasp is not "
                 "executable with force closure and sure (docs/planner.md)");
+  cmd->add_option("--min-fingers", o.min_fingers,
+                  "when no grasp with all --fingers is executable with force closure and sure, "
+                  "search again with one finger fewer, down to this many (for a hand with a "
+                  "thumb: the thumb and the fingers nearest it); a grasp with fewer fingers is "
+                  "kept only when it is more sure (docs/planner.md; --fingers or more: never)")
+      ->check(CLI::Range(2, 64))
+      ->capture_default_str();
   cmd->add_option("--search-threads", o.search.threads,
                   "worker threads of the global search: its planes, scores, the hand's reach at "
                   "each start and the refinements (the result does not depend on it)")
@@ -340,6 +347,12 @@ void AddEvalOptions(CLI::App* cmd, EvalFlags& f) {
       ->capture_default_str();
   cmd->add_flag("--no-closing", f.no_closing,
                 "as plan --no-closing: no grasps closed the hand's way");
+  cmd->add_option("--min-fingers", f.min_fingers,
+                  "as plan --min-fingers: fewer fingers when a case's own count gives no sure "
+                  "executable grasp (the fingers column is the count asked for, fingers_used the "
+                  "count the grasp uses)")
+      ->check(CLI::Range(2, 64))
+      ->capture_default_str();
   cmd->add_option("--guard-overshoot", f.guard_overshoot, "as plan --guard-overshoot (m)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 0.1));
@@ -390,6 +403,7 @@ pipeline::RunOptions EvalRunOptions(const EvalFlags& ef) {
   options.physics_options = ef.physics_options;
   options.planning.barrier.guard_overshoot = ef.guard_overshoot;
   options.planning.barrier.min_overshoot = ef.min_overshoot;
+  options.planning.min_fingers = ef.min_fingers;
   return options;
 }
 

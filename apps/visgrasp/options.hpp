@@ -66,6 +66,7 @@ struct EvalFlags {
   std::vector<std::string> hands{"radial3", "radial4"};
   std::vector<int> fingers;  ///< empty: each hand's own finger count
   double k_n = grasp::PlannerOptions{}.k_n;
+  int min_fingers = pipeline::PlanningOptions{}.min_fingers;
   double guard_overshoot = grasp::HandBarrierOptions{}.guard_overshoot;
   double min_overshoot = grasp::HandBarrierOptions{}.min_overshoot;
   int threads = 0;

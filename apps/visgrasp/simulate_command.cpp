@@ -102,6 +102,35 @@ grasp::HandCheck ReadHandCheck(const json& j, const std::string& path, const han
         Vec3(Field(contacts[i], "normal", path, "grasp.contacts[" + std::to_string(i) + "].normal"),
              path, "grasp.contacts[" + std::to_string(i) + "].normal"));
   }
+  // The fingers not used, where the plan parked them (optional: older plans have none).
+  const json& h = g["hand"];
+  if (h.contains("parked")) {
+    const json& parked = h["parked"];
+    if (!parked.is_array())
+      throw core::Error(core::ErrorKind::kParse, path, "grasp.hand.parked",
+                        parked.dump().substr(0, 80), "expected a list");
+    for (size_t i = 0; i < parked.size(); ++i) {
+      const std::string field = "grasp.hand.parked[" + std::to_string(i) + "]";
+      const json& fi = Field(parked[i], "finger", path, field + ".finger");
+      if (!fi.is_number_integer() || fi.get<int>() < 0 ||
+          fi.get<int>() >= static_cast<int>(hand.size()))
+        throw core::Error(core::ErrorKind::kParse, path, field + ".finger", fi.dump(),
+                          "not a finger of " + hand.source);
+      const int dofs = hand.fingers[static_cast<size_t>(fi.get<int>())].dofs();
+      const json& q = Field(parked[i], "joint_positions", path, field + ".joint_positions");
+      bool numbers = q.is_array() && static_cast<int>(q.size()) == dofs;
+      for (size_t k = 0; numbers && k < q.size(); ++k) numbers = q[k].is_number();
+      if (!numbers)
+        throw core::Error(core::ErrorKind::kParse, path, field + ".joint_positions",
+                          q.dump().substr(0, 80),
+                          "expected " + std::to_string(dofs) + " joint values");
+      grasp::ParkedFinger p;
+      p.finger = fi.get<int>();
+      p.q.resize(dofs);
+      for (int k = 0; k < dofs; ++k) p.q[k] = q[static_cast<size_t>(k)].get<double>();
+      c.parked.push_back(std::move(p));
+    }
+  }
   return c;
 }
 

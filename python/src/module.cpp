@@ -280,17 +280,19 @@ py::tuple RowState(const pipeline::BatchRow& r) {
                      r.force_closure, r.closes_on_nothing, r.epsilon, r.oracle, r.epsilon_star,
                      r.epsilon_ratio, r.hull_mean_px, r.true_surface_mean_mm, r.mu, r.cone_edges,
                      r.hull),
-      py::make_tuple(r.physics, r.physics_held, r.physics_verdict, r.physics_model));
+      py::make_tuple(r.physics, r.physics_held, r.physics_verdict, r.physics_model),
+      r.fingers_used);
 }
 
 pipeline::BatchRow RowFromState(const py::tuple& s) {
-  if (s.size() != 7) throw py::value_error("not a visgrasp batch row");
+  if (s.size() != 8) throw py::value_error("not a visgrasp batch row");
   pipeline::BatchRow r;
   const py::tuple c = s[0], t = s[4], q = s[5], ph = s[6];
   r.c = {c[0].cast<std::string>(), c[1].cast<std::string>(), c[2].cast<int>()};
   r.error = s[1].cast<bool>();
   r.status = s[2].cast<std::string>();
   r.reconstruction_steps = s[3].cast<int>();
+  r.fingers_used = s[7].cast<int>();
   double* times[] = {&r.timing.silhouettes_ms,
                      &r.timing.preshape_ms,
                      &r.timing.reconstruction_ms,
@@ -457,6 +459,7 @@ PYBIND11_MODULE(_visgrasp, m) {
       .def_property_readonly("object", [](const pipeline::BatchRow& r) { return r.c.object; })
       .def_property_readonly("hand", [](const pipeline::BatchRow& r) { return r.c.hand; })
       .def_property_readonly("fingers", [](const pipeline::BatchRow& r) { return r.c.fingers; })
+      .def_readonly("fingers_used", &pipeline::BatchRow::fingers_used)
       .def_property_readonly("name", [](const pipeline::BatchRow& r) { return r.c.Name(); })
       .def_readonly("status", &pipeline::BatchRow::status)
       .def_readonly("error", &pipeline::BatchRow::error)

@@ -71,7 +71,7 @@ def _failed_row(case, status):
     # The row of a case that did not finish: error, the reason as its status.
     state = ((obj, hand, int(fingers)), True, status, 0, (0.0,) * 10,
              (0.0, 0.0, 0.0, False, 0, 0.0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0, False),
-             (False, False, "", ""))
+             (False, False, "", ""), 0)
     row = _visgrasp.BatchRow.__new__(_visgrasp.BatchRow)
     row.__setstate__(state)
     return row

@@ -10,6 +10,7 @@ namespace visgrasp::grasp {
 namespace {
 
 using Eigen::Vector3d;
+using Eigen::VectorXd;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
@@ -548,11 +549,78 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
       }
     }
   }
+  bool parked_clear = true;
+  for (ParkedFinger& p : Park(c, object)) {
+    const hand::Finger& fi = model_->fingers[static_cast<size_t>(p.finger)];
+    parked_clear = parked_clear && p.table_clearance_m >= 0 && p.palm_distance_m >= 0 &&
+                   p.finger_distance_m >= 0;
+    if (-p.object_clearance_m > c.object_penetration_m) {
+      c.object_penetration_m = -p.object_clearance_m;
+      c.object_penetration_part = fi.name + " (not used, parked " + p.posture + ")";
+    }
+    c.parked.push_back(std::move(p));
+  }
   c.collision_free = c.min_finger_distance_m >= options_.safety_distance &&
                      c.min_palm_distance_m >= options_.safety_distance &&
-                     c.min_table_clearance_m >= 0 &&
+                     c.min_table_clearance_m >= 0 && parked_clear &&
                      c.object_penetration_m <= options_.max_object_penetration;
   return c;
+}
+
+std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::MeshDistance* object) {
+  std::vector<bool> used(model_->fingers.size(), false);
+  for (int f : placement_.fingers) used[static_cast<size_t>(f)] = true;
+  const Eigen::Isometry3d& T = placement_.T_world_palm;
+  // The used fingers at their floating targets and at their contacts.
+  std::vector<std::pair<int, std::vector<hand::PlacedCapsule>>> others;
+  for (size_t i = 0; i < placement_.fingers.size(); ++i) {
+    const int f = placement_.fingers[i];
+    if (i < caps_.size() && !caps_[i].empty()) others.emplace_back(f, caps_[i]);
+    if (i < c.closing.size() && c.closing[i].contact_reached)
+      others.emplace_back(f, hand::PlaceCapsules(*model_, data_, f, c.closing[i].q_contact));
+  }
+  std::vector<ParkedFinger> out;
+  for (int f = 0; f < static_cast<int>(model_->fingers.size()); ++f) {
+    if (used[static_cast<size_t>(f)]) continue;
+    const hand::Finger& fi = model_->fingers[static_cast<size_t>(f)];
+    const VectorXd zero = VectorXd::Zero(fi.dofs()).cwiseMax(fi.Lower()).cwiseMin(fi.Upper());
+    const std::pair<const char*, VectorXd> candidates[4] = {
+        {"zero", zero}, {"lower", fi.Lower()}, {"upper", fi.Upper()}, {"mid", fi.MidRange()}};
+    ParkedFinger best;
+    best.clearance_m = -kInf;
+    for (const auto& [name, q] : candidates) {
+      ParkedFinger p;
+      p.finger = f;
+      p.posture = name;
+      p.q = q;
+      const std::vector<hand::PlacedCapsule> caps = hand::PlaceCapsules(*model_, data_, f, q);
+      p.object_clearance_m = kInf;
+      if (object) {
+        for (const auto& cap : caps) {
+          if (cap.palm_attached) continue;
+          const Vector3d a = T * cap.a, b = T * cap.b;
+          const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
+          for (int k = 0; k <= steps; ++k) {
+            const Vector3d x = a + (b - a) * (static_cast<double>(k) / steps);
+            const double d = object->Distance(x);
+            p.object_clearance_m =
+                std::min(p.object_clearance_m, (object->Contains(x) ? -d : d) - cap.radius);
+          }
+        }
+      }
+      p.table_clearance_m = LinkTableClearance(caps);
+      p.palm_distance_m = hand::FingerPalmDistance(*model_, caps);
+      p.finger_distance_m = kInf;
+      for (const auto& [g, other] : others)
+        p.finger_distance_m =
+            std::min(p.finger_distance_m, hand::FingerFingerDistance(*model_, f, caps, g, other));
+      p.clearance_m = std::min(
+          {p.object_clearance_m, p.table_clearance_m, p.palm_distance_m, p.finger_distance_m});
+      if (p.clearance_m > best.clearance_m + 1e-9) best = std::move(p);
+    }
+    out.push_back(std::move(best));
+  }
+  return out;
 }
 
 }  // namespace visgrasp::grasp

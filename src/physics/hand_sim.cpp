@@ -267,7 +267,18 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
       q_start[static_cast<size_t>(f)] = path_q[static_cast<size_t>(f)].front();
       continue;
     }
-    // Parked: of its limits, mid-range and its zero pose, the posture farthest from the object.
+    // Parked where the planner parked it (the trajectory holds it there), else: of its limits,
+    // mid-range and its zero pose, the posture farthest from the object.
+    bool planned = false;
+    for (const auto& [g, q] : grasp.parked) {
+      if (g != f || q.size() != finger.dofs()) continue;
+      q_start[static_cast<size_t>(f)] = q;
+      planned = true;
+    }
+    if (planned) {
+      parked.push_back(finger.name + ": as planned");
+      continue;
+    }
     const VectorXd zero =
         VectorXd::Zero(finger.dofs()).cwiseMax(finger.Lower()).cwiseMin(finger.Upper());
     const std::pair<const char*, VectorXd> candidates[4] = {{"zero", zero},

@@ -33,6 +33,7 @@ BatchRow RowOf(const BatchCase& c, const RunResult& r) {
     row.equilateral_error_deg = m.equilateral_error_deg;
     row.com_plane_distance_m = m.com_plane_distance_m;
     row.polygon_area_m2 = m.polygon_area_m2;
+    row.fingers_used = static_cast<int>(r.planning->final_plan.positions.size());
   }
   if (r.true_grasp) {
     row.force_closure = r.true_grasp->quality.force_closure;
@@ -176,23 +177,23 @@ std::string BatchCsv(const std::vector<BatchRow>& rows) {
       "object,hand,fingers,status,reconstruction_steps,reconstruction_ms,plan_wall_ms,"
       "trajectory_ms,equilateral_error_deg,com_plane_distance_mm,polygon_cm2,force_closure,"
       "epsilon,hull_mean_px,true_surface_mean_mm,epsilon_star,epsilon_ratio,closes_on_nothing,"
-      "physics\n";
+      "physics,fingers_used\n";
   for (const BatchRow& r : rows) {
     if (r.error) {
       csv += r.c.object + "," + r.c.hand + "," + std::to_string(r.c.fingers) + ",\"" + r.status +
-             "\",,,,,,,,0,,,,,,,\n";
+             "\",,,,,,,,0,,,,,,,,\n";
       continue;
     }
-    csv += Format("%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%s,%.2f,%s,%s,%d,%s\n",
-                  r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(),
-                  r.reconstruction_steps, r.timing.reconstruction_ms,
-                  r.timing.reconstruction_and_planning_wall_ms, r.timing.trajectory_ms,
-                  r.equilateral_error_deg, 1e3 * r.com_plane_distance_m, 1e4 * r.polygon_area_m2,
-                  r.force_closure ? 1 : 0, r.epsilon,
-                  r.hull ? Format("%.2f", r.hull_mean_px).c_str() : "", r.true_surface_mean_mm,
-                  r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
-                  r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing,
-                  r.physics_verdict.c_str());
+    csv += Format(
+        "%s,%s,%d,\"%s\",%d,%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%d,%.4f,%s,%.2f,%s,%s,%d,%s,%d\n",
+        r.c.object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
+        r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
+        r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
+        1e4 * r.polygon_area_m2, r.force_closure ? 1 : 0, r.epsilon,
+        r.hull ? Format("%.2f", r.hull_mean_px).c_str() : "", r.true_surface_mean_mm,
+        r.oracle ? Format("%.4f", r.epsilon_star).c_str() : "",
+        r.oracle ? Format("%.3f", r.epsilon_ratio).c_str() : "", r.closes_on_nothing,
+        r.physics_verdict.c_str(), r.fingers_used);
   }
   return csv;
 }
@@ -234,9 +235,12 @@ std::string BatchMarkdown(const std::vector<BatchRow>& rows) {
     nothing += r.closes_on_nothing > 0;
     mu = r.mu;
     edges = r.cone_edges;
+    const std::string n_f = r.fingers_used > 0 && r.fingers_used != r.c.fingers
+                                ? Format("%d (%d used)", r.c.fingers, r.fingers_used)
+                                : std::to_string(r.c.fingers);
     md += Format(
-        "| %s | %s | %d | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %s | %.2f |",
-        object.c_str(), r.c.hand.c_str(), r.c.fingers, r.status.c_str(), r.reconstruction_steps,
+        "| %s | %s | %s | %s | %d | %.1f | %.1f | %.1f | %.2f | %.2f | %s | %.4f | %s | %.2f |",
+        object.c_str(), r.c.hand.c_str(), n_f.c_str(), r.status.c_str(), r.reconstruction_steps,
         r.timing.reconstruction_ms, r.timing.reconstruction_and_planning_wall_ms,
         r.timing.trajectory_ms, r.equilateral_error_deg, 1e3 * r.com_plane_distance_m,
         r.force_closure ? "yes" : "no", r.epsilon,

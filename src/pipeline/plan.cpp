@@ -34,6 +34,7 @@ PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
       eval::ContactWrenches(plan.positions, inward, s.centre_of_mass, rho, quality));
   a.equilateral_error_deg = plan.metrics.equilateral_error_deg;
   a.iterations = plan.iterations;
+  a.fingers = static_cast<int>(plan.positions.size());
   return a;
 }
 
@@ -63,6 +64,7 @@ void PlanningOptions::Validate() const {
                iterations_per_snapshot, "must be <= 100000 (bounded work: docs/cli.md)")
       .Require(snapshot_queue >= 1 && snapshot_queue <= 100000, "snapshot_queue", snapshot_queue,
                "must be in [1, 100000]")
+      .Require(min_fingers >= 2, "min_fingers", min_fingers, "must be >= 2")
       .Throw();
   search.Validate();
 }
@@ -200,73 +202,8 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
     // reference). Never the true object: it is not known here.
     if (o.search.enabled && o.planner.mode == grasp::PlannerMode::kContinuous) {
       const auto a = std::chrono::steady_clock::now();
-      std::optional<grasp::HandBarrier> fresh;
-      if (hand) fresh.emplace(*hand, n_f, o.barrier, support);
-      auto angles = [&](double radius) {
-        if (fresh) return fresh->StartAngles(radius);
-        std::vector<double> regular;
-        for (int k = 0; k < n_f; ++k) regular.push_back(2 * M_PI * k / n_f);
-        return regular;
-      };
       std::vector<Eigen::Vector3d> axes;
       for (int k = 0; k < 3; ++k) axes.push_back(pre.ellipsoid.axes.col(k));
-      const std::vector<grasp::GraspStart> starts =
-          grasp::SearchStarts(fs, n_f, angles, axes, support, &hull, o.quality, o.search);
-      out.search_ms = Ms(a, std::chrono::steady_clock::now());
-      struct Job {
-        const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
-        double k_n = 0;
-      };
-      // The hand's reach at each start: the hand placed for it (hand::PlaceHand and one round
-      // of the barrier's local placement search) and every floating target reached with a
-      // positive margin (links above the table, clear of each other, the contact reached too).
-      // Reachable starts first, in their robust order.
-      std::vector<const grasp::GraspStart*> ranked;
-      {
-        std::vector<std::pair<int, const grasp::GraspStart*>> by_reach(starts.size());
-        std::vector<int> reach_solves(starts.size(), 0);
-        internal::ParallelFor(starts.size(), o.search.threads, [&](size_t k) {
-          const grasp::GraspStart& st = starts[k];
-          int reach = 1;
-          if (hand) {
-            grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
-            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-            for (const auto& x : st.points) mean += x;
-            mean /= static_cast<double>(st.points.size());
-            const Eigen::Vector3d c =
-                fs.centre_of_mass - st.plane_normal.dot(fs.centre_of_mass - mean) * st.plane_normal;
-            hb.Place(st.points, st.normals, st.plane_normal, c, false);  // local: cheap
-            bool all = true;
-            for (size_t i = 0; i < st.points.size() && all; ++i) {
-              const grasp::FingerMargins m =
-                  hb.Evaluate(i, st.points[i] + o.barrier.delta_f * st.normals[i], false,
-                              o.barrier.ik, &st.normals[i]);
-              all = m.ik_converged && m.margin > 0;
-            }
-            reach = all ? 1 : 0;
-            reach_solves[k] = hb.ik_solves();
-          }
-          by_reach[k] = {reach, &st};
-        });
-        for (const int n : reach_solves) out.ik_solves += n;
-        std::stable_sort(by_reach.begin(), by_reach.end(),
-                         [](const auto& a, const auto& b) { return a.first > b.first; });
-        for (const auto& [reach, st] : by_reach) {
-          if (static_cast<int>(ranked.size()) >= o.search.refine) break;
-          ranked.push_back(st);
-        }
-      }
-      std::vector<Job> jobs;
-      const double strong = std::max(4 * o.planner.k_n, 0.15);
-      if (first.tier() < 3) jobs.push_back({nullptr, strong});
-      for (const grasp::GraspStart* sp : ranked) {
-        const grasp::GraspStart& st = *sp;
-        // A good first grasp is refined against only the starts that score better.
-        if (first.tier() == 3 && (st.score.marginal() ||
-                                  st.score.value() <= o.search.improvement * first.robust.value()))
-          continue;
-        jobs.push_back({&st, o.planner.k_n});
-      }
       struct Refined {
         grasp::PlannerState state;
         grasp::SnapshotPlan plan;
@@ -275,44 +212,17 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         PlanningAttempt attempt;
         int ik_solves = 0;
       };
-      std::vector<Refined> refined(jobs.size());
-      const grasp::PlannerState resumed = out.state;
-      auto refine = [&](size_t j) {
-        Refined& r = refined[j];
-        const Job& job = jobs[j];
-        grasp::PlannerOptions po = o.planner;
-        po.k_n = job.k_n;
-        po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
-        po.max_ik_solves = o.search.refine_ik_solves;
-        std::optional<grasp::HandBarrier> hb;
-        if (job.start == nullptr) {
-          if (barrier) hb = *barrier;
-          r.state = resumed;
-        } else {
-          if (hand) hb.emplace(*hand, n_f, o.barrier, support);
-          r.state = grasp::InitialState(fs, job.start->points, job.start->plane_normal, po);
-        }
-        r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, hb ? &*hb : nullptr);
-        r.status = finish(r.plan, hb ? &*hb : nullptr, &r.check);
-        if (hb) r.ik_solves = hb->ik_solves();
-        r.attempt = judge(r.plan, r.status, r.check);
-        r.attempt.k_n = job.k_n;
-        if (job.start == nullptr) {
-          r.attempt.plane = pre.grasp.plane;
-          r.attempt.resumed = true;
-        } else {
-          r.attempt.plane = job.start->principal_plane;
-          r.attempt.offset = job.start->section;
-          r.attempt.plane_normal = job.start->plane_normal;
-          r.attempt.rotation_rad = job.start->rotation_rad;
-        }
+      // Whether an attempt replaces the one kept so far: the better of the same finger count;
+      // with fewer contacts than the kept grasp only a higher tier (a hand's full set is kept
+      // unless fewer of its fingers give a grasp a tier more sure).
+      auto beats = [&](const PlanningAttempt& x) {
+        const PlanningAttempt& kept = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+        return x.fingers < kept.fingers ? x.tier() > kept.tier() : x.Better(kept);
       };
-      // Each job alone, so the result does not depend on the thread count.
-      internal::ParallelFor(jobs.size(), o.search.threads, refine);
-      // One more attempt, kept when it is better than the one kept so far.
       auto offer = [&](Refined& r) {
+        const bool better = beats(r.attempt);
         out.attempts.push_back(r.attempt);
-        if (r.attempt.Better(out.attempts[static_cast<size_t>(out.chosen_attempt)])) {
+        if (better) {
           out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
           out.state = std::move(r.state);
           out.final_plan = r.plan;
@@ -321,91 +231,214 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
           out.initial_plane = r.attempt.plane;
         }
       };
-      for (auto& r : refined) {
-        out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
-        offer(r);
-      }
-      // The best grasp not executable, often by a few millimetres of one finger or by a link
-      // under the table: slid into the hand's reach by the barrier and the reach pulls alone,
-      // from where it ended, and kept if that makes it better.
-      const PlanningAttempt& best = out.attempts[static_cast<size_t>(out.chosen_attempt)];
-      if (hand && o.search.polish_iterations > 0 && !best.executable) {
-        grasp::PlannerOptions po = o.planner;
-        po.k_plane = po.k_cm = po.k_e = po.k_a = po.k_n = 0;
-        po.max_iterations = o.search.polish_iterations;
-        po.max_ik_solves = o.search.refine_ik_solves;
-        grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
-        grasp::PlannerState st = out.state;
-        const grasp::SnapshotPlan plan = grasp::PlanOnSnapshot(fs, st, po, support, &hb);
-        std::optional<grasp::HandCheck> check;
-        const grasp::PlanStatus status = finish(plan, &hb, &check);
-        out.ik_solves += hb.ik_solves();
-        PlanningAttempt polished = judge(plan, status, check);
-        polished.plane = best.plane;
-        polished.offset = best.offset;
-        polished.plane_normal = best.plane_normal;
-        polished.rotation_rad = best.rotation_rad;
-        polished.k_n = 0;
-        polished.polished = true;
-        // Compared before the push: `best` refers into the attempts.
-        const bool better = polished.Better(best);
-        out.attempts.push_back(polished);
-        if (better) {
-          out.chosen_attempt = static_cast<int>(out.attempts.size()) - 1;
-          out.state = std::move(st);
-          out.final_plan = plan;
-          out.status = status;
-          out.hand = check;
-        }
-      }
-      // Grasps closed the hand's way: each finger's contact is where it lands, so fingers with
-      // one or two joints, whose fingertips reach only a curve or a surface, reach them; the
-      // floating contacts above rarely lie there.
-      // Only for hands with such a finger among those used: on the tuning half the others
-      // (radial, Allegro, Shadow) gained no case from it and planned up to 0.9 s longer.
-      const PlanningAttempt& kept = out.attempts[static_cast<size_t>(out.chosen_attempt)];
-      bool low_dof = false;
-      if (hand)
-        for (const int f : hand::ChooseFingers(*hand, n_f))
-          low_dof = low_dof || hand->fingers[static_cast<size_t>(f)].dofs() < 3;
-      if (hand && final_distance && o.closing.enabled && low_dof && kept.tier() < 3) {
-        const std::vector<grasp::ClosedGrasp> closed =
-            grasp::CloseHandGrasps(fs, *final_distance, *hand, n_f, axes, support, &hull, o.quality,
-                                   o.search, o.barrier, o.closing);
-        std::vector<Refined> checked(closed.size());
-        internal::ParallelFor(closed.size(), o.search.threads, [&](size_t j) {
-          const grasp::ClosedGrasp& cg = closed[j];
-          Refined& r = checked[j];
-          r.state = grasp::InitialState(fs, cg.points, cg.approach, o.planner);
-          for (size_t k = 0; k < cg.points.size(); ++k)
-            r.state.contacts[k] = grasp::ProjectContact(fs, cg.points[k]);
-          for (size_t k = 0; k < cg.points.size(); ++k) {
-            const grasp::ContactFrame f = grasp::EvaluateContact(fs, r.state.contacts[k]);
-            r.plan.positions.push_back(f.position);
-            r.plan.normals.push_back(f.normal);
+      // One pass of the search with n contacts: the preshape's count first (with the first
+      // grasp among the candidates), then fewer (PlanningOptions::min_fingers).
+      auto search = [&](int n) {
+        const bool fewer = n < n_f;
+        std::optional<grasp::HandBarrier> fresh;
+        if (hand) fresh.emplace(*hand, n, o.barrier, support);
+        auto angles = [&](double radius) {
+          if (fresh) return fresh->StartAngles(radius);
+          std::vector<double> regular;
+          for (int k = 0; k < n; ++k) regular.push_back(2 * M_PI * k / n);
+          return regular;
+        };
+        const auto ts = std::chrono::steady_clock::now();
+        const std::vector<grasp::GraspStart> starts =
+            grasp::SearchStarts(fs, n, angles, axes, support, &hull, o.quality, o.search);
+        out.search_ms += Ms(ts, std::chrono::steady_clock::now());
+        struct Job {
+          const grasp::GraspStart* start = nullptr;  // null: the first grasp continued
+          double k_n = 0;
+        };
+        // The hand's reach at each start: the hand placed for it (hand::PlaceHand and one round
+        // of the barrier's local placement search) and every floating target reached with a
+        // positive margin (links above the table, clear of each other, the contact reached too).
+        // Reachable starts first, in their robust order.
+        std::vector<const grasp::GraspStart*> ranked;
+        {
+          std::vector<std::pair<int, const grasp::GraspStart*>> by_reach(starts.size());
+          std::vector<int> reach_solves(starts.size(), 0);
+          internal::ParallelFor(starts.size(), o.search.threads, [&](size_t k) {
+            const grasp::GraspStart& st = starts[k];
+            int reach = 1;
+            if (hand) {
+              grasp::HandBarrier hb(*hand, n, o.barrier, support);
+              Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+              for (const auto& x : st.points) mean += x;
+              mean /= static_cast<double>(st.points.size());
+              const Eigen::Vector3d c =
+                  fs.centre_of_mass -
+                  st.plane_normal.dot(fs.centre_of_mass - mean) * st.plane_normal;
+              hb.Place(st.points, st.normals, st.plane_normal, c, false);  // local: cheap
+              bool all = true;
+              for (size_t i = 0; i < st.points.size() && all; ++i) {
+                const grasp::FingerMargins m =
+                    hb.Evaluate(i, st.points[i] + o.barrier.delta_f * st.normals[i], false,
+                                o.barrier.ik, &st.normals[i]);
+                all = m.ik_converged && m.margin > 0;
+              }
+              reach = all ? 1 : 0;
+              reach_solves[k] = hb.ik_solves();
+            }
+            by_reach[k] = {reach, &st};
+          });
+          for (const int s : reach_solves) out.ik_solves += s;
+          std::stable_sort(by_reach.begin(), by_reach.end(),
+                           [](const auto& x, const auto& y) { return x.first > y.first; });
+          for (const auto& [reach, st] : by_reach) {
+            if (static_cast<int>(ranked.size()) >= o.search.refine) break;
+            ranked.push_back(st);
           }
-          r.plan.metrics = grasp::MeasureGrasp(r.plan.positions, fs.centre_of_mass, cg.approach);
-          r.plan.converged = true;
-          r.plan.status = grasp::PlanStatus::kConverged;
-          grasp::HandBarrier hb(*hand, n_f, o.barrier, support);
-          hb.SetPlacement(cg.placement, &cg.q);
-          r.check = hb.Check(r.plan.positions, r.plan.normals, final_distance.get());
-          r.status =
-              r.check->reachable ? grasp::PlanStatus::kConverged : grasp::PlanStatus::kUnreachable;
-          r.plan.status = r.status;
-          r.ik_solves = hb.ik_solves();
+        }
+        std::vector<Job> jobs;
+        const double strong = std::max(4 * o.planner.k_n, 0.15);
+        if (!fewer && first.tier() < 3) jobs.push_back({nullptr, strong});
+        for (const grasp::GraspStart* sp : ranked) {
+          const grasp::GraspStart& st = *sp;
+          // A good first grasp is refined against only the starts that score better.
+          if (!fewer && first.tier() == 3 &&
+              (st.score.marginal() ||
+               st.score.value() <= o.search.improvement * first.robust.value()))
+            continue;
+          jobs.push_back({&st, o.planner.k_n});
+        }
+        std::vector<Refined> refined(jobs.size());
+        const grasp::PlannerState resumed = out.state;
+        auto refine = [&](size_t j) {
+          Refined& r = refined[j];
+          const Job& job = jobs[j];
+          grasp::PlannerOptions po = o.planner;
+          po.k_n = job.k_n;
+          po.max_iterations = std::min(po.max_iterations, o.search.refine_iterations);
+          po.max_ik_solves = o.search.refine_ik_solves;
+          std::optional<grasp::HandBarrier> hb;
+          if (job.start == nullptr) {
+            if (barrier) hb = *barrier;
+            r.state = resumed;
+          } else {
+            if (hand) hb.emplace(*hand, n, o.barrier, support);
+            r.state = grasp::InitialState(fs, job.start->points, job.start->plane_normal, po);
+          }
+          r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, hb ? &*hb : nullptr);
+          r.status = finish(r.plan, hb ? &*hb : nullptr, &r.check);
+          if (hb) r.ik_solves = hb->ik_solves();
           r.attempt = judge(r.plan, r.status, r.check);
-          r.attempt.closed = true;
-          r.attempt.plane = -1;
-          r.attempt.plane_normal = cg.approach;
-          r.attempt.rotation_rad = cg.rotation_rad;
-          r.attempt.offset = cg.standoff_m;
-        });
-        for (auto& r : checked) {
-          out.ik_solves += r.ik_solves;
+          r.attempt.k_n = job.k_n;
+          if (job.start == nullptr) {
+            r.attempt.plane = pre.grasp.plane;
+            r.attempt.resumed = true;
+          } else {
+            r.attempt.plane = job.start->principal_plane;
+            r.attempt.offset = job.start->section;
+            r.attempt.plane_normal = job.start->plane_normal;
+            r.attempt.rotation_rad = job.start->rotation_rad;
+          }
+        };
+        // Each job alone, so the result does not depend on the thread count.
+        internal::ParallelFor(jobs.size(), o.search.threads, refine);
+        // The pass's best, and where it started from (before the offers move the states).
+        size_t pass_best = 0;
+        for (size_t j = 1; j < refined.size(); ++j)
+          if (refined[j].attempt.Better(refined[pass_best].attempt)) pass_best = j;
+        std::optional<grasp::PlannerState> best_state;
+        std::optional<PlanningAttempt> best_attempt;
+        if (fewer && !refined.empty()) {
+          best_state = refined[pass_best].state;
+          best_attempt = refined[pass_best].attempt;
+        }
+        for (auto& r : refined) {
+          out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
           offer(r);
         }
-      }
+        if (!fewer) {
+          best_state = out.state;
+          best_attempt = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+        }
+        // The pass's best grasp not executable, often by a few millimetres of one finger or by
+        // a link under the table: slid into the hand's reach by the barrier and the reach pulls
+        // alone, from where it ended, and kept if that makes it better.
+        if (hand && o.search.polish_iterations > 0 && best_attempt && !best_attempt->executable) {
+          grasp::PlannerOptions po = o.planner;
+          po.k_plane = po.k_cm = po.k_e = po.k_a = po.k_n = 0;
+          po.max_iterations = o.search.polish_iterations;
+          po.max_ik_solves = o.search.refine_ik_solves;
+          grasp::HandBarrier hb(*hand, n, o.barrier, support);
+          Refined r;
+          r.state = *best_state;
+          r.plan = grasp::PlanOnSnapshot(fs, r.state, po, support, &hb);
+          r.status = finish(r.plan, &hb, &r.check);
+          out.ik_solves += hb.ik_solves();
+          r.attempt = judge(r.plan, r.status, r.check);
+          r.attempt.plane = best_attempt->plane;
+          r.attempt.offset = best_attempt->offset;
+          r.attempt.plane_normal = best_attempt->plane_normal;
+          r.attempt.rotation_rad = best_attempt->rotation_rad;
+          r.attempt.k_n = 0;
+          r.attempt.polished = true;
+          // Against the pass's best (the kept grasp in the first pass) and the kept grasp.
+          if (r.attempt.Better(*best_attempt) && beats(r.attempt)) {
+            offer(r);
+          } else {
+            out.attempts.push_back(r.attempt);
+          }
+        }
+        // Grasps closed the hand's way: each finger's contact is where it lands, so fingers with
+        // one or two joints, whose fingertips reach only a curve or a surface, reach them; the
+        // floating contacts above rarely lie there.
+        // Only for hands with such a finger among those used: on the tuning half the others
+        // (radial, Allegro, Shadow) gained no case from it and planned up to 0.9 s longer.
+        const PlanningAttempt& kept = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+        bool low_dof = false;
+        if (hand)
+          for (const int f : hand::ChooseFingers(*hand, n))
+            low_dof = low_dof || hand->fingers[static_cast<size_t>(f)].dofs() < 3;
+        if (hand && final_distance && o.closing.enabled && low_dof && kept.tier() < 3) {
+          const std::vector<grasp::ClosedGrasp> closed =
+              grasp::CloseHandGrasps(fs, *final_distance, *hand, n, axes, support, &hull, o.quality,
+                                     o.search, o.barrier, o.closing);
+          std::vector<Refined> checked(closed.size());
+          internal::ParallelFor(closed.size(), o.search.threads, [&](size_t j) {
+            const grasp::ClosedGrasp& cg = closed[j];
+            Refined& r = checked[j];
+            r.state = grasp::InitialState(fs, cg.points, cg.approach, o.planner);
+            for (size_t k = 0; k < cg.points.size(); ++k)
+              r.state.contacts[k] = grasp::ProjectContact(fs, cg.points[k]);
+            for (size_t k = 0; k < cg.points.size(); ++k) {
+              const grasp::ContactFrame f = grasp::EvaluateContact(fs, r.state.contacts[k]);
+              r.plan.positions.push_back(f.position);
+              r.plan.normals.push_back(f.normal);
+            }
+            r.plan.metrics = grasp::MeasureGrasp(r.plan.positions, fs.centre_of_mass, cg.approach);
+            r.plan.converged = true;
+            r.plan.status = grasp::PlanStatus::kConverged;
+            grasp::HandBarrier hb(*hand, n, o.barrier, support);
+            hb.SetPlacement(cg.placement, &cg.q);
+            r.check = hb.Check(r.plan.positions, r.plan.normals, final_distance.get());
+            r.status = r.check->reachable ? grasp::PlanStatus::kConverged
+                                          : grasp::PlanStatus::kUnreachable;
+            r.plan.status = r.status;
+            r.ik_solves = hb.ik_solves();
+            r.attempt = judge(r.plan, r.status, r.check);
+            r.attempt.closed = true;
+            r.attempt.plane = -1;
+            r.attempt.plane_normal = cg.approach;
+            r.attempt.rotation_rad = cg.rotation_rad;
+            r.attempt.offset = cg.standoff_m;
+          });
+          for (auto& r : checked) {
+            out.ik_solves += r.ik_solves;
+            offer(r);
+          }
+        }
+      };
+      search(n_f);
+      // A hand whose full set of fingers gives no grasp both good and sure: fewer of them
+      // (hand::ChooseFingers: for a hand with a thumb, the thumb and the fingers nearest it).
+      for (int n = n_f - 1; hand && n >= o.min_fingers &&
+                            out.attempts[static_cast<size_t>(out.chosen_attempt)].tier() < 3;
+           --n)
+        search(n);
       out.planning_ms += Ms(a, std::chrono::steady_clock::now());
     }
   }
@@ -440,6 +473,7 @@ traj::GraspMotion MotionFromPlan(const PlanningResult& r) {
   m.delta_f = r.delta_f;
   m.guard_overshoot = r.guard_overshoot;
   for (const auto& c : r.hand->closing) m.contact_q.push_back(c.q_contact);
+  for (const auto& p : r.hand->parked) m.parked.emplace_back(p.finger, p.q);
   return m;
 }
 

@@ -270,6 +270,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                           {"resumed", a.resumed},
                           {"polished", a.polished},
                           {"closed", a.closed},
+                          {"fingers", a.fingers},
                           {"status", grasp::ToString(a.status)},
                           {"executable", a.executable},
                           {"force_closure_on_reconstruction", a.quality.force_closure},
@@ -312,6 +313,17 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
              {"margin", m.margin},
              {"closing", i < h.closing.size() ? Closing(h.closing[i]) : json(nullptr)}});
       }
+      json parked = json::array();
+      for (const auto& p : h.parked)
+        parked.push_back(
+            {{"finger", p.finger},
+             {"posture", p.posture},
+             {"joint_positions", std::vector<double>(p.q.data(), p.q.data() + p.q.size())},
+             {"clearance_m", Unbounded(p.clearance_m)},
+             {"object_clearance_m", Unbounded(p.object_clearance_m)},
+             {"table_clearance_m", Unbounded(p.table_clearance_m)},
+             {"palm_distance_m", Unbounded(p.palm_distance_m)},
+             {"finger_distance_m", Unbounded(p.finger_distance_m)}});
       // The hand as given (a shipped name, or the URDF's absolute path): visgrasp simulate
       // --hand-model full loads it again.
       std::error_code ec;
@@ -322,6 +334,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"urdf", urdf},
                    {"standoff_m", h.standoff_m},
                    {"fingers", fingers},
+                   {"parked", parked},
                    {"min_finger_distance_m", Unbounded(h.min_finger_distance_m)},
                    {"min_palm_distance_m", Unbounded(h.min_palm_distance_m)},
                    {"min_table_clearance_m", Unbounded(h.min_table_clearance_m)},

@@ -327,6 +327,7 @@ physics::PhysicsResult SimulateHand(const mesh::TriangleMesh& object, const hand
     const grasp::FingerClosing& c = check.closing[i];
     g.fingers.push_back({check.fingers[i], c.q_contact, c.path, c.contact_index, normals[i]});
   }
+  for (const auto& p : check.parked) g.parked.emplace_back(p.finger, p.q);
   return physics::SimulateHandGrasp(object, hand, g, o);
 }
 
@@ -567,13 +568,15 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
     r.true_grasp = EvaluatePlanOnTruth(*r.planning, *truth, options.planning.quality);
     if (options.oracle) {
       eval::OracleOptions oo = options.oracle_options;
-      oo.fingers = options.preshape.fingers;
+      // The same family as the planner's: as many contacts as the kept grasp (fewer than the
+      // preshape's when the planner fell back to fewer fingers), the hand-shaped polygon for an
+      // asymmetric hand.
+      const int used = static_cast<int>(r.planning->final_plan.positions.size());
+      oo.fingers = used > 0 ? used : options.preshape.fingers;
       oo.quality = options.planning.quality;
-      // The same family as the planner's: the hand-shaped polygon for an asymmetric hand.
       std::optional<grasp::HandBarrier> shape;
       if (options.planning.planner.hand_polygon) {
-        shape.emplace(*hand, options.preshape.fingers, options.planning.barrier,
-                      views.support_plane);
+        shape.emplace(*hand, oo.fingers, options.planning.barrier, views.support_plane);
         if (shape->hand_shaped())
           oo.angles = [&shape](double radius) { return shape->StartAngles(radius); };
       }

@@ -192,6 +192,14 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
     mv.Require(mo.fingers[i] >= 0 && mo.fingers[i] < static_cast<int>(hand.size()), "finger",
                mo.fingers[i], "no such finger");
   }
+  for (const auto& [f, q] : mo.parked) {
+    const bool known = f >= 0 && f < static_cast<int>(hand.size());
+    mv.Require(known, "parked", f, "no such finger");
+    if (known)
+      mv.Require(q.size() == hand.fingers[static_cast<size_t>(f)].dofs(), "parked", f,
+                 "must give the finger's independent joints");
+    for (int g : mo.fingers) mv.Require(g != f, "parked", f, "is a used finger");
+  }
   mv.Throw();
 
   Trajectory out;
@@ -211,6 +219,16 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
         return out;
       }
       vel_limit[i][k] = v;
+    }
+  }
+  // The parked fingers' joints, held (their positions are the same at every point).
+  std::vector<double> held;
+  for (const auto& [f, q] : mo.parked) {
+    const hand::Finger& finger = hand.fingers[static_cast<size_t>(f)];
+    for (int k = 0; k < finger.dofs(); ++k) {
+      out.joint_names.push_back(
+          finger.joints[static_cast<size_t>(finger.independent[static_cast<size_t>(k)])].name);
+      held.push_back(q[k]);
     }
   }
 
@@ -419,6 +437,10 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       desired(i, t, &p, &v);
       out.desired[i].push_back(W * p);
       out.actual[i].push_back(W * hand::FingertipPosition(hand, d, mo.fingers[i], q[i]));
+    }
+    for (const double x : held) {
+      jp.positions.push_back(x);
+      jp.velocities.push_back(0.0);
     }
     out.points.push_back(std::move(jp));
     out.wrist.push_back(W);

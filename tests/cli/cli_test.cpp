@@ -587,9 +587,10 @@ TEST(Cli, EvalWritesATableAndASummary) {
   const std::string md = Slurp(dir + "/e/eval.md");
   EXPECT_NE(md.find("| sphere | radial3 | 3 | ok |"), std::string::npos) << md;
   EXPECT_NE(md.find("1 of 1 cases (100 %)"), std::string::npos) << md;  // the sphere closes
-  // Every finger's guarded close meets the sphere: the last column and the summary say 0.
-  EXPECT_NE(csv.find("closes_on_nothing,physics\n"), std::string::npos) << csv;
-  EXPECT_EQ(csv.substr(csv.size() - 4), ",0,\n") << csv;  // no simulation without --physics
+  // Every finger's guarded close meets the sphere (closes_on_nothing and the summary say 0), no
+  // simulation without --physics, and the grasp uses the 3 fingers asked for (fingers_used).
+  EXPECT_NE(csv.find("closes_on_nothing,physics,fingers_used\n"), std::string::npos) << csv;
+  EXPECT_EQ(csv.substr(csv.size() - 6), ",0,,3\n") << csv;
   EXPECT_NE(md.find("a finger closing on nothing (to the end of its guarded close): 0."),
             std::string::npos)
       << md;
@@ -655,7 +656,7 @@ TEST(Cli, PhysicsSaysWhetherTheGraspHolds) {
       dir + "/e");
   ASSERT_EQ(e.code, 0) << e.out;
   const std::string csv = Slurp(dir + "/e/eval.csv");
-  EXPECT_EQ(csv.substr(csv.size() - 6), ",held\n") << csv;
+  EXPECT_EQ(csv.substr(csv.size() - 8), ",held,3\n") << csv;
   // --no-dense-hull: no hull column (hull_mean_px, the 14th), the true surface's distance kept.
   {
     std::vector<std::string> fields;

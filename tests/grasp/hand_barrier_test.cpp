@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "test_support.hpp"
 
 #include "visgrasp/core/error.hpp"
@@ -238,6 +240,73 @@ TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   EXPECT_GT(c3.closing[0].contact_residual_m, 0.1);
   EXPECT_FALSE(c3.closes);
   EXPECT_FALSE(c3.ok());
+}
+
+// radial4 with 3 contacts: its fourth finger is parked at the clearest of its four postures,
+// and the check measures it. In free space its clearance is the smallest of the palm's and the
+// used fingers' distances (no object, no table); inside a box that holds it in every posture it
+// is a collision named after it.
+TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
+  const hand::HandModel h = hand::LoadHandByName("radial4");
+  hand::HandData d(h);
+  const double delta_f = 0.02;
+  std::vector<Vector3d> contacts, normals;
+  for (int i = 0; i < 3; ++i) {
+    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
+    const Vector3d target =
+        hand::FingertipPosition(h, d, i, f.Lower() + 0.3 * (f.Upper() - f.Lower()));
+    const Vector3d n = (target - h.palm.centre).normalized();
+    contacts.push_back(target - delta_f * n);
+    normals.push_back(n);
+  }
+  HandBarrierOptions o;
+  o.delta_f = delta_f;
+  HandBarrier b(h, 3, o);
+  b.SetPlacement(Identity(3));
+  const HandCheck free = b.Check(contacts, normals);
+  EXPECT_TRUE(free.ok());
+  ASSERT_EQ(free.parked.size(), 1u);
+  const ParkedFinger& p = free.parked[0];
+  EXPECT_EQ(p.finger, 3);
+  EXPECT_TRUE(p.posture == "zero" || p.posture == "lower" || p.posture == "upper" ||
+              p.posture == "mid")
+      << p.posture;
+  EXPECT_EQ(p.object_clearance_m, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(p.table_clearance_m, std::numeric_limits<double>::infinity());
+  EXPECT_GT(p.finger_distance_m, 0.0);
+  EXPECT_EQ(p.clearance_m, std::min(p.palm_distance_m, p.finger_distance_m));
+  // A box around finger 3's links in all four postures (their capsules' ends and radii, 5 mm
+  // more): the parked finger is inside whatever its posture.
+  const hand::Finger& f3 = h.fingers[3];
+  Vector3d lo = Vector3d::Constant(1e9), hi = -lo;
+  const Eigen::VectorXd zero =
+      Eigen::VectorXd::Zero(f3.dofs()).cwiseMax(f3.Lower()).cwiseMin(f3.Upper());
+  for (const Eigen::VectorXd& q : {zero, f3.Lower(), f3.Upper(), f3.MidRange()})
+    for (const auto& cap : hand::PlaceCapsules(h, d, 3, q)) {
+      if (cap.palm_attached) continue;
+      for (const Vector3d& e : {cap.a, cap.b}) {
+        lo = lo.cwiseMin(e - Vector3d::Constant(cap.radius + 0.005));
+        hi = hi.cwiseMax(e + Vector3d::Constant(cap.radius + 0.005));
+      }
+    }
+  const mesh::MeshDistance box(testing::BoxMesh(0.5 * (hi - lo), 0.5 * (hi + lo)));
+  const HandCheck inside = b.Check(contacts, normals, &box);
+  ASSERT_EQ(inside.parked.size(), 1u);
+  EXPECT_LT(inside.parked[0].object_clearance_m, -0.005);
+  EXPECT_FALSE(inside.collision_free);
+  EXPECT_FALSE(inside.ok());
+  EXPECT_NE(inside.object_penetration_part.find("f3_tip (not used, parked"), std::string::npos)
+      << inside.object_penetration_part;
+  EXPECT_GE(inside.object_penetration_m, -inside.parked[0].object_clearance_m);
+  // With every finger used nothing is parked.
+  HandBarrier all(h, 4, o);
+  all.SetPlacement(Identity(4));
+  std::vector<Vector3d> c4 = contacts, n4 = normals;
+  const Vector3d t3 =
+      hand::FingertipPosition(h, d, 3, f3.Lower() + 0.3 * (f3.Upper() - f3.Lower()));
+  n4.push_back((t3 - h.palm.centre).normalized());
+  c4.push_back(t3 - delta_f * n4.back());
+  EXPECT_TRUE(all.Check(c4, n4).parked.empty());
 }
 
 // A finger with one joint moves its tip on an arc: it cannot back off along a normal, so its

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <tuple>
 
 #include "test_support.hpp"
@@ -254,6 +255,83 @@ TEST(Planning, TheAbilityHandClosesOntoTheEllipsoid) {
   const eval::TrueGrasp truth = EvaluatePlanOnTruth(r, p.object.mesh, o.quality);
   EXPECT_TRUE(truth.all_hit);
   EXPECT_TRUE(truth.quality.force_closure);
+}
+
+// The Ability hand with all 5 fingers on the ellipsoid: no grasp is executable (its one-joint
+// fingers reach only arcs, and five of them do not all reach one section). With one finger
+// fewer at a time (PlanningOptions::min_fingers) the planner finds one: good, with fewer
+// fingers, the others parked clear of the reconstruction, the table, the palm and the used
+// fingers; the trajectory holds them there, and the grasp closes onto the true ellipsoid.
+TEST(Planning, AHandThatCannotUseAllItsFingersGraspsWithFewer) {
+  VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
+  const hand::HandModel ability =
+      hand::LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
+  const Prepared p = Prepare("ellipsoid", 5);
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.min_fingers = 5;
+  const PlanningResult all =
+      ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);
+  EXPECT_FALSE(all.attempts[static_cast<size_t>(all.chosen_attempt)].executable);
+  for (const auto& a : all.attempts) EXPECT_EQ(a.fingers, 5);
+  o.min_fingers = 3;
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);
+  const PlanningAttempt& kept = r.attempts[static_cast<size_t>(r.chosen_attempt)];
+  EXPECT_TRUE(kept.good());
+  EXPECT_EQ(kept.tier(), 3);
+  EXPECT_LT(kept.fingers, 5);
+  EXPECT_GE(kept.fingers, 3);
+  // The first pass is the one with every finger; fewer only after it, in decreasing counts.
+  ASSERT_GT(r.attempts.size(), all.attempts.size());
+  for (size_t k = 0; k < all.attempts.size(); ++k) EXPECT_EQ(r.attempts[k].fingers, 5) << k;
+  for (size_t k = 1; k < r.attempts.size(); ++k)
+    EXPECT_LE(r.attempts[k].fingers, r.attempts[k - 1].fingers) << k;
+  ExpectExecutable(r, "ellipsoid ability 5 -> fewer");
+  ASSERT_TRUE(r.hand);
+  EXPECT_TRUE(r.hand->ok());
+  ASSERT_EQ(r.final_plan.positions.size(), static_cast<size_t>(kept.fingers));
+  ASSERT_EQ(r.hand->parked.size(), static_cast<size_t>(5 - kept.fingers));
+  std::vector<bool> seen(5, false);
+  for (const int f : r.hand->fingers) seen[static_cast<size_t>(f)] = true;
+  for (const auto& pk : r.hand->parked) {
+    EXPECT_FALSE(seen[static_cast<size_t>(pk.finger)]) << pk.finger;  // used or parked, once
+    seen[static_cast<size_t>(pk.finger)] = true;
+    EXPECT_GE(pk.object_clearance_m, 0.0) << pk.finger;
+    EXPECT_GE(pk.table_clearance_m, 0.0) << pk.finger;
+    EXPECT_GE(pk.finger_distance_m, 0.0) << pk.finger;
+    EXPECT_EQ(pk.clearance_m, std::min({pk.object_clearance_m, pk.table_clearance_m,
+                                        pk.palm_distance_m, pk.finger_distance_m}));
+    const hand::Finger& fi = ability.fingers[static_cast<size_t>(pk.finger)];
+    ASSERT_EQ(pk.q.size(), fi.dofs());
+    for (int k = 0; k < fi.dofs(); ++k) {
+      EXPECT_GE(pk.q[k], fi.Lower()[k]);
+      EXPECT_LE(pk.q[k], fi.Upper()[k]);
+    }
+  }
+  for (const bool s : seen) EXPECT_TRUE(s);
+  const eval::TrueGrasp truth = EvaluatePlanOnTruth(r, p.object.mesh, o.quality);
+  EXPECT_TRUE(truth.all_hit);
+  EXPECT_TRUE(truth.quality.force_closure);
+  // The trajectory: the used fingers' joints, then the parked ones', held still.
+  traj::TrajectoryOptions to;
+  to.default_joint_velocity = 2.0;
+  const traj::Trajectory t = traj::PlanTrajectory(ability, MotionFromPlan(r), to);
+  ASSERT_EQ(t.status, traj::TrajectoryStatus::kOk) << t.message;
+  int used = 0, held = 0;
+  for (const int f : r.hand->fingers) used += ability.fingers[static_cast<size_t>(f)].dofs();
+  for (const auto& pk : r.hand->parked) held += pk.q.size();
+  ASSERT_EQ(t.joint_names.size(), static_cast<size_t>(used + held));
+  for (const auto& pt : t.points) {
+    int col = used;
+    for (const auto& pk : r.hand->parked)
+      for (int k = 0; k < pk.q.size(); ++k, ++col) {
+        EXPECT_EQ(pt.positions[static_cast<size_t>(col)], pk.q[k]);
+        EXPECT_EQ(pt.velocities[static_cast<size_t>(col)], 0.0);
+      }
+  }
+  PlanningOptions bad;
+  bad.min_fingers = 1;
+  VISGRASP_EXPECT_THROW_MESSAGE(bad.Validate(), "min_fingers = 1: must be >= 2");
 }
 
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {

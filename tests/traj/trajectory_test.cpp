@@ -214,6 +214,27 @@ TEST(Trajectory, BadInputIsAStatusOrANamedError) {
   with_default.default_joint_velocity = 1.0;
   EXPECT_EQ(PlanTrajectory(slow, SyntheticMotion(h, 3, 0.02, 20), with_default).status,
             TrajectoryStatus::kOk);
+  // Parked fingers: a used one, an unknown one, the wrong joint count.
+  const hand::HandModel h4 = hand::LoadHandByName("radial4");
+  GraspMotion parked = SyntheticMotion(h4, 3, 0.02, 20);
+  parked.parked = {{1, h4.fingers[1].MidRange()}};
+  VISGRASP_EXPECT_THROW_MESSAGE(PlanTrajectory(h4, parked, {}), "parked = 1: is a used finger");
+  parked.parked = {{7, h4.fingers[3].MidRange()}};
+  VISGRASP_EXPECT_THROW_MESSAGE(PlanTrajectory(h4, parked, {}), "parked = 7: no such finger");
+  parked.parked = {{3, Eigen::VectorXd::Zero(2)}};
+  VISGRASP_EXPECT_THROW_MESSAGE(PlanTrajectory(h4, parked, {}),
+                                "parked = 3: must give the finger's independent joints");
+  // Held: its joints after the used fingers', the same position at every point, at rest.
+  parked.parked = {{3, h4.fingers[3].Lower()}};
+  const Trajectory held = PlanTrajectory(h4, parked, {});
+  ASSERT_EQ(held.status, TrajectoryStatus::kOk) << held.message;
+  ASSERT_EQ(held.joint_names.size(), 16u);
+  EXPECT_EQ(held.joint_names[12], h4.fingers[3].joints[0].name);
+  for (const auto& p : held.points)
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(p.positions[static_cast<size_t>(12 + k)], h4.fingers[3].Lower()[k]);
+      EXPECT_EQ(p.velocities[static_cast<size_t>(12 + k)], 0.0);
+    }
   // Options: K T_s >= 2 is unstable.
   TrajectoryOptions unstable;
   unstable.gain = 2500;

@@ -99,6 +99,20 @@ struct FingerClosing {
 };
 
 /// The kinematic check of a grasp: placement, configurations, margins.
+/// A finger the grasp does not use (fewer contacts than fingers): held still through the approach
+/// and the close at whichever of its zero pose (clamped to its limits), its lower and upper
+/// limits and mid-range leaves it clearest of the object, the table, the palm and the used
+/// fingers (at their floating targets and at their contacts).
+struct ParkedFinger {
+  int finger = 0;       ///< index into HandModel::fingers
+  std::string posture;  ///< "zero", "lower", "upper" or "mid"
+  Eigen::VectorXd q;    ///< its independent joints
+  /// m, the smallest of: its links' distance to the object (negative: inside; infinite without an
+  /// object), to the table, to the palm and to the used fingers' links.
+  double clearance_m = 0;
+  double object_clearance_m = 0, table_clearance_m = 0, palm_distance_m = 0, finger_distance_m = 0;
+};
+
 struct HandCheck {
   std::string hand;
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
@@ -120,6 +134,10 @@ struct HandCheck {
   /// no deeper in the object than max_object_penetration.
   bool collision_free = false;
   std::vector<FingerClosing> closing;  ///< per contact
+  /// The fingers not used, parked; collision_free also asks each of them to be clear of the
+  /// table, the palm and the used fingers (>= 0 m) and no deeper in the object than
+  /// max_object_penetration.
+  std::vector<ParkedFinger> parked;
   /// Every finger reaches its contact along its whole approach (delta_f, to 1 mm) and can close
   /// on past it by at least min_overshoot.
   bool closes = false;
@@ -203,6 +221,8 @@ class HandBarrier {
   int ik_solves() const { return ik_solves_; }
 
  private:
+  /// The fingers not used by the placement, each at its clearest posture (ParkedFinger).
+  std::vector<ParkedFinger> Park(const HandCheck& check, const mesh::MeshDistance* object);
   double PlacementScore(const hand::Placement& p, const std::vector<Eigen::Vector3d>& targets,
                         const std::vector<Eigen::Vector3d>& normals, const hand::IkOptions& ik);
   double LinkTableClearance(const std::vector<hand::PlacedCapsule>& caps) const;

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "visgrasp/hand/hand_model.hpp"
@@ -164,6 +165,10 @@ struct FingerGrasp {
 struct HandGrasp {
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   std::vector<FingerGrasp> fingers;
+  /// Fingers not used, at the posture the planner parked them at (grasp::HandCheck::parked:
+  /// finger index, independent joints); a finger neither used nor here is parked by the
+  /// simulation at its posture farthest from the object.
+  std::vector<std::pair<int, Eigen::VectorXd>> parked;
 };
 
 /// \brief The whole hand (its URDF collision geometry, a position servo per independent joint,
@@ -171,7 +176,8 @@ struct HandGrasp {
 /// planned wrist pose: each used finger follows its planned path from the approach start and
 /// stops where any of its links meets the object (the guarded close of the trajectory), then
 /// squeezes with squeeze_n at its fingertip along the contact's inward normal; the fingers the
-/// grasp does not use are parked at the posture farthest from the object. Then the disturbances,
+/// grasp does not use are held at HandGrasp::parked's postures (the planner's), else parked at
+/// the posture farthest from the object. Then the disturbances,
 /// as SimulateGrasp. Links of the hand do not collide with each other (the planner checks that).
 PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::HandModel& hand,
                                 const HandGrasp& grasp, const PhysicsOptions& options = {});

@@ -60,6 +60,12 @@ struct PlanningOptions {
   /// search's best is not executable with force closure and sure and a finger used has fewer
   /// than 3 joints (with a hand, continuous mode, the search enabled).
   grasp::ClosingOptions closing;
+  /// With a hand (continuous mode, the search enabled): when no grasp with the preshape's
+  /// contacts is good and sure (PlanningAttempt::tier() < 3), the search (and the closing) again
+  /// with one finger fewer, down to this many (hand::ChooseFingers picks them: for a hand with an
+  /// opposed thumb, the thumb and the fingers nearest it); a grasp with fewer fingers is kept
+  /// only when its tier is higher. >= 2; the preshape's count or more: never fewer.
+  int min_fingers = 3;
   eval::QualityOptions quality;
   /// Called by the reconstruction (stage "reconstruction") at its settle checks; returning
   /// false stops it (kCancelled) and the planner then finishes on the last snapshot.
@@ -96,6 +102,7 @@ struct PlanningAttempt {
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
   double equilateral_error_deg = 0;
   int iterations = 0;  ///< on the final snapshot
+  int fingers = 0;     ///< contacts (fingers used)
   bool good() const { return executable && quality.force_closure; }
   /// 3: good and sure (grasp::RobustScore::sure), 2: good, 1: executable, 0: not executable.
   int tier() const;

@@ -243,6 +243,9 @@ struct BatchRow {
   bool error = false;  ///< bad input in this case (the message says which)
   std::string status;  ///< result.json's status line, or "error: ..."
   int reconstruction_steps = 0;
+  /// Contacts of the kept grasp: c.fingers, or fewer when the planner fell back to fewer
+  /// fingers (PlanningOptions::min_fingers); 0 without a plan.
+  int fingers_used = 0;
   RunTimings timing;
   double equilateral_error_deg = 0;
   double com_plane_distance_m = 0;

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/StdVector>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "visgrasp/hand/hand_model.hpp"
@@ -38,6 +39,9 @@ struct GraspMotion {
   /// contact's IK (grasp::FingerClosing::q_contact), so that the trajectory closes along the
   /// same path as the hand check traced.
   std::vector<Eigen::VectorXd> contact_q;
+  /// Fingers the grasp does not use (grasp::HandCheck::parked): each held at its posture
+  /// (independent joints) through the whole trajectory, its joints after the used fingers'.
+  std::vector<std::pair<int, Eigen::VectorXd>> parked;
 };
 
 struct TrajectoryOptions {
@@ -88,9 +92,10 @@ struct FingerTracking {
 struct Trajectory {
   TrajectoryStatus status = TrajectoryStatus::kOk;
   std::string message;
-  std::vector<std::string> joint_names;  ///< independent joints of the used fingers, in order
-  std::vector<JointPoint> points;        ///< at output_rate, as ROS JointTrajectory points
-  Isometries wrist;                      ///< wrist pose at each output point (world)
+  /// Independent joints of the used fingers, in order, then the parked fingers' (held still).
+  std::vector<std::string> joint_names;
+  std::vector<JointPoint> points;  ///< at output_rate, as ROS JointTrajectory points
+  Isometries wrist;                ///< wrist pose at each output point (world)
   /// Per finger, desired and actual fingertip paths at each output point (world).
   std::vector<std::vector<Eigen::Vector3d>> desired, actual;
   std::vector<FingerTracking> tracking;
