@@ -178,22 +178,30 @@ TEST(HandBarrier, AnUnreachableContactIsPulledTowardsTheReachableFingertip) {
   EXPECT_EQ(none.Force(0, far, normal, t1, t2, 0.003), Vector3d::Zero());
 }
 
+// Contacts fingers 0 .. n-1 reach at the identity placement: each fingertip at 0.3 of its
+// joint range is a floating target, its contact delta_f inside along the direction from the palm
+// centre (the outward normal).
+void ReachableContacts(const hand::HandModel& h, int n, double delta_f,
+                       std::vector<Vector3d>* contacts, std::vector<Vector3d>* normals) {
+  hand::HandData d(h);
+  for (int i = 0; i < n; ++i) {
+    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
+    const Vector3d target =
+        hand::FingertipPosition(h, d, i, f.Lower() + 0.3 * (f.Upper() - f.Lower()));
+    const Vector3d n_i = (target - h.palm.centre).normalized();
+    contacts->push_back(target - delta_f * n_i);
+    normals->push_back(n_i);
+  }
+}
+
 // The check traces how each finger closes: from the contact back along the outward normal for
 // delta_f (the approach) and on past it (the guarded close). radial3's fingers have 3 joints:
 // straight lines along the normal.
 TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
-  hand::HandData d(h);
   const double delta_f = 0.02;
   std::vector<Vector3d> contacts, normals;
-  for (int i = 0; i < 3; ++i) {
-    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
-    const Vector3d target =
-        hand::FingertipPosition(h, d, i, f.Lower() + 0.3 * (f.Upper() - f.Lower()));
-    const Vector3d n = (target - h.palm.centre).normalized();
-    contacts.push_back(target - delta_f * n);
-    normals.push_back(n);
-  }
+  ReachableContacts(h, 3, delta_f, &contacts, &normals);
   HandBarrierOptions o;
   o.delta_f = delta_f;
   HandBarrier b(h, 3, o);
@@ -251,14 +259,7 @@ TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
   hand::HandData d(h);
   const double delta_f = 0.02;
   std::vector<Vector3d> contacts, normals;
-  for (int i = 0; i < 3; ++i) {
-    const hand::Finger& f = h.fingers[static_cast<size_t>(i)];
-    const Vector3d target =
-        hand::FingertipPosition(h, d, i, f.Lower() + 0.3 * (f.Upper() - f.Lower()));
-    const Vector3d n = (target - h.palm.centre).normalized();
-    contacts.push_back(target - delta_f * n);
-    normals.push_back(n);
-  }
+  ReachableContacts(h, 3, delta_f, &contacts, &normals);
   HandBarrierOptions o;
   o.delta_f = delta_f;
   HandBarrier b(h, 3, o);
@@ -301,11 +302,8 @@ TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
   // With every finger used nothing is parked.
   HandBarrier all(h, 4, o);
   all.SetPlacement(Identity(4));
-  std::vector<Vector3d> c4 = contacts, n4 = normals;
-  const Vector3d t3 =
-      hand::FingertipPosition(h, d, 3, f3.Lower() + 0.3 * (f3.Upper() - f3.Lower()));
-  n4.push_back((t3 - h.palm.centre).normalized());
-  c4.push_back(t3 - delta_f * n4.back());
+  std::vector<Vector3d> c4, n4;
+  ReachableContacts(h, 4, delta_f, &c4, &n4);
   EXPECT_TRUE(all.Check(c4, n4).parked.empty());
 }
 
