@@ -471,11 +471,12 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
     const int f = placement_.fingers[i];
     const hand::Finger& fi = model_->fingers[static_cast<size_t>(f)];
     FingerClosing cl;
-    hand::IkOptions at = full;
-    if (fi.dofs() < 3) at.tolerance = std::max(at.tolerance, options_.underactuated_tolerance);
+    // A finger with fewer than 3 joints: as close to its contact as it can get, accepted within
+    // underactuated_tolerance.
+    const double accept = fi.dofs() < 3 ? options_.underactuated_tolerance : full.tolerance;
     const Vector3d contact = T.inverse() * positions[i];
     const Vector3d n = (T.linear().transpose() * normals[i]).normalized();
-    const hand::IkResult ik = hand::SolveIk(*model_, data_, f, contact, q_[i], at);
+    const hand::IkResult ik = hand::SolveIkClosest(*model_, data_, f, contact, q_[i], full, accept);
     ++ik_solves_;
     cl.contact_reached = ik.status == hand::IkStatus::kConverged;
     cl.contact_residual_m = ik.residual_m;
@@ -586,9 +587,7 @@ std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::Mesh
     const VectorXd zero = VectorXd::Zero(fi.dofs()).cwiseMax(fi.Lower()).cwiseMin(fi.Upper());
     const std::pair<const char*, VectorXd> candidates[4] = {
         {"zero", zero}, {"lower", fi.Lower()}, {"upper", fi.Upper()}, {"mid", fi.MidRange()}};
-    ParkedFinger best;
-    best.clearance_m = -kInf;
-    for (const auto& [name, q] : candidates) {
+    auto measure = [&](const std::string& name, const VectorXd& q) {
       ParkedFinger p;
       p.finger = f;
       p.posture = name;
@@ -616,7 +615,32 @@ std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::Mesh
             std::min(p.finger_distance_m, hand::FingerFingerDistance(*model_, f, caps, g, other));
       p.clearance_m = std::min(
           {p.object_clearance_m, p.table_clearance_m, p.palm_distance_m, p.finger_distance_m});
+      return p;
+    };
+    ParkedFinger best;
+    best.clearance_m = -kInf;
+    for (const auto& [name, q] : candidates) {
+      ParkedFinger p = measure(name, q);
       if (p.clearance_m > best.clearance_m + 1e-9) best = std::move(p);
+    }
+    // Then one joint at a time to its limits, zero or mid-range, while that clears the finger
+    // further (two sweeps): a spread turned away from a used neighbour, a flexion curled away
+    // from the object.
+    for (int sweep = 0; sweep < 2; ++sweep) {
+      bool moved = false;
+      for (int k = 0; k < fi.dofs(); ++k) {
+        for (const double v : {fi.Lower()[k], fi.Upper()[k], zero[k], fi.MidRange()[k]}) {
+          if (v == best.q[k]) continue;
+          VectorXd q = best.q;
+          q[k] = v;
+          const std::string name = best.posture.find("adjusted") == std::string::npos
+                                       ? best.posture + ", adjusted"
+                                       : best.posture;
+          ParkedFinger p = measure(name, q);
+          if (p.clearance_m > best.clearance_m + 1e-6) best = std::move(p), moved = true;
+        }
+      }
+      if (!moved) break;
     }
     out.push_back(std::move(best));
   }

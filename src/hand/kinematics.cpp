@@ -169,6 +169,15 @@ double Descend(const HandModel& model, HandData& d, int fi, const Eigen::Vector3
 
 }  // namespace
 
+IkResult SolveIkClosest(const HandModel& model, HandData& d, int f, const Eigen::Vector3d& target,
+                        const Eigen::VectorXd& q0, const IkOptions& o, double accept) {
+  IkResult r = SolveIk(model, d, f, target, q0, o);
+  if (r.status == IkStatus::kConverged || !(accept > o.tolerance)) return r;
+  IkOptions loose = o;
+  loose.tolerance = accept;
+  return SolveIk(model, d, f, target, r.q, loose);
+}
+
 IkResult SolveIk(const HandModel& model, HandData& d, int fi, const Eigen::Vector3d& target,
                  const Eigen::VectorXd& q0, const IkOptions& o) {
   const Finger& f = FingerOf(model, fi);

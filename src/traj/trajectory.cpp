@@ -247,7 +247,11 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
       hand::IkOptions at;
       at.restarts = 16;
       at.max_iterations = 100;
-      if (finger.dofs() < 3) at.tolerance = std::max(at.tolerance, o.underactuated_tolerance);
+      // A finger with fewer than 3 joints: as close as it can get, accepted within
+      // underactuated_tolerance.
+      const double accept = finger.dofs() < 3 ? o.underactuated_tolerance : at.tolerance;
+      hand::IkOptions loose = at;
+      loose.tolerance = std::max(at.tolerance, accept);
       // Warm started from the check's configuration at the contact when given, else from the
       // floating target's solution, as the check is.
       const bool given = i < mo.contact_q.size() && mo.contact_q[i].size() == finger.dofs();
@@ -255,9 +259,10 @@ Trajectory PlanTrajectory(const hand::HandModel& hand, const GraspMotion& mo,
           given
               ? mo.contact_q[i]
               : hand::SolveIk(hand, dd, f, Vector3d(contact_palm[i] + mo.delta_f * normal_palm[i]),
-                              finger.MidRange(), at)
+                              finger.MidRange(), loose)
                     .q;
-      const hand::IkResult ik = hand::SolveIk(hand, dd, f, contact_palm[i], start, at);
+      const hand::IkResult ik =
+          hand::SolveIkClosest(hand, dd, f, contact_palm[i], start, at, accept);
       if (ik.status != hand::IkStatus::kConverged) {
         out.status = TrajectoryStatus::kUnreachableContact;
         out.message = "finger " + finger.name + " cannot reach its contact (IK residual " +

@@ -269,9 +269,12 @@ TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
   ASSERT_EQ(free.parked.size(), 1u);
   const ParkedFinger& p = free.parked[0];
   EXPECT_EQ(p.finger, 3);
-  EXPECT_TRUE(p.posture == "zero" || p.posture == "lower" || p.posture == "upper" ||
-              p.posture == "mid")
-      << p.posture;
+  const std::string base = p.posture.substr(0, p.posture.find(','));
+  EXPECT_TRUE(base == "zero" || base == "lower" || base == "upper" || base == "mid") << p.posture;
+  for (int k = 0; k < p.q.size(); ++k) {
+    EXPECT_GE(p.q[k], h.fingers[3].Lower()[k]);
+    EXPECT_LE(p.q[k], h.fingers[3].Upper()[k]);
+  }
   EXPECT_EQ(p.object_clearance_m, std::numeric_limits<double>::infinity());
   EXPECT_EQ(p.table_clearance_m, std::numeric_limits<double>::infinity());
   EXPECT_GT(p.finger_distance_m, 0.0);

@@ -102,10 +102,11 @@ struct FingerClosing {
 /// A finger the grasp does not use (fewer contacts than fingers): held still through the approach
 /// and the close at whichever of its zero pose (clamped to its limits), its lower and upper
 /// limits and mid-range leaves it clearest of the object, the table, the palm and the used
-/// fingers (at their floating targets and at their contacts).
+/// fingers (at their floating targets and at their contacts), then with one joint at a time set
+/// to its limits, zero or mid-range while that clears it further (two sweeps).
 struct ParkedFinger {
   int finger = 0;       ///< index into HandModel::fingers
-  std::string posture;  ///< "zero", "lower", "upper" or "mid"
+  std::string posture;  ///< "zero", "lower", "upper" or "mid", + ", adjusted" when joints moved
   Eigen::VectorXd q;    ///< its independent joints
   /// m, the smallest of: its links' distance to the object (negative: inside; infinite without an
   /// object), to the table, to the palm and to the used fingers' links.

@@ -51,6 +51,14 @@ struct IkResult {
 IkResult SolveIk(const HandModel& model, HandData& data, int f, const Eigen::Vector3d& target_palm,
                  const Eigen::VectorXd& q0, const IkOptions& options = {});
 
+/// \brief SolveIk to `options.tolerance`, and where that fails, the result accepted (converged)
+/// within `accept` m: a finger with fewer than 3 joints reaches a surface, and a target on it
+/// (to a fraction of a millimetre) is reached as closely as the finger can, not merely within
+/// the looser tolerance (a solve to `accept` alone stops as soon as it is inside it).
+IkResult SolveIkClosest(const HandModel& model, HandData& data, int f,
+                        const Eigen::Vector3d& target_palm, const Eigen::VectorXd& q0,
+                        const IkOptions& options, double accept);
+
 /// \brief The path along which a finger closes (DESIGN.md "Closing"): the fingertips, palm
 /// frame, FK(q0) first, then one per step. From configuration `q0`, moves the fingertip along the
 /// unit `direction` (palm frame) in steps of `step` m up to `length` m of advance along it: each
