@@ -279,13 +279,23 @@ TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
   EXPECT_EQ(p.table_clearance_m, std::numeric_limits<double>::infinity());
   EXPECT_GT(p.finger_distance_m, 0.0);
   EXPECT_EQ(p.clearance_m, std::min(p.palm_distance_m, p.finger_distance_m));
-  // A box around finger 3's links in all four postures (their capsules' ends and radii, 5 mm
-  // more): the parked finger is inside whatever its posture.
+  // A box around finger 3's links in every posture parking can give (each joint at its lower or
+  // upper limit, zero or mid-range: their capsules' ends and radii, 5 mm more): the parked
+  // finger is inside whatever its posture.
   const hand::Finger& f3 = h.fingers[3];
   Vector3d lo = Vector3d::Constant(1e9), hi = -lo;
   const Eigen::VectorXd zero =
       Eigen::VectorXd::Zero(f3.dofs()).cwiseMax(f3.Lower()).cwiseMin(f3.Upper());
-  for (const Eigen::VectorXd& q : {zero, f3.Lower(), f3.Upper(), f3.MidRange()})
+  std::vector<Eigen::VectorXd> postures;
+  for (int code = 0; code < (1 << (2 * f3.dofs())); ++code) {
+    Eigen::VectorXd q(f3.dofs());
+    for (int k = 0; k < f3.dofs(); ++k) {
+      const int c = (code >> (2 * k)) & 3;
+      q[k] = c == 0 ? f3.Lower()[k] : c == 1 ? f3.Upper()[k] : c == 2 ? zero[k] : f3.MidRange()[k];
+    }
+    postures.push_back(q);
+  }
+  for (const Eigen::VectorXd& q : postures)
     for (const auto& cap : hand::PlaceCapsules(h, d, 3, q)) {
       if (cap.palm_attached) continue;
       for (const Vector3d& e : {cap.a, cap.b}) {

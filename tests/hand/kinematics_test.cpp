@@ -92,6 +92,34 @@ TEST(Kinematics, IkReachesRandomReachableTargetsFromMidRange) {
   }
 }
 
+// SolveIkClosest: a target the finger reaches is reached to the tight tolerance (a solve to the
+// loose one alone may stop anywhere inside it); one 0.5 mm beyond the workspace's boundary is
+// accepted within 1 mm at the closest point (0.5 mm); one 10 cm beyond is not.
+TEST(Kinematics, IkClosestGoesAsCloseAsTheFingerCan) {
+  const HandModel h = LoadHandByName("radial3");
+  HandData d(h);
+  const Finger& f = h.fingers[0];
+  IkOptions tight;
+  tight.tolerance = 1e-6;
+  const Eigen::Vector3d on = FingertipPosition(h, d, 0, f.Lower() + 0.7 * (f.Upper() - f.Lower()));
+  const IkResult a = SolveIkClosest(h, d, 0, on, f.MidRange(), tight, 1e-3);
+  EXPECT_EQ(a.status, IkStatus::kConverged);
+  EXPECT_LE(a.residual_m, 1e-6);
+  // The boundary: the closest reachable point to a target far out along the base's direction.
+  const Eigen::Vector3d out = f.base_palm + 0.5 * (on - f.base_palm).normalized();
+  const IkResult edge = SolveIk(h, d, 0, out, f.MidRange(), tight);
+  ASSERT_EQ(edge.status, IkStatus::kUnreachable);
+  const Eigen::Vector3d p = FingertipPosition(h, d, 0, edge.q);
+  const Eigen::Vector3d beyond = p + 0.0005 * (out - p).normalized();
+  EXPECT_EQ(SolveIk(h, d, 0, beyond, edge.q, tight).status, IkStatus::kUnreachable);
+  const IkResult b = SolveIkClosest(h, d, 0, beyond, edge.q, tight, 1e-3);
+  EXPECT_EQ(b.status, IkStatus::kConverged);
+  EXPECT_NEAR(b.residual_m, 0.0005, 5e-5);
+  const IkResult c = SolveIkClosest(h, d, 0, out, f.MidRange(), tight, 1e-3);
+  EXPECT_EQ(c.status, IkStatus::kUnreachable);
+  EXPECT_GT(c.residual_m, 0.1);
+}
+
 TEST(Kinematics, UnreachableTargetIsAStatus) {
   const HandModel h = LoadHandByName("radial4");
   HandData d(h);
