@@ -425,6 +425,25 @@ TEST(Cli, HandBadInputExitsTwo) {
   }
 }
 
+// --min-fingers below 2 (a grasp needs two contacts at least): a usage error naming it, exit 2,
+// in plan, run and eval, and nothing written.
+TEST(Cli, MinFingersBelowTwoExitsTwo) {
+  const std::string dir = testing::TempDir("cli_min_fingers");
+  for (const std::string& args :
+       {std::string("plan --object sphere --min-fingers 1 --out ") + dir + "/p",
+        std::string("run --object sphere --min-fingers 0 --out ") + dir + "/r",
+        std::string("eval --objects sphere --hands radial3 --min-fingers 1 --out ") + dir + "/e"}) {
+    const Outcome o = RunCli(args);
+    EXPECT_EQ(o.code, 2) << args << "\n" << o.out;
+    EXPECT_EQ(Lines(o.out), 1) << args << "\n" << o.out;
+    EXPECT_NE(o.out.find("--min-fingers: Value"), std::string::npos) << o.out;
+    EXPECT_NE(o.out.find("not in range 2 to 64"), std::string::npos) << o.out;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/p/result.json"));
+  EXPECT_FALSE(fs::exists(dir + "/r/result.json"));
+  EXPECT_FALSE(fs::exists(dir + "/e/eval.csv"));
+}
+
 // The Middlebury dino's folder with its silhouette recipe (docs/preshape.md).
 std::string DinoViews() {
   return "--views " + testing::SharedData("views/dinoSparseRing") +
