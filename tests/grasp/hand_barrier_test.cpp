@@ -194,6 +194,18 @@ void ReachableContacts(const hand::HandModel& h, int n, double delta_f,
   }
 }
 
+// A barrier for fingers 0 .. n-1 at the identity placement, with delta_f, and their reachable
+// contacts (ReachableContacts).
+HandBarrier PlacedBarrier(const hand::HandModel& h, int n, double delta_f,
+                          std::vector<Vector3d>* contacts, std::vector<Vector3d>* normals) {
+  ReachableContacts(h, n, delta_f, contacts, normals);
+  HandBarrierOptions o;
+  o.delta_f = delta_f;
+  HandBarrier b(h, n, o);
+  b.SetPlacement(Identity(n));
+  return b;
+}
+
 // The check traces how each finger closes: from the contact back along the outward normal for
 // delta_f (the approach) and on past it (the guarded close). radial3's fingers have 3 joints:
 // straight lines along the normal.
@@ -201,11 +213,8 @@ TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   const hand::HandModel h = hand::LoadHandByName("radial3");
   const double delta_f = 0.02;
   std::vector<Vector3d> contacts, normals;
-  ReachableContacts(h, 3, delta_f, &contacts, &normals);
-  HandBarrierOptions o;
-  o.delta_f = delta_f;
-  HandBarrier b(h, 3, o);
-  b.SetPlacement(Identity(3));
+  HandBarrier b = PlacedBarrier(h, 3, delta_f, &contacts, &normals);
+  const HandBarrierOptions& o = b.options();
   const HandCheck c = b.Check(contacts, normals);
   ASSERT_EQ(c.closing.size(), 3u);
   EXPECT_TRUE(c.closes);
@@ -259,11 +268,8 @@ TEST(HandBarrier, TheFingerNotUsedIsParkedClearOfTheObject) {
   hand::HandData d(h);
   const double delta_f = 0.02;
   std::vector<Vector3d> contacts, normals;
-  ReachableContacts(h, 3, delta_f, &contacts, &normals);
-  HandBarrierOptions o;
-  o.delta_f = delta_f;
-  HandBarrier b(h, 3, o);
-  b.SetPlacement(Identity(3));
+  HandBarrier b = PlacedBarrier(h, 3, delta_f, &contacts, &normals);
+  const HandBarrierOptions& o = b.options();
   const HandCheck free = b.Check(contacts, normals);
   EXPECT_TRUE(free.ok());
   ASSERT_EQ(free.parked.size(), 1u);
