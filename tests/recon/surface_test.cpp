@@ -335,8 +335,15 @@ TEST(ReconstructionThreads, ASecondThreadFollowsTheShrinkingSurface) {
   ASSERT_TRUE(final);
   EXPECT_TRUE(final->final);
   EXPECT_EQ(final->step, r.stats.steps);
-  // The reader saw the surface shrink (volume of the enclosed region decreases).
-  EXPECT_LE(last_volume, first_volume);
+  // The reader's last look was at the final surface (it reads once more after the writer is
+  // done), and the surface shrank from the preshape's ellipsoid. Not the reader's first against
+  // its last snapshot: under load its first may come late, near equilibrium, where the surface
+  // still breathes by a fraction of a percent.
+  EXPECT_EQ(last_step, r.stats.steps);
+  EXPECT_EQ(last_volume, final->volume_m3);
+  const Eigen::Vector3d& e = s.pre.ellipsoid.semi_axes;
+  EXPECT_LT(final->volume_m3, 4.0 / 3.0 * M_PI * e.x() * e.y() * e.z());
+  EXPECT_GT(first_volume, 0.0);
   // The snapshot's centre of mass is that of the enclosed volume, near the bottle's.
   EXPECT_LT((final->centre_of_mass - mesh::SolidCentreOfMass(s.object.mesh)).norm(), 0.005);
 }
