@@ -109,7 +109,7 @@ void PrintPlan(const pipeline::RunResult& r) {
     if (!g.all_hit) {
       hits = "contact";
       for (size_t i = 0; i < g.hit.size(); ++i)
-        if (!g.hit[i]) hits += " " + std::to_string(i);
+        if (!g.hit[i]) hits.append(" ").append(std::to_string(i));
       hits += " CLOSES ON NOTHING (to the end of its guarded close)";
     }
     std::printf(

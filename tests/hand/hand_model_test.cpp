@@ -26,7 +26,7 @@ TEST(HandModel, ShippedRadialHandsLoad) {
       const Finger& f = h.fingers[i];
       EXPECT_EQ(f.joints.size(), 4u);
       EXPECT_EQ(f.dofs(), 4);
-      EXPECT_EQ(f.tip_link, "f" + std::to_string(i) + "_tip");
+      EXPECT_EQ(f.tip_link, std::string("f").append(std::to_string(i)).append("_tip"));
       EXPECT_NEAR(f.joints[0].lower, -0.4, 1e-12);
       // Bases on a circle of 6.5 cm, evenly spaced.
       EXPECT_NEAR(f.base_palm.head<2>().norm(), 0.065, 1e-9);

@@ -358,7 +358,9 @@ void ExpectSameSolid(const TriangleMesh& ours, const TriangleMesh& theirs, doubl
   EXPECT_EQ(ours.triangles.size(), theirs.triangles.size()) << what;
   EXPECT_EQ(ours.vertices.size(), theirs.vertices.size()) << what;
   const double size = BoundingBox(ours).Size().maxCoeff(), s = SurfaceArea(ours);
-  if (area) EXPECT_NEAR(s, SurfaceArea(theirs), 4 * tol * s / size) << what;
+  if (area) {
+    EXPECT_NEAR(s, SurfaceArea(theirs), 4 * tol * s / size) << what;
+  }
   EXPECT_NEAR(Volume(ours), Volume(theirs), 6 * tol * s) << what;
   EXPECT_LE((BoundingBox(ours).min - BoundingBox(theirs).min).lpNorm<Eigen::Infinity>(), tol)
       << what;
