@@ -32,7 +32,7 @@ double SupportMinimum(const std::vector<Wrench>& w) {
     return Wrench(u.normalized());
   };
   double best = 1e300;
-  Wrench bu;
+  Wrench bu = Wrench::Zero();
   for (int s = 0; s < 20000; ++s) {
     const Wrench u = random_unit();
     const double v = h(u);

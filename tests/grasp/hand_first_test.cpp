@@ -112,7 +112,7 @@ TEST(HandFirstThreads, OneJointFingersCloseOntoASphere) {
       "<box size='0.1 0.1 0.01'/></geometry></collision></link>";
   for (int k = 0; k < 3; ++k) {
     const double a = 2 * M_PI * k / 3;
-    const std::string n = "f" + std::to_string(k);
+    const std::string n = std::string("f").append(std::to_string(k));
     xml += "<link name='" + n + "1'><collision><origin xyz='0 0 0.035'/><geometry>" +
            "<cylinder radius='0.006' length='0.06'/></geometry></collision></link>" +
            "<link name='" + n + "tip'><collision><geometry><sphere radius='0.007'/></geometry>" +
