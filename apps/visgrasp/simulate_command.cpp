@@ -103,7 +103,7 @@ grasp::HandCheck ReadHandCheck(const json& j, const std::string& path, const han
              path, "grasp.contacts[" + std::to_string(i) + "].normal"));
   }
   // The fingers not used, where the plan parked them (optional: older plans have none).
-  const json& h = g["hand"];
+  const json& h = Field(g, "hand", path, "grasp.hand");
   if (h.contains("parked")) {
     const json& parked = h["parked"];
     if (!parked.is_array())

@@ -13,6 +13,22 @@ using Eigen::Vector3d;
 using Eigen::VectorXd;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// How deep a capsule (palm frame, placed by T) lies in the object: over points along its axis
+// 3 mm apart, the largest of its radius plus how far the axis is inside, or its radius minus how
+// far outside (negative: clear by that much).
+double CapsuleDepth(const mesh::MeshDistance& object, const Eigen::Isometry3d& T,
+                    const hand::PlacedCapsule& cap) {
+  const Vector3d a = T * cap.a, b = T * cap.b;
+  const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
+  double deepest = -kInf;
+  for (int k = 0; k <= steps; ++k) {
+    const Vector3d x = a + (b - a) * (static_cast<double>(k) / steps);
+    const double d = object.Distance(x);
+    deepest = std::max(deepest, object.Contains(x) ? cap.radius + d : cap.radius - d);
+  }
+  return deepest;
+}
+
 }  // namespace
 
 void HandBarrierOptions::Validate() const {
@@ -524,14 +540,10 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
       const hand::IkResult start =
           hand::SolveIk(*model_, data_, f, T.inverse() * cl.path.front(), cl.q_contact, full);
       ++ik_solves_;
-      for (const auto& cap : hand::PlaceCapsules(*model_, data_, f, start.q)) {
-        if (cap.palm_attached) continue;
-        const Vector3d a = T * cap.a, b = T * cap.b;
-        const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
-        for (int k = 0; k <= steps; ++k)
-          note(depth_of(a + (b - a) * (static_cast<double>(k) / steps), cap.radius),
+      for (const auto& cap : hand::PlaceCapsules(*model_, data_, f, start.q))
+        if (!cap.palm_attached)
+          note(CapsuleDepth(*object, T, cap),
                model_->fingers[static_cast<size_t>(f)].name + " at the approach start");
-      }
     }
     // Each fingertip touching at its contact (a sphere of the tip's radius, its centre one
     // radius out along the normal): where the surface is concave at the tip's scale it cuts
@@ -569,6 +581,7 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
 }
 
 std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::MeshDistance* object) {
+  if (placement_.fingers.size() == model_->fingers.size()) return {};  // every finger used
   std::vector<bool> used(model_->fingers.size(), false);
   for (int f : placement_.fingers) used[static_cast<size_t>(f)] = true;
   const Eigen::Isometry3d& T = placement_.T_world_palm;
@@ -584,9 +597,8 @@ std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::Mesh
   for (int f = 0; f < static_cast<int>(model_->fingers.size()); ++f) {
     if (used[static_cast<size_t>(f)]) continue;
     const hand::Finger& fi = model_->fingers[static_cast<size_t>(f)];
-    const VectorXd zero = VectorXd::Zero(fi.dofs()).cwiseMax(fi.Lower()).cwiseMin(fi.Upper());
-    const std::pair<const char*, VectorXd> candidates[4] = {
-        {"zero", zero}, {"lower", fi.Lower()}, {"upper", fi.Upper()}, {"mid", fi.MidRange()}};
+    const auto candidates = fi.ParkingPostures();
+    const VectorXd& zero = candidates[0].second;
     auto measure = [&](const std::string& name, const VectorXd& q) {
       ParkedFinger p;
       p.finger = f;
@@ -594,19 +606,10 @@ std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::Mesh
       p.q = q;
       const std::vector<hand::PlacedCapsule> caps = hand::PlaceCapsules(*model_, data_, f, q);
       p.object_clearance_m = kInf;
-      if (object) {
-        for (const auto& cap : caps) {
-          if (cap.palm_attached) continue;
-          const Vector3d a = T * cap.a, b = T * cap.b;
-          const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.003)));
-          for (int k = 0; k <= steps; ++k) {
-            const Vector3d x = a + (b - a) * (static_cast<double>(k) / steps);
-            const double d = object->Distance(x);
-            p.object_clearance_m =
-                std::min(p.object_clearance_m, (object->Contains(x) ? -d : d) - cap.radius);
-          }
-        }
-      }
+      if (object)
+        for (const auto& cap : caps)
+          if (!cap.palm_attached)
+            p.object_clearance_m = std::min(p.object_clearance_m, -CapsuleDepth(*object, T, cap));
       p.table_clearance_m = LinkTableClearance(caps);
       p.palm_distance_m = hand::FingerPalmDistance(*model_, caps);
       p.finger_distance_m = kInf;

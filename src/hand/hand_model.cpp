@@ -728,6 +728,11 @@ Eigen::VectorXd Finger::Upper() const {
 }
 Eigen::VectorXd Finger::MidRange() const { return 0.5 * (Lower() + Upper()); }
 
+std::vector<std::pair<std::string, Eigen::VectorXd>> Finger::ParkingPostures() const {
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(dofs()).cwiseMax(Lower()).cwiseMin(Upper());
+  return {{"zero", zero}, {"lower", Lower()}, {"upper", Upper()}, {"mid", MidRange()}};
+}
+
 int Finger::Slot(int j) const {
   for (int i = 0; i < dofs(); ++i)
     if (independent[static_cast<size_t>(i)] == j) return i;

@@ -279,15 +279,9 @@ PhysicsResult SimulateHandGrasp(const mesh::TriangleMesh& object, const hand::Ha
       parked.push_back(finger.name + ": as planned");
       continue;
     }
-    const VectorXd zero =
-        VectorXd::Zero(finger.dofs()).cwiseMax(finger.Lower()).cwiseMin(finger.Upper());
-    const std::pair<const char*, VectorXd> candidates[4] = {{"zero", zero},
-                                                            {"lower", finger.Lower()},
-                                                            {"upper", finger.Upper()},
-                                                            {"mid", finger.MidRange()}};
     double best = -1e9;
-    const char* chosen = "";
-    for (const auto& [name, q] : candidates) {
+    std::string chosen;
+    for (const auto& [name, q] : finger.ParkingPostures()) {
       double clearance = 1e9;
       for (const auto& p : finger_points(f, q)) {
         const double e = distance.Distance(p);

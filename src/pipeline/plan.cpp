@@ -337,28 +337,31 @@ PlanningResult ReconstructAndPlan(const recon::PreshapeResult& pre,
         };
         // Each job alone, so the result does not depend on the thread count.
         internal::ParallelFor(jobs.size(), o.search.threads, refine);
-        // The pass's best, and where it started from (before the offers move the states).
-        size_t pass_best = 0;
-        for (size_t j = 1; j < refined.size(); ++j)
-          if (refined[j].attempt.Better(refined[pass_best].attempt)) pass_best = j;
-        std::optional<grasp::PlannerState> best_state;
+        // The pass's best: in the first pass the grasp kept (the first grasp is among its
+        // candidates), with fewer fingers the best of the pass's own refinements. Its state is
+        // wanted only to polish it (below), and copied before the offers move the states.
+        const bool polish = hand && o.search.polish_iterations > 0;
         std::optional<PlanningAttempt> best_attempt;
+        std::optional<grasp::PlannerState> best_state;
         if (fewer && !refined.empty()) {
-          best_state = refined[pass_best].state;
-          best_attempt = refined[pass_best].attempt;
+          size_t j_best = 0;
+          for (size_t j = 1; j < refined.size(); ++j)
+            if (refined[j].attempt.Better(refined[j_best].attempt)) j_best = j;
+          best_attempt = refined[j_best].attempt;
+          if (polish && !best_attempt->executable) best_state = refined[j_best].state;
         }
         for (auto& r : refined) {
           out.ik_solves += r.ik_solves - (r.attempt.resumed && barrier ? barrier->ik_solves() : 0);
           offer(r);
         }
         if (!fewer) {
-          best_state = out.state;
           best_attempt = out.attempts[static_cast<size_t>(out.chosen_attempt)];
+          if (polish && !best_attempt->executable) best_state = out.state;
         }
         // The pass's best grasp not executable, often by a few millimetres of one finger or by
         // a link under the table: slid into the hand's reach by the barrier and the reach pulls
         // alone, from where it ended, and kept if that makes it better.
-        if (hand && o.search.polish_iterations > 0 && best_attempt && !best_attempt->executable) {
+        if (best_state) {
           grasp::PlannerOptions po = o.planner;
           po.k_plane = po.k_cm = po.k_e = po.k_a = po.k_n = 0;
           po.max_iterations = o.search.polish_iterations;

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace visgrasp::hand {
@@ -80,6 +81,9 @@ struct Finger {
   Eigen::VectorXd Lower() const;
   Eigen::VectorXd Upper() const;
   Eigen::VectorXd MidRange() const;
+  /// The postures a finger the grasp does not use may be parked at, by name: "zero" (its zero
+  /// pose clamped to the limits), "lower", "upper" and "mid" (MidRange).
+  std::vector<std::pair<std::string, Eigen::VectorXd>> ParkingPostures() const;
   /// The full joint vector (mimics filled in) from the independent one.
   Eigen::VectorXd Expand(const Eigen::VectorXd& q) const;
   /// Joint k's entry of Expand(q), without building the vector.
