@@ -308,29 +308,44 @@ Vector3d HandBarrier::Force(size_t i, const Vector3d& p, const Vector3d& normal,
 
 double HandBarrier::PlacementScore(const hand::Placement& p, const std::vector<Vector3d>& targets,
                                    const std::vector<Vector3d>& normals,
-                                   const hand::IkOptions& search) {
+                                   const hand::IkOptions& search, double bound) {
   const hand::Placement saved = placement_;
   placement_ = p;
+  const double palm = PalmTableClearance();  // the placement's alone: before any IK
+  if (palm < 0) {
+    placement_ = saved;
+    return -2 + palm;  // the palm under the table: worse than any reachable grasp
+  }
   const auto saved_q = q_;
   const auto saved_caps = caps_;
   for (auto& c : caps_) c.clear();
   double worst_residual = 0, smallest = kInf;
-  bool all = true;
-  for (size_t i = 0; i < targets.size(); ++i) {
+  bool all = true, beaten = false;
+  // The score as it can still end: once a finger is out of reach at most -1 - the worst residual
+  // so far; while every finger so far is reached, at most the larger of that and the smallest
+  // margin so far (a later finger out of reach scores by its residual). Neither can rise, so a
+  // candidate whose bound is no more than `bound` is left (its score would not be above it).
+  auto can_beat = [&] {
+    const double by_reach = -1 - worst_residual;
+    return (all ? std::max(std::min(smallest, 2.0), by_reach) : by_reach) > bound;
+  };
+  for (size_t i = 0; i < targets.size() && !beaten; ++i) {
     q_[i] = model_->fingers[static_cast<size_t>(p.fingers[i])].MidRange();
     const FingerMargins m = Evaluate(i, targets[i], true, search, &normals[i]);
     all = all && m.ik_converged;
     worst_residual = std::max(worst_residual, m.ik_residual_m);
     smallest = std::min(smallest, m.margin);
+    beaten = !can_beat();
   }
   // The collision margins of the first fingers did not see the later ones: one more pass.
-  for (size_t i = 0; i < targets.size() && all; ++i)
+  for (size_t i = 0; i < targets.size() && all && !beaten; ++i) {
     smallest = std::min(smallest, Evaluate(i, targets[i], false, search, &normals[i]).margin);
+    beaten = std::min(smallest, 2.0) <= bound;
+  }
   q_ = saved_q;
   caps_ = saved_caps;
-  const double palm = PalmTableClearance();
   placement_ = saved;
-  if (palm < 0) return -2 + palm;  // the palm under the table: worse than any reachable grasp
+  if (beaten) return -kInf;
   return all ? std::min(smallest, 2.0) : -1 - worst_residual;
 }
 
@@ -378,7 +393,7 @@ void HandBarrier::Place(const std::vector<Vector3d>& positions,
   double best = PlacementScore(make(best_psi, best_standoff), targets, normals, *search);
   auto consider = [&](double psi, double standoff) {
     if (standoff < 0) return;
-    const double s = PlacementScore(make(psi, standoff), targets, normals, *search);
+    const double s = PlacementScore(make(psi, standoff), targets, normals, *search, best + 1e-12);
     if (s > best + 1e-12) best = s, best_psi = psi, best_standoff = standoff;
   };
   double dpsi = 2.5 * M_PI / 180, dh = 0.0025;

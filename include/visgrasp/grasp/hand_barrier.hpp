@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -224,8 +225,12 @@ class HandBarrier {
  private:
   /// The fingers not used by the placement, each at its clearest posture (ParkedFinger).
   std::vector<ParkedFinger> Park(const HandCheck& check, const mesh::MeshDistance* object);
+  /// The score of a placement for Place(): the palm under the table -2 + its clearance; a
+  /// target out of reach -1 - the worst IK residual; else the smallest finger margin, at most
+  /// 2. A placement that cannot score above `bound` is left as soon as that is known: -inf.
   double PlacementScore(const hand::Placement& p, const std::vector<Eigen::Vector3d>& targets,
-                        const std::vector<Eigen::Vector3d>& normals, const hand::IkOptions& ik);
+                        const std::vector<Eigen::Vector3d>& normals, const hand::IkOptions& ik,
+                        double bound = -std::numeric_limits<double>::infinity());
   double LinkTableClearance(const std::vector<hand::PlacedCapsule>& caps) const;
   double PalmTableClearance() const;  ///< lowest palm box corner above the table
 
