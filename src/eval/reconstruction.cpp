@@ -28,6 +28,46 @@ void AccuracyOptions::Validate() const {
 
 namespace {
 constexpr int kEdgeCell = 8;  // pixels a side of an edge grid's cell
+
+// A corner's signed distance as the distance transform computes it: the square root, in float,
+// of the squared integer distance to the nearest pixel of the other kind; the outline half a
+// pixel beyond. `sign` -1 inside the object, +1 outside.
+double CornerDistance(double sign, long d2) {
+  return sign * (std::sqrt(static_cast<float>(d2)) - 0.5f);
+}
+
+// The bilinear lookup of four corners (u0, v0), (u0 + 1, v0), (u0, v0 + 1), (u0 + 1, v0 + 1).
+double Bilinear(const double d[4], double fu, double fv) {
+  return (1 - fv) * ((1 - fu) * d[0] + fu * d[1]) + fv * ((1 - fu) * d[2] + fu * d[3]);
+}
+
+// Where a point projects in a view: the lookup's top-left corner and fractions, as
+// SilhouetteDistances::Signed takes them; false outside the image.
+bool LookupCorner(const camera::Camera& c, const Eigen::Vector3d& p, int* u0, int* v0, double* fu,
+                  double* fv) {
+  Eigen::Vector2d uv;
+  if (!c.Project(p, &uv)) return false;
+  if (!(uv.x() >= 0 && uv.y() >= 0 && uv.x() <= c.width - 1 && uv.y() <= c.height - 1))
+    return false;
+  *u0 = std::min(static_cast<int>(uv.x()), c.width - 2);
+  *v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
+  *fu = uv.x() - *u0;
+  *fv = uv.y() - *v0;
+  return true;
+}
+
+// The pixel-equivalent at the points' centre: the mean over views of depth / focal length.
+double MetresPerPixel(const camera::ViewSet& views, const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centre += p;
+  centre /= std::max<size_t>(1, points.size());
+  double mpp = 0;
+  for (const auto& v : views.views) {
+    const Eigen::Vector3d pc = v.camera.T_world_cam.Inverse() * centre;
+    mpp += std::abs(pc.z()) / v.camera.K(0, 0);
+  }
+  return mpp / std::max<size_t>(1, views.size());
+}
 }  // namespace
 
 SilhouetteDistances::SilhouetteDistances(const camera::ViewSet& views,
@@ -129,21 +169,15 @@ void SilhouetteDistances::EdgeGrid::NearestSquared(const Eigen::Vector2i* q, int
 
 std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3d& p) const {
   const camera::Camera& c = cameras_[i];
-  Eigen::Vector2d uv;
-  if (!c.Project(p, &uv)) return std::nullopt;
-  if (!(uv.x() >= 0 && uv.y() >= 0 && uv.x() <= c.width - 1 && uv.y() <= c.height - 1))
-    return std::nullopt;
-  const int u0 = std::min(static_cast<int>(uv.x()), c.width - 2),
-            v0 = std::min(static_cast<int>(uv.y()), c.height - 2);
-  const double fu = uv.x() - u0, fv = uv.y() - v0;
+  int u0 = 0, v0 = 0;
+  double fu = 0, fv = 0;
+  if (!LookupCorner(c, p, &u0, &v0, &fu, &fv)) return std::nullopt;
   double d[4];  // (u0, v0), (u0 + 1, v0), (u0, v0 + 1), (u0 + 1, v0 + 1)
   const View& view = views_[i];
   if (!view.sdf.empty()) {
     for (int k = 0; k < 4; ++k)
       d[k] = view.sdf[static_cast<size_t>(v0 + (k >> 1)) * view.width + u0 + (k & 1)];
   } else {
-    // As the distance transform computes it: the square root, in float, of the squared
-    // integer distance to the nearest pixel of the other kind; the outline half a pixel beyond.
     Eigen::Vector2i inside[4], outside[4];
     int n_in = 0, n_out = 0, slot[4];
     for (int k = 0; k < 4; ++k) {
@@ -156,12 +190,10 @@ std::optional<double> SilhouetteDistances::Signed(size_t i, const Eigen::Vector3
     long d_in[4], d_out[4];
     if (n_in > 0) view.background_edge.NearestSquared(inside, n_in, d_in);
     if (n_out > 0) view.object_edge.NearestSquared(outside, n_out, d_out);
-    for (int k = 0; k < 4; ++k) {
-      const long d2 = d[k] < 0 ? d_in[slot[k]] : d_out[slot[k]];
-      d[k] = d[k] * (std::sqrt(static_cast<float>(d2)) - 0.5f);
-    }
+    for (int k = 0; k < 4; ++k)
+      d[k] = CornerDistance(d[k], d[k] < 0 ? d_in[slot[k]] : d_out[slot[k]]);
   }
-  return (1 - fv) * ((1 - fu) * d[0] + fu * d[1]) + fv * ((1 - fu) * d[2] + fu * d[3]);
+  return Bilinear(d, fu, fv);
 }
 
 namespace {
@@ -229,16 +261,7 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
   ReconstructionAccuracy a;
   a.points = static_cast<int>(points.size());
   const SilhouetteDistances sd(views, sil, SilhouetteDistances::Lookup::kNearestEdge);
-  // Pixel-equivalent at the object.
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (const auto& p : points) centre += p;
-  centre /= std::max<size_t>(1, points.size());
-  double mpp = 0;
-  for (const auto& v : views.views) {
-    const Eigen::Vector3d pc = v.camera.T_world_cam.Inverse() * centre;
-    mpp += std::abs(pc.z()) / v.camera.K(0, 0);
-  }
-  a.metres_per_pixel = mpp / std::max<size_t>(1, views.size());
+  a.metres_per_pixel = MetresPerPixel(views, points);
   // Where the support plane bounds the hull (the object's underside on the table), the plane is
   // the hull's border there: a point on it counts as on a border.
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();
@@ -291,6 +314,110 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
     if (to_recon.Distance((A + B + C) / 3) <= tol) covered += area;
   }
   a.coverage = total > 0 ? covered / total : 0;
+  return a;
+}
+
+namespace {
+
+// The squared distance from pixel (x, y) of kind `object` to the nearest pixel of the other kind
+// within Chebyshev distance `max_ring`, ring by ring (after ring r every pixel not visited lies
+// at least r + 1 away); -1 when there is none so near.
+long NearestOtherSquared(const core::Image& m, int x, int y, bool object, int max_ring) {
+  long best = std::numeric_limits<long>::max();
+  auto visit = [&](int u, int v) {
+    if (u < 0 || v < 0 || u >= m.width || v >= m.height) return;
+    if ((m.pixels[static_cast<size_t>(v) * m.width + u] != 0) == object) return;
+    const long dx = u - x, dy = v - y;
+    best = std::min(best, dx * dx + dy * dy);
+  };
+  for (int r = 1; r <= max_ring; ++r) {
+    for (int d = -r; d <= r; ++d) {
+      visit(x + d, y - r);
+      visit(x + d, y + r);
+      if (d != -r && d != r) visit(x - r, y + d), visit(x + r, y + d);
+    }
+    if (best <= static_cast<long>(r + 1) * (r + 1)) return best;
+  }
+  return best == std::numeric_limits<long>::max() ? -1 : best;
+}
+
+}  // namespace
+
+ReconstructionAccuracy SilhouetteConsistency(const camera::ViewSet& views,
+                                             const std::vector<vision::Silhouette>& sil,
+                                             const std::vector<Eigen::Vector3d>& points,
+                                             const AccuracyOptions& o) {
+  o.Validate();
+  VISGRASP_ASSERT(views.size() == sil.size());
+  // Where every pixel within kWindow of a lookup's four pixels is of one kind, the signed
+  // distance there is at least kWindow + 0.5 in magnitude (the nearest pixel of the other kind
+  // is at least kWindow + 1 away), beyond both tolerances: only its sign is needed. Elsewhere the
+  // nearest pixel of the other kind lies within kWindow + 1 of each corner, so a search out to
+  // kExact rings (7² > 2 (kWindow + 1)²) finds it: the distance is exact.
+  constexpr int kWindow = 3, kExact = 6;
+  bool fast = o.inside_tolerance_px < kWindow + 0.5 && o.border_tolerance_px < kWindow + 0.5;
+  for (size_t i = 0; i < sil.size() && fast; ++i) {
+    const core::Image& m = sil[i].mask;
+    const cv::Mat mat(m.height, m.width, CV_8UC1, const_cast<std::uint8_t*>(m.pixels.data()));
+    const int count = cv::countNonZero(mat);
+    fast = count > 0 && count < m.width * m.height;  // an edge: the distances are the edges'
+  }
+  if (!fast) {
+    AccuracyOptions ao = o;
+    ao.carve_hull = false;
+    return EvaluateReconstruction(views, sil, points, mesh::TriangleMesh(), nullptr, ao);
+  }
+  ReconstructionAccuracy a;
+  a.points = static_cast<int>(points.size());
+  a.metres_per_pixel = MetresPerPixel(views, points);
+  a.outside_points.assign(views.size(), 0);
+  Eigen::Vector4d plane = Eigen::Vector4d::Zero();
+  if (views.support_plane) plane = *views.support_plane / views.support_plane->head<3>().norm();
+  for (const auto& p : points) {
+    bool seen = false, outside = false, border = false;
+    for (size_t i = 0; i < views.size(); ++i) {
+      int u0 = 0, v0 = 0;
+      double fu = 0, fv = 0;
+      if (!LookupCorner(views.views[i].camera, p, &u0, &v0, &fu, &fv)) continue;
+      seen = true;
+      const core::Image& m = sil[i].mask;
+      auto object = [&](int u, int v) {
+        return m.pixels[static_cast<size_t>(v) * m.width + u] != 0;
+      };
+      const bool kind = object(u0, v0);
+      bool uniform = true;
+      const int ua = std::max(0, u0 - kWindow), ub = std::min(m.width - 1, u0 + 1 + kWindow);
+      const int va = std::max(0, v0 - kWindow), vb = std::min(m.height - 1, v0 + 1 + kWindow);
+      for (int v = va; v <= vb && uniform; ++v) {
+        const std::uint8_t* row = m.pixels.data() + static_cast<size_t>(v) * m.width;
+        for (int u = ua; u <= ub; ++u)
+          if ((row[u] != 0) != kind) {
+            uniform = false;
+            break;
+          }
+      }
+      double s = kind ? -(kWindow + 0.5) : kWindow + 0.5;  // uniform: the sign and a bound
+      if (!uniform) {
+        double d[4];
+        for (int k = 0; k < 4; ++k) {
+          const int x = u0 + (k & 1), y = v0 + (k >> 1);
+          const bool here = object(x, y);
+          const long d2 = NearestOtherSquared(m, x, y, here, kExact);
+          VISGRASP_ASSERT(d2 >= 0);
+          d[k] = CornerDistance(here ? -1 : 1, d2);
+        }
+        s = Bilinear(d, fu, fv);
+      }
+      if (s > o.inside_tolerance_px) ++a.outside_points[i], outside = true;
+      if (std::abs(s) <= o.border_tolerance_px) border = true;
+    }
+    if (!seen) continue;  // seen by no view: not consistent
+    if (views.support_plane && !border)
+      border =
+          std::abs(plane.head<3>().dot(p) + plane[3]) / a.metres_per_pixel <= o.border_tolerance_px;
+    if (!outside && border) ++a.consistent_points;
+  }
+  if (a.points > 0) a.consistent_fraction = static_cast<double>(a.consistent_points) / a.points;
   return a;
 }
 

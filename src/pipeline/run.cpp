@@ -492,10 +492,8 @@ RunResult Run(const Scene& scene, const hand::HandModel* hand, const RunOptions&
       r.reconstruction_accuracy = eval::EvaluateReconstruction(
           views, r.silhouettes, rec.surface.positions, rec.Mesh(), truth, options.accuracy);
     } else if (gate_applies(rec)) {
-      eval::AccuracyOptions ao = options.accuracy;
-      ao.carve_hull = false;
-      gate_accuracy = eval::EvaluateReconstruction(views, r.silhouettes, rec.surface.positions,
-                                                   mesh::TriangleMesh(), nullptr, ao);
+      gate_accuracy = eval::SilhouetteConsistency(views, r.silhouettes, rec.surface.positions,
+                                                  options.accuracy);
     }
     r.timing.evaluation_reconstruction_ms = MsSince(t);
     r.timing.evaluation_ms += r.timing.evaluation_reconstruction_ms;

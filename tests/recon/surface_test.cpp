@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <random>
 #include <thread>
 
 #include "test_support.hpp"
@@ -131,6 +132,63 @@ TEST(Reconstruction, SilhouetteDistancesFromTheEdgeEqualTheDistanceMaps) {
     }
   }
   EXPECT_GT(compared, static_cast<int>(points.size()) * 10);
+}
+
+// The gate's measure counts exactly what the full evaluation counts: on the reconstruction's
+// points, on a cloud of points from well inside to well outside the hull (every distance to the
+// outline the window test must settle), with one view's silhouette shifted (points outside it),
+// at tolerances on both sides of a pixel, and with a view whose silhouette is empty (the full
+// evaluation then).
+TEST(Reconstruction, SilhouetteConsistencyCountsAsTheFullEvaluation) {
+  const Scene s = MakeScene(scene::MakeProceduralObject("teddy"));
+  const ReconstructionResult r = RunSurface(s);
+  std::vector<Eigen::Vector3d> cloud = r.surface.positions;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jitter(-0.012, 0.012);
+  for (const auto& p : r.surface.positions)
+    cloud.push_back(p + Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng)));
+  cloud.emplace_back(0.3, 0.1, 0.05);
+  cloud.emplace_back(5.0, 5.0, 0.05);  // outside every frame
+  std::vector<vision::Silhouette> shifted = s.silhouettes;
+  {
+    core::Image& m = shifted[5].mask;
+    std::vector<std::uint8_t> moved(m.pixels.size(), 0);
+    for (int v = 0; v < m.height; ++v)
+      for (int u = 7; u < m.width; ++u)
+        moved[static_cast<size_t>(v) * m.width + u] =
+            m.pixels[static_cast<size_t>(v) * m.width + u - 7];
+    m.pixels = moved;
+  }
+  std::vector<vision::Silhouette> empty = s.silhouettes;
+  std::fill(empty[2].mask.pixels.begin(), empty[2].mask.pixels.end(), 0);
+  int outside_total = 0;
+  const std::vector<vision::Silhouette>* kinds[] = {&s.silhouettes, &shifted, &empty};
+  for (const auto* sil : kinds) {
+    for (const double tol : {0.0, 0.5, 1.0, 1.5, 3.0}) {
+      eval::AccuracyOptions o;
+      o.inside_tolerance_px = tol;
+      o.border_tolerance_px = std::max(tol, 1.5);
+      o.carve_hull = false;
+      const std::vector<Eigen::Vector3d>* sets[] = {&r.surface.positions, &cloud};
+      for (const auto* points : sets) {
+        const auto full =
+            eval::EvaluateReconstruction(s.views, *sil, *points, mesh::TriangleMesh(), nullptr, o);
+        const auto fast = eval::SilhouetteConsistency(s.views, *sil, *points, o);
+        EXPECT_EQ(fast.points, full.points);
+        EXPECT_EQ(fast.consistent_points, full.consistent_points) << "tolerance " << tol;
+        EXPECT_EQ(fast.consistent_fraction, full.consistent_fraction);
+        EXPECT_EQ(fast.outside_points, full.outside_points) << "tolerance " << tol;
+        EXPECT_EQ(fast.metres_per_pixel, full.metres_per_pixel);
+        for (const int k : full.outside_points) outside_total += k;
+      }
+    }
+  }
+  // The cloud and the shifted view put points outside (the test sees both answers), and the
+  // surface itself is consistent.
+  EXPECT_GT(outside_total, 1000);
+  EXPECT_GT(
+      eval::SilhouetteConsistency(s.views, s.silhouettes, r.surface.positions).consistent_fraction,
+      0.95);
 }
 
 void ExpectGoodReconstruction(const Scene& s, const std::string& name) {

@@ -96,4 +96,14 @@ ReconstructionAccuracy EvaluateReconstruction(const camera::ViewSet& views,
                                               const mesh::TriangleMesh* truth,
                                               const AccuracyOptions& options = {});
 
+/// \brief The points against the silhouettes alone, for the run's gate: of
+/// EvaluateReconstruction's figures only points, consistent_points, consistent_fraction,
+/// outside_points and metres_per_pixel, the same to the bit. A signed distance is computed only
+/// where the silhouette's outline is within a few pixels of the point's projection (elsewhere its
+/// sign settles both tests), from the mask itself, without distance maps or edge lists.
+ReconstructionAccuracy SilhouetteConsistency(const camera::ViewSet& views,
+                                             const std::vector<vision::Silhouette>& silhouettes,
+                                             const std::vector<Eigen::Vector3d>& points,
+                                             const AccuracyOptions& options = {});
+
 }  // namespace visgrasp::eval
