@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "internal/parallel.hpp"
 #include "visgrasp/core/error.hpp"
@@ -173,6 +174,8 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
   };
   const size_t n_sections = sections.size();
   std::vector<PlaneStarts> per_plane(plane_normals.size() * n_sections);
+  // Every plane's section through the centre of mass casts from it: one caster for them all.
+  const mesh::RadialCaster at_com(m, com, true);  // binned: it casts for every plane
   internal::ParallelFor(plane_normals.size(), o.threads, [&](size_t p) {
     auto [n, principal] = plane_normals[p];
     if (plane && n.dot(plane->head<3>()) < 0) n = -n;
@@ -184,7 +187,9 @@ std::vector<GraspStart> SearchStarts(const recon::Snapshot& s, int n_f,
       PlaneStarts& out = per_plane[p * n_sections + si];
       const double section = sections[si];
       const Vector3d c = com + section * extent * n;
-      const mesh::RadialCaster caster(m, c);
+      std::optional<mesh::RadialCaster> own;
+      if (section != 0) own.emplace(m, c);
+      const mesh::RadialCaster& caster = own ? *own : at_com;
       // The section's mean radius, for the polygon's angles.
       const auto [radius, hits] = caster.MeanRadius(u, v, reach);
       if (hits < 3) continue;

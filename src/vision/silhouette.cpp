@@ -83,18 +83,19 @@ void MaskStatistics(Silhouette& s, int u0, int v0, int u1, int v1) {
   double su = 0, sv = 0;
   for (int v = v0; v < v1; ++v) {
     const std::uint8_t* row = &s.mask.pixels[static_cast<size_t>(v) * W];
+    // The row's first and last object pixels, then the count and sum between them (a loop
+    // without branches, which the compiler vectorises).
+    int first = u0;
+    while (first < u1 && row[first] == 0) ++first;
+    if (first == u1) continue;
+    int last = u1 - 1;
+    while (row[last] == 0) --last;
     long count = 0, sum_u = 0;
-    int first = -1, last = -1;
-    for (int u = u0; u < u1; ++u) {
+    for (int u = first; u <= last; ++u) {
       const int on = row[u] != 0;
       count += on;
       sum_u += on * u;
-      if (on) {
-        if (first < 0) first = u;
-        last = u;
-      }
     }
-    if (count == 0) continue;
     s.area_px += count;
     su += static_cast<double>(sum_u);
     sv += static_cast<double>(count) * v;
@@ -154,16 +155,25 @@ Silhouette FinishMask(const cv::Mat& bin, const camera::View& view, const Silhou
   if (o.dilate_px > 0) cv::dilate(sub, sub, Disk(o.dilate_px));
   if (o.erode_px > 0) cv::erode(sub, sub, Disk(o.erode_px));
   if (o.largest_component && cv::countNonZero(sub) > 0) {
-    cv::Mat labels, stats, centroids;
-    const int n = cv::connectedComponentsWithStats(sub, labels, stats, centroids, 8, CV_32S);
-    int best = 0, best_area = 0;
-    for (int i = 1; i < n; ++i) {
-      if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) {
-        best_area = stats.at<int>(i, cv::CC_STAT_AREA);
-        best = i;
+    // The areas counted here: OpenCV's statistics (centroids, boxes) cost 4 times the labelling.
+    cv::Mat labels;
+    const int n = cv::connectedComponents(sub, labels, 8, CV_32S);
+    if (n > 2) {
+      std::vector<long> area(static_cast<size_t>(n), 0);
+      for (int v = 0; v < labels.rows; ++v) {
+        const int* row = labels.ptr<int>(v);
+        for (int u = 0; u < labels.cols; ++u) ++area[static_cast<size_t>(row[u])];
       }
+      int best = 0;
+      long best_area = 0;
+      for (int i = 1; i < n; ++i) {
+        if (area[static_cast<size_t>(i)] > best_area) {
+          best_area = area[static_cast<size_t>(i)];
+          best = i;
+        }
+      }
+      sub = (labels == best);
     }
-    if (n > 2) sub = (labels == best);
   }
   if (fill && o.fill_holes && cv::countNonZero(sub) > 0) {
     // Background reachable from the border stays background; every other zero is a hole.
