@@ -218,6 +218,26 @@ static void BM_SilhouetteDistances(benchmark::State& state) {
 }
 BENCHMARK(BM_SilhouetteDistances)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// The run's second gate on the default scene's reconstruction (1446 points, 13 views): the
+// full evaluation without truth or dense hull (Arg 0), as the gate measured before 22 December,
+// and eval::SilhouetteConsistency (Arg 1), the same counts.
+static void BM_GateReconstruction(benchmark::State& state) {
+  const Prepared p = DefaultScene();
+  const std::vector<Eigen::Vector3d>& points = p.rec.surface.positions;
+  eval::AccuracyOptions o;
+  o.carve_hull = false;
+  for (auto _ : state) {
+    const eval::ReconstructionAccuracy a =
+        state.range(0) ? eval::SilhouetteConsistency(p.views, p.sil, points, o)
+                       : eval::EvaluateReconstruction(p.views, p.sil, points, mesh::TriangleMesh(),
+                                                      nullptr, o);
+    benchmark::DoNotOptimize(a.consistent_points);
+  }
+  state.SetLabel(state.range(0) ? "eval::SilhouetteConsistency"
+                                : "eval::EvaluateReconstruction, no truth, no dense hull");
+}
+BENCHMARK(BM_GateReconstruction)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 static void BM_EvaluateOnTruth(benchmark::State& state) {
   const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
   const Prepared p = DefaultScene();

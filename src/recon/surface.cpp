@@ -268,8 +268,9 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
   std::vector<Eigen::Vector3d> target(n, c);
   std::vector<char> redirected(n, 0);
   std::vector<Eigen::Vector3d> entry(n);  // where a point was first seen inside the hull
+  std::vector<int> first_view(n, 0);      // per point, the view to test first (InsideHullFirst)
   for (size_t i = 0; i < n; ++i) {
-    inside[i] = hull.InsideHull(x[i]) ? 1 : 0;
+    inside[i] = hull.InsideHullFirst(x[i], &first_view[i]) ? 1 : 0;
     ever_inside[i] = inside[i];
     entry[i] = x[i];
   }
@@ -319,7 +320,7 @@ ReconstructionResult Reconstruct(const Ellipsoid& e, const Eigen::Vector3d& c,
       if (orphan[i]) continue;
       v[i] += (o.dt * inv_m) * force[i];
       x[i] += o.dt * v[i];
-      const char now = hull.InsideHull(x[i]) ? 1 : 0;
+      const char now = hull.InsideHullFirst(x[i], &first_view[i]) ? 1 : 0;
       if (now != inside[i]) {
         alpha[i] *= -o.epsilon;
         ++crossings[i];

@@ -362,6 +362,23 @@ bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) 
   return inside && known_inside > 0;
 }
 
+bool SilhouetteLookup::InsideHullFirst(const Eigen::Vector3d& p, int* first) const {
+  if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) return false;
+  const int n = static_cast<int>(views_.size());
+  const int k0 = std::clamp(*first, 0, std::max(n - 1, 0));
+  int known_inside = 0;
+  for (int j = 0; j < n; ++j) {
+    const int i = j == 0 ? k0 : (j <= k0 ? j - 1 : j);  // k0, then the others in order
+    const Membership m = Test(static_cast<size_t>(i), p);
+    if (m == Membership::kOutside || (m == Membership::kUnknown && !unknown_is_inside_)) {
+      *first = i;
+      return false;
+    }
+    if (m == Membership::kInside) ++known_inside;
+  }
+  return known_inside > 0;
+}
+
 CentroidResult TriangulateCentroid(const camera::ViewSet& views,
                                    const std::vector<Silhouette>& silhouettes) {
   VISGRASP_ASSERT(views.size() == silhouettes.size());

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/recon/preshape.hpp"
@@ -145,6 +147,41 @@ TEST(SilhouetteLookup, InsideOutsideAndUnknown) {
   // With unknown counted as outside, a point that leaves one frame is outside.
   const SilhouetteLookup strict(views, sil, false, false);
   EXPECT_TRUE(strict.InsideHull({0, 0, 0.05}));
+}
+
+// Testing a given view first answers as InsideHull, for any first view (out of range too), on
+// points inside, outside, under the table and out of frame, with unknown counted either way; a
+// rejected point leaves the view that rejected it.
+TEST(SilhouetteLookup, InsideHullFirstAnswersAsInsideHull) {
+  const camera::ViewSet views = SphereViews(8);
+  const auto sil = ExtractSilhouettes(views);
+  const SilhouetteLookup table(views, sil), strict(views, sil, false, false);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> c(-0.09, 0.09);
+  int inside = 0, outside = 0;
+  for (const SilhouetteLookup* lookup : {&table, &strict}) {
+    for (int k = 0; k < 3000; ++k) {
+      const Eigen::Vector3d p =
+          k == 0 ? Eigen::Vector3d(0, 0, 50.0) : Eigen::Vector3d(c(rng), c(rng), 0.05 + c(rng));
+      int first = k % 11 - 1;  // -1 and 8, 9: beyond the views
+      const bool want = lookup->InsideHull(p);
+      ASSERT_EQ(lookup->InsideHullFirst(p, &first), want) << p.transpose();
+      if (want) {
+        ++inside;
+        continue;
+      }
+      ++outside;
+      if (lookup->unknown_is_inside() && p.z() < 0) continue;  // the table rejected it
+      if (k == 0) continue;                                    // no view sees it
+      ASSERT_GE(first, 0);
+      ASSERT_LT(first, static_cast<int>(views.size()));
+      const Membership m = lookup->Test(static_cast<size_t>(first), p);
+      EXPECT_TRUE(m == Membership::kOutside ||
+                  (m == Membership::kUnknown && !lookup->unknown_is_inside()));
+    }
+  }
+  EXPECT_GT(inside, 500);
+  EXPECT_GT(outside, 500);
 }
 
 TEST(Silhouette, MiddleburyDinoWithItsRecipe) {

@@ -143,6 +143,10 @@ class SilhouetteLookup {
   /// says inside (unknown views count as inside unless unknown_is_inside is false);
   /// `unknown_views`, when given, receives the number of views that could not tell.
   bool InsideHull(const Eigen::Vector3d& p_world, int* unknown_views = nullptr) const;
+  /// InsideHull(p_world), the same answer, testing view `*first` first; a view that finds the
+  /// point outside is left in `*first` (the elastic surface keeps one per point: a point off the
+  /// hull is mostly off the same view's silhouette from one step to the next).
+  bool InsideHullFirst(const Eigen::Vector3d& p_world, int* first) const;
   /// Above the support plane (when used) and outside no view but `skip`.
   bool InsideAllBut(size_t skip, const Eigen::Vector3d& p_world) const;
   bool unknown_is_inside() const { return unknown_is_inside_; }
