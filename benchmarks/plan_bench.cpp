@@ -182,21 +182,25 @@ static void BM_EvaluateReconstruction(benchmark::State& state) {
 }
 BENCHMARK(BM_EvaluateReconstruction)->Unit(benchmark::kMillisecond);
 
-// The second consistency gate as every run computes it (pipeline::Run, even with evaluate =
-// false): the reconstruction's points against the 13 silhouettes' signed distances, no dense
-// hull, no truth.
+// The second consistency gate (pipeline::Run with evaluate = false): the reconstruction's 1446
+// points against the 13 silhouettes, no dense hull, no truth. Arg 1: as every such run computes
+// it since 22 December (eval::SilhouetteConsistency); Arg 0: the full evaluation's signed
+// distances, as before (the same counts).
 static void BM_ReconstructionGate(benchmark::State& state) {
   const Prepared p = DefaultScene();
   eval::AccuracyOptions o;
   o.carve_hull = false;
   for (auto _ : state) {
-    const auto a = eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
-                                                mesh::TriangleMesh(), nullptr, o);
+    const auto a = state.range(0)
+                       ? eval::SilhouetteConsistency(p.views, p.sil, p.rec.surface.positions, o)
+                       : eval::EvaluateReconstruction(p.views, p.sil, p.rec.surface.positions,
+                                                      mesh::TriangleMesh(), nullptr, o);
     benchmark::DoNotOptimize(a.consistent_fraction);
   }
-  state.SetLabel("13 views 640x480, 1446 points: consistent fraction (the run's second gate)");
+  state.SetLabel(state.range(0) ? "13 views 640x480, 1446 points: eval::SilhouetteConsistency"
+                                : "the same by the full evaluation's signed distances");
 }
-BENCHMARK(BM_ReconstructionGate)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReconstructionGate)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The signed distances behind it: the 13 views' distance maps over the whole frame (Arg 0) or
 // the edge pixels' lookup (Arg 1, what the gate uses), then every point against every view.
@@ -217,26 +221,6 @@ static void BM_SilhouetteDistances(benchmark::State& state) {
                                 : "13 views, distance maps over the whole 640x480 frame");
 }
 BENCHMARK(BM_SilhouetteDistances)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
-
-// The run's second gate on the default scene's reconstruction (1446 points, 13 views): the
-// full evaluation without truth or dense hull (Arg 0), as the gate measured before 22 December,
-// and eval::SilhouetteConsistency (Arg 1), the same counts.
-static void BM_GateReconstruction(benchmark::State& state) {
-  const Prepared p = DefaultScene();
-  const std::vector<Eigen::Vector3d>& points = p.rec.surface.positions;
-  eval::AccuracyOptions o;
-  o.carve_hull = false;
-  for (auto _ : state) {
-    const eval::ReconstructionAccuracy a =
-        state.range(0) ? eval::SilhouetteConsistency(p.views, p.sil, points, o)
-                       : eval::EvaluateReconstruction(p.views, p.sil, points, mesh::TriangleMesh(),
-                                                      nullptr, o);
-    benchmark::DoNotOptimize(a.consistent_points);
-  }
-  state.SetLabel(state.range(0) ? "eval::SilhouetteConsistency"
-                                : "eval::EvaluateReconstruction, no truth, no dense hull");
-}
-BENCHMARK(BM_GateReconstruction)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 static void BM_EvaluateOnTruth(benchmark::State& state) {
   const mesh::TriangleMesh& teddy = bench::Teddy().truth->mesh;
