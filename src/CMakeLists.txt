@@ -65,7 +65,7 @@ set_target_properties(visgrasp PROPERTIES VERSION ${PROJECT_VERSION}
 target_compile_options(visgrasp PRIVATE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(visgrasp
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE opencv::core opencv::imgproc opencv::imgcodecs ZLIB::ZLIB PNG::PNG JPEG::JPEG
+  PRIVATE opencv::core opencv::imgproc ZLIB::ZLIB PNG::PNG JPEG::JPEG
           yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog
           assimp::assimp CGAL::CGAL PkgConfig::CDD PkgConfig::QHULL PkgConfig::URDFDOM PkgConfig::TINYXML
           PkgConfig::KDL mujoco::mujoco)

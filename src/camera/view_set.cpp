@@ -3,12 +3,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 
+#include "internal/parallel.hpp"
 #include "internal/yaml.hpp"
 #include "visgrasp/core/error.hpp"
 
@@ -154,6 +156,17 @@ void LoadViewPixels(View& view, const std::string& file, const std::string& pref
   }
 }
 
+// The pixels of set.views, read in options.threads threads (PNG and JPEG decoding is most of a
+// view set's reading), then `pending`, the error that stopped the parse at the view after them:
+// the first error in view order is the one thrown, as when each view was read in turn.
+void LoadAllPixels(ViewSet& set, const std::vector<std::pair<std::string, std::string>>& where,
+                   const ReadViewsOptions& options, std::exception_ptr pending) {
+  internal::ParallelFor(set.views.size(), options.threads, [&](size_t i) {
+    LoadViewPixels(set.views[i], where[i].first, where[i].second, options);
+  });
+  if (pending) std::rethrow_exception(pending);
+}
+
 std::string Resolve(const fs::path& base, const std::string& rel) {
   fs::path p(rel);
   return (p.is_absolute() ? p : base / p).lexically_normal().string();
@@ -234,52 +247,60 @@ ViewSet ReadViewsYamlUnchecked(const std::string& yaml_path, const ReadViewsOpti
     ThrowParse(file, "views", "missing or empty list of views");
   }
   std::set<std::string> names;
-  for (size_t i = 0; i < views.size(); ++i) {
-    const YAML::Node v = views[i];
-    const std::string prefix = "views[" + ToText(i) + "]";
-    if (!v.IsMap()) ThrowParse(file, prefix, "not a map");
-    View view;
-    view.name = v["name"] ? GetString(v["name"], file, prefix + ".name") : "view_" + ToText(i);
-    if (!names.insert(view.name).second)
-      ThrowInvalid(file, prefix + ".name", view.name, "duplicate view name");
-    Camera& cam = view.camera;
-    if (v["intrinsics"]) {
-      const std::string calib =
-          Resolve(base, GetString(v["intrinsics"], file, prefix + ".intrinsics"));
-      Intrinsics in = ReadIntrinsicsYaml(calib);
-      cam.width = in.width;
-      cam.height = in.height;
-      cam.K = in.K;
-      cam.distortion = in.distortion;
-    } else {
-      cam.width = GetInt(v["width"], file, prefix + ".width");
-      cam.height = GetInt(v["height"], file, prefix + ".height");
-      cam.K = MatrixFromRowMajor(GetNumbers(v["K"], file, prefix + ".K", 9));
-      if (v["distortion"]) {
-        cam.distortion =
-            DistortionFrom(GetNumbers(v["distortion"], file, prefix + ".distortion",
-                                      v["distortion"].IsSequence() ? v["distortion"].size() : 0),
-                           file, prefix + ".distortion");
+  std::vector<std::pair<std::string, std::string>> where;  // per view: file and field, for errors
+  std::exception_ptr pending;
+  try {
+    for (size_t i = 0; i < views.size(); ++i) {
+      const YAML::Node v = views[i];
+      const std::string prefix = "views[" + ToText(i) + "]";
+      if (!v.IsMap()) ThrowParse(file, prefix, "not a map");
+      View view;
+      view.name = v["name"] ? GetString(v["name"], file, prefix + ".name") : "view_" + ToText(i);
+      if (!names.insert(view.name).second)
+        ThrowInvalid(file, prefix + ".name", view.name, "duplicate view name");
+      Camera& cam = view.camera;
+      if (v["intrinsics"]) {
+        const std::string calib =
+            Resolve(base, GetString(v["intrinsics"], file, prefix + ".intrinsics"));
+        Intrinsics in = ReadIntrinsicsYaml(calib);
+        cam.width = in.width;
+        cam.height = in.height;
+        cam.K = in.K;
+        cam.distortion = in.distortion;
+      } else {
+        cam.width = GetInt(v["width"], file, prefix + ".width");
+        cam.height = GetInt(v["height"], file, prefix + ".height");
+        cam.K = MatrixFromRowMajor(GetNumbers(v["K"], file, prefix + ".K", 9));
+        if (v["distortion"]) {
+          cam.distortion =
+              DistortionFrom(GetNumbers(v["distortion"], file, prefix + ".distortion",
+                                        v["distortion"].IsSequence() ? v["distortion"].size() : 0),
+                             file, prefix + ".distortion");
+        }
       }
+      const YAML::Node pose = v["T_world_cam"];
+      if (!pose || !pose.IsMap()) ThrowParse(file, prefix + ".T_world_cam", "missing or not a map");
+      auto t = GetNumbers(pose["translation"], file, prefix + ".T_world_cam.translation", 3);
+      auto q = GetNumbers(pose["rotation_xyzw"], file, prefix + ".T_world_cam.rotation_xyzw", 4);
+      cam.T_world_cam.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+      cam.T_world_cam.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+      ValidateCamera(cam, file, prefix);
+      // Bit-exact round trip: keep a quaternion that is already unit length to 1e-12 as written.
+      if (std::abs(cam.T_world_cam.rotation.norm() - 1.0) > 1e-12)
+        cam.T_world_cam.rotation.normalize();
+      if (v["image"])
+        view.image_file = Resolve(base, GetString(v["image"], file, prefix + ".image"));
+      if (v["mask"]) view.mask_file = Resolve(base, GetString(v["mask"], file, prefix + ".mask"));
+      if (view.image_file.empty() && view.mask_file.empty()) {
+        ThrowParse(file, prefix, "neither image nor mask given");
+      }
+      where.emplace_back(file, prefix);
+      set.views.push_back(std::move(view));
     }
-    const YAML::Node pose = v["T_world_cam"];
-    if (!pose || !pose.IsMap()) ThrowParse(file, prefix + ".T_world_cam", "missing or not a map");
-    auto t = GetNumbers(pose["translation"], file, prefix + ".T_world_cam.translation", 3);
-    auto q = GetNumbers(pose["rotation_xyzw"], file, prefix + ".T_world_cam.rotation_xyzw", 4);
-    cam.T_world_cam.translation = Eigen::Vector3d(t[0], t[1], t[2]);
-    cam.T_world_cam.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
-    ValidateCamera(cam, file, prefix);
-    // Bit-exact round trip: keep a quaternion that is already unit length to 1e-12 as written.
-    if (std::abs(cam.T_world_cam.rotation.norm() - 1.0) > 1e-12)
-      cam.T_world_cam.rotation.normalize();
-    if (v["image"]) view.image_file = Resolve(base, GetString(v["image"], file, prefix + ".image"));
-    if (v["mask"]) view.mask_file = Resolve(base, GetString(v["mask"], file, prefix + ".mask"));
-    if (view.image_file.empty() && view.mask_file.empty()) {
-      ThrowParse(file, prefix, "neither image nor mask given");
-    }
-    LoadViewPixels(view, file, prefix, options);
-    set.views.push_back(std::move(view));
+  } catch (...) {
+    pending = std::current_exception();
   }
+  LoadAllPixels(set, where, options, pending);
   return set;
 }
 }  // namespace
@@ -547,51 +568,60 @@ ViewSet ReadColmapText(const std::string& dir, const ReadViewsOptions& options) 
   set.source = dir;
   const auto lines = ColmapLines(images_txt, true);
   std::set<std::string> names;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const auto& [no, t] = lines[i];
-    if (t.empty()) continue;  // a blank line where a view's 2-D points would be
-    const std::string at = "line " + ToText(no);
-    if (t.size() < 10)
-      ThrowParse(ifile, at, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
-    double v[7];
-    const char* fields[7] = {"QW", "QX", "QY", "QZ", "TX", "TY", "TZ"};
-    for (int k = 0; k < 7; ++k)
-      v[k] = ColmapNumber(t[static_cast<size_t>(k + 1)], ifile, at + " " + fields[k]);
-    const long cam_id = ColmapInteger(t[8], ifile, at + " CAMERA_ID");
-    const auto it = cameras.find(cam_id);
-    if (it == cameras.end()) ThrowInvalid(ifile, at + " CAMERA_ID", t[8], "not in cameras.txt");
-    // NAME may hold spaces: the rest of the tokens.
-    std::string name = t[9];
-    for (size_t k = 10; k < t.size(); ++k) name += " " + t[k];
-    Eigen::Quaterniond q_cam_world(v[0], v[1], v[2], v[3]);
-    if (std::abs(q_cam_world.norm() - 1.0) > 1e-6)
-      ThrowInvalid(ifile, at + " QW QX QY QZ", ToText(q_cam_world.norm()), "not a unit quaternion");
-    q_cam_world.normalize();
-    Pose T_cam_world;
-    T_cam_world.rotation = q_cam_world;
-    T_cam_world.translation = Eigen::Vector3d(v[4], v[5], v[6]);
-    View view;
-    view.name = fs::path(name).stem().string();
-    if (!names.insert(view.name).second)
-      ThrowInvalid(ifile, at + " NAME", name, "two images of the same name");
-    view.camera = it->second;
-    view.camera.T_world_cam = T_cam_world.Inverse();
-    ValidateCamera(view.camera, ifile, at);
-    // The image: beside the model, in its images/, or in a project's images/ (sparse/0).
-    for (const fs::path& d :
-         {base, base / "images", base / ".." / "images", base / ".." / ".." / "images"}) {
-      if (fs::is_regular_file(d / name, ec)) {
-        view.image_file = (d / name).lexically_normal().string();
-        break;
+  std::vector<std::pair<std::string, std::string>> where;  // per view: file and field, for errors
+  std::exception_ptr pending;
+  try {
+    for (size_t i = 0; i < lines.size(); ++i) {
+      const auto& [no, t] = lines[i];
+      if (t.empty()) continue;  // a blank line where a view's 2-D points would be
+      const std::string at = "line " + ToText(no);
+      if (t.size() < 10)
+        ThrowParse(ifile, at, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
+      double v[7];
+      const char* fields[7] = {"QW", "QX", "QY", "QZ", "TX", "TY", "TZ"};
+      for (int k = 0; k < 7; ++k)
+        v[k] = ColmapNumber(t[static_cast<size_t>(k + 1)], ifile, at + " " + fields[k]);
+      const long cam_id = ColmapInteger(t[8], ifile, at + " CAMERA_ID");
+      const auto it = cameras.find(cam_id);
+      if (it == cameras.end()) ThrowInvalid(ifile, at + " CAMERA_ID", t[8], "not in cameras.txt");
+      // NAME may hold spaces: the rest of the tokens.
+      std::string name = t[9];
+      for (size_t k = 10; k < t.size(); ++k) name += " " + t[k];
+      Eigen::Quaterniond q_cam_world(v[0], v[1], v[2], v[3]);
+      if (std::abs(q_cam_world.norm() - 1.0) > 1e-6)
+        ThrowInvalid(ifile, at + " QW QX QY QZ", ToText(q_cam_world.norm()),
+                     "not a unit quaternion");
+      q_cam_world.normalize();
+      Pose T_cam_world;
+      T_cam_world.rotation = q_cam_world;
+      T_cam_world.translation = Eigen::Vector3d(v[4], v[5], v[6]);
+      View view;
+      view.name = fs::path(name).stem().string();
+      if (!names.insert(view.name).second)
+        ThrowInvalid(ifile, at + " NAME", name, "two images of the same name");
+      view.camera = it->second;
+      view.camera.T_world_cam = T_cam_world.Inverse();
+      ValidateCamera(view.camera, ifile, at);
+      // The image: beside the model, in its images/, or in a project's images/ (sparse/0).
+      for (const fs::path& d :
+           {base, base / "images", base / ".." / "images", base / ".." / ".." / "images"}) {
+        if (fs::is_regular_file(d / name, ec)) {
+          view.image_file = (d / name).lexically_normal().string();
+          break;
+        }
       }
+      if (view.image_file.empty())
+        ThrowIo(
+            (base / name).string(),
+            "no such image (looked beside the model, in images/, ../images/ and ../../images/)");
+      where.emplace_back(ifile, at);
+      set.views.push_back(std::move(view));
+      ++i;  // the 2-D points line
     }
-    if (view.image_file.empty())
-      ThrowIo((base / name).string(),
-              "no such image (looked beside the model, in images/, ../images/ and ../../images/)");
-    LoadViewPixels(view, ifile, at, options);
-    set.views.push_back(std::move(view));
-    ++i;  // the 2-D points line
+  } catch (...) {
+    pending = std::current_exception();
   }
+  LoadAllPixels(set, where, options, pending);
   if (set.views.empty()) ThrowParse(ifile, "", "no image");
   return set;
 }

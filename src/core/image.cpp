@@ -10,13 +10,11 @@
 #include <cctype>
 #include <csetjmp>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "visgrasp/core/error.hpp"
 
@@ -327,26 +325,103 @@ Image ReadImage(const std::string& path) {
                  "and masks (convert it, e.g. `convert FILE out.png`)");
 }
 
+namespace {
+
+void PngWrite(png_structp png, png_bytep data, png_size_t n) {
+  auto* out = static_cast<std::vector<unsigned char>*>(png_get_io_ptr(png));
+  out->insert(out->end(), data, data + n);
+}
+
+void PngFlush(png_structp) {}
+
+// The image as a PNG (zlib's fastest level, as OpenCV wrote them), into `out`; false with
+// `message` when libpng fails. Holds no object with a destructor across setjmp.
+bool EncodePng(const Image& image, std::vector<unsigned char>* out, PngSource* err) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, PngError, PngWarning);
+  if (png == nullptr)
+    return std::snprintf(err->message, sizeof err->message, "out of memory"), false;
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, info ? &info : nullptr);
+    return false;
+  }
+  png_set_write_fn(png, out, PngWrite, PngFlush);
+  png_set_compression_level(png, 1);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(image.width),
+               static_cast<png_uint_32>(image.height), 8,
+               image.channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  const size_t row = static_cast<size_t>(image.width) * image.channels;
+  for (int v = 0; v < image.height; ++v)
+    png_write_row(png, const_cast<png_bytep>(image.pixels.data() + static_cast<size_t>(v) * row));
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return true;
+}
+
+// The image as a JPEG (quality 95, as OpenCV wrote them), into `out`.
+bool EncodeJpeg(const Image& image, std::vector<unsigned char>* out, JpegErrors* e) {
+  jpeg_compress_struct cinfo;
+  cinfo.err = jpeg_std_error(&e->manager);
+  e->manager.error_exit = JpegFail;
+  e->manager.emit_message = JpegMessage;
+  e->manager.output_message = JpegOutput;
+  unsigned char* buffer = nullptr;
+  unsigned long size = 0;
+  if (setjmp(e->jump)) {
+    jpeg_destroy_compress(&cinfo);
+    std::free(buffer);
+    return false;
+  }
+  jpeg_create_compress(&cinfo);
+  jpeg_mem_dest(&cinfo, &buffer, &size);
+  cinfo.image_width = static_cast<JDIMENSION>(image.width);
+  cinfo.image_height = static_cast<JDIMENSION>(image.height);
+  cinfo.input_components = image.channels;
+  cinfo.in_color_space = image.channels == 1 ? JCS_GRAYSCALE : JCS_RGB;
+  jpeg_set_defaults(&cinfo);
+  jpeg_set_quality(&cinfo, 95, TRUE);
+  jpeg_start_compress(&cinfo, TRUE);
+  const size_t row = static_cast<size_t>(image.width) * image.channels;
+  while (cinfo.next_scanline < cinfo.image_height) {
+    JSAMPROW r = const_cast<JSAMPROW>(image.pixels.data() + cinfo.next_scanline * row);
+    jpeg_write_scanlines(&cinfo, &r, 1);
+  }
+  jpeg_finish_compress(&cinfo);
+  jpeg_destroy_compress(&cinfo);
+  out->assign(buffer, buffer + size);
+  std::free(buffer);
+  return true;
+}
+
+}  // namespace
+
 void WriteImage(const std::string& path, const Image& image) {
   if (image.empty() || (image.channels != 1 && image.channels != 3)) {
     ThrowInvalid(path, "image", ToText(image.channels) + " channels",
                  "cannot write an empty image or one without 1 or 3 channels");
   }
-  cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
-              const_cast<std::uint8_t*>(image.pixels.data()));
-  cv::Mat out;  // never convert in place: `mat` wraps the caller's pixels
-  if (image.channels == 3) {
-    cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::vector<unsigned char> bytes;
+  if (ext == ".png") {
+    PngSource err{nullptr, 0, 0, ""};
+    if (!EncodePng(image, &bytes, &err))
+      ThrowIo(path, std::string("cannot encode the PNG (libpng: ") + err.message + ")");
+  } else if (ext == ".jpg" || ext == ".jpeg") {
+    JpegErrors e{};
+    if (!EncodeJpeg(image, &bytes, &e))
+      ThrowIo(path, std::string("cannot encode the JPEG (libjpeg: ") + e.message + ")");
   } else {
-    out = mat;
+    ThrowInvalid(path, "image format", ext.empty() ? "no extension" : ext,
+                 "visgrasp writes PNG (.png) and JPEG (.jpg, .jpeg) images");
   }
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, out);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) ThrowIo(path, "cannot write image");
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (f)
+    f.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+  if (!f) ThrowIo(path, "cannot write image");
 }
 
 }  // namespace visgrasp::core

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "internal/parallel.hpp"
 #include "visgrasp/camera/view_set.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/mesh/mesh.hpp"
@@ -493,10 +494,11 @@ void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
   }
   if (!r.overlays.empty()) {
     CreateFolder(dir / "silhouettes");
-    for (size_t i = 0; i < r.overlays.size(); ++i) {
+    // PNG encoding is most of the writing: two threads (the first failure in order is thrown).
+    internal::ParallelFor(r.overlays.size(), 2, [&](size_t i) {
       const std::string name = i < r.view_names.size() ? r.view_names[i] : std::to_string(i);
       core::WriteImage((dir / "silhouettes" / (name + ".png")).string(), r.overlays[i]);
-    }
+    });
   }
   if (r.object) mesh::WritePly((dir / "object.ply").string(), *r.object);
   if (r.reconstruction) {
@@ -518,7 +520,13 @@ void WriteRunDirectory(const std::string& dir_name, const RunResult& r) {
   }
   if (files.count("grasp_moveit"))
     traj::WriteMoveItGraspYaml((dir / "grasp_moveit.yaml").string(), *r.moveit_grasp);
-  for (const auto& [name, image] : r.figures) core::WriteImage((dir / name).string(), image);
+  {
+    std::vector<const std::pair<const std::string, core::Image>*> figures;
+    for (const auto& f : r.figures) figures.push_back(&f);
+    internal::ParallelFor(figures.size(), 2, [&](size_t i) {
+      core::WriteImage((dir / figures[i]->first).string(), figures[i]->second);
+    });
+  }
   // Last: result.json names only files that exist.
   const std::string path = (dir / "result.json").string();
   const json result = CheckedResultJson(r, files);

@@ -113,6 +113,39 @@ TEST(ViewSet, BadInputNamesTheFileAndTheProblem) {
   Write(yaml, s);
   EXPECT_EQ(ErrorOf(dir), dir + "/images/gone.png: no such image file");
 
+  // Two views wrong: the first in order is named, however many threads decode the images (view
+  // 1's missing image before view 2's bad focal length; view 0's bad focal length before view
+  // 2's missing image).
+  for (const int threads : {1, 2, 3}) {
+    ReadViewsOptions o;
+    o.threads = threads;
+    std::string two = good;
+    two.replace(two.find("images/cam1.png"), 15, "images/gone.png");
+    const size_t k2 = two.find("K: [", two.find("images/cam2.png"));
+    two.replace(k2 + 4, two.find(',', k2) - k2 - 4, "-50");
+    Write(yaml, two);
+    std::string message;
+    try {
+      ReadViewSet(dir, o);
+    } catch (const core::Error& e) {
+      message = e.what();
+    }
+    EXPECT_EQ(message, dir + "/images/gone.png: no such image file") << threads << " threads";
+    two = good;
+    const size_t k1 = two.find("K: [", two.find("images/cam0.png"));
+    two.replace(k1 + 4, two.find(',', k1) - k1 - 4, "-50");
+    two.replace(two.find("images/cam2.png"), 15, "images/gone.png");
+    Write(yaml, two);
+    message.clear();
+    try {
+      ReadViewSet(dir, o);
+    } catch (const core::Error& e) {
+      message = e.what();
+    }
+    EXPECT_NE(message.find(": focal length must be > 0 pixels"), std::string::npos)
+        << threads << " threads: " << message;
+  }
+
   s = good;
   s.replace(s.find("format: visgrasp.views"), 22, "format: something.else");
   Write(yaml, s);

@@ -78,6 +78,40 @@ TEST(Image, WriteReadRoundTripIsExactForPng) {
   EXPECT_EQ(back.pixels, rgb.pixels);
 }
 
+// The writer's own encoders: PNG exact in grey and colour, JPEG within its loss (a smooth
+// ramp at quality 95), and OpenCV reads both back the same; another extension or an unwritable
+// folder is a one-line error naming the file.
+TEST(Image, WriterEncodesPngAndJpegAndRefusesOtherFormats) {
+  const std::string dir = testing::TempDir("image_write");
+  Image grey(64, 48, 1), rgb(64, 48, 3);
+  for (int v = 0; v < 48; ++v)
+    for (int u = 0; u < 64; ++u) {
+      grey.at(u, v, 0) = static_cast<std::uint8_t>(2 * u + v);
+      for (int c = 0; c < 3; ++c) rgb.at(u, v, c) = static_cast<std::uint8_t>(2 * u + v + 20 * c);
+    }
+  for (const Image* img : {&grey, &rgb}) {
+    const std::string png = dir + "/x" + std::to_string(img->channels) + ".PNG";
+    WriteImage(png, *img);
+    EXPECT_EQ(ReadImage(png).pixels, img->pixels);
+    const cv::Mat cv_png = cv::imread(png, cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(cv_png.channels(), img->channels);
+    const std::string jpg = dir + "/x" + std::to_string(img->channels) + ".jpg";
+    WriteImage(jpg, *img);
+    const Image back = ReadImage(jpg);
+    ASSERT_EQ(back.channels, img->channels);
+    ASSERT_EQ(back.pixels.size(), img->pixels.size());
+    int worst = 0;
+    for (size_t i = 0; i < back.pixels.size(); ++i)
+      worst = std::max(worst, std::abs(int{back.pixels[i]} - int{img->pixels[i]}));
+    EXPECT_LE(worst, 6) << jpg;
+    EXPECT_EQ(cv::imread(jpg, cv::IMREAD_UNCHANGED).channels(), img->channels);
+  }
+  VISGRASP_EXPECT_ERROR(WriteImage(dir + "/x.bmp", rgb), ErrorKind::kInvalidInput,
+                        "x.bmp: image format = .bmp: visgrasp writes PNG (.png) and JPEG");
+  VISGRASP_EXPECT_ERROR(WriteImage(dir + "/no/such/folder/x.png", rgb), ErrorKind::kIo,
+                        "x.png: cannot write image");
+}
+
 TEST(Image, CorruptFileIsAParseError) {
   const std::string dir = testing::TempDir("image_bad");
   { std::ofstream(dir + "/bad.png") << "not a png"; }

@@ -36,6 +36,9 @@ struct ViewSet {
 struct ReadViewsOptions {
   bool load_images = true;
   bool load_masks = true;
+  /// Threads decoding the views' images and masks (views.yaml and COLMAP; the views and any
+  /// error are the same for every count: the first bad view in order is the one named).
+  int threads = 2;
 };
 
 inline constexpr const char* kViewsFormat = "visgrasp.views";

@@ -35,7 +35,8 @@ inline constexpr double kMaxImagePixels = 1e8;
 /// Other formats are refused by name. Throws core::Error (kIo when missing, kParse when damaged,
 /// undecodable or another format, kInvalidInput beyond kMaxImagePixels).
 Image ReadImage(const std::string& path);
-/// Writes an image; the format follows the extension (.png recommended). Throws on failure.
+/// Writes an image as PNG (.png) or JPEG (.jpg, .jpeg, quality 95), by the extension (libpng,
+/// libjpeg). Throws core::Error: kInvalidInput for another extension, kIo when it cannot write.
 void WriteImage(const std::string& path, const Image& image);
 
 }  // namespace visgrasp::core
