@@ -425,7 +425,8 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
                      const std::vector<Eigen::Vector3d>& points, const mesh::TriangleMesh& surface,
                      const AccuracyOptions& o, ReconstructionAccuracy& a) {
   // The dense visual hull by voxel carving over the surface's box (plus a margin).
-  const vision::SilhouetteLookup hull(views, sil);
+  vision::SilhouetteLookup hull(views, sil);
+  hull.BuildBoxTables();
   mesh::Box box = mesh::BoundingBox(surface);
   // voxel_m, coarsened for large objects so that the grid stays below ~300 voxels a side (a
   // 60 cm box at 1 mm would take 2e8 hull tests; the pixel-equivalent distances stay meaningful
@@ -439,19 +440,43 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   auto centre_of = [&](int x, int y, int z) {
     return Eigen::Vector3d(box.min + h * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5));
   };
-  // z slabs in the worker threads; each slab's counts and samples gathered in slab order.
+  // Blocks of kBlock^3 voxels, rows of blocks in the worker threads. A view that sees a whole
+  // block's centres on one side of its outline (SilhouetteLookup::TestBox) answers for all of
+  // them; the others are asked voxel by voxel: the same voxels as InsideHull on each.
+  constexpr int kBlock = 8;
+  const Eigen::Vector3i blocks = (n.array() + kBlock - 1) / kBlock;
   std::vector<long> slab_voxels(static_cast<size_t>(n.z()), 0);
-  internal::ParallelFor(static_cast<size_t>(n.z()), o.threads, [&](size_t zs) {
-    const int z = static_cast<int>(zs);
-    for (int y = 0; y < n.y(); ++y)
-      for (int x = 0; x < n.x(); ++x) {
-        const Eigen::Vector3d p = centre_of(x, y, z);
-        if (hull.InsideHull(p)) {
-          in[idx(x, y, z)] = 1;
-          ++slab_voxels[zs];
-        }
+  std::vector<std::vector<long>> row_voxels(static_cast<size_t>(blocks.z()) * blocks.y());
+  internal::ParallelFor(row_voxels.size(), o.threads, [&](size_t row) {
+    const int bz = static_cast<int>(row) / blocks.y(), by = static_cast<int>(row) % blocks.y();
+    std::vector<long>& count = row_voxels[row];
+    count.assign(kBlock, 0);
+    std::vector<vision::Membership> given(hull.size());
+    for (int bx = 0; bx < blocks.x(); ++bx) {
+      const Eigen::Vector3i b0(bx * kBlock, by * kBlock, bz * kBlock);
+      const Eigen::Vector3i b1 = (b0.array() + kBlock).min(n.array()).matrix();  // exclusive
+      const Eigen::Vector3d lo = centre_of(b0.x(), b0.y(), b0.z()),
+                            hi = centre_of(b1.x() - 1, b1.y() - 1, b1.z() - 1);
+      bool out = false;
+      for (size_t i = 0; i < hull.size() && !out; ++i) {
+        given[i] = hull.TestBox(i, lo, hi);
+        out = given[i] == vision::Membership::kOutside;
       }
+      if (out) continue;
+      for (int z = b0.z(); z < b1.z(); ++z)
+        for (int y = b0.y(); y < b1.y(); ++y)
+          for (int x = b0.x(); x < b1.x(); ++x)
+            if (hull.InsideHullGiven(centre_of(x, y, z), given.data())) {
+              in[idx(x, y, z)] = 1;
+              ++count[static_cast<size_t>(z - b0.z())];
+            }
+    }
   });
+  for (size_t row = 0; row < row_voxels.size(); ++row) {
+    const int bz = static_cast<int>(row) / blocks.y();
+    for (int k = 0; k < kBlock && bz * kBlock + k < n.z(); ++k)
+      slab_voxels[static_cast<size_t>(bz * kBlock + k)] += row_voxels[row][static_cast<size_t>(k)];
+  }
   for (const long v : slab_voxels) a.hull_voxels += v;
   // Hull boundary samples: on every voxel edge from an inside to an outside centre, the
   // crossing found by bisection with the hull test itself (to h / 2^12).
@@ -461,6 +486,7 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   internal::ParallelFor(static_cast<size_t>(n.z()), o.threads, [&](size_t zs) {
     const int z = static_cast<int>(zs);
     std::vector<Eigen::Vector3d>& out = slab_boundary[zs];
+    std::vector<vision::Membership> given(hull.size());
     for (int y = 0; y < n.y(); ++y)
       for (int x = 0; x < n.x(); ++x) {
         const bool here = in[idx(x, y, z)];
@@ -470,9 +496,12 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
           if (static_cast<bool>(in[idx(X, Y, Z)]) == here) continue;
           Eigen::Vector3d a_in = centre_of(x, y, z), b_out = centre_of(X, Y, Z);
           if (!here) std::swap(a_in, b_out);
+          // The views that see the whole edge on one side answer for every midpoint.
+          for (size_t i = 0; i < hull.size(); ++i)
+            given[i] = hull.TestBox(i, a_in.cwiseMin(b_out), a_in.cwiseMax(b_out));
           for (int it = 0; it < 12; ++it) {
             const Eigen::Vector3d mid = 0.5 * (a_in + b_out);
-            (hull.InsideHull(mid) ? a_in : b_out) = mid;
+            (hull.InsideHullGiven(mid, given.data()) ? a_in : b_out) = mid;
           }
           out.push_back(0.5 * (a_in + b_out));
         }

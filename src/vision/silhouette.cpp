@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -374,6 +375,67 @@ bool SilhouetteLookup::InsideHullFirst(const Eigen::Vector3d& p, int* first) con
       *first = i;
       return false;
     }
+    if (m == Membership::kInside) ++known_inside;
+  }
+  return known_inside > 0;
+}
+
+void SilhouetteLookup::BuildBoxTables() {
+  for (ViewData& d : views_) {
+    const int w = d.width, h = d.height;
+    d.table.assign(static_cast<size_t>(w + 1) * (h + 1), 0);
+    for (int v = 0; v < h; ++v) {
+      int row = 0;
+      for (int u = 0; u < w; ++u) {
+        row += d.mask[static_cast<size_t>(v) * w + u] != 0;
+        d.table[static_cast<size_t>(v + 1) * (w + 1) + u + 1] =
+            d.table[static_cast<size_t>(v) * (w + 1) + u + 1] + row;
+      }
+    }
+  }
+}
+
+Membership SilhouetteLookup::TestBox(size_t i, const Eigen::Vector3d& lo,
+                                     const Eigen::Vector3d& hi) const {
+  const ViewData& d = views_[i];
+  if (d.distorted || d.table.empty()) return Membership::kUnknown;
+  // Over a box in front of the camera each pixel coordinate, a ratio of affine functions, takes
+  // its extremes at corners.
+  double u0 = std::numeric_limits<double>::infinity(), u1 = -u0, v0 = u0, v1 = -u0;
+  // The distinct corners only (an edge of a voxel grid has two).
+  const int flat =
+      (lo.x() == hi.x() ? 1 : 0) | (lo.y() == hi.y() ? 2 : 0) | (lo.z() == hi.z() ? 4 : 0);
+  for (int k = 0; k < 8; ++k) {
+    if (k & flat) continue;
+    const Eigen::Vector3d p((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(),
+                            (k & 4) ? hi.z() : lo.z());
+    const Eigen::Vector3d q = d.P.leftCols<3>() * p + d.P.col(3);
+    if (!(q.z() > 1e-6)) return Membership::kUnknown;  // Test needs > 1e-9 at every point
+    const double u = q.x() / q.z(), v = q.y() / q.z();
+    u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+  }
+  // The nearest pixels (as Test rounds), one more each side for rounding.
+  const double a = std::floor(u0 + 0.5) - 1, b = std::floor(u1 + 0.5) + 1,
+               c = std::floor(v0 + 0.5) - 1, e = std::floor(v1 + 0.5) + 1;
+  if (!(a >= 0 && c >= 0 && b < d.width && e < d.height)) return Membership::kUnknown;
+  const int x0 = static_cast<int>(a), x1 = static_cast<int>(b) + 1, y0 = static_cast<int>(c),
+            y1 = static_cast<int>(e) + 1;  // [x0, x1) x [y0, y1)
+  const size_t W = static_cast<size_t>(d.width) + 1;
+  const long count = static_cast<long>(d.table[y1 * W + x1]) - d.table[y0 * W + x1] -
+                     d.table[y1 * W + x0] + d.table[y0 * W + x0];
+  const long area = static_cast<long>(x1 - x0) * (y1 - y0);
+  if (count == area) return Membership::kInside;
+  if (count == 0) return Membership::kOutside;
+  return Membership::kUnknown;
+}
+
+bool SilhouetteLookup::InsideHullGiven(const Eigen::Vector3d& p, const Membership* given) const {
+  if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) return false;
+  int known_inside = 0;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const Membership m = given[i] == Membership::kUnknown ? Test(i, p) : given[i];
+    if (m == Membership::kOutside || (m == Membership::kUnknown && !unknown_is_inside_))
+      return false;
     if (m == Membership::kInside) ++known_inside;
   }
   return known_inside > 0;

@@ -184,6 +184,39 @@ TEST(SilhouetteLookup, InsideHullFirstAnswersAsInsideHull) {
   EXPECT_GT(outside, 500);
 }
 
+// A view's verdict on a whole box holds for every point in it (boxes of 0.5-20 mm, segments
+// too, all over the sphere's outline), and InsideHullGiven with those verdicts answers as
+// InsideHull; boxes across the outline are left to the points.
+TEST(SilhouetteLookup, TestBoxHoldsForEveryPointInTheBox) {
+  const camera::ViewSet views = SphereViews(8);
+  const auto sil = ExtractSilhouettes(views);
+  SilhouetteLookup lookup(views, sil);
+  lookup.BuildBoxTables();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> c(-0.08, 0.08), size(0.0005, 0.02), t(0, 1);
+  int decided = 0, undecided = 0;
+  std::vector<Membership> given(lookup.size());
+  for (int k = 0; k < 4000; ++k) {
+    const Eigen::Vector3d lo(c(rng), c(rng), 0.05 + c(rng));
+    Eigen::Vector3d hi = lo + Eigen::Vector3d(size(rng), size(rng), size(rng));
+    if (k % 3 == 0) hi.y() = lo.y(), hi.z() = lo.z();  // a segment along x
+    for (size_t i = 0; i < lookup.size(); ++i) {
+      given[i] = lookup.TestBox(i, lo, hi);
+      (given[i] == Membership::kUnknown ? undecided : decided) += 1;
+    }
+    for (int j = 0; j < 20; ++j) {
+      const Eigen::Vector3d p =
+          lo + (hi - lo).cwiseProduct(Eigen::Vector3d(t(rng), t(rng), t(rng)));
+      for (size_t i = 0; i < lookup.size(); ++i)
+        if (given[i] != Membership::kUnknown)
+          ASSERT_EQ(lookup.Test(i, p), given[i]) << p.transpose();
+      ASSERT_EQ(lookup.InsideHullGiven(p, given.data()), lookup.InsideHull(p)) << p.transpose();
+    }
+  }
+  EXPECT_GT(decided, 10000);
+  EXPECT_GT(undecided, 1000);
+}
+
 TEST(Silhouette, MiddleburyDinoWithItsRecipe) {
   VISGRASP_REQUIRE_SHARED("views/dinoSparseRing/dinoSR_par.txt");
   const camera::ViewSet views = camera::ReadViewSet(testing::SharedData("views/dinoSparseRing"));

@@ -147,6 +147,15 @@ class SilhouetteLookup {
   /// point outside is left in `*first` (the elastic surface keeps one per point: a point off the
   /// hull is mostly off the same view's silhouette from one step to the next).
   bool InsideHullFirst(const Eigen::Vector3d& p_world, int* first) const;
+  /// The masks' summed-area tables, for TestBox (4 bytes a pixel and view).
+  void BuildBoxTables();
+  /// What view i says of every point of the box [lo, hi] (BuildBoxTables first): kInside when
+  /// Test says so of each, kOutside likewise, kUnknown when they may differ or the box is not
+  /// wholly in front of an undistorted camera and inside its frame (a pixel of margin).
+  Membership TestBox(size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
+  /// InsideHull(p_world), the same answer, taking view i's membership as given[i] where that is
+  /// kInside or kOutside (TestBox of a box holding p_world) and testing the other views.
+  bool InsideHullGiven(const Eigen::Vector3d& p_world, const Membership* given) const;
   /// Above the support plane (when used) and outside no view but `skip`.
   bool InsideAllBut(size_t skip, const Eigen::Vector3d& p_world) const;
   bool unknown_is_inside() const { return unknown_is_inside_; }
@@ -160,6 +169,7 @@ class SilhouetteLookup {
     bool distorted;
     int width, height;
     std::vector<std::uint8_t> mask;  // 0 outside, else inside (the silhouette's own values)
+    std::vector<int> table;          // BuildBoxTables: (width + 1) x (height + 1) prefix sums
   };
   std::vector<ViewData> views_;
   std::vector<camera::Camera> cameras_;
