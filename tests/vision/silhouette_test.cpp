@@ -207,9 +207,11 @@ TEST(SilhouetteLookup, TestBoxHoldsForEveryPointInTheBox) {
     for (int j = 0; j < 20; ++j) {
       const Eigen::Vector3d p =
           lo + (hi - lo).cwiseProduct(Eigen::Vector3d(t(rng), t(rng), t(rng)));
-      for (size_t i = 0; i < lookup.size(); ++i)
-        if (given[i] != Membership::kUnknown)
+      for (size_t i = 0; i < lookup.size(); ++i) {
+        if (given[i] != Membership::kUnknown) {
           ASSERT_EQ(lookup.Test(i, p), given[i]) << p.transpose();
+        }
+      }
       ASSERT_EQ(lookup.InsideHullGiven(p, given.data()), lookup.InsideHull(p)) << p.transpose();
     }
   }
