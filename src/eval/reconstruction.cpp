@@ -445,12 +445,10 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
   // them; the others are asked voxel by voxel: the same voxels as InsideHull on each.
   constexpr int kBlock = 8;
   const Eigen::Vector3i blocks = (n.array() + kBlock - 1) / kBlock;
-  std::vector<long> slab_voxels(static_cast<size_t>(n.z()), 0);
-  std::vector<std::vector<long>> row_voxels(static_cast<size_t>(blocks.z()) * blocks.y());
+  std::vector<long> row_voxels(static_cast<size_t>(blocks.z()) * blocks.y(), 0);
   internal::ParallelFor(row_voxels.size(), o.threads, [&](size_t row) {
     const int bz = static_cast<int>(row) / blocks.y(), by = static_cast<int>(row) % blocks.y();
-    std::vector<long>& count = row_voxels[row];
-    count.assign(kBlock, 0);
+    long& count = row_voxels[row];
     std::vector<vision::Membership> given(hull.size());
     for (int bx = 0; bx < blocks.x(); ++bx) {
       const Eigen::Vector3i b0(bx * kBlock, by * kBlock, bz * kBlock);
@@ -468,16 +466,11 @@ void CarveAndMeasure(const camera::ViewSet& views, const std::vector<vision::Sil
           for (int x = b0.x(); x < b1.x(); ++x)
             if (hull.InsideHullGiven(centre_of(x, y, z), given.data())) {
               in[idx(x, y, z)] = 1;
-              ++count[static_cast<size_t>(z - b0.z())];
+              ++count;
             }
     }
   });
-  for (size_t row = 0; row < row_voxels.size(); ++row) {
-    const int bz = static_cast<int>(row) / blocks.y();
-    for (int k = 0; k < kBlock && bz * kBlock + k < n.z(); ++k)
-      slab_voxels[static_cast<size_t>(bz * kBlock + k)] += row_voxels[row][static_cast<size_t>(k)];
-  }
-  for (const long v : slab_voxels) a.hull_voxels += v;
+  for (const long v : row_voxels) a.hull_voxels += v;
   // Hull boundary samples: on every voxel edge from an inside to an outside centre, the
   // crossing found by bisection with the hull test itself (to h / 2^12).
   std::vector<std::vector<Eigen::Vector3d>> slab_boundary(static_cast<size_t>(n.z()));

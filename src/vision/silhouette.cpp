@@ -363,21 +363,28 @@ bool SilhouetteLookup::InsideHull(const Eigen::Vector3d& p, int* unknown_views) 
   return inside && known_inside > 0;
 }
 
-bool SilhouetteLookup::InsideHullFirst(const Eigen::Vector3d& p, int* first) const {
+template <class MembershipOf>
+bool SilhouetteLookup::Verdict(const Eigen::Vector3d& p, int first, const MembershipOf& membership,
+                               int* rejected) const {
   if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) return false;
   const int n = static_cast<int>(views_.size());
-  const int k0 = std::clamp(*first, 0, std::max(n - 1, 0));
+  const int k0 = std::clamp(first, 0, std::max(n - 1, 0));
   int known_inside = 0;
   for (int j = 0; j < n; ++j) {
     const int i = j == 0 ? k0 : (j <= k0 ? j - 1 : j);  // k0, then the others in order
-    const Membership m = Test(static_cast<size_t>(i), p);
+    const Membership m = membership(static_cast<size_t>(i));
     if (m == Membership::kOutside || (m == Membership::kUnknown && !unknown_is_inside_)) {
-      *first = i;
+      if (rejected != nullptr) *rejected = i;
       return false;
     }
     if (m == Membership::kInside) ++known_inside;
   }
   return known_inside > 0;
+}
+
+bool SilhouetteLookup::InsideHullFirst(const Eigen::Vector3d& p, int* first) const {
+  return Verdict(
+      p, *first, [&](size_t i) { return Test(i, p); }, first);
 }
 
 void SilhouetteLookup::BuildBoxTables() {
@@ -430,15 +437,9 @@ Membership SilhouetteLookup::TestBox(size_t i, const Eigen::Vector3d& lo,
 }
 
 bool SilhouetteLookup::InsideHullGiven(const Eigen::Vector3d& p, const Membership* given) const {
-  if (has_plane_ && plane_.head<3>().dot(p) + plane_[3] < 0) return false;
-  int known_inside = 0;
-  for (size_t i = 0; i < views_.size(); ++i) {
-    const Membership m = given[i] == Membership::kUnknown ? Test(i, p) : given[i];
-    if (m == Membership::kOutside || (m == Membership::kUnknown && !unknown_is_inside_))
-      return false;
-    if (m == Membership::kInside) ++known_inside;
-  }
-  return known_inside > 0;
+  return Verdict(
+      p, 0, [&](size_t i) { return given[i] == Membership::kUnknown ? Test(i, p) : given[i]; },
+      nullptr);
 }
 
 CentroidResult TriangulateCentroid(const camera::ViewSet& views,

@@ -163,6 +163,11 @@ class SilhouetteLookup {
   Eigen::Vector3d CameraCentre(size_t i) const { return views_[i].camera->Centre(); }
 
  private:
+  /// The hull's answer for p: view `first` asked first, then the others in order, view i's
+  /// membership from membership(i); a view that finds p outside is left in *rejected.
+  template <class MembershipOf>
+  bool Verdict(const Eigen::Vector3d& p, int first, const MembershipOf& membership,
+               int* rejected) const;
   struct ViewData {
     Eigen::Matrix<double, 3, 4> P;  // pixels ~ P [p; 1] (no distortion)
     const camera::Camera* camera;   // for distorted cameras: points into cameras_
