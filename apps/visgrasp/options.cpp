@@ -334,8 +334,8 @@ std::vector<std::string> ExpandObjects(const std::vector<std::string>& objects) 
 void AddEvalOptions(CLI::App* cmd, EvalFlags& f) {
   cmd->add_option("--objects", f.objects,
                   "procedural objects, gen:N (generated object N), dev:N, dev-tuning:N, "
-                  "dev-held-out:N (the first N of the development set or of its tuning or held-out "
-                  "half), or mesh files")
+                  "dev-held-out:N (the first N of the development set or of its tuning half, "
+                  "gen:0-5, 12-17, ..., or its held-out half, gen:6-11, 18-23, ...), or mesh files")
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--hands", f.hands, "shipped hands or URDF files")

@@ -369,7 +369,10 @@ bool IsProceduralObjectName(const std::string& name) {
 std::vector<std::string> DevelopmentSet(int count, DevelopmentHalf half) {
   std::vector<std::string> names;
   for (int n = 0; static_cast<int>(names.size()) < count; ++n) {
-    const bool tuning = n % 2 == 0;
+    // Alternate runs of six (one of each kind, N mod 6), so that both halves hold every kind
+    // equally often; until 22 December the halves were N's parity, and the tuning half had
+    // superellipsoids, boxes and mugs only.
+    const bool tuning = (n / 6) % 2 == 0;
     if (half == DevelopmentHalf::kAll || tuning == (half == DevelopmentHalf::kTuning))
       names.push_back("gen:" + std::to_string(n));
   }

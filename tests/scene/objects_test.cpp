@@ -139,10 +139,20 @@ TEST(Objects, TheDevelopmentSetHasATuningAndAHeldOutHalf) {
   const auto held_out = DevelopmentSet(20, DevelopmentHalf::kHeldOut);
   ASSERT_EQ(all.size(), 40u);
   EXPECT_EQ(all.front(), "gen:0");
-  EXPECT_EQ(tuning[1], "gen:2");
-  EXPECT_EQ(held_out[1], "gen:3");
+  // Runs of six: 0-5 tuning, 6-11 held out, 12-17 tuning, ...
+  EXPECT_EQ(tuning[5], "gen:5");
+  EXPECT_EQ(tuning[6], "gen:12");
+  EXPECT_EQ(held_out[0], "gen:6");
+  EXPECT_EQ(held_out[6], "gen:18");
   for (const auto& t : tuning)
     EXPECT_EQ(std::find(held_out.begin(), held_out.end(), t), held_out.end()) << t;
+  // Each half holds every kind (N mod 6) equally often.
+  for (const auto* half : {&tuning, &held_out}) {
+    std::vector<int> kinds(6, 0);
+    for (size_t k = 0; k < 18; ++k)
+      ++kinds[static_cast<size_t>(std::stoi((*half)[k].substr(4)) % 6)];
+    for (const int c : kinds) EXPECT_EQ(c, 3);
+  }
 }
 
 TEST(Objects, UnknownNameAndMissingFileAreErrors) {

@@ -39,7 +39,9 @@ enum class DevelopmentHalf { kAll, kTuning, kHeldOut };
 /// shapes of six kinds in turn (N mod 6: superellipsoids, chains of overlapping ellipsoids,
 /// boxes of many aspect ratios and flat ones, open cups, mugs with handles (cups and mugs
 /// upright or lying on their side), cylinders from discs to tall cans, upright or lying), each
-/// a closed surface on the table. A name means the same object on every platform.
+/// a closed surface on the table. A name means the same object on every platform. The tuning
+/// half is N = 0-5, 12-17, 24-29, ... (floor(N / 6) even), the held-out half N = 6-11, 18-23,
+/// ...: each holds every kind equally often.
 std::vector<std::string> DevelopmentSet(int count, DevelopmentHalf half = DevelopmentHalf::kAll);
 
 /// One-line description of a procedural object (for --help and docs).
