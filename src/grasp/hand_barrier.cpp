@@ -62,6 +62,7 @@ HandBarrier::HandBarrier(const hand::HandModel& model, int n_f, const HandBarrie
                          const std::optional<Eigen::Vector4d>& support)
     : model_(&model), options_(o), data_(model) {
   o.Validate();
+  if (model.palm.valid) palm_corners_ = model.palm.Corners();
   placement_.fingers = hand::ChooseFingers(model, n_f);  // throws when the hand has too few
   polygon_fingers_ = placement_.fingers;
   polygon_ = hand::HandPolygon(model, polygon_fingers_);
@@ -192,13 +193,8 @@ double HandBarrier::LinkTableClearance(const std::vector<hand::PlacedCapsule>& c
 double HandBarrier::PalmTableClearance() const {
   if (!support_ || !model_->palm.valid) return kInf;
   double h = kInf;
-  const auto& b = model_->palm;
-  for (int k = 0; k < 8; ++k) {
-    const Vector3d corner = b.centre + Vector3d((k & 1 ? 1 : -1) * b.half_extents.x(),
-                                                (k & 2 ? 1 : -1) * b.half_extents.y(),
-                                                (k & 4 ? 1 : -1) * b.half_extents.z());
+  for (const Vector3d& corner : palm_corners_)
     h = std::min(h, support_->head<3>().dot(placement_.T_world_palm * corner) + (*support_)[3]);
-  }
   return h;
 }
 
@@ -571,8 +567,8 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
                " at its contact");
     }
     if (model_->palm.valid) {
-      for (const Vector3d& local : mesh::BoxSurfacePoints(model_->palm.half_extents, 0.005)) {
-        const Vector3d p = T * (model_->palm.centre + local);
+      for (const Vector3d& local : model_->palm.SurfacePoints(0.005)) {
+        const Vector3d p = T * local;
         if (object->Contains(p)) note(object->Distance(p), "palm at the approach start");
       }
     }
@@ -592,7 +588,64 @@ HandCheck HandBarrier::Check(const std::vector<Vector3d>& positions,
                      c.min_palm_distance_m >= options_.safety_distance &&
                      c.min_table_clearance_m >= 0 && parked_clear &&
                      c.object_penetration_m <= options_.max_object_penetration;
+  c.shortfall = Shortfall(c);
   return c;
+}
+
+std::string HandBarrier::Shortfall(const HandCheck& c) const {
+  std::vector<std::string> parts;
+  auto name = [&](size_t i) { return model_->fingers[static_cast<size_t>(c.fingers[i])].name; };
+  if (!c.reachable) {
+    size_t worst = 0;
+    for (size_t i = 1; i < c.margins.size(); ++i)
+      if (c.margins[i].ik_residual_m > c.margins[worst].ik_residual_m) worst = i;
+    parts.push_back(c.margins.empty()
+                        ? "cannot reach every floating contact"
+                        : "cannot reach the floating contact of " + name(worst) + " (IK residual " +
+                              core::ToText(c.margins[worst].ik_residual_m) + " m)");
+  }
+  if (!c.within_limits) parts.push_back("leaves its joint limits");
+  if (!c.collision_free) {
+    if (c.object_penetration_m > options_.max_object_penetration) {
+      parts.push_back("goes into the object (" + c.object_penetration_part + ", " +
+                      core::ToText(c.object_penetration_m) + " m deep)");
+    } else {
+      std::string what;
+      auto add = [&](const std::string& x) { what += (what.empty() ? "" : ", ") + x; };
+      if (c.min_finger_distance_m < options_.safety_distance)
+        add("fingers " + core::ToText(c.min_finger_distance_m) + " m apart");
+      if (c.min_palm_distance_m < options_.safety_distance)
+        add("a finger " + core::ToText(c.min_palm_distance_m) + " m from the palm");
+      if (c.min_table_clearance_m < 0)
+        add("a link " + core::ToText(-c.min_table_clearance_m) + " m under the table");
+      for (const ParkedFinger& p : c.parked)
+        if (p.table_clearance_m < 0 || p.palm_distance_m < 0 || p.finger_distance_m < 0)
+          add("the parked finger " + model_->fingers[static_cast<size_t>(p.finger)].name);
+      parts.push_back("collides (" + (what.empty() ? "fingers, palm or table" : what) + ")");
+    }
+  }
+  if (!c.closes) {
+    // The first finger that does not reach its contact; else the one that closes least.
+    std::string part;
+    for (size_t i = 0; i < c.closing.size() && part.empty(); ++i)
+      if (!c.closing[i].contact_reached)
+        part = "cannot close finger " + name(i) + " onto its contact (IK residual " +
+               core::ToText(c.closing[i].contact_residual_m) + " m)";
+    if (part.empty() && !c.closing.empty()) {
+      size_t worst = 0;
+      for (size_t i = 1; i < c.closing.size(); ++i)
+        if (c.closing[i].overshoot_m + c.closing[i].approach_m <
+            c.closing[worst].overshoot_m + c.closing[worst].approach_m)
+          worst = i;
+      part = "cannot close finger " + name(worst) + " along its approach (approach " +
+             core::ToText(c.closing[worst].approach_m) + " m, closes " +
+             core::ToText(c.closing[worst].overshoot_m) + " m past its contact)";
+    }
+    if (!part.empty()) parts.push_back(part);
+  }
+  std::string out;
+  for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
+  return out;
 }
 
 std::vector<ParkedFinger> HandBarrier::Park(const HandCheck& c, const mesh::MeshDistance* object) {

@@ -147,6 +147,10 @@ std::vector<ClosedGrasp> CloseHandGrasps(
   } else {
     corners.push_back(polygon.centre_palm);
   }
+  // The palm under the table: its hull's vertices (hand::PalmBox::Corners) as the hand check
+  // measures it.
+  const std::vector<Vector3d> palm_hull =
+      model.palm.valid ? model.palm.Corners() : std::vector<Vector3d>{polygon.centre_palm};
   const Vector3d palm_normal = model.palm_normal.normalized();
   const Vector3d face = PalmFace(model);
   // The point of the palm placed on the approach's axis through the centre of mass: its face's
@@ -218,7 +222,7 @@ std::vector<ClosedGrasp> CloseHandGrasps(
             Eigen::Isometry3d T = T0;
             T.translation() += n * (touch + standoff);
             bool ok = true;
-            for (const auto& c : corners) ok = ok && height(T * c) >= 0;
+            for (const auto& c : palm_hull) ok = ok && height(T * c) >= 0;
             if (!ok) continue;
             Candidate cand;
             ClosedGrasp& g = cand.grasp;
@@ -285,8 +289,7 @@ std::vector<ClosedGrasp> CloseHandGrasps(
   std::vector<Candidate> screened;
   std::vector<char> fits;
   const std::vector<Vector3d> palm_grid =
-      model.palm.valid ? mesh::BoxSurfacePoints(model.palm.half_extents, 0.01)
-                       : std::vector<Vector3d>{};
+      model.palm.valid ? model.palm.SurfacePoints(0.01) : std::vector<Vector3d>{};
   eval::QualityOptions screen = quality;
   screen.cone_edges = std::min(4, quality.cone_edges);
   hand::IkOptions start_ik = barrier.ik;
@@ -361,10 +364,10 @@ std::vector<ClosedGrasp> CloseHandGrasps(
       at_start[k] = hand::PlaceCapsules(model, data, paths[k].finger, start.q);
       depth(at_start[k], -1);
     }
-    // The palm, on a 1 cm grid over its box (the approach above tested a few of its points).
+    // The palm, points 1 cm apart over its hull (the approach above tested a few of its box).
     if (model.palm.valid && deepest <= barrier.max_object_penetration) {
       for (const Vector3d& local : palm_grid) {
-        const Vector3d x = T * (model.palm.centre + local);
+        const Vector3d x = T * local;
         if (object.Contains(x)) deepest = std::max(deepest, object.Distance(x));
       }
     }

@@ -113,6 +113,94 @@ Eigen::Vector3d BoxCorner(const Eigen::Vector3d& half, int k) {
   return {k & 1 ? half.x() : -half.x(), k & 2 ? half.y() : -half.y(), k & 4 ? half.z() : -half.z()};
 }
 
+// The palm's convex hull (PalmBox): its shapes' points, qhull's triangulated facets, oriented
+// outward. Points of a sphere or a cylinder lie on polygons circumscribing their circles, so
+// the hull holds the shape.
+void BuildPalmHull(const std::vector<CollisionShape>& shapes, PalmBox& palm) {
+  constexpr int kSides = 16;
+  const double out = 1 / std::cos(M_PI / kSides);
+  std::vector<Eigen::Vector3d> points;
+  // A polygon circumscribing the circle, turned half a side so that its extreme vertices touch
+  // the circle's bounding box (the hull stays within the palm box).
+  auto circle = [&](const Eigen::Isometry3d& T, double r, double z) {
+    for (int k = 0; k < kSides; ++k) {
+      const double a = 2 * M_PI * (k + 0.5) / kSides;
+      points.push_back(T * Eigen::Vector3d(out * r * std::cos(a), out * r * std::sin(a), z));
+    }
+  };
+  for (const CollisionShape& sh : shapes) {
+    switch (sh.kind) {
+      case CollisionShape::Kind::kMesh:
+        for (const auto& v : sh.hull) points.push_back(sh.origin * v);
+        break;
+      case CollisionShape::Kind::kBox:
+        for (int k = 0; k < 8; ++k) points.push_back(sh.origin * BoxCorner(sh.size / 2, k));
+        break;
+      case CollisionShape::Kind::kCylinder:
+        circle(sh.origin, sh.size.x(), -sh.size.y() / 2);
+        circle(sh.origin, sh.size.x(), sh.size.y() / 2);
+        break;
+      case CollisionShape::Kind::kSphere:
+        // Circles of latitude and the poles.
+        for (int k = 1; k < kSides / 2; ++k) {
+          const double lat = -M_PI / 2 + 2 * M_PI * k / kSides;
+          circle(sh.origin, sh.size.x() * std::cos(lat), sh.size.x() * std::sin(lat));
+        }
+        points.push_back(sh.origin * Eigen::Vector3d(0, 0, sh.size.x()));
+        points.push_back(sh.origin * Eigen::Vector3d(0, 0, -sh.size.x()));
+        break;
+    }
+  }
+  if (points.size() < 4) return;
+  std::vector<coordT> coords;
+  for (const auto& v : points) coords.insert(coords.end(), {v.x(), v.y(), v.z()});
+  internal::Qhull q(3, coords, "Qt");
+  if (!q.ok()) return;  // flat or degenerate: the box stands in
+  qhT* qh = q.qh();
+  std::map<int, int> index;  // qhull's vertex id -> ours
+  vertexT* vertex;
+  FORALLvertices {
+    index[static_cast<int>(vertex->id)] = static_cast<int>(palm.hull_vertices.size());
+    palm.hull_vertices.emplace_back(vertex->point[0], vertex->point[1], vertex->point[2]);
+  }
+  facetT* facet;
+  FORALLfacets {
+    std::array<int, 3> t{};
+    int k = 0;
+    vertexT** vertexp;
+    FOREACHvertex_(facet->vertices) {
+      if (k < 3) t[static_cast<size_t>(k)] = index[static_cast<int>(vertex->id)];
+      ++k;
+    }
+    if (k != 3) continue;
+    const Eigen::Vector3d n(facet->normal[0], facet->normal[1], facet->normal[2]);
+    const Eigen::Vector3d& a = palm.hull_vertices[static_cast<size_t>(t[0])];
+    const Eigen::Vector3d& b = palm.hull_vertices[static_cast<size_t>(t[1])];
+    const Eigen::Vector3d& c = palm.hull_vertices[static_cast<size_t>(t[2])];
+    if ((b - a).cross(c - a).dot(n) < 0) std::swap(t[1], t[2]);
+    palm.hull_triangles.push_back(t);
+  }
+  // The k-DOP: the six axes, then directions on a Fibonacci sphere.
+  std::vector<Eigen::Vector3d> directions;
+  for (int a = 0; a < 3; ++a)
+    for (const double sign : {1.0, -1.0}) directions.push_back(sign * Eigen::Vector3d::Unit(a));
+  const int more = PalmBox::kDopDirections - 6;
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (int k = 0; k < more; ++k) {
+    const double z = 1 - (2 * k + 1.0) / more, r = std::sqrt(1 - z * z);
+    directions.emplace_back(r * std::cos(golden * k), r * std::sin(golden * k), z);
+  }
+  palm.dop_normals.resize(static_cast<Eigen::Index>(directions.size()), 3);
+  palm.dop_offsets.resize(static_cast<Eigen::Index>(directions.size()));
+  for (size_t k = 0; k < directions.size(); ++k) {
+    const Eigen::Vector3d& u = directions[k];
+    double h = -std::numeric_limits<double>::infinity();
+    for (const auto& v : palm.hull_vertices) h = std::max(h, u.dot(v));
+    palm.dop_normals.row(static_cast<Eigen::Index>(k)) = u.transpose();
+    palm.dop_offsets[static_cast<Eigen::Index>(k)] = -h;
+  }
+}
+
 // The capsule of a mesh (its hull's vertices, link frame by T): along the points' principal
 // axis, its radius half the larger of their extents across it (in the principal frame, so that
 // a curved or slanted link is not fitted by its axis-aligned box).
@@ -753,6 +841,42 @@ Eigen::VectorXd Finger::Expand(const Eigen::VectorXd& q) const {
   return full;
 }
 
+double PalmBox::SignedDistance(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d q = (p - centre).cwiseAbs() - half_extents;
+  const double box = q.cwiseMax(0.0).norm();
+  if (!has_hull()) return box > 0 ? box : q.maxCoeff();
+  return std::max((dop_normals * p + dop_offsets).maxCoeff(), box);
+}
+
+std::vector<Eigen::Vector3d> PalmBox::SurfacePoints(double spacing) const {
+  if (!has_hull()) {
+    std::vector<Eigen::Vector3d> out;
+    for (const auto& x : mesh::BoxSurfacePoints(half_extents, spacing)) out.push_back(centre + x);
+    return out;
+  }
+  std::vector<Eigen::Vector3d> out = hull_vertices;
+  for (const auto& t : hull_triangles) {
+    const Eigen::Vector3d& a = hull_vertices[static_cast<size_t>(t[0])];
+    const Eigen::Vector3d& b = hull_vertices[static_cast<size_t>(t[1])];
+    const Eigen::Vector3d& c = hull_vertices[static_cast<size_t>(t[2])];
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    const int n = std::max(1, static_cast<int>(std::ceil(longest / spacing)));
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; i + j <= n; ++j)
+        if ((i != 0 || j != 0) && i != n && j != n)
+          out.push_back(a + (b - a) * (static_cast<double>(i) / n) +
+                        (c - a) * (static_cast<double>(j) / n));
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> PalmBox::Corners() const {
+  if (has_hull()) return hull_vertices;
+  std::vector<Eigen::Vector3d> out;
+  for (int k = 0; k < 8; ++k) out.push_back(centre + BoxCorner(half_extents, k));
+  return out;
+}
+
 HandData::HandData(const HandModel& model) {
   size_t most = 0;
   for (const auto& f : model.fingers) most = std::max(most, f.joints.size());
@@ -1014,6 +1138,7 @@ HandModel LoadHandFromString(const std::string& xml, const std::string& source,
     model.palm.half_extents = (0.5 * (hi - lo)).cwiseMax(0.005);
     model.palm.valid = true;
   }
+  BuildPalmHull(model.palm_shapes, model.palm);
   HandData data(model);
   MarkPalmAttachedCapsules(model, data);
   MarkTouchingCapsulePairs(model, data);

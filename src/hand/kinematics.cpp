@@ -427,8 +427,13 @@ double FingerPalmDistance(const HandModel& model, const std::vector<PlacedCapsul
     const double attach = c.radius + 0.002;
     if (c.link <= 1 && std::min(box_distance(c.a), box_distance(c.b)) <= attach) continue;
     if (c.palm_attached) continue;  // touches the palm in every configuration (hand_model.hpp)
-    for (int k = 0; k <= 8; ++k)
-      best = std::min(best, box_distance(c.a + (c.b - c.a) * (k / 8.0)) - c.radius);
+    // Measured to the palm's hull (the box when it has none), never closer than the box: a
+    // point whose box distance cannot beat the best so far is not measured further.
+    for (int k = 0; k <= 8; ++k) {
+      const Eigen::Vector3d x = c.a + (c.b - c.a) * (k / 8.0);
+      if (box_distance(x) - c.radius >= best) continue;
+      best = std::min(best, std::max(model.palm.SignedDistance(x), 0.0) - c.radius);
+    }
   }
   return best;
 }

@@ -27,6 +27,7 @@ PlanningAttempt Judge(const recon::Snapshot& s, const grasp::SnapshotPlan& plan,
   a.executable =
       (status == grasp::PlanStatus::kConverged || status == grasp::PlanStatus::kStationary) &&
       (!hand || hand->ok());
+  if (hand) a.hand_shortfall = hand->shortfall;
   const double rho = eval::LargestDistance(s.positions, s.centre_of_mass);
   std::vector<Eigen::Vector3d> inward;
   for (const auto& n : plan.normals) inward.push_back(-n);

@@ -274,6 +274,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                           {"fingers", a.fingers},
                           {"status", grasp::ToString(a.status)},
                           {"executable", a.executable},
+                          {"hand_shortfall", a.hand_shortfall},
                           {"force_closure_on_reconstruction", a.quality.force_closure},
                           {"epsilon_on_reconstruction", a.quality.epsilon},
                           {"equilateral_error_deg", a.equilateral_error_deg},
@@ -345,6 +346,7 @@ json ResultToJson(const RunResult& r, const std::map<std::string, std::string>& 
                    {"object_penetration_part", h.object_penetration_part},
                    {"collision_free", h.collision_free},
                    {"closes", h.closes},
+                   {"shortfall", h.shortfall},
                    {"ik_solves", pl.ik_solves}};
     }
     j["grasp"] = g;

@@ -19,30 +19,6 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// " cannot close finger F onto its contact (IK residual R m)" for the first such finger.
-std::string ClosingShortfall(const grasp::HandCheck& h, const hand::HandModel& hand) {
-  if (h.closes) return "";
-  for (size_t i = 0; i < h.closing.size(); ++i) {
-    const grasp::FingerClosing& c = h.closing[i];
-    const std::string finger = hand.fingers[static_cast<size_t>(h.fingers[i])].name;
-    if (!c.contact_reached) {
-      return " cannot close finger " + finger + " onto its contact (IK residual " +
-             core::ToText(c.contact_residual_m) + " m)";
-    }
-  }
-  // Reached, but not along the whole approach or not far enough past the contact.
-  size_t worst = 0;
-  for (size_t i = 1; i < h.closing.size(); ++i)
-    if (h.closing[i].overshoot_m + h.closing[i].approach_m <
-        h.closing[worst].overshoot_m + h.closing[worst].approach_m)
-      worst = i;
-  if (h.closing.empty()) return "";
-  const grasp::FingerClosing& c = h.closing[worst];
-  return " cannot close finger " + hand.fingers[static_cast<size_t>(h.fingers[worst])].name +
-         " along its approach (approach " + core::ToText(c.approach_m) + " m, closes " +
-         core::ToText(c.overshoot_m) + " m past its contact)";
-}
-
 // The status of a planned grasp, as the command-line tool has always reported it.
 void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
   const PlanningResult& pr = *r.planning;
@@ -52,15 +28,7 @@ void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
     case grasp::PlanStatus::kStationary:
       if (pr.hand && !pr.hand->ok()) {
         r.status = RunStatus::kNoGrasp;
-        r.message =
-            "no grasp found: the hand " + hand_name +
-            (pr.hand->within_limits ? "" : " leaves its joint limits") +
-            (pr.hand->collision_free ? ""
-             : pr.hand->object_penetration_m > r.options.planning.barrier.max_object_penetration
-                 ? " goes into the object (" + pr.hand->object_penetration_part + ", " +
-                       core::ToText(pr.hand->object_penetration_m) + " m deep)"
-                 : " collides (fingers, palm or table)") +
-            ClosingShortfall(*pr.hand, hand);
+        r.message = "no grasp found: the hand " + hand_name + " " + pr.hand->shortfall;
       }
       return;
     case grasp::PlanStatus::kStepCap:
@@ -72,7 +40,9 @@ void SetPlanStatus(RunResult& r, const hand::HandModel& hand) {
     case grasp::PlanStatus::kNoReachableStart:
       r.status = RunStatus::kNoGrasp;
       r.message = std::string("no grasp found: ") + grasp::ToString(pr.status) + ": the hand " +
-                  hand_name + " cannot reach every floating contact";
+                  hand_name + " " +
+                  (pr.hand && !pr.hand->shortfall.empty() ? pr.hand->shortfall
+                                                          : "cannot reach every floating contact");
       return;
   }
 }

@@ -47,6 +47,7 @@ TEST(HandBarrier, TheCheckFindsTheHandInsideTheObject) {
   const mesh::MeshDistance can(testing::Prism(r, height));
   const HandCheck clear = b.Check(positions, normals, &can);
   EXPECT_TRUE(clear.ok());
+  EXPECT_EQ(clear.shortfall, "");
   EXPECT_LE(clear.object_penetration_m, 0.003);
   // The palm's underside is the standoff above the grasp plane: a can reaching 12 cm higher
   // holds the palm's box inside it, as deep as it reaches above the palm's underside (at most
@@ -57,6 +58,9 @@ TEST(HandBarrier, TheCheckFindsTheHandInsideTheObject) {
   EXPECT_FALSE(inside.ok());
   EXPECT_GT(inside.object_penetration_m, 0.003);
   EXPECT_FALSE(inside.object_penetration_part.empty());
+  // The reason in words, with the part and its depth.
+  EXPECT_EQ(inside.shortfall, "goes into the object (" + inside.object_penetration_part + ", " +
+                                  core::ToText(inside.object_penetration_m) + " m deep)");
   // Without an object nothing is measured.
   EXPECT_EQ(b.Check(positions, normals).object_penetration_m, 0.0);
 }
@@ -257,6 +261,10 @@ TEST(HandBarrier, TheCheckTracesEachFingersClosing) {
   EXPECT_GT(c3.closing[0].contact_residual_m, 0.1);
   EXPECT_FALSE(c3.closes);
   EXPECT_FALSE(c3.ok());
+  EXPECT_EQ(c3.shortfall, "cannot close finger " +
+                              h.fingers[static_cast<size_t>(c3.fingers[0])].name +
+                              " onto its contact (IK residual " +
+                              core::ToText(c3.closing[0].contact_residual_m) + " m)");
 }
 
 // radial4 with 3 contacts: its fourth finger is parked at the clearest of its four postures,

@@ -5,11 +5,14 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <random>
 #include <set>
 
 #include "test_support.hpp"
 #include "visgrasp/core/error.hpp"
 #include "visgrasp/hand/kinematics.hpp"
+#include "visgrasp/mesh/distance.hpp"
+#include "visgrasp/mesh/mesh.hpp"
 
 namespace visgrasp::hand {
 namespace {
@@ -496,6 +499,76 @@ TEST(HandModel, RadialHandsAreSymmetric) {
     EXPECT_EQ(p.thumb, -1) << name;
     EXPECT_LT((p.centre_palm - h.palm.centre).norm(), 1e-12) << name;
   }
+}
+
+// The palm the checks measure is the convex hull of its collision shapes, not their bounding box:
+// radial3's palm is a cylinder (r 7.5 cm, 2 cm thick) and fills 80 % of its box (the 16-gon
+// circumscribing the circle: 16 tan(pi / 16) / 4 = 0.796). Its distance is a lower bound on the
+// hull's (exact by the triangles), never below the box's, and beside the cylinder's side where
+// the box's corner is, it sees the gap the box hides.
+TEST(HandModel, ThePalmIsItsShapesHullNotItsBox) {
+  const HandModel h = LoadHandByName("radial3");
+  const PalmBox& p = h.palm;
+  ASSERT_TRUE(p.has_hull());
+  const double r = 0.075, out = r / std::cos(M_PI / 16);
+  EXPECT_EQ(p.dop_normals.rows(), PalmBox::kDopDirections);
+  EXPECT_LT((p.dop_normals.rowwise().norm().array() - 1).abs().maxCoeff(), 1e-12);
+  for (const auto& v : p.hull_vertices) {
+    EXPECT_LE(((v - p.centre).cwiseAbs() - p.half_extents).maxCoeff(), 1e-12);  // in the box
+    const double radial = std::hypot(v.x(), v.y());
+    EXPECT_GE(radial, r - 1e-9);  // holds the cylinder
+    EXPECT_LE(radial, out + 1e-9);
+  }
+  double volume = 0;
+  mesh::TriangleMesh m;
+  m.vertices = p.hull_vertices;
+  for (const auto& t : p.hull_triangles) {
+    m.triangles.emplace_back(t[0], t[1], t[2]);
+    volume += p.hull_vertices[static_cast<size_t>(t[0])].dot(
+                  p.hull_vertices[static_cast<size_t>(t[1])].cross(
+                      p.hull_vertices[static_cast<size_t>(t[2])])) /
+              6;
+  }
+  EXPECT_NEAR(volume / (8 * p.half_extents.prod()), 16 * std::tan(M_PI / 16) / 4, 1e-6);
+  const mesh::MeshDistance exact(m);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-0.15, 0.15);
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    const double d = p.SignedDistance(x);
+    const double truth = exact.Contains(x) ? -exact.Distance(x) : exact.Distance(x);
+    if (truth > 0) {
+      EXPECT_LE(d, truth + 1e-9) << x.transpose();
+    }
+    const double box = ((x - p.centre).cwiseAbs() - p.half_extents).cwiseMax(0.0).norm();
+    EXPECT_GE(d, box - 1e-12) << x.transpose();
+  }
+  // 1 cm beside the side at 45 degrees, mid-thickness: inside the box (its distance is 0); at
+  // least 1 cm - (out - r) = 8.6 mm from the hull, of which the k-DOP sees at least 7 mm.
+  const Eigen::Vector3d beside((r + 0.01) * M_SQRT1_2, (r + 0.01) * M_SQRT1_2, p.centre.z());
+  EXPECT_EQ(((beside - p.centre).cwiseAbs() - p.half_extents).cwiseMax(0.0).norm(), 0.0);
+  const double truth = exact.Distance(beside);
+  EXPECT_GE(truth, 0.01 - (out - r) - 1e-9);
+  EXPECT_GE(p.SignedDistance(beside), 0.007);
+  EXPECT_LE(p.SignedDistance(beside), truth + 1e-9);
+  // Its surface points lie on the hull, its corners are its vertices.
+  for (const auto& x : p.SurfacePoints(0.005)) EXPECT_LT(exact.Distance(x), 1e-9);
+  EXPECT_EQ(p.Corners().size(), p.hull_vertices.size());
+}
+
+// The Barrett hand's palm, a round mesh, fills under two thirds of its box.
+TEST(HandModel, TheBarrettPalmIsRound) {
+  VISGRASP_REQUIRE_SHARED("hands/barrett_hand/bhand_model.urdf");
+  const HandModel h = LoadHand(Barrett());
+  ASSERT_TRUE(h.palm.has_hull());
+  double volume = 0;
+  for (const auto& t : h.palm.hull_triangles)
+    volume += h.palm.hull_vertices[static_cast<size_t>(t[0])].dot(
+                  h.palm.hull_vertices[static_cast<size_t>(t[1])].cross(
+                      h.palm.hull_vertices[static_cast<size_t>(t[2])])) /
+              6;
+  EXPECT_GT(volume, 0.5 * 8 * h.palm.half_extents.prod());
+  EXPECT_LT(volume, 0.7 * 8 * h.palm.half_extents.prod());
 }
 
 }  // namespace

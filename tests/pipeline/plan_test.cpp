@@ -257,8 +257,9 @@ TEST(Planning, TheAbilityHandClosesOntoTheEllipsoid) {
   EXPECT_TRUE(truth.quality.force_closure);
 }
 
-// The Ability hand with all 5 fingers on the ellipsoid: no grasp is executable (its one-joint
-// fingers reach only arcs, and five of them do not all reach one section). With one finger
+// The Ability hand with all 5 fingers on the ellipsoid at 10 cm (the default is 12 cm, where
+// five fingers fit): no grasp is both good and sure (its one-joint fingers reach only arcs, and
+// five of them do not all reach one section of so small an object). With one finger
 // fewer at a time (PlanningOptions::min_fingers) the planner finds one: good, with fewer
 // fingers, the others parked clear of the reconstruction, the table, the palm and the used
 // fingers; the trajectory holds them there, and the grasp closes onto the true ellipsoid.
@@ -266,13 +267,13 @@ TEST(Planning, AHandThatCannotUseAllItsFingersGraspsWithFewer) {
   VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
   const hand::HandModel ability =
       hand::LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
-  const Prepared p = Prepare("ellipsoid", 5);
+  const Prepared p = Prepare(scene::MakeProceduralObject("ellipsoid", 0.10), 5);
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.min_fingers = 5;
   const PlanningResult all =
       ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);
-  EXPECT_FALSE(all.attempts[static_cast<size_t>(all.chosen_attempt)].executable);
+  EXPECT_LT(all.attempts[static_cast<size_t>(all.chosen_attempt)].tier(), 3);
   for (const auto& a : all.attempts) EXPECT_EQ(a.fingers, 5);
   o.min_fingers = 3;
   const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &ability, {}, o);

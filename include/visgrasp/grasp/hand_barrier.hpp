@@ -144,6 +144,10 @@ struct HandCheck {
   /// on past it by at least min_overshoot.
   bool closes = false;
   bool ok() const { return reachable && within_limits && collision_free && closes; }
+  /// Why the check failed, in words with the numbers ("" when ok()): each failed condition in
+  /// the order above, joined by "; ", e.g. "goes into the object (palm at the approach start,
+  /// 0.017 m deep); cannot close finger fftip onto its contact (IK residual 0.0015 m)".
+  std::string shortfall;
 };
 
 class HandBarrier {
@@ -225,6 +229,7 @@ class HandBarrier {
  private:
   /// The fingers not used by the placement, each at its clearest posture (ParkedFinger).
   std::vector<ParkedFinger> Park(const HandCheck& check, const mesh::MeshDistance* object);
+  std::string Shortfall(const HandCheck& c) const;  // HandCheck::shortfall
   /// The score of a placement for Place(): the palm under the table -2 + its clearance; a
   /// target out of reach -1 - the worst IK residual; else the smallest finger margin, at most
   /// 2. A placement that cannot score above `bound` is left as soon as that is known: -inf.
@@ -238,6 +243,7 @@ class HandBarrier {
   HandBarrierOptions options_;
   std::optional<Eigen::Vector4d> support_;  ///< normalised
   hand::HandData data_;
+  std::vector<Eigen::Vector3d> palm_corners_;  // hand::PalmBox::Corners (palm frame)
   hand::Placement placement_;
   bool placed_ = false;
   hand::FingertipPolygon polygon_;  ///< of the chosen fingers, in ChooseFingers' order

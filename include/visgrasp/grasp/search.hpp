@@ -48,11 +48,11 @@ struct SearchOptions {
   /// The fingertip's scale, m: the normal's variation over this radius narrows the cones.
   double fingertip_radius_m = 0.008;
   /// Rim support of a contact: 1 when its tangent segment is at most `rim_sure_m`, 0 from
-  /// `rim_doubtful_m`, linear between. Chosen on the tuning half's mugs (gen:4, gen:10; 13
-  /// views): reconstruction points with segments up to 25 mm lie 0.6-1.7 mm from the true
-  /// surface on average, those over 40 mm 5.6-6.3 mm (p95 25-29 mm); docs/planner.md.
-  double rim_sure_m = 0.025;
-  double rim_doubtful_m = 0.045;
+  /// `rim_doubtful_m`, linear between. Chosen on the tuning half (gen:0-5, 12-17, six hands,
+  /// 22 December): of the kept grasps' contacts, those with segments under 25 mm missed the true
+  /// object in 2 % of cases, 25-30 mm in 6 %, 30-40 mm in 30 %; docs/planner.md.
+  double rim_sure_m = 0.015;
+  double rim_doubtful_m = 0.030;
   /// A force-closure grasp whose robust epsilon is below this is marginal: any non-marginal
   /// grasp is preferred to it.
   double min_epsilon = 0.01;

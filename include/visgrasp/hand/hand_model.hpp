@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <memory>
 #include <string>
 #include <utility>
@@ -92,11 +93,35 @@ struct Finger {
   int Slot(int j) const;
 };
 
-/// The palm as an oriented box in the palm frame (the union of its collision boxes).
+/// The palm in the palm frame: the box bounding its collision shapes, and the convex hull of
+/// those shapes, which the hand's checks measure (a finger's distance to the palm, the palm in
+/// the object or under the table). A round palm such as the Barrett hand's fills only part of its
+/// box: a finger beside a corner of the box can be centimetres from the palm itself.
 struct PalmBox {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();
   bool valid = false;
+  /// The convex hull (qhull) of the palm's collision shapes (mesh hulls, box corners, spheres
+  /// and cylinders by circumscribed polygons): its vertices and outward triangles. Empty without
+  /// palm geometry, or when the shapes are flat: the box stands in.
+  std::vector<Eigen::Vector3d> hull_vertices;
+  std::vector<std::array<int, 3>> hull_triangles;
+  /// The hull's supporting planes in kDopDirections fixed directions (a k-DOP), the box's six
+  /// among them: row k a unit outward normal n_k and its offset d_k, n_k.x + d_k <= 0 on the hull.
+  Eigen::MatrixX3d dop_normals;
+  Eigen::VectorXd dop_offsets;
+  static constexpr int kDopDirections = 70;
+  bool has_hull() const { return !hull_triangles.empty(); }
+  /// A lower bound on a palm-frame point's distance to the hull, fast enough for every margin
+  /// the barrier evaluates: the larger of its Euclidean distance to the box and its largest
+  /// distance over the k-DOP's planes (exact off a face of the box or of the k-DOP; within a few
+  /// millimetres of the hull's distance beside a round palm). Negative inside the k-DOP (then a
+  /// bound on the depth); without a hull, the box's signed distance.
+  double SignedDistance(const Eigen::Vector3d& p) const;
+  /// Points on the hull's surface (else the box's) at most about `spacing` apart, and its
+  /// vertices (else the box's corners).
+  std::vector<Eigen::Vector3d> SurfacePoints(double spacing) const;
+  std::vector<Eigen::Vector3d> Corners() const;
 };
 
 /// Where the fingertip point of a finger comes from.

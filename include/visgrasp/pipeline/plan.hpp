@@ -99,6 +99,7 @@ struct PlanningAttempt {
   bool closed = false;
   grasp::PlanStatus status = grasp::PlanStatus::kStepCap;
   bool executable = false;      ///< converged or stationary, and the hand check passed
+  std::string hand_shortfall;   ///< why the hand check failed (grasp::HandCheck::shortfall)
   eval::WrenchQuality quality;  ///< on the reconstruction, about its centre of mass
   double equilateral_error_deg = 0;
   int iterations = 0;  ///< on the final snapshot
