@@ -556,6 +556,36 @@ TEST(HandModel, ThePalmIsItsShapesHullNotItsBox) {
   EXPECT_EQ(p.Corners().size(), p.hull_vertices.size());
 }
 
+// A palm whose only collision shape is flat (a mesh of one square, 6 x 4 cm, no thickness) has no
+// hull: the box stands in (a 6 x 4 cm box of no thickness), and the checks measure against it.
+TEST(HandModel, AFlatPalmFallsBackToItsBox) {
+  const std::string dir = testing::TempDir("flat_palm");
+  {
+    std::ofstream obj(dir + "/plate.obj");
+    obj << "v -0.03 -0.02 0\nv 0.03 -0.02 0\nv 0.03 0.02 0\nv -0.03 0.02 0\nf 1 2 3\nf 1 3 4\n";
+  }
+  {
+    std::ofstream urdf(dir + "/flat.urdf");
+    urdf << "<robot name='flat'><link name='palm'><collision><geometry>"
+            "<mesh filename='plate.obj'/></geometry></collision></link><link name='l1'/>"
+            "<link name='tip'/><joint name='j' type='revolute'><parent link='palm'/>"
+            "<child link='l1'/><origin xyz='0 0 0.01'/><axis xyz='0 1 0'/>"
+            "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint>"
+            "<joint name='t' type='fixed'><parent link='l1'/><child link='tip'/>"
+            "<origin xyz='0 0 0.05'/></joint></robot>";
+  }
+  const HandModel h = LoadHand(dir + "/flat.urdf");
+  ASSERT_TRUE(h.palm.valid);
+  EXPECT_FALSE(h.palm.has_hull());
+  EXPECT_NEAR(h.palm.half_extents.x(), 0.03, 1e-12);
+  EXPECT_NEAR(h.palm.half_extents.z(), 0.0, 1e-12);
+  EXPECT_EQ(h.palm.Corners().size(), 8u);
+  // The box's distance: 1 cm above its middle, 1 cm beyond its corner in x and y.
+  EXPECT_NEAR(h.palm.SignedDistance(Eigen::Vector3d(0, 0, 0.01)), 0.01, 1e-12);
+  EXPECT_NEAR(h.palm.SignedDistance(Eigen::Vector3d(0.04, 0.03, 0)), std::sqrt(2) * 0.01, 1e-12);
+  EXPECT_FALSE(h.palm.SurfacePoints(0.01).empty());
+}
+
 // The Barrett hand's palm, a round mesh, fills under two thirds of its box.
 TEST(HandModel, TheBarrettPalmIsRound) {
   VISGRASP_REQUIRE_SHARED("hands/barrett_hand/bhand_model.urdf");
@@ -569,6 +599,28 @@ TEST(HandModel, TheBarrettPalmIsRound) {
               6;
   EXPECT_GT(volume, 0.5 * 8 * h.palm.half_extents.prod());
   EXPECT_LT(volume, 0.7 * 8 * h.palm.half_extents.prod());
+  // Finger 0 spread 52 degrees towards a corner of the box and bent (a posture a grasp of the
+  // tuning half's gen:0 needed): 3.7 mm from the box, less than the 5 mm safety distance, but
+  // clear of the palm itself.
+  HandData data(h);
+  Eigen::VectorXd q(3);
+  q << -0.916, -1.147, -0.439;
+  const std::vector<PlacedCapsule> caps = PlaceCapsules(h, data, 0, q);
+  // FingerPalmDistance's rule, against the box alone.
+  auto to_box = [&](const Eigen::Vector3d& x) {
+    return ((x - h.palm.centre).cwiseAbs() - h.palm.half_extents).cwiseMax(0.0).norm();
+  };
+  double box = std::numeric_limits<double>::infinity();
+  for (const auto& c : caps) {
+    if (c.palm_attached) continue;
+    if (c.link <= 1 && std::min(to_box(c.a), to_box(c.b)) <= c.radius + 0.002) continue;
+    for (int k = 0; k <= 8; ++k) {
+      const Eigen::Vector3d x = c.a + (c.b - c.a) * (k / 8.0);
+      box = std::min(box, to_box(x) - c.radius);
+    }
+  }
+  EXPECT_NEAR(box, 0.0037, 2e-4);
+  EXPECT_GT(FingerPalmDistance(h, caps), 0.005);
 }
 
 }  // namespace
