@@ -257,17 +257,17 @@ TEST(Planning, TheAbilityHandClosesOntoTheEllipsoid) {
   EXPECT_TRUE(truth.quality.force_closure);
 }
 
-// The Ability hand with all 5 fingers on the ellipsoid at 10 cm (the default is 12 cm, where
-// five fingers fit): no grasp is both good and sure (its one-joint fingers reach only arcs, and
-// five of them do not all reach one section of so small an object). With one finger
-// fewer at a time (PlanningOptions::min_fingers) the planner finds one: good, with fewer
-// fingers, the others parked clear of the reconstruction, the table, the palm and the used
-// fingers; the trajectory holds them there, and the grasp closes onto the true ellipsoid.
+// The Ability hand with all 5 fingers on the ellipsoid at 8 cm (at its default 12 cm, and at
+// 10 cm, five fingers fit): no grasp is both good and sure (its one-joint fingers reach only arcs,
+// and five of them do not all reach one section of so small an object). With one finger fewer at a
+// time (PlanningOptions::min_fingers) the planner finds one: good, with fewer fingers, the others
+// parked clear of the reconstruction, the table, the palm and the used fingers; the trajectory
+// holds them there, and the grasp closes onto the true ellipsoid.
 TEST(Planning, AHandThatCannotUseAllItsFingersGraspsWithFewer) {
   VISGRASP_REQUIRE_SHARED("hands/ability_hand/ability_hand_right.urdf");
   const hand::HandModel ability =
       hand::LoadHand(testing::SharedData("hands/ability_hand/ability_hand_right.urdf"));
-  const Prepared p = Prepare(scene::MakeProceduralObject("ellipsoid", 0.10), 5);
+  const Prepared p = Prepare(scene::MakeProceduralObject("ellipsoid", 0.08), 5);
   const vision::SilhouetteLookup hull(p.views, p.silhouettes);
   PlanningOptions o;
   o.min_fingers = 5;

@@ -27,8 +27,12 @@ struct ClosingOptions {
   int rotations = 12;
   /// The open hand moves in along the approach until it would touch the object (palm box and
   /// finger capsules against the surface, column by column), then backs off: `standoffs`
-  /// placements, from `standoff_m` in steps of `standoff_step_m`.
-  int standoffs = 3;
+  /// placements, from `standoff_m` in steps of `standoff_step_m` (6: up to 6.75 cm, so that a
+  /// hand whose open fingers reach 10 cm past the palm, as Barrett's, can land its fingertips
+  /// on the upper half of a low object; chosen on the tuning half, gen:0-5, 12-17: 3, 4, 6 and 9
+  /// standoffs gave Barrett 4, 7, 9 and 9 executable and force-closure cases of 12, the Ability
+  /// hand 10 each).
+  int standoffs = 6;
   double standoff_m = 0.005;
   double standoff_step_m = 0.0125;
   /// Chords of each finger's closing path (its fingertip's path from open to closed, through
