@@ -338,8 +338,17 @@ TEST(Planning, AHandThatCannotUseAllItsFingersGraspsWithFewer) {
 TEST(Planning, AGoodFirstGraspIsTheOnlyAttempt) {
   const Prepared p = Prepare("sphere", 3);
   const hand::HandModel radial3 = hand::LoadHandByName("radial3");
-  const PlanningResult r =
-      RunPlanning(p, 1.0, false, &radial3, PlanningOptions{}.snapshot_queue, /*search=*/true);
+  const vision::SilhouetteLookup hull(p.views, p.silhouettes);
+  PlanningOptions o;
+  o.parallel = false;
+  // Full rim support for every contact: on a sphere the tangent segments (13-20 mm with 13
+  // views) depend only on where a contact falls between the views, and the default thresholds
+  // (1 to 15 mm, 0 from 30) would rank equally good grasps by that alone.
+  o.search.rim_sure_m = 0.05;
+  o.search.rim_doubtful_m = 0.06;
+  recon::ReconstructionOptions ro;
+  ro.snapshot_every = 10;
+  const PlanningResult r = ReconstructAndPlan(p.pre, hull, p.views.support_plane, &radial3, ro, o);
   // On a sphere every equilateral grasp through the centre is as good: no start beats it.
   ASSERT_EQ(r.attempts.size(), 1u);
   EXPECT_TRUE(r.attempts[0].good());
