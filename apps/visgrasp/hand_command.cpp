@@ -84,18 +84,11 @@ void RunHand(const HandFlags& f) {
       h.palm.half_extents.y(), h.palm.half_extents.z(), h.palm_normal.x(), h.palm_normal.y(),
       h.palm_normal.z());
   if (h.palm.has_hull()) {
-    // The hull's volume by the divergence theorem, against its bounding box's.
-    double volume = 0;
-    for (const auto& t : h.palm.hull_triangles)
-      volume += h.palm.hull_vertices[static_cast<size_t>(t[0])].dot(
-                    h.palm.hull_vertices[static_cast<size_t>(t[1])].cross(
-                        h.palm.hull_vertices[static_cast<size_t>(t[2])])) /
-                6;
     std::printf(
         "palm hull (what the checks measure) %zu vertices, %zu triangles, %.0f %% of the box's "
         "volume\n",
         h.palm.hull_vertices.size(), h.palm.hull_triangles.size(),
-        100 * volume / (8 * h.palm.half_extents.prod()));
+        100 * h.palm.HullVolume() / (8 * h.palm.half_extents.prod()));
   } else {
     std::printf("palm hull: none (no palm collision geometry, or flat): the box stands in\n");
   }

@@ -848,6 +848,14 @@ double PalmBox::SignedDistance(const Eigen::Vector3d& p) const {
   return std::max((dop_normals * p + dop_offsets).maxCoeff(), box);
 }
 
+double PalmBox::HullVolume() const {
+  if (!has_hull()) return 0;
+  mesh::TriangleMesh m;
+  m.vertices = hull_vertices;
+  for (const auto& t : hull_triangles) m.triangles.emplace_back(t[0], t[1], t[2]);
+  return mesh::Volume(m);
+}
+
 std::vector<Eigen::Vector3d> PalmBox::SurfacePoints(double spacing) const {
   if (!has_hull()) {
     std::vector<Eigen::Vector3d> out;

@@ -519,17 +519,10 @@ TEST(HandModel, ThePalmIsItsShapesHullNotItsBox) {
     EXPECT_GE(radial, r - 1e-9);  // holds the cylinder
     EXPECT_LE(radial, out + 1e-9);
   }
-  double volume = 0;
   mesh::TriangleMesh m;
   m.vertices = p.hull_vertices;
-  for (const auto& t : p.hull_triangles) {
-    m.triangles.emplace_back(t[0], t[1], t[2]);
-    volume += p.hull_vertices[static_cast<size_t>(t[0])].dot(
-                  p.hull_vertices[static_cast<size_t>(t[1])].cross(
-                      p.hull_vertices[static_cast<size_t>(t[2])])) /
-              6;
-  }
-  EXPECT_NEAR(volume / (8 * p.half_extents.prod()), 16 * std::tan(M_PI / 16) / 4, 1e-6);
+  for (const auto& t : p.hull_triangles) m.triangles.emplace_back(t[0], t[1], t[2]);
+  EXPECT_NEAR(p.HullVolume() / (8 * p.half_extents.prod()), 16 * std::tan(M_PI / 16) / 4, 1e-6);
   const mesh::MeshDistance exact(m);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-0.15, 0.15);
@@ -591,12 +584,7 @@ TEST(HandModel, TheBarrettPalmIsRound) {
   VISGRASP_REQUIRE_SHARED("hands/barrett_hand/bhand_model.urdf");
   const HandModel h = LoadHand(Barrett());
   ASSERT_TRUE(h.palm.has_hull());
-  double volume = 0;
-  for (const auto& t : h.palm.hull_triangles)
-    volume += h.palm.hull_vertices[static_cast<size_t>(t[0])].dot(
-                  h.palm.hull_vertices[static_cast<size_t>(t[1])].cross(
-                      h.palm.hull_vertices[static_cast<size_t>(t[2])])) /
-              6;
+  const double volume = h.palm.HullVolume();
   EXPECT_GT(volume, 0.5 * 8 * h.palm.half_extents.prod());
   EXPECT_LT(volume, 0.7 * 8 * h.palm.half_extents.prod());
   // Finger 0 spread 52 degrees towards a corner of the box and bent (a posture a grasp of the

@@ -115,9 +115,11 @@ struct PalmBox {
   /// A lower bound on a palm-frame point's distance to the hull, fast enough for every margin
   /// the barrier evaluates: the larger of its Euclidean distance to the box and its largest
   /// distance over the k-DOP's planes (exact off a face of the box or of the k-DOP; within a few
-  /// millimetres of the hull's distance beside a round palm). Negative inside the k-DOP (then a
-  /// bound on the depth); without a hull, the box's signed distance.
+  /// millimetres of the hull's distance beside a round palm); 0 inside the box and the k-DOP.
+  /// Without a hull, the box's signed distance (negative inside).
   double SignedDistance(const Eigen::Vector3d& p) const;
+  /// The hull's volume (mesh::Volume of its triangles), m^3; 0 without a hull.
+  double HullVolume() const;
   /// Points on the hull's surface (else the box's) at most about `spacing` apart, and its
   /// vertices (else the box's corners).
   std::vector<Eigen::Vector3d> SurfacePoints(double spacing) const;
